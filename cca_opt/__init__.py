@@ -1,0 +1,27 @@
+"""cca_opt: cooperative collision avoidance (Abe & Matsuo, IAV 2004) as optimisation programs.
+
+Quick use::
+
+    import cca_opt
+    enc = cca_opt.paper_encounter(beta=3.14159, distance=5.0)   # face to face
+    sol = cca_opt.solve(enc, method="fcca", backend="auto")
+    sol.v_a, sol.v_b, sol.side, sol.cost
+"""
+
+from __future__ import annotations
+
+from .encounter import Encounter, paper_encounter
+from .evaluation import cost
+from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
+from .geometry import SIDES, cvo
+from .registry import AUTO_ORDER, METHODS, available_backends
+from .solution import FEASIBILITY_TOL, Solution
+from .solve import solve
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AUTO_ORDER", "FEASIBILITY_TOL", "METHODS", "SIDES", "BackendNotFound", "CCAError",
+    "Encounter", "ProblemError", "Solution", "SolverError", "available_backends", "cost", "cvo",
+    "paper_encounter", "solve",
+]

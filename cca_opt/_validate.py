@@ -1,0 +1,59 @@
+"""Input checks shared by the public entry points (raise :class:`ProblemError`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+from .exceptions import ProblemError
+
+
+def vector2(name: str, value) -> np.ndarray:
+    """Return ``value`` as a read-only float array of shape (2,), or raise."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{name} must be a 2-vector of finite numbers, got {value!r}") from exc
+    if arr.shape != (2,):
+        raise ProblemError(f"{name} must have shape (2,), got shape {arr.shape} ({value!r})")
+    if not np.all(np.isfinite(arr)):
+        raise ProblemError(f"{name} must be finite, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def real(name: str, value, *, low: float | None = None, strict: bool = True) -> float:
+    """Return ``value`` as a finite float, optionally bounded below, or raise.
+
+    ``strict`` makes the bound exclusive (``value > low``), otherwise inclusive.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ProblemError(f"{name} must be a real number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ProblemError(f"{name} must be finite, got {value!r}")
+    if low is not None:
+        if strict and not x > low:
+            raise ProblemError(f"{name} must be > {low:g}, got {value!r}")
+        if not strict and not x >= low:
+            raise ProblemError(f"{name} must be >= {low:g}, got {value!r}")
+    return x
+
+
+def integer(name: str, value, *, low: int) -> int:
+    """Return ``value`` as an int >= ``low``, or raise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ProblemError(f"{name} must be an integer >= {low}, got {value!r}")
+    if value < low:
+        raise ProblemError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def choice(name: str, value, allowed: Iterable[str]) -> str:
+    """Return ``value`` if it is one of ``allowed``, or raise naming them."""
+    allowed = tuple(allowed)
+    if not isinstance(value, str) or value not in allowed:
+        raise ProblemError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+    return value

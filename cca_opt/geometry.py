@@ -1,0 +1,230 @@
+"""Velocity-space geometry of an encounter (model §2).
+
+The common velocity obstacle (CVO) of robots A and B is the open cone
+
+    VO_AB = { v : v . e(phi) > |v| cos(alpha) },
+
+with ``p = p_B - p_A``, ``phi = angle(p)`` and ``alpha = asin(min(1, (R_A + R_B)/|p|))``.
+A collision is predicted when the relative velocity ``v = V_A - V_B`` lies in it.
+Its complement is the union of two closed half-planes through the origin, each
+written here as ``n_side . v <= 0``:
+
+- ``"left"``:  ``H_left  = { v : u+ x v >= 0 }``, ``u+ = e(phi + alpha)``,
+  ``n_left = e(phi + alpha - pi/2)``;
+- ``"right"``: ``H_right = { v : u- x v <= 0 }``, ``u- = e(phi - alpha)``,
+  ``n_right = e(phi - alpha + pi/2)``.
+
+"right" means that each robot veers right and passes the other on its left. The
+side is role-invariant: the swapped encounter maps ``H_left`` to ``H_left``.
+All functions accept arrays of velocities with a trailing axis of length 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .encounter import Encounter
+
+#: The two half-planes of the CVO's complement. The first is not the default.
+SIDES = ("left", "right")
+#: Default side when the two sides are equally good (keep-right rule).
+DEFAULT_SIDE = "right"
+
+
+def unit(theta) -> np.ndarray:
+    """``e(theta) = (cos theta, sin theta)``, vectorised: shape ``theta.shape + (2,)``."""
+    theta = np.asarray(theta, dtype=float)
+    return np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+
+
+def cross(a, b) -> np.ndarray:
+    """2-D cross product ``a x b = a_x b_y - a_y b_x`` over the last axis."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def wrap(angle):
+    """Wrap angles to ``[-pi, pi)``."""
+    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def heading(v) -> np.ndarray:
+    """``angle(v)`` in ``(-pi, pi]`` (0 for the zero vector)."""
+    v = np.asarray(v, dtype=float)
+    return np.arctan2(v[..., 1], v[..., 0])
+
+
+def other_side(side: str) -> str:
+    """The side that is not ``side``."""
+    return "left" if side == "right" else "right"
+
+
+@dataclass(frozen=True)
+class CVO:
+    """The common velocity obstacle of an encounter.
+
+    Attributes
+    ----------
+    phi : float
+        ``angle(p_B - p_A)`` [rad]; 0 when the centres coincide.
+    alpha : float
+        Half-angle ``asin(min(1, (R_A + R_B)/d))`` [rad]; ``pi/2`` on overlap.
+    distance : float
+        Centre distance ``d`` [m].
+    overlap : bool
+        ``d <= R_A + R_B``: the robots already touch or overlap. The cone is then
+        the open half-plane ``v . e(phi) > 0`` and both sides of its complement are
+        the single half-plane ``v . e(phi) <= 0`` (move apart).
+    """
+
+    phi: float
+    alpha: float
+    distance: float
+    overlap: bool
+
+    @property
+    def axis(self) -> np.ndarray:
+        """``e(phi)``, the direction from A to B."""
+        return unit(self.phi)
+
+    def edge(self, side: str) -> np.ndarray:
+        """Edge direction of the cone on ``side``: ``u+`` (left) or ``u-`` (right)."""
+        return unit(self.edge_heading(side))
+
+    def edge_heading(self, side: str) -> float:
+        """Heading of the edge on ``side``: ``phi + alpha`` (left) or ``phi - alpha`` (right)."""
+        return self.phi + self.alpha if side == "left" else self.phi - self.alpha
+
+    def normal(self, side: str) -> np.ndarray:
+        """Outward normal ``n`` of the half-plane ``H_side = { v : n . v <= 0 }``."""
+        if side == "left":
+            return unit(self.phi + self.alpha - np.pi / 2)
+        return unit(self.phi - self.alpha + np.pi / 2)
+
+    def side_values(self, v) -> tuple[np.ndarray, np.ndarray]:
+        """``(n_left . v, n_right . v)``: v is in ``H_side`` iff its value is <= 0."""
+        v = np.asarray(v, dtype=float)
+        return v @ self.normal("left"), v @ self.normal("right")
+
+    def in_half_plane(self, v, side: str, tol: float = 0.0) -> np.ndarray:
+        """Whether ``v`` lies in the closed half-plane ``H_side`` (within ``tol``)."""
+        return np.asarray(v, dtype=float) @ self.normal(side) <= tol
+
+    def penetration(self, v) -> np.ndarray:
+        """Euclidean distance from ``v`` to the CVO's complement (0 outside the CVO) [m/s]."""
+        left, right = self.side_values(v)
+        return np.maximum(0.0, np.minimum(left, right))
+
+    def contains(self, v) -> np.ndarray:
+        """Whether ``v`` lies in the open cone (a collision is predicted)."""
+        left, right = self.side_values(v)
+        return np.minimum(left, right) > 0.0
+
+    def side_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
+        """The side whose half-plane holds ``v`` (``prefer`` if both), or None."""
+        left, right = self.side_values(v)
+        in_left, in_right = left <= tol, right <= tol
+        if in_left and in_right:
+            return prefer
+        if in_left:
+            return "left"
+        if in_right:
+            return "right"
+        return None
+
+
+def cvo_angles(p_a, p_b, combined_radius):
+    """Vectorised ``(phi, alpha, distance)`` of the CVO for arrays of positions."""
+    p = np.asarray(p_b, dtype=float) - np.asarray(p_a, dtype=float)
+    d = np.hypot(p[..., 0], p[..., 1])
+    phi = np.arctan2(p[..., 1], p[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(d > 0, np.asarray(combined_radius, dtype=float) / np.where(d > 0, d, 1.0), 1.0)
+    alpha = np.arcsin(np.minimum(1.0, ratio))
+    return phi, alpha, d
+
+
+def cvo(encounter: Encounter) -> CVO:
+    """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2)."""
+    phi, alpha, d = cvo_angles(encounter.p_a, encounter.p_b, encounter.combined_radius)
+    return CVO(phi=float(phi), alpha=float(alpha), distance=float(d),
+               overlap=bool(d <= encounter.combined_radius))
+
+
+@dataclass(frozen=True)
+class Disk:
+    """A reachable-velocity set ``{ V : |V| <= radius }`` (model §2)."""
+
+    radius: float
+
+    def contains(self, v, tol: float = 0.0) -> np.ndarray:
+        """Whether ``|v| <= radius + tol``."""
+        v = np.asarray(v, dtype=float)
+        return np.hypot(v[..., 0], v[..., 1]) <= self.radius + tol
+
+    def excess(self, v) -> np.ndarray:
+        """``max(0, |v| - radius)``: how far ``v`` lies outside [m/s]."""
+        v = np.asarray(v, dtype=float)
+        return np.maximum(0.0, np.hypot(v[..., 0], v[..., 1]) - self.radius)
+
+    def project(self, v) -> np.ndarray:
+        """Euclidean projection of ``v`` onto the disk."""
+        return project_disk(v, self.radius)
+
+
+def project_disk(v, radius) -> np.ndarray:
+    """Vectorised Euclidean projection of ``v`` onto ``{ |V| <= radius }``."""
+    v = np.asarray(v, dtype=float)
+    n = np.hypot(v[..., 0], v[..., 1])
+    scale = np.where(n > radius, np.asarray(radius, dtype=float) / np.where(n > 0, n, 1.0), 1.0)
+    return v * scale[..., None]
+
+
+def reachable_velocity(encounter: Encounter, robot: str) -> Disk:
+    """``RV_i = { V : |V| <= Vmax_i }`` for ``robot`` in ``("a", "b")``."""
+    return Disk(encounter.v_max_a if robot == "a" else encounter.v_max_b)
+
+
+def relative_reachable_velocity(encounter: Encounter) -> Disk:
+    """``RV_AB = RV_A (+) RV_B = { v : |v| <= Vmax_A + Vmax_B }`` (Minkowski sum)."""
+    return Disk(encounter.v_max_a + encounter.v_max_b)
+
+
+def min_distance(p_a, p_b, v_a, v_b, dt):
+    """Minimum centre distance of two robots moving linearly over ``[0, dt]``.
+
+    Robot i is at ``p_i + V_i t``. Vectorised over leading axes.
+    """
+    p = np.asarray(p_b, dtype=float) - np.asarray(p_a, dtype=float)
+    w = np.asarray(v_b, dtype=float) - np.asarray(v_a, dtype=float)
+    ww = np.sum(w * w, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(ww > 0, -np.sum(p * w, axis=-1) / np.where(ww > 0, ww, 1.0), 0.0)
+    t = np.clip(t, 0.0, dt)
+    q = p + w * np.asarray(t)[..., None]
+    return np.hypot(q[..., 0], q[..., 1])
+
+
+#: Default tolerance under which the two sides' values count as equal (relative to
+#: ``max(1, |value|)``); above the accuracy of every backend, so that both robots,
+#: each solving with itself as A, take the same side of a tie.
+TIE_TOL = 1e-7
+
+
+def choose_side(values: dict[str, float], tie_break: str = DEFAULT_SIDE,
+                tie_tol: float = TIE_TOL) -> str:
+    """Pick the side with the lower value; ``tie_break`` when they agree within ``tie_tol``.
+
+    ``values`` maps ``"left"`` and ``"right"`` to the optimal value of that side's
+    program (``inf`` if it has no feasible point).
+    """
+    left, right = float(values["left"]), float(values["right"])
+    if np.isinf(left) and np.isinf(right):
+        return tie_break
+    scale = max(1.0, abs(left) if np.isfinite(left) else 0.0, abs(right) if np.isfinite(right) else 0.0)
+    if abs(left - right) <= tie_tol * scale:
+        return tie_break
+    return "left" if left < right else "right"
