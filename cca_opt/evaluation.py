@@ -85,9 +85,17 @@ def desired_relative_velocity(encounter: Encounter) -> np.ndarray:
     return encounter.v_max_a * unit(encounter.r_a) - encounter.v_max_b * unit(encounter.r_b)
 
 
-def desired_relative_heading(encounter: Encounter) -> float:
-    """``theta_rel = angle(Vmax_A e(r_A) - Vmax_B e(r_B))`` [rad]."""
-    return float(heading(desired_relative_velocity(encounter)))
+def desired_relative_heading(encounter: Encounter) -> float | None:
+    """``theta_rel = angle(Vmax_A e(r_A) - Vmax_B e(r_B))`` [rad].
+
+    None when both robots desire the same velocity: the desired relative velocity is
+    zero, so no relative heading is preferred and the ``paper`` evaluation drops its
+    heading term (reading; it keeps the evaluation role-invariant).
+    """
+    w = desired_relative_velocity(encounter)
+    if w[0] == 0.0 and w[1] == 0.0:
+        return None
+    return float(heading(w))
 
 
 def nearest_target(encounter: Encounter) -> np.ndarray:
@@ -106,14 +114,18 @@ def relative_evaluation(encounter: Encounter, v, kind: str = "paper") -> np.ndar
         Relative velocities ``V_A - V_B``.
     kind : {"paper", "nearest"}
         ``"paper"``: ``-|v| + (2 Vbar / pi) |wrap(angle(v) - theta_rel)|`` (the
-        paper's ``-E_rel``); ``"nearest"``: ``|v - (c*_A - c*_B)|^2 / Vbar^2``.
+        paper's ``-E_rel``; ``-|v|`` when ``theta_rel`` is undefined);
+        ``"nearest"``: ``|v - (c*_A - c*_B)|^2 / Vbar^2``.
     """
     kind = _validate.choice("relative", kind, RELATIVE_EVALUATIONS)
     v = np.asarray(v, dtype=float)
     vbar = mean_speed(encounter)
     if kind == "paper":
         speed = np.hypot(v[..., 0], v[..., 1])
-        off = np.abs(wrap(heading(v) - desired_relative_heading(encounter)))
+        theta = desired_relative_heading(encounter)
+        if theta is None:
+            return -speed
+        off = np.abs(wrap(heading(v) - theta))
         return -speed + (2.0 * vbar / np.pi) * off
     dv = v - nearest_target(encounter)
     return np.sum(dv * dv, axis=-1) / (vbar * vbar)

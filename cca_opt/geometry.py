@@ -52,9 +52,10 @@ def wrap(angle):
 
 
 def heading(v) -> np.ndarray:
-    """``angle(v)`` in ``(-pi, pi]`` (0 for the zero vector)."""
+    """``angle(v)`` in ``[-pi, pi]`` (0 for the zero vector, whatever the signs of its zeros)."""
     v = np.asarray(v, dtype=float)
-    return np.arctan2(v[..., 1], v[..., 0])
+    zero = (v[..., 0] == 0.0) & (v[..., 1] == 0.0)
+    return np.where(zero, 0.0, np.arctan2(v[..., 1], v[..., 0]))
 
 
 def other_side(side: str) -> str:
@@ -179,7 +180,8 @@ def project_disk(v, radius) -> np.ndarray:
     """Vectorised Euclidean projection of ``v`` onto ``{ |V| <= radius }``."""
     v = np.asarray(v, dtype=float)
     n = np.hypot(v[..., 0], v[..., 1])
-    scale = np.where(n > radius, np.asarray(radius, dtype=float) / np.where(n > 0, n, 1.0), 1.0)
+    with np.errstate(over="ignore", divide="ignore"):
+        scale = np.where(n > radius, np.asarray(radius, dtype=float) / np.where(n > 0, n, 1.0), 1.0)
     return v * scale[..., None]
 
 

@@ -42,13 +42,17 @@ def quadratic_pair(encounter: Encounter) -> QuadraticPair:
                          encounter.v_max_a, encounter.v_max_b)
 
 
-def admissible_heading(theta: float, geometry: CVO, side: str) -> float:
+def admissible_heading(theta: float | None, geometry: CVO, side: str) -> float:
     """The heading of ``H_side`` closest to ``theta`` (model §4, ``paper`` evaluation).
 
     ``H_left`` holds the headings ``[phi + alpha, phi + alpha + pi]`` and ``H_right``
-    those of ``[phi - alpha - pi, phi - alpha]``.
+    those of ``[phi - alpha - pi, phi - alpha]``. With no preferred heading
+    (``theta`` None) every heading ties; the middle of the arc, ``angle(-n_side)``,
+    is taken (a role-invariant choice).
     """
     start = geometry.edge_heading("left") if side == "left" else geometry.edge_heading("right") - np.pi
+    if theta is None:
+        return start + np.pi / 2
     off = float(wrap(theta - start))  # in [-pi, pi)
     if 0.0 <= off <= np.pi:
         return theta
@@ -67,8 +71,24 @@ class RelativeProgram:
     radius: float
     n: np.ndarray
     psi: float | None = None
+    penalty: float = 0.0
     target: np.ndarray | None = None
     scale: float | None = None
+
+    def value(self, v: np.ndarray) -> float:
+        """The side's value ``J_rel`` at this program's solution ``v``, for comparing sides.
+
+        ``nearest``: the objective itself. ``paper``: ``-e(psi) . v + penalty`` with
+        ``penalty = (2 Vbar / pi) |wrap(psi - theta_rel)|``, which equals ``J_rel(v)`` at
+        the exact optimum ``v = radius e(psi)`` but, unlike ``J_rel``, is as accurate
+        as the solver's objective: ``J_rel``'s heading term has a kink at ``theta_rel``
+        and would turn the solver's error in ``v*``'s direction into an error in the
+        value of the same order.
+        """
+        if self.kind == "paper":
+            return float(-(unit(self.psi) @ v) + self.penalty)
+        d = v - self.target
+        return float(self.scale * (d @ d))
 
 
 def relative_program(encounter: Encounter, geometry: CVO, side: str, kind: str) -> RelativeProgram:
@@ -76,8 +96,11 @@ def relative_program(encounter: Encounter, geometry: CVO, side: str, kind: str) 
     radius = encounter.v_max_a + encounter.v_max_b
     n = geometry.normal(side)
     if kind == "paper":
-        psi = admissible_heading(desired_relative_heading(encounter), geometry, side)
-        return RelativeProgram(kind, radius, n, psi=psi)
+        theta = desired_relative_heading(encounter)
+        psi = admissible_heading(theta, geometry, side)
+        k = 2.0 * mean_speed(encounter) / np.pi
+        penalty = 0.0 if theta is None else k * abs(float(wrap(psi - theta)))
+        return RelativeProgram(kind, radius, n, psi=psi, penalty=penalty)
     vbar = mean_speed(encounter)
     return RelativeProgram(kind, radius, n, target=nearest_target(encounter), scale=1.0 / (vbar * vbar))
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .encounter import Encounter
-from .evaluation import cost, own_optima, relative_evaluation
+from .evaluation import cost, own_optima
 from .geometry import SIDES, choose_side, cvo, project_disk
 from .programs import quadratic_pair, relative_program
 from .solution import Solution
@@ -117,8 +117,9 @@ def solve(encounter: Encounter, method: str = "fcca", relative: str = "paper",
             side = choose_side({s: float(cost(encounter, *p)) for s, p in per.items()}, tie_break, tie_tol)
             a, b = per[side]
         else:
-            per = {s: relative_side(relative_program(encounter, geo, s, relative)) for s in SIDES}
-            vals = {s: float(relative_evaluation(encounter, v, relative)) for s, v in per.items()}
+            progs = {s: relative_program(encounter, geo, s, relative) for s in SIDES}
+            per = {s: relative_side(p) for s, p in progs.items()}
+            vals = {s: progs[s].value(v) for s, v in per.items()}
             side = choose_side(vals, tie_break, tie_tol)
             a = stage2(q, per[side])
             b = a - per[side]

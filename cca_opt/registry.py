@@ -78,7 +78,8 @@ def _starts(name, value):
     try:
         pairs = [_pair_or_none(f"{name}[{i}]", p) for i, p in enumerate(value)]
     except TypeError as exc:
-        raise ProblemError(f"{name} must be 'sides', 'own' or a list of (v_a, v_b) pairs, got {value!r}") from exc
+        raise ProblemError(
+            f"{name} must be 'sides', 'own' or a list of (v_a, v_b) pairs, got {value!r}") from exc
     if not pairs:
         raise ProblemError(f"{name} must hold at least one start, got {value!r}")
     return pairs

@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from ..encounter import Encounter
-from ..evaluation import cost, relative_evaluation
+from ..evaluation import cost
 from ..geometry import CVO, SIDES, choose_side
 from ..programs import QuadraticPair, RelativeProgram, quadratic_pair, relative_program
 from ..solution import INACCURATE, OPTIMAL
@@ -74,9 +74,9 @@ def solve(programs: ConvexPrograms, method: str, encounter: Encounter, geometry:
         return Candidate(x[:2], x[2:], side, worst(r[1] for r in res.values()), extras={
             "side_costs": values, "sides": {s: r[2] for s, r in res.items()}})
     kind = options["relative"]
-    res = {s: programs.relative_side(relative_program(encounter, geometry, s, kind), options)
-           for s in SIDES}
-    values = {s: float(relative_evaluation(encounter, v, kind)) for s, (v, _, _) in res.items()}
+    progs = {s: relative_program(encounter, geometry, s, kind) for s in SIDES}
+    res = {s: programs.relative_side(progs[s], options) for s in SIDES}
+    values = {s: progs[s].value(res[s][0]) for s in SIDES}
     side = choose_side(values, *tie)
     v_star = res[side][0]
     ring = single_point_stage2(q, v_star)

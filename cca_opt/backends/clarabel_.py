@@ -132,6 +132,7 @@ class ClarabelPrograms:
         self.stage2_structure = _Structure(np.eye(2, dtype=bool), a2, [clarabel.SecondOrderConeT(3)] * 2)
 
     def fcca_side(self, q: QuadraticPair, n: np.ndarray, options: dict):
+        """FCCA on the half-plane ``n . (V_A - V_B) <= 0``: ``x = (V_A, V_B)``."""
         scale = 1.0 / max(q.k_a, q.k_b)  # objective normalised to O(1) curvature
         ka, kb = q.k_a * scale, q.k_b * scale
         p = np.diag([2 * ka, 2 * ka, 2 * kb, 2 * kb])
@@ -144,6 +145,7 @@ class ClarabelPrograms:
         return self.fcca.solve(p, lin, a, b, options["settings"], "the FCCA half-plane program")
 
     def relative_side(self, program: RelativeProgram, options: dict):
+        """DCCA stage 1 on one half-plane: ``v*``."""
         a = np.zeros((4, 2))
         a[0] = program.n
         a[2, 0] = a[3, 1] = -1.0
@@ -156,6 +158,7 @@ class ClarabelPrograms:
                                             f"the DCCA stage-1 ({program.kind}) program")
 
     def stage2(self, q: QuadraticPair, v_star: np.ndarray, options: dict):
+        """DCCA stage 2: ``V_A`` with ``|V_A| <= Vmax_A``, ``|V_A - v*| <= Vmax_B``."""
         scale = 1.0 / max(q.k_a, q.k_b)
         ka, kb = q.k_a * scale, q.k_b * scale
         # k_A |V_A - c_A|^2 + k_B |V_A - (v* + c_B)|^2

@@ -9,11 +9,12 @@ Tests: ``tests/test_cvxpy.py``.
 from __future__ import annotations
 
 import threading
+import warnings
 
 import cvxpy as cp
 import numpy as np
 
-from ..exceptions import SolverError
+from ..exceptions import ProblemError, SolverError
 from ..programs import QuadraticPair, RelativeProgram, paper_direction
 from ..solution import INACCURATE, OPTIMAL
 from . import _halfplanes
@@ -42,9 +43,14 @@ class _Problem:
         for key, value in values.items():
             self.params[key].value = value
         try:
-            self.problem.solve(**{**SOLVE_KWARGS, **kwargs})
+            with warnings.catch_warnings():
+                # an inaccurate solve is reported through the status, not a warning
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                self.problem.solve(**{**SOLVE_KWARGS, **kwargs})
         except cp.error.SolverError as exc:
             raise SolverError(f"CVXPY/Clarabel failed on {self.name}: {exc}") from exc
+        except (TypeError, ValueError) as exc:
+            raise ProblemError(f"settings {kwargs!r} rejected by cvxpy.Problem.solve: {exc}") from exc
         raw = self.problem.status
         stats = self.problem.solver_stats
         info = {"solver_status": raw, "iterations": stats.num_iters, "solver_time": stats.solve_time,
@@ -117,16 +123,19 @@ class CvxpyPrograms:
         return prob
 
     def fcca_side(self, q: QuadraticPair, n: np.ndarray, options: dict):
+        """FCCA on the half-plane ``n . (V_A - V_B) <= 0``: ``x = (V_A, V_B)``."""
         s_a, s_b = _scaled(q)
         return self._get("fcca").solve({"s_a": s_a, "s_b": s_b, "t_a": s_a * q.c_a, "t_b": s_b * q.c_b,
                                         "r_a": q.v_max_a, "r_b": q.v_max_b, "n": n}, options["settings"])
 
     def relative_side(self, program: RelativeProgram, options: dict):
+        """DCCA stage 1 on one half-plane: ``v*``."""
         target = paper_direction(program) if program.kind == "paper" else program.target
         return self._get(program.kind).solve({"radius": program.radius, "n": program.n, "target": target},
                                              options["settings"])
 
     def stage2(self, q: QuadraticPair, v_star: np.ndarray, options: dict):
+        """DCCA stage 2: ``V_A`` with ``|V_A| <= Vmax_A``, ``|V_A - v*| <= Vmax_B``."""
         s_a, s_b = _scaled(q)
         return self._get("stage2").solve({"s_a": s_a, "s_b": s_b, "t_a": s_a * q.c_a,
                                           "t_b": s_b * (v_star + q.c_b), "r_a": q.v_max_a,

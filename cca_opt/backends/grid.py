@@ -52,8 +52,11 @@ def _pick(values: np.ndarray, keys: np.ndarray) -> int:
 
 
 def _pair_keys(geometry: CVO, v_a: np.ndarray, v_b: np.ndarray) -> np.ndarray:
-    """Role-invariant key of velocity pairs: the mean velocity, then ``V_A - V_B``
-    in the CVO's frame (both unchanged when A and B swap roles)."""
+    """Role-invariant key of velocity pairs.
+
+    The mean velocity, then ``V_A - V_B`` in the CVO's frame: both are unchanged when
+    A and B swap roles.
+    """
     mean = 0.5 * (v_a + v_b)
     rel = v_a - v_b
     return np.column_stack([mean, rel @ geometry.axis, rel @ unit(geometry.phi + np.pi / 2)])

@@ -89,9 +89,11 @@ def solver(ipopt_options: dict | None = None):
 
 
 def side_starts(encounter, geometry) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """One start per half-plane: the own optima moved apart along the side's normal
-    until ``V_A - V_B`` is inside the half-plane by :data:`START_MARGIN`, then
-    projected onto the speed disks."""
+    """One start per half-plane.
+
+    The own optima moved apart along the side's normal until ``V_A - V_B`` is inside
+    the half-plane by :data:`START_MARGIN`, then projected onto the speed disks.
+    """
     a, b = own_optima(encounter)
     out = []
     for side in SIDES:

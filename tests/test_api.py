@@ -1,0 +1,140 @@
+"""The public entry points: solve(), available_backends() and the registry."""
+
+import numpy as np
+import pytest
+from conftest import RUNS, run_id
+
+import cca_opt
+from cca_opt import BackendNotFound, Encounter, ProblemError, registry
+from cca_opt.encounter import paper_encounter
+from cca_opt.registry import AUTO_ORDER, BACKENDS, METHODS, Backend, options_of
+
+PAPER = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4}
+
+
+def test_available_backends_lists_everything_installed_by_the_test_extra():
+    got = cca_opt.available_backends()
+    assert set(got) == set(METHODS)
+    assert got["fcca"] == ("clarabel", "cvxpy", "ipopt", "grid")
+    assert got["dcca"] == ("clarabel", "cvxpy", "grid")
+    assert got["scca"] == ("analytic",)
+
+
+def test_auto_picks_the_first_installed_of_the_documented_order():
+    e = paper_encounter(np.pi, distance=5.0)
+    for method in METHODS:
+        assert cca_opt.solve(e, method).backend == AUTO_ORDER[method][0]
+    assert cca_opt.solve(e).method == "fcca"
+
+
+@pytest.mark.parametrize("run", RUNS, ids=run_id)
+@pytest.mark.parametrize("scenario", sorted(PAPER))
+def test_every_method_solves_the_paper_encounters(run, scenario):
+    method, backend, opts = run
+    e = paper_encounter(PAPER[scenario], distance=5.0)
+    sol = cca_opt.solve(e, method, backend, **opts)
+    assert sol.method == method and sol.backend == backend
+    assert sol.side in ("left", "right") and sol.status in cca_opt.solution.STATUSES
+    assert sol.is_feasible(e)
+    assert sol.cost == pytest.approx(float(cca_opt.cost(e, sol.v_a, sol.v_b)))
+    assert sol.solve_time > 0 and not sol.overlap
+
+
+@pytest.mark.parametrize("run", RUNS, ids=run_id)
+def test_far_apart_robots_keep_their_own_optima(run):
+    method, backend, opts = run
+    # 100 m apart, B crossing A's course far ahead: relative velocity well off the CVO
+    e = Encounter([0, 0], [100, 0], [0.5, 0], [0, 0.5], 0.0, np.pi / 2)
+    sol = cca_opt.solve(e, method, backend, **opts)
+    assert sol.side is None and sol.extras == {"own_optimum": True}
+    assert np.allclose(sol.v_a, [1.0, 0.0]) and np.allclose(sol.v_b, [0.0, 1.0])
+
+
+@pytest.mark.parametrize("run", RUNS, ids=run_id)
+def test_overlapping_robots_move_apart_and_report_it(run):
+    method, backend, opts = run
+    e = Encounter([0, 0], [1.5, 0.2], [1, 0], [-1, 0], 0.0, np.pi)
+    sol = cca_opt.solve(e, method, backend, **opts)
+    assert sol.overlap and sol.side is not None and sol.is_feasible(e)
+    assert sol.relative_velocity @ cca_opt.cvo(e).axis <= 1e-6
+
+
+def test_not_an_encounter():
+    with pytest.raises(ProblemError, match="Encounter"):
+        cca_opt.solve({"p_a": [0, 0]})
+
+
+def test_unknown_method_names_the_methods():
+    e = paper_encounter(np.pi)
+    with pytest.raises(BackendNotFound) as info:
+        cca_opt.solve(e, method="xcca")
+    assert all(m in str(info.value) for m in METHODS)
+    assert isinstance(info.value, LookupError)
+
+
+def test_unknown_backend_names_the_backends():
+    e = paper_encounter(np.pi)
+    with pytest.raises(BackendNotFound) as info:
+        cca_opt.solve(e, "fcca", "gurobi")
+    assert "grid" in str(info.value) and "clarabel" in str(info.value) and "auto" in str(info.value)
+
+
+def test_backend_without_the_method():
+    with pytest.raises(BackendNotFound, match="does not implement 'dcca'"):
+        cca_opt.solve(paper_encounter(np.pi), "dcca", "ipopt")
+    with pytest.raises(BackendNotFound, match="does not implement 'fcca'"):
+        cca_opt.solve(paper_encounter(np.pi), "fcca", "analytic")
+
+
+def test_missing_package_names_the_pip_extra(monkeypatch):
+    absent = Backend("clarabel", "cca_opt.backends.clarabel_", ("no_such_package_xyz",), "clarabel",
+                     BACKENDS["clarabel"].methods)
+    monkeypatch.setitem(BACKENDS, "clarabel", absent)
+    assert "clarabel" not in cca_opt.available_backends()["fcca"]
+    assert cca_opt.solve(paper_encounter(np.pi, distance=5.0)).backend == "cvxpy"
+    with pytest.raises(BackendNotFound) as info:
+        cca_opt.solve(paper_encounter(np.pi), "fcca", "clarabel")
+    assert "pip install 'cca_opt[clarabel]'" in str(info.value)
+
+
+def test_unknown_option_lists_the_allowed():
+    with pytest.raises(ProblemError) as info:
+        cca_opt.solve(paper_encounter(np.pi), "fcca", "grid", resolutoin=8)
+    msg = str(info.value)
+    assert "resolutoin" in msg and "resolution" in msg and "tie_break" in msg
+
+
+@pytest.mark.parametrize("method,backend,opts,field", [
+    ("fcca", "grid", {"resolution": 0}, "resolution"),
+    ("fcca", "grid", {"resolution": 2.5}, "resolution"),
+    ("dcca", "grid", {"relative": "closest"}, "relative"),
+    ("dcca", "clarabel", {"relative": None}, "relative"),
+    ("fcca", "clarabel", {"tie_break": "up"}, "tie_break"),
+    ("fcca", "clarabel", {"tol": -1.0}, "tol"),
+    ("fcca", "clarabel", {"tie_tol": np.nan}, "tie_tol"),
+    ("fcca", "clarabel", {"settings": "fast"}, "settings"),
+    ("fcca", "ipopt", {"starts": []}, "starts"),
+    ("fcca", "ipopt", {"starts": "many"}, "starts"),
+    ("fcca", "ipopt", {"warm_start": ([0, 0],)}, "warm_start"),
+    ("fcca", "ipopt", {"warm_start": ([0, np.nan], [0, 0])}, "warm_start"),
+])
+def test_bad_option_values(method, backend, opts, field):
+    with pytest.raises(ProblemError, match=field):
+        cca_opt.solve(paper_encounter(np.pi, distance=5.0), method, backend, **opts)
+
+
+def test_every_registered_option_has_a_valid_default():
+    for name, backend in BACKENDS.items():
+        for method in backend.methods:
+            checked = registry.check_options(method, name, {})
+            assert set(checked) == set(options_of(method, name))
+
+
+def test_tie_break_decides_a_symmetric_encounter():
+    e = paper_encounter(np.pi, distance=5.0)
+    for method, backend, opts in RUNS:
+        right = cca_opt.solve(e, method, backend, **opts)
+        left = cca_opt.solve(e, method, backend, tie_break="left", **opts)
+        assert right.side == "right" and left.side == "left", (method, backend)
+        # right: A (heading +x) veers to -y, passing B on its left
+        assert right.v_a[1] < 0 < left.v_a[1]

@@ -1,0 +1,78 @@
+"""Backend ``clarabel`` (formulations/fcca_exact.md, dcca_*.md)."""
+
+import numpy as np
+import pytest
+from conftest import seeded_encounters
+
+import cca_opt
+from cca_opt import ProblemError, SolverError, reference
+from cca_opt.backends import clarabel_
+
+ENCS = seeded_encounters(60, seed=11)
+ORTHOGONAL = cca_opt.paper_encounter(np.pi / 2, distance=5.0)
+
+
+@pytest.mark.parametrize("relative", [None, "nearest"])
+def test_matches_the_exact_reference(relative):
+    method, opts = ("fcca", {}) if relative is None else ("dcca", {"relative": relative})
+    for e in ENCS:
+        sol = cca_opt.solve(e, method, "clarabel", **opts)
+        ref = reference.solve(e, method, **opts)
+        assert sol.side == ref.side
+        assert sol.cost == pytest.approx(ref.cost, abs=1e-8)
+        assert np.allclose(sol.v_a, ref.v_a, atol=1e-5) and np.allclose(sol.v_b, ref.v_b, atol=1e-5)
+        assert sol.status == "optimal"
+
+
+def test_dcca_paper_matches_the_reference_to_the_socps_accuracy():
+    """The paper stage-1 program is linear on a disk: an objective gap eps moves v* by
+    about sqrt(eps) along the circle (formulations/dcca_stage1_paper.md)."""
+    for e in ENCS:
+        sol = cca_opt.solve(e, "dcca", "clarabel")
+        ref = reference.solve(e, "dcca")
+        assert sol.side == ref.side
+        assert np.allclose(sol.relative_velocity, ref.relative_velocity, atol=1e-4)
+        assert sol.cost == pytest.approx(ref.cost, abs=1e-4)
+
+
+def test_structures_are_built_once_and_updated():
+    progs = clarabel_.programs()
+    cca_opt.solve(ORTHOGONAL, "fcca", "clarabel")
+    first = progs.fcca._solver
+    for e in ENCS[:5]:
+        cca_opt.solve(e, "fcca", "clarabel")
+    assert clarabel_.programs() is progs and progs.fcca._solver is first
+
+
+def test_solver_failure_is_a_solver_error_with_the_status():
+    with pytest.raises(SolverError) as info:
+        cca_opt.solve(ORTHOGONAL, "fcca", "clarabel", settings={"max_iter": 2})
+    assert info.value.status == "MaxIterations" and "MaxIterations" in str(info.value)
+
+
+def test_reduced_accuracy_is_reported_as_inaccurate():
+    loose = {"max_iter": 5, **{f"reduced_tol_{k}": 1.0 for k in ("gap_abs", "gap_rel", "feas", "ktratio")}}
+    sol = cca_opt.solve(ORTHOGONAL, "fcca", "clarabel", settings=loose)
+    assert sol.status == "inaccurate" and sol.is_feasible(ORTHOGONAL)
+    assert sol.extras["sides"]["left"]["solver_status"] == "AlmostSolved"
+    # the next default solve rebuilds with the package's settings
+    assert cca_opt.solve(ORTHOGONAL, "fcca", "clarabel").status == "optimal"
+
+
+def test_unknown_setting_lists_the_allowed():
+    with pytest.raises(ProblemError) as info:
+        cca_opt.solve(ORTHOGONAL, "fcca", "clarabel", settings={"speed": "max"})
+    assert "speed" in str(info.value) and "tol_gap_abs" in str(info.value)
+
+
+def test_extras_report_each_side():
+    sol = cca_opt.solve(ORTHOGONAL, "dcca", "clarabel", relative="nearest")
+    assert set(sol.extras["sides"]) == {"left", "right"}
+    assert sol.extras["stage2"]["iterations"] > 0
+
+
+def test_paper_stage2_on_the_outer_circle_has_a_single_point():
+    sol = cca_opt.solve(ORTHOGONAL, "dcca", "clarabel")
+    assert sol.extras["stage2"] == {"single_feasible_point": True}
+    assert np.hypot(*sol.relative_velocity) == pytest.approx(2.0)
+    assert np.allclose(sol.v_a, -sol.v_b)

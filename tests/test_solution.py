@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from cca_opt import Encounter, Solution, SolverError
+from cca_opt.solution import FEASIBILITY_TOL, residuals
+
+E = Encounter([0, 0], [5, 0], [1, 0], [-1, 0], 0.0, np.pi)
+
+
+def sol(v_a, v_b):
+    return Solution(np.array(v_a, float), np.array(v_b, float), 0.0, "right", "optimal", "fcca", "test")
+
+
+def test_residuals_zero_for_feasible_pair():
+    r = residuals(E, [0.5, -0.5], [-0.5, 0.5])
+    assert r == {"speed_a": 0.0, "speed_b": 0.0, "cvo": 0.0, "max": 0.0}
+
+
+def test_residuals_measure_each_violation():
+    r = residuals(E, [1.2, 0.0], [0.0, 0.0])
+    assert r["speed_a"] == pytest.approx(0.2) and r["speed_b"] == 0.0
+    # V_A - V_B = (1.2, 0) straight at B: distance to the CVO's complement
+    assert r["cvo"] == pytest.approx(1.2 * np.sin(np.arcsin(0.4)))
+    assert r["max"] == pytest.approx(max(0.2, r["cvo"]))
+
+
+def test_verify_passes_feasible_and_raises_on_infeasible():
+    s = sol([0.5, -0.5], [-0.5, 0.5])
+    assert s.verify(E) is s and s.is_feasible(E)
+    bad = sol([1.0, 0.0], [-1.0, 0.0])
+    assert not bad.is_feasible(E)
+    with pytest.raises(SolverError) as info:
+        bad.verify(E)
+    assert "infeasible" in str(info.value) and info.value.extras["residuals"]["cvo"] > 0
+
+
+def test_tolerance_is_applied():
+    s = sol([1.0 + FEASIBILITY_TOL / 2, 0.0], [0.0, 1.0])
+    assert s.is_feasible(E) and not s.is_feasible(E, tol=0.0)
+
+
+def test_to_dict_is_plain():
+    import json
+
+    d = sol([0.5, -0.5], [-0.5, 0.5]).to_dict()
+    assert json.loads(json.dumps(d))["v_a"] == [0.5, -0.5]
