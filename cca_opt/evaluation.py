@@ -114,7 +114,8 @@ def relative_evaluation(encounter: Encounter, v, kind: str = "paper") -> np.ndar
         Relative velocities ``V_A - V_B``.
     kind : {"paper", "nearest"}
         ``"paper"``: ``-|v| + (2 Vbar / pi) |wrap(angle(v) - theta_rel)|`` (the
-        paper's ``-E_rel``; ``-|v|`` when ``theta_rel`` is undefined);
+        paper's ``-E_rel``; ``-|v|`` when ``theta_rel`` is undefined, and ``Vbar`` at
+        ``v = 0``, whose heading is undefined: the term's mean over all headings);
         ``"nearest"``: ``|v - (c*_A - c*_B)|^2 / Vbar^2``.
     """
     kind = _validate.choice("relative", kind, RELATIVE_EVALUATIONS)
@@ -125,7 +126,8 @@ def relative_evaluation(encounter: Encounter, v, kind: str = "paper") -> np.ndar
         theta = desired_relative_heading(encounter)
         if theta is None:
             return -speed
-        off = np.abs(wrap(heading(v) - theta))
+        # the zero vector has no heading: its term is the mean over all headings
+        off = np.where(speed > 0.0, np.abs(wrap(heading(v) - theta)), np.pi / 2)
         return -speed + (2.0 * vbar / np.pi) * off
     dv = v - nearest_target(encounter)
     return np.sum(dv * dv, axis=-1) / (vbar * vbar)

@@ -1,0 +1,77 @@
+"""ORCA baseline through ``pyrvo`` (RVO2): one ORCA query per robot per step.
+
+Each robot holds its own two-agent ORCA simulator: agent 0 is itself, at its true
+position with its previous velocity, and agent 1 the other robot, at the perceived
+position with its (known) previous velocity. Both agents prefer full speed along
+their desired directions. One ``do_step`` gives the robot's new velocity; the
+simulator's own positions are discarded and reset at the next step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _validate
+from ..exceptions import BackendNotFound
+
+#: ORCA options accepted by ``simulate(..., method="orca")`` and their defaults.
+ORCA_OPTIONS = {
+    "time_horizon": 5.0,  # ORCA's tau [s]: how far ahead reciprocal collisions are avoided
+    "neighbor_dist": None,  # [m]; None: the scenario's reaction radius
+}
+
+
+def check_options(options: dict) -> dict:
+    """Validate ORCA options (a :class:`~cca_opt.ProblemError` names an unknown one)."""
+    from ..exceptions import ProblemError
+
+    unknown = sorted(set(options) - set(ORCA_OPTIONS))
+    if unknown:
+        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'orca'; "
+                           f"allowed: {', '.join(sorted(ORCA_OPTIONS))}")
+    out = dict(ORCA_OPTIONS)
+    out.update(options)
+    out["time_horizon"] = _validate.real("time_horizon", out["time_horizon"], low=0.0)
+    if out["neighbor_dist"] is not None:
+        out["neighbor_dist"] = _validate.real("neighbor_dist", out["neighbor_dist"], low=0.0)
+    return out
+
+
+def _pyrvo():
+    try:
+        import pyrvo
+    except ImportError as exc:
+        raise BackendNotFound("method 'orca' needs pyrvo: pip install 'cca_opt[peer]'") from exc
+    return pyrvo
+
+
+class OrcaRobot:
+    """The ORCA controller of one robot."""
+
+    def __init__(self, scenario, index: int, time_horizon: float, neighbor_dist: float | None):
+        pyrvo = _pyrvo()
+        nd = scenario.reaction_radius if neighbor_dist is None else neighbor_dist
+        self.i, self.j = index, 1 - index
+        self.radius = float(scenario.radius[index])
+        self.sim = pyrvo.RVOSimulator(scenario.dt, nd, 1, time_horizon, time_horizon,
+                                      float(scenario.radius[index]), float(scenario.v_max[index]))
+        self.sim.add_agent((0.0, 0.0))
+        self.sim.add_agent((0.0, 1e3))
+        self.sim.set_agent_max_speed(1, float(scenario.v_max[self.j]))
+        self.sim.set_agent_radius(1, float(scenario.radius[self.j]))
+        dirs = scenario.directions
+        self.pref = [scenario.v_max[k] * np.array([np.cos(dirs[k]), np.sin(dirs[k])]) for k in (0, 1)]
+
+    def query(self, p_self, v_self, p_other, v_other, extra_radius: float = 0.0) -> np.ndarray:
+        """The new velocity of this robot."""
+        sim = self.sim
+        sim.set_agent_position(0, tuple(map(float, p_self)))
+        sim.set_agent_position(1, tuple(map(float, p_other)))
+        sim.set_agent_velocity(0, tuple(map(float, v_self)))
+        sim.set_agent_velocity(1, tuple(map(float, v_other)))
+        sim.set_agent_pref_velocity(0, tuple(map(float, self.pref[self.i])))
+        sim.set_agent_pref_velocity(1, tuple(map(float, self.pref[self.j])))
+        sim.set_agent_radius(0, self.radius + float(extra_radius))
+        sim.do_step()
+        vel = sim.get_agent_velocity(0)
+        return np.array([vel.x, vel.y], dtype=float)

@@ -1,0 +1,63 @@
+"""Trajectory plot of one run (matplotlib, the ``report`` extra)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import min_distance
+
+SIDE_COLOURS = {"left": "tab:purple", "right": "tab:green"}
+
+
+def plot_run(result, path=None, every: int = 4, ax=None):
+    """Draw both trajectories with the robots' discs every ``every`` steps, the closest
+    approach and the side each robot chose at each step; save to ``path`` if given."""
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    tr, sc = result.trajectory, result.scenario
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    colours = ("tab:blue", "tab:orange")
+    for i, name in enumerate("AB"):
+        p = tr.positions[:, i]
+        ax.plot(p[:, 0], p[:, 1], "-", color=colours[i], lw=1.2, label=f"robot {name}")
+        for k in range(0, len(p), every):
+            ax.add_patch(Circle(p[k], sc.radius[i], fill=False, color=colours[i], alpha=0.35, lw=0.8))
+        for side, c in SIDE_COLOURS.items():
+            ks = np.flatnonzero(tr.sides[:, i] == side)
+            if ks.size:
+                ax.scatter(p[ks, 0], p[ks, 1], s=14, color=c, zorder=3,
+                           label=f"chose {side}" if i == 0 else None)
+    # closest approach, continuous in time
+    vel = tr.velocities[1:]
+    pos = tr.positions[:-1]
+    sep = min_distance(pos[:, 0], pos[:, 1], vel[:, 0], vel[:, 1], sc.dt)
+    k = int(np.argmin(sep))
+    w = vel[k, 1] - vel[k, 0]
+    rel = pos[k, 1] - pos[k, 0]
+    t = 0.0 if not (w @ w) else float(np.clip(-(rel @ w) / (w @ w), 0.0, sc.dt))
+    a, b = pos[k, 0] + vel[k, 0] * t, pos[k, 1] + vel[k, 1] * t
+    for i, c in enumerate((a, b)):
+        ax.add_patch(Circle(c, sc.radius[i], fill=True, color=colours[i], alpha=0.25))
+    ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=1.0,
+            label=f"closest {sep[k]:.3f} m at t={k * sc.dt + t:.2f} s")
+    m, cfg = result.metrics, result.config
+    ax.set_title(f"{sc.name}: {cfg['method']}/{cfg['backend']}, noise {cfg['noise']:g}, seed {cfg['seed']}\n"
+                 f"progress {m['progress']:.3f}, impulse {m['impulse']:.3f}, "
+                 f"collided {m['collided']}", fontsize=9)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    if own and path is not None:
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return ax

@@ -1,0 +1,214 @@
+"""Closed-loop simulator (cca_opt.sim, model §6)."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import RUNS, run_id
+
+import cca_opt
+from cca_opt import BackendNotFound, ProblemError
+from cca_opt.sim import METRIC_KEYS, PAPER_SCENARIOS, Scenario, get_scenario, simulate
+from cca_opt.sim.simulate import CONTACT_TOL
+
+SIM_RUNS = RUNS + [("orca", "auto", {})]
+
+
+@pytest.mark.parametrize("run", RUNS, ids=run_id)
+@pytest.mark.parametrize("scenario", sorted(PAPER_SCENARIOS))
+def test_noise_free_paper_runs_avoid_and_recover(run, scenario):
+    method, backend, opts = run
+    res = simulate(scenario, method, backend, seed=0, noise=0.0, **opts)
+    m = res.metrics
+    assert m["min_separation"] >= 2.0 - CONTACT_TOL and not m["collided"]
+    assert m["solver_failures"] == 0 and m["inconsistent_steps"] == 0 and m["unilateral_steps"] == 0
+    # both robots end at full speed along their desired directions
+    assert m["final_speed_a"] == pytest.approx(1.0, abs=1e-3)
+    assert m["final_speed_b"] == pytest.approx(1.0, abs=1e-3)
+    assert m["final_heading_error_a"] < 1e-2 and m["final_heading_error_b"] < 1e-2
+    assert (res.trajectory.mode == "avoid").any()  # a collision was predicted and avoided
+
+
+@pytest.mark.parametrize("scenario", ["orthogonal", "aslant"])
+def test_noise_free_orca_runs_avoid(scenario):
+    m = simulate(scenario, "orca", seed=0, noise=0.0).metrics
+    assert not m["collided"] and m["final_heading_error_a"] < 1e-2
+
+
+def test_orca_face_to_face_reaches_contact():
+    """Measured, not wished: RVO2 at dt = 0.5 s lets the head-on pair touch when their
+    centres are exactly R_A + R_B apart (ORCA's legs degenerate at contact)."""
+    m = simulate("face_to_face", "orca", seed=0, noise=0.0).metrics
+    assert 1.8 < m["min_separation"] <= 2.0 + 1e-6
+
+
+@pytest.mark.parametrize("run", SIM_RUNS, ids=run_id)
+def test_same_seed_same_run_bit_for_bit(run):
+    method, backend, opts = run
+    a = simulate("aslant", method, backend, seed=7, **opts)
+    b = simulate("aslant", method, backend, seed=7, **opts)
+    assert np.array_equal(a.trajectory.positions, b.trajectory.positions)
+    assert np.array_equal(a.trajectory.perceived, b.trajectory.perceived)
+    assert np.array_equal(a.trajectory.sides, b.trajectory.sides)
+    keys = [k for k in METRIC_KEYS if not k.startswith("decision_time")]
+    assert {k: a.metrics[k] for k in keys} == {k: b.metrics[k] for k in keys}
+
+
+def test_different_seeds_differ_and_robots_draw_independently():
+    a = simulate("orthogonal", "scca", seed=1)
+    b = simulate("orthogonal", "scca", seed=2)
+    assert not np.array_equal(a.trajectory.perceived, b.trajectory.perceived)
+    err = a.trajectory.perceived - a.trajectory.positions[:-1, ::-1]
+    assert not np.allclose(err[:, 0], -err[:, 1])
+
+
+def test_noise_model_sigma_is_n_l_squared():
+    res = simulate("face_to_face", "scca", seed=3, noise=0.05)
+    tr = res.trajectory
+    err = tr.perceived - tr.positions[:-1, ::-1]  # robot i perceives robot 1 - i
+    z = err / (0.05 * tr.distance[:, None, None] ** 2)
+    assert abs(z.std() - 1.0) < 0.2 and abs(z.mean()) < 0.2
+
+
+@pytest.mark.parametrize("run", [r for r in SIM_RUNS if r[1] != "ipopt"], ids=run_id)
+def test_mirrored_scenario_gives_mirrored_trajectory(run):
+    method, backend, opts = run
+    flip = np.array([1.0, -1.0])
+    sc = get_scenario("aslant")
+    extra = {} if method == "orca" else {"tie_break": "left"}
+    a = simulate(sc, method, backend, noise=0.0, **opts)
+    b = simulate(sc.mirrored(), method, backend, noise=0.0, **opts, **extra)
+    assert np.allclose(b.trajectory.positions, a.trajectory.positions * flip, atol=1e-5)
+    swap = {"left": "right", "right": "left", "": ""}
+    assert [swap[s] for s in a.trajectory.sides.ravel()] == list(b.trajectory.sides.ravel())
+
+
+def test_reaction_radius_and_far_mode():
+    res = simulate("orthogonal", "fcca", "clarabel", noise=0.0)
+    tr = res.trajectory
+    assert (tr.mode[tr.distance > 7.0] == "far").all()
+    assert np.isnan(tr.solve_time[tr.mode == "far"]).all()
+    assert res.metrics["decisions"] == int((tr.mode != "far").sum())
+
+
+def test_metrics_by_hand():
+    res = simulate("face_to_face", "scca", noise=0.0)
+    tr, m = res.trajectory, res.metrics
+    near = tr.distance <= 7.0
+    along = np.stack([tr.velocities[1:, 0, 0], -tr.velocities[1:, 1, 0]], axis=1)
+    assert m["progress"] == pytest.approx(along[near].mean())
+    jumps = np.linalg.norm(np.diff(tr.velocities, axis=0), axis=2).sum(axis=0)
+    assert m["impulse"] == pytest.approx(jumps.mean())
+    assert m["min_separation"] <= tr.distance.min() + 1e-12
+    assert set(m) == set(METRIC_KEYS) and m["steps"] == 40
+
+
+def test_margin_and_hysteresis_change_the_run():
+    base = simulate("face_to_face", "fcca", "clarabel", seed=5)
+    wide = simulate("face_to_face", "fcca", "clarabel", seed=5, margin=2.0)
+    assert wide.metrics["min_separation"] > base.metrics["min_separation"]
+    hyst = simulate("face_to_face", "fcca", "clarabel", seed=5, hysteresis=0.5)
+    assert hyst.config["hysteresis"] == 0.5
+    with pytest.raises(ProblemError, match="hysteresis"):
+        simulate("face_to_face", "fcca", "clarabel", hysteresis=0.5, tie_break="left")
+
+
+def test_hysteresis_keeps_each_robots_side():
+    """With a threshold larger than any cost difference, a robot never switches side."""
+    for seed in range(5):
+        tr = simulate("face_to_face", "fcca", "clarabel", seed=seed, hysteresis=1e3).trajectory
+        for i in (0, 1):
+            chosen = [s for s in tr.sides[:, i] if s]
+            assert len(set(chosen)) <= 1
+
+
+def test_crossing_and_custom_scenarios():
+    sc = get_scenario("crossing:120")
+    assert sc.directions[1] == pytest.approx(np.radians(120))
+    res = simulate(sc, "scca", noise=0.0)
+    assert not res.metrics["collided"]
+    custom = Scenario(positions=[[-8, 0], [0, -6]], velocities=[[0.5, 0], [0, 0.8]], directions=[0, np.pi / 2],
+                      radius=[0.5, 1.5], v_max=[1.0, 1.6], duration=12.0, name="mine")
+    res = simulate(custom, "fcca", "clarabel", noise=0.0)
+    assert res.metrics["steps"] == 24 and not res.metrics["collided"]
+    again = simulate(custom.to_dict(), "fcca", "clarabel", noise=0.0)
+    assert np.array_equal(again.trajectory.positions, res.trajectory.positions)
+
+
+@pytest.mark.parametrize("bad,field", [
+    ("square", "scenario"),
+    ("crossing:abc", "crossing"),
+    (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0]), "positions"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, np.nan]], directions=[0, 0]), "velocities"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], radius=-1), "radius"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], v_max=[1, 0]), "v_max"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], dt=0), "dt"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], reaction_radius=np.inf),
+     "reaction_radius"),
+    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], speed=3), "speed"),
+])
+def test_bad_scenario_input(bad, field):
+    with pytest.raises(ProblemError) as info:
+        simulate(bad, "scca")
+    assert field in str(info.value)
+
+
+def test_bad_simulate_arguments():
+    with pytest.raises(ProblemError, match="seed"):
+        simulate("orthogonal", "scca", seed=-1)
+    with pytest.raises(ProblemError, match="noise"):
+        simulate("orthogonal", "scca", noise=-0.1)
+    with pytest.raises(BackendNotFound):
+        simulate("orthogonal", "xcca")
+    with pytest.raises(ProblemError, match="resolution"):
+        simulate("orthogonal", "fcca", "grid", resolution=0)
+    with pytest.raises(ProblemError, match="time_horizon"):
+        simulate("orthogonal", "orca", time_horizont=3)
+
+
+@pytest.mark.parametrize("run", SIM_RUNS, ids=run_id)
+def test_robots_that_start_overlapping_are_reported_not_crashed_on(run):
+    method, backend, opts = run
+    sc = Scenario(positions=[[0, 0], [1.0, 0.2]], velocities=[[1, 0], [-1, 0]], directions=[0, np.pi],
+                  duration=5.0, name="overlap")
+    m = simulate(sc, method, backend, seed=0, **opts).metrics
+    assert m["collided"] and m["overlap_steps"] >= 1 and m["penetration"] > 0
+
+
+def test_save_npz_and_json(tmp_path):
+    res = simulate("orthogonal", "fcca", "clarabel", seed=1)
+    js = json.loads(res.save(tmp_path / "run.json").read_text())
+    assert js["metrics"]["steps"] == 40 and len(js["trajectory"]["positions"]) == 41
+    assert js["config"]["backend"] == "clarabel"
+    data = np.load(res.save(tmp_path / "run.npz"))
+    assert np.array_equal(data["positions"], res.trajectory.positions)
+    assert json.loads(str(data["meta"]))["metrics"]["min_separation"] == res.metrics["min_separation"]
+    with pytest.raises(ProblemError, match="npz"):
+        res.save(tmp_path / "run.csv")
+
+
+def test_cli_simulate_prints_metrics_and_writes_plot(tmp_path, capsys):
+    from cca_opt.cli import main
+
+    png, npz = tmp_path / "traj.png", tmp_path / "run.npz"
+    assert main(["simulate", "--scenario", "orthogonal", "--method", "fcca", "--backend", "clarabel",
+                 "--seed", "0", "--plot", str(png), "--save", str(npz)]) == 0
+    out = capsys.readouterr().out
+    assert "min_separation" in out and "inconsistent_steps" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert npz.exists()
+    assert main(["simulate", "--method", "orca", "--scenario", "aslant"]) == 0
+    assert main(["simulate", "--scenario", "nowhere"]) == 2
+    assert "scenario" in capsys.readouterr().err
+
+
+def test_solver_failure_in_the_loop_is_recorded_and_falls_back():
+    res = simulate("face_to_face", "fcca", "clarabel", seed=0, noise=0.0, settings={"max_iter": 1})
+    m, tr = res.metrics, res.trajectory
+    assert m["solver_failures"] > 0 and (tr.mode == "failed").any()
+    assert all(s.startswith("failed:") for s in tr.status[tr.mode == "failed"])
+    assert not m["collided"]
+
+
+def test_cca_opt_top_level_is_unchanged_by_sim_import():
+    assert "simulate" not in cca_opt.__all__
