@@ -127,8 +127,9 @@ def test_crossing_and_custom_scenarios():
     assert sc.directions[1] == pytest.approx(np.radians(120))
     res = simulate(sc, "scca", noise=0.0)
     assert not res.metrics["collided"]
-    custom = Scenario(positions=[[-8, 0], [0, -6]], velocities=[[0.5, 0], [0, 0.8]], directions=[0, np.pi / 2],
-                      radius=[0.5, 1.5], v_max=[1.0, 1.6], duration=12.0, name="mine")
+    custom = Scenario(positions=[[-8, 0], [0, -6]], velocities=[[0.5, 0], [0, 0.8]],
+                      directions=[0, np.pi / 2], radius=[0.5, 1.5], v_max=[1.0, 1.6], duration=12.0,
+                      name="mine")
     res = simulate(custom, "fcca", "clarabel", noise=0.0)
     assert res.metrics["steps"] == 24 and not res.metrics["collided"]
     again = simulate(custom.to_dict(), "fcca", "clarabel", noise=0.0)

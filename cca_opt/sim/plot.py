@@ -10,8 +10,11 @@ SIDE_COLOURS = {"left": "tab:purple", "right": "tab:green"}
 
 
 def plot_run(result, path=None, every: int = 4, ax=None):
-    """Draw both trajectories with the robots' discs every ``every`` steps, the closest
-    approach and the side each robot chose at each step; save to ``path`` if given."""
+    """Draw both trajectories of a run.
+
+    The robots' discs every ``every`` steps, the closest approach (continuous in
+    time) and the side each robot chose at each step; saved to ``path`` if given.
+    """
     import matplotlib
 
     if path is not None:
