@@ -21,7 +21,19 @@ from .solve import solve
 __version__ = "0.1.0"
 
 __all__ = [
-    "AUTO_ORDER", "FEASIBILITY_TOL", "METHODS", "SIDES", "BackendNotFound", "CCAError",
-    "Encounter", "ProblemError", "Solution", "SolverError", "available_backends", "cost", "cvo",
-    "paper_encounter", "solve",
+    "AUTO_ORDER",
+    "FEASIBILITY_TOL",
+    "METHODS",
+    "SIDES",
+    "BackendNotFound",
+    "CCAError",
+    "Encounter",
+    "ProblemError",
+    "Solution",
+    "SolverError",
+    "available_backends",
+    "cost",
+    "cvo",
+    "paper_encounter",
+    "solve",
 ]

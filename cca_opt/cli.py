@@ -32,8 +32,14 @@ def _cmd_solve(args) -> int:
     from .encounter import Encounter
     from .solve import solve
 
-    enc = Encounter(p_a=_floats(args.p_a), p_b=_floats(args.p_b), v_a=_floats(args.v_a),
-                    v_b=_floats(args.v_b), r_a=args.r_a, r_b=args.r_b)
+    enc = Encounter(
+        p_a=_floats(args.p_a),
+        p_b=_floats(args.p_b),
+        v_a=_floats(args.v_a),
+        v_b=_floats(args.v_b),
+        r_a=args.r_a,
+        r_b=args.r_b,
+    )
     opts = json.loads(args.options) if args.options else {}
     sol = solve(enc, args.method, args.backend, **opts)
     out = sol.to_dict()
@@ -63,8 +69,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_solve)
 
     from .sim.cli import add_simulate_parser
+    from .validation.report import add_parser as add_report_parser
+    from .validation.report import add_validate_parser
 
     add_simulate_parser(sub)
+    add_report_parser(sub)
+    add_validate_parser(sub)
     return parser
 
 

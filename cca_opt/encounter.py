@@ -64,9 +64,24 @@ class Encounter:
             setv(self, name, _validate.real(name, getattr(self, name), low=0.0))
         setv(self, "w_v", _validate.real("w_v", self.w_v, low=0.0, strict=False))
         setv(self, "w_e", _validate.real("w_e", self.w_e, low=0.0))
-        setv(self, "_key", (*self.p_a, *self.p_b, *self.v_a, *self.v_b, self.r_a, self.r_b,
-                            self.radius_a, self.radius_b, self.v_max_a, self.v_max_b,
-                            self.w_v, self.w_e))
+        setv(
+            self,
+            "_key",
+            (
+                *self.p_a,
+                *self.p_b,
+                *self.v_a,
+                *self.v_b,
+                self.r_a,
+                self.r_b,
+                self.radius_a,
+                self.radius_b,
+                self.v_max_a,
+                self.v_max_b,
+                self.w_v,
+                self.w_e,
+            ),
+        )
 
     def __eq__(self, other):
         if not isinstance(other, Encounter):
@@ -79,9 +94,18 @@ class Encounter:
     def swapped(self) -> Encounter:
         """Return B's view of the same encounter: the roles of A and B exchanged."""
         return Encounter(
-            p_a=self.p_b, p_b=self.p_a, v_a=self.v_b, v_b=self.v_a, r_a=self.r_b, r_b=self.r_a,
-            radius_a=self.radius_b, radius_b=self.radius_a,
-            v_max_a=self.v_max_b, v_max_b=self.v_max_a, w_v=self.w_v, w_e=self.w_e,
+            p_a=self.p_b,
+            p_b=self.p_a,
+            v_a=self.v_b,
+            v_b=self.v_a,
+            r_a=self.r_b,
+            r_b=self.r_a,
+            radius_a=self.radius_b,
+            radius_b=self.radius_a,
+            v_max_a=self.v_max_b,
+            v_max_b=self.v_max_a,
+            w_v=self.w_v,
+            w_e=self.w_e,
         )
 
     def replace(self, **changes) -> Encounter:
@@ -109,8 +133,20 @@ class Encounter:
         return float(np.hypot(*(self.p_b - self.p_a)))
 
 
-_FIELDS = ("p_a", "p_b", "v_a", "v_b", "r_a", "r_b", "radius_a", "radius_b",
-           "v_max_a", "v_max_b", "w_v", "w_e")
+_FIELDS = (
+    "p_a",
+    "p_b",
+    "v_a",
+    "v_b",
+    "r_a",
+    "r_b",
+    "radius_a",
+    "radius_b",
+    "v_max_a",
+    "v_max_b",
+    "w_v",
+    "w_e",
+)
 
 
 def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **fields) -> Encounter:
@@ -124,15 +160,26 @@ def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **f
     distance = _validate.real("distance", distance, low=0.0)
     e_a = np.array([1.0, 0.0])
     e_b = np.array([np.cos(beta), np.sin(beta)])
-    base = dict(p_a=-distance * e_a, p_b=-distance * e_b, v_a=v_max * e_a, v_b=v_max * e_b,
-                r_a=0.0, r_b=beta, v_max_a=v_max, v_max_b=v_max)
+    base = dict(
+        p_a=-distance * e_a,
+        p_b=-distance * e_b,
+        v_a=v_max * e_a,
+        v_b=v_max * e_b,
+        r_a=0.0,
+        r_b=beta,
+        v_max_a=v_max,
+        v_max_b=v_max,
+    )
     base.update(fields)
     return Encounter(**base)
 
 
-def random_encounter(rng: np.random.Generator, collision: bool | None = True,
-                     distance: tuple[float, float] = (2.2, 8.0),
-                     v_max: tuple[float, float] = (0.5, 1.5)) -> Encounter:
+def random_encounter(
+    rng: np.random.Generator,
+    collision: bool | None = True,
+    distance: tuple[float, float] = (2.2, 8.0),
+    v_max: tuple[float, float] = (0.5, 1.5),
+) -> Encounter:
     """A random encounter, for tests, validation and benchmarks.
 
     Speeds ``Vmax_i`` and the distance are uniform in the given ranges, radii 1, the

@@ -151,8 +151,9 @@ def cvo_angles(p_a, p_b, combined_radius):
 def cvo(encounter: Encounter) -> CVO:
     """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2)."""
     phi, alpha, d = cvo_angles(encounter.p_a, encounter.p_b, encounter.combined_radius)
-    return CVO(phi=float(phi), alpha=float(alpha), distance=float(d),
-               overlap=bool(d <= encounter.combined_radius))
+    return CVO(
+        phi=float(phi), alpha=float(alpha), distance=float(d), overlap=bool(d <= encounter.combined_radius)
+    )
 
 
 @dataclass(frozen=True)
@@ -216,8 +217,7 @@ def min_distance(p_a, p_b, v_a, v_b, dt):
 TIE_TOL = 1e-7
 
 
-def choose_side(values: dict[str, float], tie_break: str = DEFAULT_SIDE,
-                tie_tol: float = TIE_TOL) -> str:
+def choose_side(values: dict[str, float], tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> str:
     """Pick the side with the lower value; ``tie_break`` when they agree within ``tie_tol``.
 
     ``values`` maps ``"left"`` and ``"right"`` to the optimal value of that side's

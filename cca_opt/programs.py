@@ -37,9 +37,14 @@ class QuadraticPair:
 
 def quadratic_pair(encounter: Encounter) -> QuadraticPair:
     """The FCCA cost of ``encounter`` in completed-square form (model §3)."""
-    return QuadraticPair(curvature(encounter, "a"), curvature(encounter, "b"),
-                         centre(encounter, "a"), centre(encounter, "b"),
-                         encounter.v_max_a, encounter.v_max_b)
+    return QuadraticPair(
+        curvature(encounter, "a"),
+        curvature(encounter, "b"),
+        centre(encounter, "a"),
+        centre(encounter, "b"),
+        encounter.v_max_a,
+        encounter.v_max_b,
+    )
 
 
 def admissible_heading(theta: float | None, geometry: CVO, side: str) -> float:

@@ -31,8 +31,10 @@ def fcca_side(q, n: np.ndarray, iterations: int = 200) -> tuple[np.ndarray, np.n
     """Exact optimum of the FCCA program on the half-plane with normal ``n``."""
 
     def pair(lam):
-        return (project_disk(q.c_a - lam * n / (2 * q.k_a), q.v_max_a),
-                project_disk(q.c_b + lam * n / (2 * q.k_b), q.v_max_b))
+        return (
+            project_disk(q.c_a - lam * n / (2 * q.k_a), q.v_max_a),
+            project_disk(q.c_b + lam * n / (2 * q.k_b), q.v_max_b),
+        )
 
     def g(lam):
         a, b = pair(lam)
@@ -68,6 +70,7 @@ def project_disk_halfplane(t: np.ndarray, radius: float, n: np.ndarray) -> np.nd
 
 def project_lens(m: np.ndarray, r1: float, centre2: np.ndarray, r2: float) -> np.ndarray:
     """Euclidean projection of ``m`` onto ``{ |V| <= r1 } cap { |V - centre2| <= r2 }`` (non-empty)."""
+
     def inside(v, eps=1e-14):
         return np.hypot(*v) <= r1 * (1 + eps) and np.hypot(*(v - centre2)) <= r2 * (1 + eps)
 
@@ -104,8 +107,13 @@ def relative_side(program) -> np.ndarray:
     return project_disk_halfplane(program.target, program.radius, program.n)
 
 
-def solve(encounter: Encounter, method: str = "fcca", relative: str = "paper",
-          tie_break: str = "right", tie_tol: float = 1e-7) -> Solution:
+def solve(
+    encounter: Encounter,
+    method: str = "fcca",
+    relative: str = "paper",
+    tie_break: str = "right",
+    tie_tol: float = 1e-7,
+) -> Solution:
     """Exact answer of ``method`` ("fcca" or "dcca") for ``encounter``, without a solver."""
     geo = cvo(encounter)
     a, b = own_optima(encounter)
@@ -123,5 +131,6 @@ def solve(encounter: Encounter, method: str = "fcca", relative: str = "paper",
             side = choose_side(vals, tie_break, tie_tol)
             a = stage2(q, per[side])
             b = a - per[side]
-    return Solution(a, b, float(cost(encounter, a, b)), side, "optimal", method, "reference",
-                    overlap=geo.overlap)
+    return Solution(
+        a, b, float(cost(encounter, a, b)), side, "optimal", method, "reference", overlap=geo.overlap
+    )

@@ -79,7 +79,8 @@ def _starts(name, value):
         pairs = [_pair_or_none(f"{name}[{i}]", p) for i, p in enumerate(value)]
     except TypeError as exc:
         raise ProblemError(
-            f"{name} must be 'sides', 'own' or a list of (v_a, v_b) pairs, got {value!r}") from exc
+            f"{name} must be 'sides', 'own' or a list of (v_a, v_b) pairs, got {value!r}"
+        ) from exc
     if not pairs:
         raise ProblemError(f"{name} must hold at least one start, got {value!r}")
     return pairs
@@ -87,21 +88,22 @@ def _starts(name, value):
 
 #: Options that every method and backend accepts.
 COMMON_OPTIONS = {
-    "tie_break": Option("right", _tie_break,
-                        "side taken when both sides are equally good (keep-right by default)"),
+    "tie_break": Option(
+        "right", _tie_break, "side taken when both sides are equally good (keep-right by default)"
+    ),
     "tie_tol": Option(TIE_TOL, _positive, "relative tolerance under which the sides tie"),
     "tol": Option(FEASIBILITY_TOL, _positive, "tolerance of the final feasibility check [m/s]"),
 }
 
 _GRID_FCCA = {"resolution": Option(16, _resolution, "lattice resolution a (a^2 + 1 points per robot)")}
-_GRID_DCCA = {**_GRID_FCCA,
-              "relative": Option("paper", _relative, "stage-1 relative evaluation")}
+_GRID_DCCA = {**_GRID_FCCA, "relative": Option("paper", _relative, "stage-1 relative evaluation")}
 _RELATIVE = {"relative": Option("paper", _relative, "stage-1 relative evaluation")}
 _CLARABEL = {"settings": Option(None, _optional_dict, "Clarabel settings overriding the package's")}
 _CVXPY = {"settings": Option(None, _optional_dict, "keyword arguments of cvxpy.Problem.solve")}
 _IPOPT = {
-    "starts": Option(None, _starts,
-                     "'sides' (default: one start per half-plane), 'own' or a list of (v_a, v_b)"),
+    "starts": Option(
+        None, _starts, "'sides' (default: one start per half-plane), 'own' or a list of (v_a, v_b)"
+    ),
     "warm_start": Option(None, _pair_or_none, "an extra start (v_a, v_b) tried first"),
     "ipopt_options": Option(None, _optional_dict, "IPOPT options (e.g. {'print_level': 5})"),
 }
@@ -130,19 +132,39 @@ class Backend:
 BACKENDS: dict[str, Backend] = {
     b.name: b
     for b in (
-        Backend("grid", "cca_opt.backends.grid", (), None,
-                {"fcca": _GRID_FCCA, "dcca": _GRID_DCCA},
-                "the paper's exhaustive lattice searches (model §5)"),
-        Backend("analytic", "cca_opt.backends.analytic", (), None, {"scca": {}},
-                "the closed-form SCCA rule"),
-        Backend("clarabel", "cca_opt.backends.clarabel_", ("clarabel", "scipy"), "clarabel",
-                {"fcca": _CLARABEL, "dcca": {**_RELATIVE, **_CLARABEL}},
-                "per-half-plane convex programs in Clarabel's standard form"),
-        Backend("cvxpy", "cca_opt.backends.cvxpy_", ("cvxpy", "clarabel"), "cvxpy",
-                {"fcca": _CVXPY, "dcca": {**_RELATIVE, **_CVXPY}},
-                "the same convex programs modelled in CVXPY (DPP, compiled once)"),
-        Backend("ipopt", "cca_opt.backends.ipopt_", ("casadi",), "ipopt",
-                {"fcca": _IPOPT}, "the joint nonconvex NLP in CasADi/IPOPT (local, multi-start)"),
+        Backend(
+            "grid",
+            "cca_opt.backends.grid",
+            (),
+            None,
+            {"fcca": _GRID_FCCA, "dcca": _GRID_DCCA},
+            "the paper's exhaustive lattice searches (model §5)",
+        ),
+        Backend("analytic", "cca_opt.backends.analytic", (), None, {"scca": {}}, "the closed-form SCCA rule"),
+        Backend(
+            "clarabel",
+            "cca_opt.backends.clarabel_",
+            ("clarabel", "scipy"),
+            "clarabel",
+            {"fcca": _CLARABEL, "dcca": {**_RELATIVE, **_CLARABEL}},
+            "per-half-plane convex programs in Clarabel's standard form",
+        ),
+        Backend(
+            "cvxpy",
+            "cca_opt.backends.cvxpy_",
+            ("cvxpy", "clarabel"),
+            "cvxpy",
+            {"fcca": _CVXPY, "dcca": {**_RELATIVE, **_CVXPY}},
+            "the same convex programs modelled in CVXPY (DPP, compiled once)",
+        ),
+        Backend(
+            "ipopt",
+            "cca_opt.backends.ipopt_",
+            ("casadi",),
+            "ipopt",
+            {"fcca": _IPOPT},
+            "the joint nonconvex NLP in CasADi/IPOPT (local, multi-start)",
+        ),
     )
 }
 
@@ -185,17 +207,20 @@ def resolve_backend(method: str, backend: str = "auto") -> Backend:
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise BackendNotFound(
             f"unknown backend {backend!r} for {method!r}; backends of {method!r}: "
-            f"{', '.join(known)} (installed: {', '.join(installed)}), or 'auto'")
+            f"{', '.join(known)} (installed: {', '.join(installed)}), or 'auto'"
+        )
     spec = BACKENDS[backend]
     if method not in spec.methods:
         raise BackendNotFound(
             f"backend {backend!r} does not implement {method!r}; backends of {method!r}: "
-            f"{', '.join(known)} (installed: {', '.join(installed)})")
+            f"{', '.join(known)} (installed: {', '.join(installed)})"
+        )
     if not spec.installed():
         raise BackendNotFound(
             f"backend {backend!r} needs {', '.join(spec.requires)}, which is not installed: "
             f"pip install 'cca_opt[{spec.extra}]' (installed backends of {method!r}: "
-            f"{', '.join(installed)})")
+            f"{', '.join(installed)})"
+        )
     return spec
 
 
@@ -217,7 +242,8 @@ def check_options(method: str, backend: str, options: dict) -> dict:
     if unknown:
         raise ProblemError(
             f"unknown option{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
-            f"for {method}/{backend}; allowed: {', '.join(sorted(allowed))}")
+            f"for {method}/{backend}; allowed: {', '.join(sorted(allowed))}"
+        )
     out = {}
     for name, opt in allowed.items():
         out[name] = opt.check(name, options.get(name, opt.default))

@@ -105,15 +105,22 @@ class Solution:
                 f"{self.method}/{self.backend} returned an infeasible point "
                 f"(residuals {res}, tolerance {tol:g}): V_A={self.v_a.tolist()}, "
                 f"V_B={self.v_b.tolist()}",
-                status=self.status, extras={"residuals": res, **self.extras},
+                status=self.status,
+                extras={"residuals": res, **self.extras},
             )
         return self
 
     def to_dict(self) -> dict:
         """Plain-Python view (JSON-serialisable)."""
         return {
-            "v_a": self.v_a.tolist(), "v_b": self.v_b.tolist(), "cost": self.cost,
-            "side": self.side, "status": self.status, "method": self.method,
-            "backend": self.backend, "solve_time": self.solve_time, "overlap": self.overlap,
+            "v_a": self.v_a.tolist(),
+            "v_b": self.v_b.tolist(),
+            "cost": self.cost,
+            "side": self.side,
+            "status": self.status,
+            "method": self.method,
+            "backend": self.backend,
+            "solve_time": self.solve_time,
+            "overlap": self.overlap,
             "extras": self.extras,
         }

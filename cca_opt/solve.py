@@ -41,19 +41,36 @@ def collision_free_candidate(encounter: Encounter, geometry: CVO) -> Candidate |
     return Candidate(a, b, None, OPTIMAL, {"own_optimum": True})
 
 
-def finish(encounter: Encounter, candidate: Candidate, method: str, backend: str,
-           solve_time: float, geometry: CVO, tol: float) -> Solution:
+def finish(
+    encounter: Encounter,
+    candidate: Candidate,
+    method: str,
+    backend: str,
+    solve_time: float,
+    geometry: CVO,
+    tol: float,
+) -> Solution:
     """Build the :class:`Solution` of ``candidate``, cost it and verify it (raises on failure)."""
     v_a = np.asarray(candidate.v_a, dtype=float).reshape(2)
     v_b = np.asarray(candidate.v_b, dtype=float).reshape(2)
-    sol = Solution(v_a=v_a, v_b=v_b, cost=float(cost(encounter, v_a, v_b)), side=candidate.side,
-                   status=candidate.status, method=method, backend=backend,
-                   solve_time=solve_time, overlap=geometry.overlap, extras=candidate.extras)
+    sol = Solution(
+        v_a=v_a,
+        v_b=v_b,
+        cost=float(cost(encounter, v_a, v_b)),
+        side=candidate.side,
+        status=candidate.status,
+        method=method,
+        backend=backend,
+        solve_time=solve_time,
+        overlap=geometry.overlap,
+        extras=candidate.extras,
+    )
     return sol.verify(encounter, tol)
 
 
-def solve(encounter: Encounter, method: str = registry.DEFAULT_METHOD, backend: str = "auto",
-          **options) -> Solution:
+def solve(
+    encounter: Encounter, method: str = registry.DEFAULT_METHOD, backend: str = "auto", **options
+) -> Solution:
     """Choose both robots' next velocities for one encounter.
 
     Parameters

@@ -10,10 +10,12 @@ from hypothesis import strategies as st
 import cca_opt
 from cca_opt.encounter import random_encounter
 
-settings.register_profile("default", deadline=None, max_examples=60,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("ci", deadline=None, max_examples=60, derandomize=True,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "default", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile(
+    "ci", deadline=None, max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 settings.load_profile("default")
 
 #: Every (method, backend) pair that solve() runs, with options for the grids kept small.
@@ -58,9 +60,20 @@ def encounters(draw, overlap: bool = True):
     r_b = draw(st.one_of(st.just(r_a), angle))
     v_a = draw(st.one_of(st.just((0.0, 0.0)), st.tuples(speed_comp, speed_comp)))
     v_b = draw(st.one_of(st.just((0.0, 0.0)), st.tuples(speed_comp, speed_comp)))
-    return cca_opt.Encounter(p_a, p_b, v_a, v_b, r_a, r_b, radius_a=radius_a, radius_b=radius_b,
-                             v_max_a=v_max_a, v_max_b=v_max_b,
-                             w_v=draw(st.floats(0.0, 5.0)), w_e=draw(st.floats(0.05, 5.0)))
+    return cca_opt.Encounter(
+        p_a,
+        p_b,
+        v_a,
+        v_b,
+        r_a,
+        r_b,
+        radius_a=radius_a,
+        radius_b=radius_b,
+        v_max_a=v_max_a,
+        v_max_b=v_max_b,
+        w_v=draw(st.floats(0.0, 5.0)),
+        w_e=draw(st.floats(0.05, 5.0)),
+    )
 
 
 @st.composite

@@ -87,8 +87,13 @@ def test_backend_without_the_method():
 
 
 def test_missing_package_names_the_pip_extra(monkeypatch):
-    absent = Backend("clarabel", "cca_opt.backends.clarabel_", ("no_such_package_xyz",), "clarabel",
-                     BACKENDS["clarabel"].methods)
+    absent = Backend(
+        "clarabel",
+        "cca_opt.backends.clarabel_",
+        ("no_such_package_xyz",),
+        "clarabel",
+        BACKENDS["clarabel"].methods,
+    )
     monkeypatch.setitem(BACKENDS, "clarabel", absent)
     assert "clarabel" not in cca_opt.available_backends()["fcca"]
     assert cca_opt.solve(paper_encounter(np.pi, distance=5.0)).backend == "cvxpy"
@@ -104,20 +109,23 @@ def test_unknown_option_lists_the_allowed():
     assert "resolutoin" in msg and "resolution" in msg and "tie_break" in msg
 
 
-@pytest.mark.parametrize("method,backend,opts,field", [
-    ("fcca", "grid", {"resolution": 0}, "resolution"),
-    ("fcca", "grid", {"resolution": 2.5}, "resolution"),
-    ("dcca", "grid", {"relative": "closest"}, "relative"),
-    ("dcca", "clarabel", {"relative": None}, "relative"),
-    ("fcca", "clarabel", {"tie_break": "up"}, "tie_break"),
-    ("fcca", "clarabel", {"tol": -1.0}, "tol"),
-    ("fcca", "clarabel", {"tie_tol": np.nan}, "tie_tol"),
-    ("fcca", "clarabel", {"settings": "fast"}, "settings"),
-    ("fcca", "ipopt", {"starts": []}, "starts"),
-    ("fcca", "ipopt", {"starts": "many"}, "starts"),
-    ("fcca", "ipopt", {"warm_start": ([0, 0],)}, "warm_start"),
-    ("fcca", "ipopt", {"warm_start": ([0, np.nan], [0, 0])}, "warm_start"),
-])
+@pytest.mark.parametrize(
+    "method,backend,opts,field",
+    [
+        ("fcca", "grid", {"resolution": 0}, "resolution"),
+        ("fcca", "grid", {"resolution": 2.5}, "resolution"),
+        ("dcca", "grid", {"relative": "closest"}, "relative"),
+        ("dcca", "clarabel", {"relative": None}, "relative"),
+        ("fcca", "clarabel", {"tie_break": "up"}, "tie_break"),
+        ("fcca", "clarabel", {"tol": -1.0}, "tol"),
+        ("fcca", "clarabel", {"tie_tol": np.nan}, "tie_tol"),
+        ("fcca", "clarabel", {"settings": "fast"}, "settings"),
+        ("fcca", "ipopt", {"starts": []}, "starts"),
+        ("fcca", "ipopt", {"starts": "many"}, "starts"),
+        ("fcca", "ipopt", {"warm_start": ([0, 0],)}, "warm_start"),
+        ("fcca", "ipopt", {"warm_start": ([0, np.nan], [0, 0])}, "warm_start"),
+    ],
+)
 def test_bad_option_values(method, backend, opts, field):
     with pytest.raises(ProblemError, match=field):
         cca_opt.solve(paper_encounter(np.pi, distance=5.0), method, backend, **opts)

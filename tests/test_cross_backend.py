@@ -39,8 +39,12 @@ def test_clarabel_is_never_above_the_fcca_grid(exact, resolution):
 
 
 def test_fcca_grid_gap_shrinks_with_resolution(exact):
-    med = [np.median([cca_opt.solve(e, "fcca", "grid", resolution=a).cost - s.cost
-                      for e, s in zip(ENCS[:60], exact)]) for a in (4, 8, 16, 32)]
+    med = [
+        np.median(
+            [cca_opt.solve(e, "fcca", "grid", resolution=a).cost - s.cost for e, s in zip(ENCS[:60], exact)]
+        )
+        for a in (4, 8, 16, 32)
+    ]
     assert all(b < a for a, b in zip(med, med[1:])), med
 
 
@@ -75,8 +79,15 @@ def test_dcca_grid_converges_to_clarabel(relative):
     exact = [cca_opt.solve(e, "dcca", "clarabel", relative=relative) for e in encs]
     err = []
     for a in (4, 8, 16, 32, 64):
-        d = [np.hypot(*(cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative).relative_velocity
-                        - x.relative_velocity)) for e, x in zip(encs, exact)]
+        d = [
+            np.hypot(
+                *(
+                    cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative).relative_velocity
+                    - x.relative_velocity
+                )
+            )
+            for e, x in zip(encs, exact)
+        ]
         err.append(np.median(d))
     assert all(b < a for a, b in zip(err, err[1:])), err
     assert err[-1] < 0.1
@@ -94,6 +105,7 @@ def test_dcca_matches_the_exact_reference(backend, relative):
 
 # --- every backend: feasibility and role symmetry on generated encounters -----------------
 
+
 @pytest.mark.parametrize("run", RUNS, ids=run_id)
 @settings(max_examples=40)
 @given(e=encounters())
@@ -101,8 +113,9 @@ def test_every_answer_is_feasible(run, e):
     method, backend, opts = run
     sol = cca_opt.solve(e, method, backend, **opts)
     assert sol.is_feasible(e)  # solve() checked it already; this checks the check ran
-    assert np.isfinite(sol.cost) and (sol.side is None) == (not cca_opt.cvo(e).contains(
-        cca_opt.evaluation.nearest_target(e)))
+    assert np.isfinite(sol.cost) and (sol.side is None) == (
+        not cca_opt.cvo(e).contains(cca_opt.evaluation.nearest_target(e))
+    )
 
 
 SYMMETRIC = [r for r in RUNS if r[1] not in ("grid", "ipopt")] + [("fcca", "grid", {"resolution": 6})]
@@ -130,6 +143,7 @@ def test_ipopt_swapped_gives_the_swapped_pair():
 
 
 # --- degenerate encounters ------------------------------------------------------------------
+
 
 def _on_edge():
     """Own optima whose relative velocity lies exactly on a CVO edge: A at rest heading
@@ -160,8 +174,9 @@ DEGENERATE = {
     "huge_w_e": Encounter([0, 0], [5, 0], [1, 0], [-1, 0.1], 0.0, np.pi, w_e=1e4),
     "zero_w_v": Encounter([0, 0], [5, 0], [1, 0], [-1, 0], 0.0, np.pi, w_v=0.0),
     "huge_w_v": Encounter([0, 0], [5, 0], [1, 0], [-1, 0], 0.0, np.pi, w_v=1e4),
-    "unequal_robots": Encounter([0, 0], [6, 1], [0.2, 0], [-2, 0], 0.0, np.pi, radius_a=0.2,
-                                radius_b=2.5, v_max_a=0.3, v_max_b=3.0),
+    "unequal_robots": Encounter(
+        [0, 0], [6, 1], [0.2, 0], [-2, 0], 0.0, np.pi, radius_a=0.2, radius_b=2.5, v_max_a=0.3, v_max_b=3.0
+    ),
 }
 
 

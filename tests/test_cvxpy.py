@@ -12,8 +12,9 @@ ENCS = seeded_encounters(40, seed=12)
 FACE = cca_opt.paper_encounter(np.pi, distance=5.0)
 
 
-@pytest.mark.parametrize("method,opts", [("fcca", {}), ("dcca", {"relative": "nearest"}),
-                                         ("dcca", {"relative": "paper"})])
+@pytest.mark.parametrize(
+    "method,opts", [("fcca", {}), ("dcca", {"relative": "nearest"}), ("dcca", {"relative": "paper"})]
+)
 def test_agrees_with_clarabel(method, opts):
     for e in ENCS:
         a = cca_opt.solve(e, method, "cvxpy", **opts)

@@ -31,25 +31,28 @@ def test_immutable():
         e.r_a = 1.0
 
 
-@pytest.mark.parametrize("field,value,fragment", [
-    ("p_a", [np.nan, 0], "finite"),
-    ("p_b", [np.inf, 0], "finite"),
-    ("v_a", [0, -np.inf], "finite"),
-    ("v_b", [1, 2, 3], "shape"),
-    ("p_a", [[0, 0]], "shape"),
-    ("p_a", "ab", "2-vector"),
-    ("p_b", None, "shape"),
-    ("r_a", np.nan, "finite"),
-    ("r_b", "north", "real number"),
-    ("r_b", True, "real number"),
-    ("radius_a", 0.0, "> 0"),
-    ("radius_b", -1.0, "> 0"),
-    ("v_max_a", 0.0, "> 0"),
-    ("v_max_b", np.inf, "finite"),
-    ("w_v", -0.1, ">= 0"),
-    ("w_e", 0.0, "> 0"),
-    ("w_e", np.nan, "finite"),
-])
+@pytest.mark.parametrize(
+    "field,value,fragment",
+    [
+        ("p_a", [np.nan, 0], "finite"),
+        ("p_b", [np.inf, 0], "finite"),
+        ("v_a", [0, -np.inf], "finite"),
+        ("v_b", [1, 2, 3], "shape"),
+        ("p_a", [[0, 0]], "shape"),
+        ("p_a", "ab", "2-vector"),
+        ("p_b", None, "shape"),
+        ("r_a", np.nan, "finite"),
+        ("r_b", "north", "real number"),
+        ("r_b", True, "real number"),
+        ("radius_a", 0.0, "> 0"),
+        ("radius_b", -1.0, "> 0"),
+        ("v_max_a", 0.0, "> 0"),
+        ("v_max_b", np.inf, "finite"),
+        ("w_v", -0.1, ">= 0"),
+        ("w_e", 0.0, "> 0"),
+        ("w_e", np.nan, "finite"),
+    ],
+)
 def test_bad_field_raises_problem_error_naming_it(field, value, fragment):
     with pytest.raises(ProblemError) as info:
         Encounter(**{**GOOD, field: value})

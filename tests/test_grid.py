@@ -34,8 +34,10 @@ def test_face_to_face_hand_derived():
     sol = cca_opt.solve(e, "fcca", "grid", resolution=4)
     brute = min(
         (float(cca_opt.cost(e, va, vb)), tuple(va), tuple(vb))
-        for va in polar_lattice(4, 1.0) for vb in polar_lattice(4, 1.0)
-        if not cvo(e).contains(va - vb))
+        for va in polar_lattice(4, 1.0)
+        for vb in polar_lattice(4, 1.0)
+        if not cvo(e).contains(va - vb)
+    )
     assert sol.cost == pytest.approx(brute[0])
     assert sol.extras["pairs_evaluated"] == 17 * 17
 
@@ -45,8 +47,7 @@ def test_fcca_grid_brute_force(e, a):
     """The chunked vectorised search equals a plain loop over every pair."""
     lat_a, lat_b = polar_lattice(a, e.v_max_a), polar_lattice(a, e.v_max_b)
     g = cvo(e)
-    best = min(float(cca_opt.cost(e, va, vb)) for va in lat_a for vb in lat_b
-               if not g.contains(va - vb))
+    best = min(float(cca_opt.cost(e, va, vb)) for va in lat_a for vb in lat_b if not g.contains(va - vb))
     sol = cca_opt.solve(e, "fcca", "grid", resolution=a)
     assert sol.cost <= best + TIE_TOL * max(1, abs(best))
     assert sol.cost >= best - 1e-12
@@ -91,8 +92,9 @@ def test_dcca_grid_stage1_is_role_invariant_for_even_resolutions(e, a, relative)
     sol = cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative)
     swp = cca_opt.solve(e.swapped(), "dcca", "grid", resolution=a, relative=relative)
     assert swp.side == sol.side
-    assert np.allclose(swp.extras["relative_velocity"], -np.array(sol.extras["relative_velocity"]),
-                       atol=1e-12)
+    assert np.allclose(
+        swp.extras["relative_velocity"], -np.array(sol.extras["relative_velocity"]), atol=1e-12
+    )
     assert np.allclose(swp.relative_velocity, -sol.relative_velocity, atol=1e-12)
 
 

@@ -127,27 +127,49 @@ def test_crossing_and_custom_scenarios():
     assert sc.directions[1] == pytest.approx(np.radians(120))
     res = simulate(sc, "scca", noise=0.0)
     assert not res.metrics["collided"]
-    custom = Scenario(positions=[[-8, 0], [0, -6]], velocities=[[0.5, 0], [0, 0.8]],
-                      directions=[0, np.pi / 2], radius=[0.5, 1.5], v_max=[1.0, 1.6], duration=12.0,
-                      name="mine")
+    custom = Scenario(
+        positions=[[-8, 0], [0, -6]],
+        velocities=[[0.5, 0], [0, 0.8]],
+        directions=[0, np.pi / 2],
+        radius=[0.5, 1.5],
+        v_max=[1.0, 1.6],
+        duration=12.0,
+        name="mine",
+    )
     res = simulate(custom, "fcca", "clarabel", noise=0.0)
     assert res.metrics["steps"] == 24 and not res.metrics["collided"]
     again = simulate(custom.to_dict(), "fcca", "clarabel", noise=0.0)
     assert np.array_equal(again.trajectory.positions, res.trajectory.positions)
 
 
-@pytest.mark.parametrize("bad,field", [
-    ("square", "scenario"),
-    ("crossing:abc", "crossing"),
-    (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0]), "positions"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, np.nan]], directions=[0, 0]), "velocities"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], radius=-1), "radius"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], v_max=[1, 0]), "v_max"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], dt=0), "dt"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], reaction_radius=np.inf),
-     "reaction_radius"),
-    (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], speed=3), "speed"),
-])
+@pytest.mark.parametrize(
+    "bad,field",
+    [
+        ("square", "scenario"),
+        ("crossing:abc", "crossing"),
+        (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0]), "positions"),
+        (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, np.nan]], directions=[0, 0]), "velocities"),
+        (
+            dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], radius=-1),
+            "radius",
+        ),
+        (
+            dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], v_max=[1, 0]),
+            "v_max",
+        ),
+        (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], dt=0), "dt"),
+        (
+            dict(
+                positions=[[0, 0], [5, 0]],
+                velocities=[[0, 0], [0, 0]],
+                directions=[0, 0],
+                reaction_radius=np.inf,
+            ),
+            "reaction_radius",
+        ),
+        (dict(positions=[[0, 0], [5, 0]], velocities=[[0, 0], [0, 0]], directions=[0, 0], speed=3), "speed"),
+    ],
+)
 def test_bad_scenario_input(bad, field):
     with pytest.raises(ProblemError) as info:
         simulate(bad, "scca")
@@ -170,8 +192,13 @@ def test_bad_simulate_arguments():
 @pytest.mark.parametrize("run", SIM_RUNS, ids=run_id)
 def test_robots_that_start_overlapping_are_reported_not_crashed_on(run):
     method, backend, opts = run
-    sc = Scenario(positions=[[0, 0], [1.0, 0.2]], velocities=[[1, 0], [-1, 0]], directions=[0, np.pi],
-                  duration=5.0, name="overlap")
+    sc = Scenario(
+        positions=[[0, 0], [1.0, 0.2]],
+        velocities=[[1, 0], [-1, 0]],
+        directions=[0, np.pi],
+        duration=5.0,
+        name="overlap",
+    )
     m = simulate(sc, method, backend, seed=0, **opts).metrics
     assert m["collided"] and m["overlap_steps"] >= 1 and m["penetration"] > 0
 
@@ -192,8 +219,26 @@ def test_cli_simulate_prints_metrics_and_writes_plot(tmp_path, capsys):
     from cca_opt.cli import main
 
     png, npz = tmp_path / "traj.png", tmp_path / "run.npz"
-    assert main(["simulate", "--scenario", "orthogonal", "--method", "fcca", "--backend", "clarabel",
-                 "--seed", "0", "--plot", str(png), "--save", str(npz)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "orthogonal",
+                "--method",
+                "fcca",
+                "--backend",
+                "clarabel",
+                "--seed",
+                "0",
+                "--plot",
+                str(png),
+                "--save",
+                str(npz),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "min_separation" in out and "inconsistent_steps" in out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

@@ -61,8 +61,9 @@ def worst(statuses) -> str:
     return INACCURATE if INACCURATE in statuses else OPTIMAL
 
 
-def solve(programs: ConvexPrograms, method: str, encounter: Encounter, geometry: CVO,
-          options: dict) -> Candidate:
+def solve(
+    programs: ConvexPrograms, method: str, encounter: Encounter, geometry: CVO, options: dict
+) -> Candidate:
     """Solve ``method`` ("fcca" or "dcca") as the better of its two half-plane programs."""
     tie = options["tie_break"], options["tie_tol"]
     q = quadratic_pair(encounter)
@@ -71,8 +72,13 @@ def solve(programs: ConvexPrograms, method: str, encounter: Encounter, geometry:
         values = {s: float(cost(encounter, x[:2], x[2:])) for s, (x, _, _) in res.items()}
         side = choose_side(values, *tie)
         x = res[side][0]
-        return Candidate(x[:2], x[2:], side, worst(r[1] for r in res.values()), extras={
-            "side_costs": values, "sides": {s: r[2] for s, r in res.items()}})
+        return Candidate(
+            x[:2],
+            x[2:],
+            side,
+            worst(r[1] for r in res.values()),
+            extras={"side_costs": values, "sides": {s: r[2] for s, r in res.items()}},
+        )
     kind = options["relative"]
     progs = {s: relative_program(encounter, geometry, s, kind) for s in SIDES}
     res = {s: programs.relative_side(progs[s], options) for s in SIDES}
@@ -85,6 +91,16 @@ def solve(programs: ConvexPrograms, method: str, encounter: Encounter, geometry:
     else:
         v_star, v_a = ring
         status2, info2 = OPTIMAL, {"single_feasible_point": True}
-    return Candidate(v_a, v_a - v_star, side, worst([*(r[1] for r in res.values()), status2]), extras={
-        "relative": kind, "relative_velocity": v_star.tolist(), "side_values": values,
-        "sides": {s: r[2] for s, r in res.items()}, "stage2": info2})
+    return Candidate(
+        v_a,
+        v_a - v_star,
+        side,
+        worst([*(r[1] for r in res.values()), status2]),
+        extras={
+            "relative": kind,
+            "relative_velocity": v_star.tolist(),
+            "side_values": values,
+            "sides": {s: r[2] for s, r in res.items()},
+            "stage2": info2,
+        },
+    )

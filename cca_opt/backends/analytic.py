@@ -22,8 +22,11 @@ def candidates(encounter: Encounter, geometry: CVO) -> dict[str, tuple]:
     out = {}
     for side in SIDES:
         delta = 0.0 if theta is None else float(wrap(theta - geometry.edge_heading(side)))
-        out[side] = (encounter.v_max_a * unit(encounter.r_a - delta),
-                     encounter.v_max_b * unit(encounter.r_b - delta), delta)
+        out[side] = (
+            encounter.v_max_a * unit(encounter.r_a - delta),
+            encounter.v_max_b * unit(encounter.r_b - delta),
+            delta,
+        )
     return out
 
 

@@ -28,11 +28,15 @@ STATUS_MAP = {
 }
 
 #: Settings the package sets on top of Clarabel's defaults: tighter tolerances (the
-#: programs are tiny, so accuracy is cheap) and what data updates need.
+#: programs are tiny, so accuracy is cheap), what data updates need, and no
+#: equilibration: an updated solver keeps the scaling computed for the first problem it
+#: was built with, which would make every answer depend on the solver's history (the
+#: programs are already scaled to O(1) here).
 SETTINGS = {
     "verbose": False,
     "presolve_enable": False,
     "input_sparse_dropzeros": False,
+    "equilibrate_enable": False,
     "tol_gap_abs": 1e-10,
     "tol_gap_rel": 1e-10,
     "tol_feas": 1e-10,
@@ -74,7 +78,10 @@ class _Structure:
                 sparse.csc_matrix((p_vals, self.P.indices, self.P.indptr), shape=self.P.shape),
                 np.asarray(q, float),
                 sparse.csc_matrix((a_vals, self.A.indices, self.A.indptr), shape=self.A.shape),
-                np.asarray(b, float), self.cones, _settings(settings))
+                np.asarray(b, float),
+                self.cones,
+                _settings(settings),
+            )
             self._key = key
         else:
             self._solver.update(P=p_vals, q=np.asarray(q, float), A=a_vals, b=np.asarray(b, float))
@@ -84,8 +91,7 @@ class _Structure:
             self._solver = None
             raise SolverError(f"Clarabel raised while solving {name}: {exc}") from exc
         raw = str(sol.status)
-        info = {"solver_status": raw, "iterations": int(sol.iterations),
-                "solver_time": float(sol.solve_time)}
+        info = {"solver_status": raw, "iterations": int(sol.iterations), "solver_time": float(sol.solve_time)}
         status = STATUS_MAP.get(raw)
         if status is None:
             raise SolverError(f"Clarabel failed on {name}: status {raw}", status=raw, extras=info)
@@ -125,8 +131,10 @@ class ClarabelPrograms:
         self.fcca = _Structure(full, a, _cones_halfplane_socs(2))
         # DCCA stage 1: row 0 half-plane on v, rows 1-3 SOC of v; P zero (paper) or diagonal
         a1 = np.vstack([np.ones((1, 2), dtype=bool), _soc_rows(0, 2)])
-        self.rel = {"paper": _Structure(np.zeros((2, 2), dtype=bool), a1, _cones_halfplane_socs(1)),
-                    "nearest": _Structure(np.eye(2, dtype=bool), a1, _cones_halfplane_socs(1))}
+        self.rel = {
+            "paper": _Structure(np.zeros((2, 2), dtype=bool), a1, _cones_halfplane_socs(1)),
+            "nearest": _Structure(np.eye(2, dtype=bool), a1, _cones_halfplane_socs(1)),
+        }
         # DCCA stage 2: SOC of V_A, SOC of V_A - v*
         a2 = np.vstack([_soc_rows(0, 2), _soc_rows(0, 2)])
         self.stage2_structure = _Structure(np.eye(2, dtype=bool), a2, [clarabel.SecondOrderConeT(3)] * 2)
@@ -154,8 +162,9 @@ class ClarabelPrograms:
             p, lin = np.zeros((2, 2)), -paper_direction(program)
         else:
             p, lin = 2.0 * np.eye(2), -2.0 * program.target  # |v - t|^2, scale dropped
-        return self.rel[program.kind].solve(p, lin, a, b, options["settings"],
-                                            f"the DCCA stage-1 ({program.kind}) program")
+        return self.rel[program.kind].solve(
+            p, lin, a, b, options["settings"], f"the DCCA stage-1 ({program.kind}) program"
+        )
 
     def stage2(self, q: QuadraticPair, v_star: np.ndarray, options: dict):
         """DCCA stage 2: ``V_A`` with ``|V_A| <= Vmax_A``, ``|V_A - v*| <= Vmax_B``."""

@@ -26,18 +26,18 @@ STATUS_MAP = {
     cp.OPTIMAL_INACCURATE: INACCURATE,  # solved to reduced accuracy
 }
 
-#: Keyword arguments of ``Problem.solve``: Clarabel with the same tolerances as the
-#: ``clarabel`` backend (data updates are CVXPY's business, so presolve stays on).
-SOLVE_KWARGS = {
-    "solver": cp.CLARABEL,
-    **{k: v for k, v in CLARABEL_SETTINGS.items() if k.startswith("tol_")},
-}
+#: Keyword arguments of ``Problem.solve``: Clarabel with the ``clarabel`` backend's
+#: settings. CVXPY keeps the Clarabel solver between solves and updates its data, so the
+#: same reasons hold: no presolve, no dropped zeros, and no equilibration, whose
+#: scaling an updated solver would carry over from its first problem.
+SOLVE_KWARGS = {"solver": cp.CLARABEL, **{k: v for k, v in CLARABEL_SETTINGS.items() if k != "verbose"}}
 
 
 class _Problem:
     def __init__(self, problem: cp.Problem, params: dict, variables: dict, name: str):
         assert problem.is_dcp(dpp=True), name
         self.problem, self.params, self.variables, self.name = problem, params, variables, name
+        self._settings = None  # the user settings of the previous solve
 
     def solve(self, values: dict, kwargs: dict):
         for key, value in values.items():
@@ -46,19 +46,26 @@ class _Problem:
             with warnings.catch_warnings():
                 # an inaccurate solve is reported through the status, not a warning
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                self.problem.solve(**{**SOLVE_KWARGS, **kwargs})
+                # CVXPY reuses its cached Clarabel solver and keeps that solver's old settings
+                # where none are passed: settings that changed since the last solve need a fresh one
+                fresh = kwargs != self._settings
+                self._settings = dict(kwargs)
+                self.problem.solve(**{**SOLVE_KWARGS, "warm_start": not fresh, **kwargs})
         except cp.error.SolverError as exc:
             raise SolverError(f"CVXPY/Clarabel failed on {self.name}: {exc}") from exc
         except (TypeError, ValueError) as exc:
             raise ProblemError(f"settings {kwargs!r} rejected by cvxpy.Problem.solve: {exc}") from exc
         raw = self.problem.status
         stats = self.problem.solver_stats
-        info = {"solver_status": raw, "iterations": stats.num_iters, "solver_time": stats.solve_time,
-                "compile_time": self.problem.compilation_time}
+        info = {
+            "solver_status": raw,
+            "iterations": stats.num_iters,
+            "solver_time": stats.solve_time,
+            "compile_time": self.problem.compilation_time,
+        }
         status = STATUS_MAP.get(raw)
         if status is None:
-            raise SolverError(f"CVXPY/Clarabel failed on {self.name}: status {raw}", status=raw,
-                              extras=info)
+            raise SolverError(f"CVXPY/Clarabel failed on {self.name}: status {raw}", status=raw, extras=info)
         x = np.concatenate([np.asarray(v.value, dtype=float).ravel() for v in self.variables.values()])
         return x, status, info
 
@@ -73,8 +80,9 @@ def _fcca_side() -> _Problem:
     objective = cp.Minimize(cp.sum_squares(s_a * v_a - t_a) + cp.sum_squares(s_b * v_b - t_b))
     constraints = [cp.norm(v_a, 2) <= r_a, cp.norm(v_b, 2) <= r_b, n @ (v_a - v_b) <= 0]
     params = {"s_a": s_a, "s_b": s_b, "t_a": t_a, "t_b": t_b, "r_a": r_a, "r_b": r_b, "n": n}
-    return _Problem(cp.Problem(objective, constraints), params, {"V_A": v_a, "V_B": v_b},
-                    "the FCCA half-plane program")
+    return _Problem(
+        cp.Problem(objective, constraints), params, {"V_A": v_a, "V_B": v_b}, "the FCCA half-plane program"
+    )
 
 
 def _relative(kind: str) -> _Problem:
@@ -86,8 +94,12 @@ def _relative(kind: str) -> _Problem:
     else:
         objective = cp.Minimize(cp.sum_squares(v - target))
     constraints = [cp.norm(v, 2) <= radius, n @ v <= 0]
-    return _Problem(cp.Problem(objective, constraints), {"radius": radius, "n": n, "target": target},
-                    {"v": v}, f"the DCCA stage-1 ({kind}) program")
+    return _Problem(
+        cp.Problem(objective, constraints),
+        {"radius": radius, "n": n, "target": target},
+        {"v": v},
+        f"the DCCA stage-1 ({kind}) program",
+    )
 
 
 def _stage2() -> _Problem:
@@ -98,8 +110,7 @@ def _stage2() -> _Problem:
     v_star = cp.Parameter(2, name="v_star")
     objective = cp.Minimize(cp.sum_squares(s_a * v_a - t_a) + cp.sum_squares(s_b * v_a - t_b))
     constraints = [cp.norm(v_a, 2) <= r_a, cp.norm(v_a - v_star, 2) <= r_b]
-    params = {"s_a": s_a, "s_b": s_b, "t_a": t_a, "t_b": t_b, "r_a": r_a, "r_b": r_b,
-              "v_star": v_star}
+    params = {"s_a": s_a, "s_b": s_b, "t_a": t_a, "t_b": t_b, "r_a": r_a, "r_b": r_b, "v_star": v_star}
     return _Problem(cp.Problem(objective, constraints), params, {"V_A": v_a}, "the DCCA stage-2 program")
 
 
@@ -117,29 +128,52 @@ class CvxpyPrograms:
     def _get(self, name: str) -> _Problem:
         prob = self._built.get(name)
         if prob is None:
-            prob = self._built[name] = {"fcca": _fcca_side, "stage2": _stage2,
-                                        "paper": lambda: _relative("paper"),
-                                        "nearest": lambda: _relative("nearest")}[name]()
+            prob = self._built[name] = {
+                "fcca": _fcca_side,
+                "stage2": _stage2,
+                "paper": lambda: _relative("paper"),
+                "nearest": lambda: _relative("nearest"),
+            }[name]()
         return prob
 
     def fcca_side(self, q: QuadraticPair, n: np.ndarray, options: dict):
         """FCCA on the half-plane ``n . (V_A - V_B) <= 0``: ``x = (V_A, V_B)``."""
         s_a, s_b = _scaled(q)
-        return self._get("fcca").solve({"s_a": s_a, "s_b": s_b, "t_a": s_a * q.c_a, "t_b": s_b * q.c_b,
-                                        "r_a": q.v_max_a, "r_b": q.v_max_b, "n": n}, options["settings"])
+        return self._get("fcca").solve(
+            {
+                "s_a": s_a,
+                "s_b": s_b,
+                "t_a": s_a * q.c_a,
+                "t_b": s_b * q.c_b,
+                "r_a": q.v_max_a,
+                "r_b": q.v_max_b,
+                "n": n,
+            },
+            options["settings"],
+        )
 
     def relative_side(self, program: RelativeProgram, options: dict):
         """DCCA stage 1 on one half-plane: ``v*``."""
         target = paper_direction(program) if program.kind == "paper" else program.target
-        return self._get(program.kind).solve({"radius": program.radius, "n": program.n, "target": target},
-                                             options["settings"])
+        return self._get(program.kind).solve(
+            {"radius": program.radius, "n": program.n, "target": target}, options["settings"]
+        )
 
     def stage2(self, q: QuadraticPair, v_star: np.ndarray, options: dict):
         """DCCA stage 2: ``V_A`` with ``|V_A| <= Vmax_A``, ``|V_A - v*| <= Vmax_B``."""
         s_a, s_b = _scaled(q)
-        return self._get("stage2").solve({"s_a": s_a, "s_b": s_b, "t_a": s_a * q.c_a,
-                                          "t_b": s_b * (v_star + q.c_b), "r_a": q.v_max_a,
-                                          "r_b": q.v_max_b, "v_star": v_star}, options["settings"])
+        return self._get("stage2").solve(
+            {
+                "s_a": s_a,
+                "s_b": s_b,
+                "t_a": s_a * q.c_a,
+                "t_b": s_b * (v_star + q.c_b),
+                "r_a": q.v_max_a,
+                "r_b": q.v_max_b,
+                "v_star": v_star,
+            },
+            options["settings"],
+        )
 
 
 _local = threading.local()

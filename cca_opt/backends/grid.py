@@ -32,8 +32,14 @@ def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Ca
     """Run the grid search of ``method`` ("fcca" or "dcca")."""
     if method == "fcca":
         return fcca(encounter, geometry, options["resolution"], options["tie_break"], options["tie_tol"])
-    return dcca(encounter, geometry, options["resolution"], options["relative"],
-                options["tie_break"], options["tie_tol"])
+    return dcca(
+        encounter,
+        geometry,
+        options["resolution"],
+        options["relative"],
+        options["tie_break"],
+        options["tie_tol"],
+    )
 
 
 def _tie_bound(best: float) -> float:
@@ -62,8 +68,7 @@ def _pair_keys(geometry: CVO, v_a: np.ndarray, v_b: np.ndarray) -> np.ndarray:
     return np.column_stack([mean, rel @ geometry.axis, rel @ unit(geometry.phi + np.pi / 2)])
 
 
-def fcca(encounter: Encounter, geometry: CVO, resolution: int, tie_break: str,
-         tie_tol: float) -> Candidate:
+def fcca(encounter: Encounter, geometry: CVO, resolution: int, tie_break: str, tie_tol: float) -> Candidate:
     """Exhaustive FCCA search over all lattice pairs (O(a^4) in time, chunked in memory)."""
     lat_a = polar_lattice(resolution, encounter.v_max_a)
     lat_b = polar_lattice(resolution, encounter.v_max_b)
@@ -96,14 +101,22 @@ def fcca(encounter: Encounter, geometry: CVO, resolution: int, tie_break: str,
     side = choose_side(best, tie_break, tie_tol)
     i, j = picks[side]
     n = len(lat_a)
-    return Candidate(lat_a[i].copy(), lat_b[j].copy(), side, extras={
-        "resolution": resolution, "lattice_points": n, "pairs_evaluated": n * len(lat_b),
-        "side_costs": {s: float(best[s]) for s in SIDES},
-    })
+    return Candidate(
+        lat_a[i].copy(),
+        lat_b[j].copy(),
+        side,
+        extras={
+            "resolution": resolution,
+            "lattice_points": n,
+            "pairs_evaluated": n * len(lat_b),
+            "side_costs": {s: float(best[s]) for s in SIDES},
+        },
+    )
 
 
-def dcca(encounter: Encounter, geometry: CVO, resolution: int, relative: str, tie_break: str,
-         tie_tol: float) -> Candidate:
+def dcca(
+    encounter: Encounter, geometry: CVO, resolution: int, relative: str, tie_break: str, tie_tol: float
+) -> Candidate:
     """Two-stage DCCA search: ``v*`` on the lattice of ``RV_AB``, then ``V_A`` on that of ``RV_A``."""
     lat_rel = polar_lattice(resolution, encounter.v_max_a + encounter.v_max_b)
     j_rel = relative_evaluation(encounter, lat_rel, relative)
@@ -111,8 +124,7 @@ def dcca(encounter: Encounter, geometry: CVO, resolution: int, relative: str, ti
     best = {side: float(j_rel[admissible[side]].min()) for side in SIDES}  # the origin is in both
     side = choose_side(best, tie_break, tie_tol)
     idx = np.flatnonzero(admissible[side])
-    rel_keys = np.column_stack([lat_rel[idx] @ geometry.axis,
-                                lat_rel[idx] @ unit(geometry.phi + np.pi / 2)])
+    rel_keys = np.column_stack([lat_rel[idx] @ geometry.axis, lat_rel[idx] @ unit(geometry.phi + np.pi / 2)])
     order = np.lexsort((*np.round(rel_keys, 9).T[::-1], j_rel[idx]))
     lat_a = polar_lattice(resolution, encounter.v_max_a)
     j_a = robot_cost(encounter, "a", lat_a)
@@ -127,8 +139,17 @@ def dcca(encounter: Encounter, geometry: CVO, resolution: int, relative: str, ti
     total = j_a[ok] + robot_cost(encounter, "b", v_b[ok])
     pick = _pick(total, _pair_keys(geometry, lat_a[ok], v_b[ok]))
     i = ok[pick]
-    return Candidate(lat_a[i].copy(), v_b[i].copy(), side, extras={
-        "resolution": resolution, "relative": relative, "lattice_points": len(lat_rel),
-        "relative_velocity": v_star.tolist(), "stage1_value": float(j_rel[idx[order[tried - 1]]]),
-        "stage1_candidates_tried": tried, "side_values": best,
-    })
+    return Candidate(
+        lat_a[i].copy(),
+        v_b[i].copy(),
+        side,
+        extras={
+            "resolution": resolution,
+            "relative": relative,
+            "lattice_points": len(lat_rel),
+            "relative_velocity": v_star.tolist(),
+            "stage1_value": float(j_rel[idx[order[tried - 1]]]),
+            "stage1_candidates_tried": tried,
+            "side_values": best,
+        },
+    )

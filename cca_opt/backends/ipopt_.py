@@ -66,8 +66,7 @@ def _build(ipopt_options: dict):
         ca.sumsqr(v_b) - vmax_b**2,
         ca.dot(v, e_phi) - (ca.sqrt(ca.sumsqr(v) + SMOOTHING**2) - SMOOTHING) * cos_alpha,
     )
-    opts = {"ipopt": {**IPOPT_OPTIONS, **ipopt_options}, "print_time": False,
-            "error_on_fail": False}
+    opts = {"ipopt": {**IPOPT_OPTIONS, **ipopt_options}, "print_time": False, "error_on_fail": False}
     try:
         return ca.nlpsol("cca_fcca", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     except RuntimeError as exc:
@@ -99,8 +98,13 @@ def side_starts(encounter, geometry) -> list[tuple[str, np.ndarray, np.ndarray]]
     for side in SIDES:
         n = geometry.normal(side)
         excess = max(0.0, float(n @ (a - b))) + START_MARGIN * (encounter.v_max_a + encounter.v_max_b)
-        out.append((f"side:{side}", project_disk(a - 0.5 * excess * n, encounter.v_max_a),
-                    project_disk(b + 0.5 * excess * n, encounter.v_max_b)))
+        out.append(
+            (
+                f"side:{side}",
+                project_disk(a - 0.5 * excess * n, encounter.v_max_a),
+                project_disk(b + 0.5 * excess * n, encounter.v_max_b),
+            )
+        )
     return out
 
 
@@ -108,8 +112,9 @@ def solve(method, encounter, geometry, options) -> Candidate:
     """Multi-start IPOPT on the joint FCCA NLP; the best converged start wins."""
     nlp = solver(options["ipopt_options"])
     q = quadratic_pair(encounter)
-    params = np.concatenate([[q.k_a, q.k_b], q.c_a, q.c_b, [q.v_max_a, q.v_max_b],
-                             geometry.axis, [np.cos(geometry.alpha)]])
+    params = np.concatenate(
+        [[q.k_a, q.k_b], q.c_a, q.c_b, [q.v_max_a, q.v_max_b], geometry.axis, [np.cos(geometry.alpha)]]
+    )
     starts = []
     if options["warm_start"] is not None:
         starts.append(("warm_start", *options["warm_start"]))
@@ -142,12 +147,23 @@ def solve(method, encounter, geometry, options) -> Candidate:
                 best[side] = (c, v_a, v_b, status)
         runs.append(run)
     if all(b is None for b in best.values()):
-        raise SolverError(f"IPOPT converged from none of {len(starts)} starts: "
-                          + "; ".join(f"{r['start']}: {r['solver_status']}" for r in runs),
-                          extras={"starts": runs})
-    side = choose_side({s: (b[0] if b else np.inf) for s, b in best.items()},
-                       options["tie_break"], options["tie_tol"])
+        raise SolverError(
+            f"IPOPT converged from none of {len(starts)} starts: "
+            + "; ".join(f"{r['start']}: {r['solver_status']}" for r in runs),
+            extras={"starts": runs},
+        )
+    side = choose_side(
+        {s: (b[0] if b else np.inf) for s, b in best.items()}, options["tie_break"], options["tie_tol"]
+    )
     c, v_a, v_b, status = best[side]
-    return Candidate(v_a, v_b, side, status, extras={
-        "starts": runs, "converged": sum(r["converged"] for r in runs),
-        "side_costs": {s: (b[0] if b else None) for s, b in best.items()}})
+    return Candidate(
+        v_a,
+        v_b,
+        side,
+        status,
+        extras={
+            "starts": runs,
+            "converged": sum(r["converged"] for r in runs),
+            "side_costs": {s: (b[0] if b else None) for s, b in best.items()},
+        },
+    )

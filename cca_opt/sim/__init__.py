@@ -7,5 +7,12 @@ encounter; every robot decides alone from its own noisy perception.
 from .scenario import PAPER_SCENARIOS, Scenario, get_scenario
 from .simulate import METRIC_KEYS, SimResult, Trajectory, simulate
 
-__all__ = ["METRIC_KEYS", "PAPER_SCENARIOS", "Scenario", "SimResult", "Trajectory", "get_scenario",
-           "simulate"]
+__all__ = [
+    "METRIC_KEYS",
+    "PAPER_SCENARIOS",
+    "Scenario",
+    "SimResult",
+    "Trajectory",
+    "get_scenario",
+    "simulate",
+]

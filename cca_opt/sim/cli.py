@@ -8,8 +8,9 @@ import json
 def add_simulate_parser(sub) -> None:
     """Register the ``simulate`` sub-command."""
     p = sub.add_parser("simulate", help="run one closed-loop two-robot encounter and print its metrics")
-    p.add_argument("--scenario", default="orthogonal",
-                   help="orthogonal, face_to_face, aslant or crossing:<degrees>")
+    p.add_argument(
+        "--scenario", default="orthogonal", help="orthogonal, face_to_face, aslant or crossing:<degrees>"
+    )
     p.add_argument("--method", default="fcca", help="fcca, dcca, scca or orca")
     p.add_argument("--backend", default="auto")
     p.add_argument("--seed", type=int, default=0)
@@ -37,12 +38,22 @@ def run(args) -> int:
     from .simulate import simulate
 
     opts = json.loads(args.options) if args.options else {}
-    result = simulate(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                      margin=args.margin, hysteresis=args.hysteresis, **opts)
+    result = simulate(
+        args.scenario,
+        args.method,
+        args.backend,
+        seed=args.seed,
+        noise=args.noise,
+        margin=args.margin,
+        hysteresis=args.hysteresis,
+        **opts,
+    )
     cfg = result.config
-    print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
-          f"seed {cfg['seed']}, noise {cfg['noise']:g}, margin {cfg['margin']:g}, "
-          f"hysteresis {cfg['hysteresis']:g}")
+    print(
+        f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
+        f"seed {cfg['seed']}, noise {cfg['noise']:g}, margin {cfg['margin']:g}, "
+        f"hysteresis {cfg['hysteresis']:g}"
+    )
     print(format_metrics(result.metrics))
     if args.plot:
         from .plot import plot_run

@@ -27,8 +27,10 @@ def check_options(options: dict) -> dict:
 
     unknown = sorted(set(options) - set(ORCA_OPTIONS))
     if unknown:
-        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'orca'; "
-                           f"allowed: {', '.join(sorted(ORCA_OPTIONS))}")
+        raise ProblemError(
+            f"unknown option(s) {', '.join(map(repr, unknown))} for method 'orca'; "
+            f"allowed: {', '.join(sorted(ORCA_OPTIONS))}"
+        )
     out = dict(ORCA_OPTIONS)
     out.update(options)
     out["time_horizon"] = _validate.real("time_horizon", out["time_horizon"], low=0.0)
@@ -53,8 +55,15 @@ class OrcaRobot:
         nd = scenario.reaction_radius if neighbor_dist is None else neighbor_dist
         self.i, self.j = index, 1 - index
         self.radius = float(scenario.radius[index])
-        self.sim = pyrvo.RVOSimulator(scenario.dt, nd, 1, time_horizon, time_horizon,
-                                      float(scenario.radius[index]), float(scenario.v_max[index]))
+        self.sim = pyrvo.RVOSimulator(
+            scenario.dt,
+            nd,
+            1,
+            time_horizon,
+            time_horizon,
+            float(scenario.radius[index]),
+            float(scenario.v_max[index]),
+        )
         self.sim.add_agent((0.0, 0.0))
         self.sim.add_agent((0.0, 1e3))
         self.sim.set_agent_max_speed(1, float(scenario.v_max[self.j]))

@@ -35,8 +35,9 @@ def plot_run(result, path=None, every: int = 4, ax=None):
         for side, c in SIDE_COLOURS.items():
             ks = np.flatnonzero(tr.sides[:, i] == side)
             if ks.size:
-                ax.scatter(p[ks, 0], p[ks, 1], s=14, color=c, zorder=3,
-                           label=f"chose {side}" if i == 0 else None)
+                ax.scatter(
+                    p[ks, 0], p[ks, 1], s=14, color=c, zorder=3, label=f"chose {side}" if i == 0 else None
+                )
     # closest approach, continuous in time
     vel = tr.velocities[1:]
     pos = tr.positions[:-1]
@@ -48,12 +49,16 @@ def plot_run(result, path=None, every: int = 4, ax=None):
     a, b = pos[k, 0] + vel[k, 0] * t, pos[k, 1] + vel[k, 1] * t
     for i, c in enumerate((a, b)):
         ax.add_patch(Circle(c, sc.radius[i], fill=True, color=colours[i], alpha=0.25))
-    ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=1.0,
-            label=f"closest {sep[k]:.3f} m at t={k * sc.dt + t:.2f} s")
+    ax.plot(
+        [a[0], b[0]], [a[1], b[1]], "k--", lw=1.0, label=f"closest {sep[k]:.3f} m at t={k * sc.dt + t:.2f} s"
+    )
     m, cfg = result.metrics, result.config
-    ax.set_title(f"{sc.name}: {cfg['method']}/{cfg['backend']}, noise {cfg['noise']:g}, seed {cfg['seed']}\n"
-                 f"progress {m['progress']:.3f}, impulse {m['impulse']:.3f}, "
-                 f"collided {m['collided']}", fontsize=9)
+    ax.set_title(
+        f"{sc.name}: {cfg['method']}/{cfg['backend']}, noise {cfg['noise']:g}, seed {cfg['seed']}\n"
+        f"progress {m['progress']:.3f}, impulse {m['impulse']:.3f}, "
+        f"collided {m['collided']}",
+        fontsize=9,
+    )
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

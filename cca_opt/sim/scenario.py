@@ -92,8 +92,15 @@ class Scenario:
         return max(1, int(round(self.duration / self.dt)))
 
     @classmethod
-    def crossing(cls, beta: float, distance: float = 10.0, v_max: float = TABLE1["v_max"],
-                 radius: float = TABLE1["radius"], name: str | None = None, **kw) -> Scenario:
+    def crossing(
+        cls,
+        beta: float,
+        distance: float = 10.0,
+        v_max: float = TABLE1["v_max"],
+        radius: float = TABLE1["radius"],
+        name: str | None = None,
+        **kw,
+    ) -> Scenario:
         """The paper's geometry for crossing angle ``beta`` [rad] (model §6).
 
         ``r_A = 0``, ``r_B = beta``; robot i starts at ``-distance e(r_i)`` moving at
@@ -104,22 +111,49 @@ class Scenario:
         dirs = np.array([0.0, beta])
         e = np.stack([np.cos(dirs), np.sin(dirs)], axis=1)
         v_max_arr = _pair("v_max", v_max, low=0.0)
-        return cls(positions=-distance * e, velocities=v_max_arr[:, None] * e, directions=dirs,
-                   radius=radius, v_max=v_max_arr,
-                   name=name or f"crossing_{np.degrees(beta):g}deg", **kw)
+        return cls(
+            positions=-distance * e,
+            velocities=v_max_arr[:, None] * e,
+            directions=dirs,
+            radius=radius,
+            v_max=v_max_arr,
+            name=name or f"crossing_{np.degrees(beta):g}deg",
+            **kw,
+        )
 
     def mirrored(self) -> Scenario:
         """The scenario reflected in the x axis (y -> -y, r -> -r): left and right swap."""
         flip = np.array([1.0, -1.0])
-        return Scenario(self.positions * flip, self.velocities * flip, -self.directions, self.radius,
-                        self.v_max, self.w_v, self.w_e, self.duration, self.dt, self.reaction_radius,
-                        f"{self.name}_mirrored")
+        return Scenario(
+            self.positions * flip,
+            self.velocities * flip,
+            -self.directions,
+            self.radius,
+            self.v_max,
+            self.w_v,
+            self.w_e,
+            self.duration,
+            self.dt,
+            self.reaction_radius,
+            f"{self.name}_mirrored",
+        )
 
     def to_dict(self) -> dict:
         """Plain-Python view (JSON-serialisable)."""
         out = {}
-        for name in ("positions", "velocities", "directions", "radius", "v_max", "w_v", "w_e",
-                     "duration", "dt", "reaction_radius", "name"):
+        for name in (
+            "positions",
+            "velocities",
+            "directions",
+            "radius",
+            "v_max",
+            "w_v",
+            "w_e",
+            "duration",
+            "dt",
+            "reaction_radius",
+            "name",
+        ):
             value = getattr(self, name)
             out[name] = value.tolist() if isinstance(value, np.ndarray) else value
         return out
@@ -133,8 +167,9 @@ def get_scenario(scenario) -> Scenario:
         allowed = tuple(Scenario.__dataclass_fields__)
         unknown = sorted(set(scenario) - set(allowed))
         if unknown:
-            raise ProblemError(f"unknown scenario field(s) {', '.join(map(repr, unknown))}; "
-                               f"allowed: {', '.join(allowed)}")
+            raise ProblemError(
+                f"unknown scenario field(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(allowed)}"
+            )
         return Scenario(**scenario)
     if isinstance(scenario, str):
         if scenario in PAPER_SCENARIOS:
@@ -147,4 +182,5 @@ def get_scenario(scenario) -> Scenario:
             return Scenario.crossing(np.radians(deg), name=f"crossing_{deg:g}deg")
     raise ProblemError(
         f"scenario must be a Scenario, a dict of its fields, one of {', '.join(PAPER_SCENARIOS)} "
-        f"or 'crossing:<degrees>'; got {scenario!r}")
+        f"or 'crossing:<degrees>'; got {scenario!r}"
+    )

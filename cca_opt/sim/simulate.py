@@ -26,10 +26,25 @@ from .scenario import Scenario, get_scenario
 
 #: Keys of ``SimResult.metrics``.
 METRIC_KEYS = (
-    "progress", "impulse", "min_separation", "penetration", "collided", "inconsistent_steps",
-    "unilateral_steps", "overlap_steps", "solver_failures", "steps", "decisions",
-    "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max",
-    "final_speed_a", "final_speed_b", "final_heading_error_a", "final_heading_error_b",
+    "progress",
+    "impulse",
+    "min_separation",
+    "penetration",
+    "collided",
+    "inconsistent_steps",
+    "unilateral_steps",
+    "overlap_steps",
+    "solver_failures",
+    "steps",
+    "decisions",
+    "decision_time_mean",
+    "decision_time_median",
+    "decision_time_p90",
+    "decision_time_max",
+    "final_speed_a",
+    "final_speed_b",
+    "final_heading_error_a",
+    "final_heading_error_b",
 )
 
 #: A closest approach below ``R_A + R_B`` by more than this counts as a collision [m]:
@@ -56,8 +71,12 @@ class Trajectory:
 
     def to_dict(self) -> dict:
         """Lists of plain values (JSON-serialisable)."""
-        return {k: np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" and np.isnan(v).any()
-                else v.tolist() for k, v in self.__dict__.items()}
+        return {
+            k: np.where(np.isnan(v), None, v).tolist()
+            if v.dtype.kind == "f" and np.isnan(v).any()
+            else v.tolist()
+            for k, v in self.__dict__.items()
+        }
 
 
 @dataclass
@@ -71,8 +90,12 @@ class SimResult:
 
     def to_dict(self) -> dict:
         """Metrics, configuration, scenario and trajectory as plain values."""
-        return {"metrics": self.metrics, "config": self.config, "scenario": self.scenario.to_dict(),
-                "trajectory": self.trajectory.to_dict()}
+        return {
+            "metrics": self.metrics,
+            "config": self.config,
+            "scenario": self.scenario.to_dict(),
+            "trajectory": self.trajectory.to_dict(),
+        }
 
     def save(self, path) -> Path:
         """Write the run as ``.npz`` (arrays, with metrics and config as JSON) or ``.json``."""
@@ -80,8 +103,10 @@ class SimResult:
         if path.suffix == ".json":
             path.write_text(json.dumps(self.to_dict(), indent=1, default=_jsonable))
         elif path.suffix == ".npz":
-            meta = json.dumps({"metrics": self.metrics, "config": self.config,
-                               "scenario": self.scenario.to_dict()}, default=_jsonable)
+            meta = json.dumps(
+                {"metrics": self.metrics, "config": self.config, "scenario": self.scenario.to_dict()},
+                default=_jsonable,
+            )
             np.savez(path, meta=np.array(meta), **self.trajectory.__dict__)
         else:
             raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
@@ -110,8 +135,16 @@ def _controller(method, backend, options):
     return spec.name, dict(options), None
 
 
-def simulate(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float = 0.05,
-             margin: float = 0.0, hysteresis: float = 0.0, **options) -> SimResult:
+def simulate(
+    scenario,
+    method: str = "fcca",
+    backend: str = "auto",
+    seed: int = 0,
+    noise: float = 0.05,
+    margin: float = 0.0,
+    hysteresis: float = 0.0,
+    **options,
+) -> SimResult:
     """Run one decentralised two-robot encounter (model §6).
 
     Parameters
@@ -175,9 +208,20 @@ def simulate(scenario, method: str = "fcca", backend: str = "auto", seed: int = 
             perceived[k, i] = seen
             lhat = float(np.hypot(*(seen - pos[k, i])))
             extra = margin * noise * lhat**2
-            enc = Encounter(pos[k, i], seen, vel[k, i], vel[k, j], sc.directions[i], sc.directions[j],
-                            radius_a=sc.radius[i] + extra, radius_b=sc.radius[j], v_max_a=sc.v_max[i],
-                            v_max_b=sc.v_max[j], w_v=sc.w_v, w_e=sc.w_e)
+            enc = Encounter(
+                pos[k, i],
+                seen,
+                vel[k, i],
+                vel[k, j],
+                sc.directions[i],
+                sc.directions[j],
+                radius_a=sc.radius[i] + extra,
+                radius_b=sc.radius[j],
+                v_max_a=sc.v_max[i],
+                v_max_b=sc.v_max[j],
+                w_v=sc.w_v,
+                w_e=sc.w_e,
+            )
             if lhat > sc.reaction_radius:
                 vel[k + 1, i] = own_optimum(enc, "a")
                 mode[k, i] = "far"
@@ -216,11 +260,26 @@ def simulate(scenario, method: str = "fcca", backend: str = "auto", seed: int = 
                 last_side[i] = sol.side
         pos[k + 1] = pos[k] + vel[k + 1] * dt
 
-    traj = Trajectory(t=np.arange(K + 1) * dt, positions=pos, velocities=vel, perceived=perceived,
-                      distance=dist, sides=sides, mode=mode, status=status, solve_time=times)
-    config = {"method": method, "backend": backend_name, "seed": int(seed), "noise": noise,
-              "margin": margin, "hysteresis": hysteresis,
-              "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in opts.items()}}
+    traj = Trajectory(
+        t=np.arange(K + 1) * dt,
+        positions=pos,
+        velocities=vel,
+        perceived=perceived,
+        distance=dist,
+        sides=sides,
+        mode=mode,
+        status=status,
+        solve_time=times,
+    )
+    config = {
+        "method": method,
+        "backend": backend_name,
+        "seed": int(seed),
+        "noise": noise,
+        "margin": margin,
+        "hysteresis": hysteresis,
+        "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in opts.items()},
+    }
     return SimResult(metrics(traj, sc), traj, sc, config)
 
 

@@ -1,0 +1,86 @@
+"""Picklable units of work for the executor, and the seeded encounter sets."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..encounter import Encounter, paper_encounter, random_encounter
+from ..exceptions import CCAError
+from ..sim.scenario import PAPER_SCENARIOS
+from ..solve import solve
+
+#: The configurations compared throughout the report: label -> (method, backend, options).
+CONFIGS = {
+    "fcca/clarabel": ("fcca", "clarabel", {}),
+    "fcca/cvxpy": ("fcca", "cvxpy", {}),
+    "fcca/ipopt": ("fcca", "ipopt", {}),
+    "fcca/grid-8": ("fcca", "grid", {"resolution": 8}),
+    "fcca/grid-16": ("fcca", "grid", {"resolution": 16}),
+    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
+    "dcca-paper/clarabel": ("dcca", "clarabel", {"relative": "paper"}),
+    "dcca-paper/cvxpy": ("dcca", "cvxpy", {"relative": "paper"}),
+    "dcca-paper/grid-16": ("dcca", "grid", {"resolution": 16, "relative": "paper"}),
+    "dcca-nearest/clarabel": ("dcca", "clarabel", {"relative": "nearest"}),
+    "dcca-nearest/cvxpy": ("dcca", "cvxpy", {"relative": "nearest"}),
+    "dcca-nearest/grid-16": ("dcca", "grid", {"resolution": 16, "relative": "nearest"}),
+    "scca/analytic": ("scca", "analytic", {}),
+}
+
+
+def paper_geometries(distances=(3.0, 5.0, 7.0), offsets=(-0.5, 0.0, 0.5)) -> list[tuple[str, Encounter]]:
+    """The paper's three geometries at several distances and lateral offsets of B."""
+    out = []
+    for name, beta in PAPER_SCENARIOS.items():
+        for d in distances:
+            for off in offsets:
+                e = paper_encounter(beta, distance=d)
+                perp = np.array([-np.sin(beta), np.cos(beta)])
+                out.append((f"{name}/d={d:g}/offset={off:+g}", e.replace(p_b=e.p_b + off * perp)))
+    return out
+
+
+def encounter_set(n_random: int, seed: int = 2004) -> list[tuple[str, Encounter]]:
+    """``n_random`` seeded random encounters that predict a collision, then the paper's geometries."""
+    rng = np.random.default_rng(seed)
+    rand = [(f"random/{i}", random_encounter(rng, collision=True)) for i in range(n_random)]
+    return rand + paper_geometries()
+
+
+def solve_task(args) -> dict:
+    """Solve one encounter; the answer (or the error) as plain values, no timing."""
+    enc, method, backend, options = args
+    try:
+        sol = solve(enc, method, backend, **options)
+    except CCAError as exc:
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"[:300]}
+    ex = sol.extras
+    return {
+        "ok": True,
+        "cost": sol.cost,
+        "side": sol.side,
+        "status": sol.status,
+        "v_a": sol.v_a.tolist(),
+        "v_b": sol.v_b.tolist(),
+        "residual": sol.residuals(enc)["max"],
+        "side_values": ex.get("side_values"),
+        "stage1_value": ex.get("stage1_value"),
+        "relative_velocity": sol.relative_velocity.tolist(),
+    }
+
+
+def sim_task(args: dict) -> dict:
+    """Run one closed-loop simulation; its metrics."""
+    from ..sim import simulate
+
+    a = dict(args)
+    res = simulate(
+        a.pop("scenario"),
+        a.pop("method"),
+        a.pop("backend"),
+        seed=a.pop("seed"),
+        noise=a.pop("noise", 0.05),
+        margin=a.pop("margin", 0.0),
+        hysteresis=a.pop("hysteresis", 0.0),
+        **a.pop("options", {}),
+    )
+    return res.metrics

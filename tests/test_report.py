@@ -1,0 +1,116 @@
+"""The validation report (cca-opt report) and its executor."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cca_opt.validation import closed_loop, report
+from cca_opt.validation.executor import Executor
+from cca_opt.validation.tasks import sim_task
+
+TIME_KEYS = ("time", "seconds", "elapsed", "date", "backends", "decision_time", "executor", "fit")
+
+
+def strip_times(obj):
+    """The results without anything measured in seconds (or the date)."""
+    if isinstance(obj, dict):
+        return {k: strip_times(v) for k, v in obj.items() if not any(t in k for t in TIME_KEYS)}
+    if isinstance(obj, list):
+        return [strip_times(v) for v in obj]
+    return obj
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    results = report.build(out, "tiny", workers=2, progress=False, command="test")
+    return out, results
+
+
+def test_report_end_to_end(built):
+    out, results = built
+    data = json.loads((out / "results.json").read_text())
+    assert tuple(data) == report.RESULT_KEYS
+    assert data["meta"]["config"]["closed_loop_seeds"] == 2 and data["meta"]["versions"]["cca_opt"]
+    assert all(c["passed"] for c in data["agreement"]["checks"]), [
+        c for c in data["agreement"]["checks"] if not c["passed"]
+    ]
+    assert set(data["fig8"]) >= {"fcca", "dcca", "backends", "paper"}
+    assert data["fig8"]["paper"]["fig8_b_fcca"] == 3.59
+    assert "fcca/clarabel" in data["accuracy_time"]["results"]
+    md = (out / "report.md").read_text()
+    for heading in (
+        "## 1. Agreement",
+        "## 2. The paper's figures",
+        "## 3. Accuracy against time",
+        "## 4. Closed loop under noise",
+        "| exponent b of the FCCA grid fit | 3.59 |",
+    ):
+        assert heading in md
+
+
+def test_every_figure_is_a_non_empty_png(built):
+    out, results = built
+    figs = results["meta"]["figures"]
+    assert set(figs) == {"fig7", "fig8", "fig9", "pareto", "closed_loop", "trajectory"}
+    for name in figs.values():
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000
+        assert f"]({name})" in (out / "report.md").read_text()
+
+
+def test_same_seeds_same_numbers(built, tmp_path):
+    _, first = built
+    again = report.build(tmp_path, "tiny", workers=1, progress=False, command="test")
+    a, b = strip_times(first), strip_times(again)
+    a["meta"].pop("command"), b["meta"].pop("command")
+    assert a == b
+
+
+def test_closed_loop_on_a_dask_local_cluster_equals_the_local_run():
+    distributed = pytest.importorskip("distributed")
+    cfg = {**report.TINY, "closed_loop_seeds": 3}
+    with Executor(workers=2) as ex:
+        local = closed_loop.run(cfg, ex)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        with Executor(scheduler=cluster.scheduler_address) as ex:
+            assert ex.kind == "dask"
+            remote = closed_loop.run(cfg, ex)
+    assert strip_times(remote) == strip_times(local)
+
+
+def test_executor_preserves_order_in_every_mode():
+    tasks = [{"scenario": "aslant", "method": "scca", "backend": "analytic", "seed": s} for s in range(5)]
+    with Executor(workers=1) as serial, Executor(workers=2) as procs:
+        a = serial.map(sim_task, tasks)
+        b = procs.map(sim_task, tasks)
+    keys = [k for k in a[0] if not k.startswith("decision_time")]
+    assert [[m[k] for k in keys] for m in a] == [[m[k] for k in keys] for m in b]
+    assert len({m["min_separation"] for m in a}) > 1
+
+
+def test_executor_rejects_bad_workers():
+    from cca_opt import ProblemError
+
+    with pytest.raises(ProblemError, match="workers"):
+        Executor(workers=0)
+
+
+def test_fit_power_recovers_a_known_exponent():
+    from cca_opt.validation.paper_figures import fit_power
+
+    x = np.arange(2, 40, 3.0)
+    f = fit_power(x, 3e-6 * x**3.6 + 0.02)
+    assert f["b"] == pytest.approx(3.6, abs=1e-3) and f["c"] == pytest.approx(0.02, rel=1e-3)
+
+
+def test_cli_validate_and_report_entry_points(tmp_path, capsys):
+    from cca_opt.cli import build_parser
+
+    args = build_parser().parse_args(["report", "--out", str(tmp_path), "--full", "--workers", "2"])
+    assert args.preset == "full" and args.workers == 2
+    args = build_parser().parse_args(["validate", "accuracy", "--out", str(tmp_path)])
+    assert args.part == "accuracy" and args.preset == "quick"

@@ -1,0 +1,11 @@
+"""Report part: `agreement` (also `cca-opt validate agreement`).
+
+Usage: python validation/agreement.py [--out DIR] [--full].
+"""
+
+import sys
+
+from cca_opt.validation.report import script
+
+if __name__ == "__main__":
+    sys.exit(script("agreement"))

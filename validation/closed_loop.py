@@ -1,0 +1,11 @@
+"""Report part: `closed-loop` (also `cca-opt validate closed-loop`).
+
+Usage: python validation/closed_loop.py [--out DIR] [--full].
+"""
+
+import sys
+
+from cca_opt.validation.report import script
+
+if __name__ == "__main__":
+    sys.exit(script("closed-loop"))

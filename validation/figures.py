@@ -1,0 +1,11 @@
+"""Report part: `figures` (also `cca-opt validate figures`).
+
+Usage: python validation/figures.py [--out DIR] [--full].
+"""
+
+import sys
+
+from cca_opt.validation.report import script
+
+if __name__ == "__main__":
+    sys.exit(script("figures"))

@@ -1,0 +1,11 @@
+"""The whole validation report (also `cca-opt report`).
+
+Usage: python validation/report.py [--out DIR] [--quick|--full].
+"""
+
+import sys
+
+from cca_opt.validation.report import script
+
+if __name__ == "__main__":
+    sys.exit(script())
