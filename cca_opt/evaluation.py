@@ -14,6 +14,8 @@ Every function is vectorised over a trailing axis of length 2.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _validate
@@ -44,6 +46,11 @@ def _robot(encounter: Encounter, robot: str):
 def robot_cost(encounter: Encounter, robot: str, v) -> np.ndarray:
     """``J_i(V) = w_v J_v,i(V) + w_e J_e,i(V)`` for ``robot`` in ``("a", "b")``."""
     r, v_prev, v_max = _robot(encounter, robot)
+    if isinstance(v, np.ndarray) and v.shape == (2,):  # one velocity: plain floats are faster
+        x, y = float(v[0]), float(v[1])
+        dx, dy = x - float(v_prev[0]), y - float(v_prev[1])
+        nav = -(x * math.cos(r) + y * math.sin(r)) / v_max
+        return np.float64(encounter.w_v * nav + encounter.w_e * (dx * dx + dy * dy) / (v_max * v_max))
     return encounter.w_v * navigation(v, r, v_max) + encounter.w_e * energy(v, v_prev, v_max)
 
 

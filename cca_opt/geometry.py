@@ -21,7 +21,9 @@ All functions accept arrays of velocities with a trailing axis of length 2.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,6 +37,8 @@ DEFAULT_SIDE = "right"
 
 def unit(theta) -> np.ndarray:
     """``e(theta) = (cos theta, sin theta)``, vectorised: shape ``theta.shape + (2,)``."""
+    if isinstance(theta, (float, int, np.floating)):  # the scalar hot path
+        return np.array((math.cos(theta), math.sin(theta)))
     theta = np.asarray(theta, dtype=float)
     return np.stack([np.cos(theta), np.sin(theta)], axis=-1)
 
@@ -86,10 +90,17 @@ class CVO:
     distance: float
     overlap: bool
 
-    @property
+    @cached_property
     def axis(self) -> np.ndarray:
         """``e(phi)``, the direction from A to B."""
         return unit(self.phi)
+
+    @cached_property
+    def _normals(self) -> dict[str, np.ndarray]:
+        return {
+            "left": unit(self.phi + self.alpha - np.pi / 2),
+            "right": unit(self.phi - self.alpha + np.pi / 2),
+        }
 
     def edge(self, side: str) -> np.ndarray:
         """Edge direction of the cone on ``side``: ``u+`` (left) or ``u-`` (right)."""
@@ -101,9 +112,7 @@ class CVO:
 
     def normal(self, side: str) -> np.ndarray:
         """Outward normal ``n`` of the half-plane ``H_side = { v : n . v <= 0 }``."""
-        if side == "left":
-            return unit(self.phi + self.alpha - np.pi / 2)
-        return unit(self.phi - self.alpha + np.pi / 2)
+        return self._normals[side]
 
     def side_values(self, v) -> tuple[np.ndarray, np.ndarray]:
         """``(n_left . v, n_right . v)``: v is in ``H_side`` iff its value is <= 0."""
@@ -149,11 +158,18 @@ def cvo_angles(p_a, p_b, combined_radius):
 
 
 def cvo(encounter: Encounter) -> CVO:
-    """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2)."""
-    phi, alpha, d = cvo_angles(encounter.p_a, encounter.p_b, encounter.combined_radius)
-    return CVO(
-        phi=float(phi), alpha=float(alpha), distance=float(d), overlap=bool(d <= encounter.combined_radius)
-    )
+    """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2), computed once per encounter."""
+    cached = encounter.__dict__.get("_cvo")
+    if cached is not None:
+        return cached
+    px, py = float(encounter.p_b[0] - encounter.p_a[0]), float(encounter.p_b[1] - encounter.p_a[1])
+    d = math.hypot(px, py)
+    rr = encounter.combined_radius
+    alpha = math.asin(min(1.0, rr / d)) if d > 0 else math.pi / 2
+    phi = math.atan2(py, px) if d > 0 else 0.0
+    out = CVO(phi=phi, alpha=alpha, distance=d, overlap=d <= rr)
+    object.__setattr__(encounter, "_cvo", out)  # the encounter is immutable, and so is its CVO
+    return out
 
 
 @dataclass(frozen=True)

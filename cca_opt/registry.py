@@ -109,6 +109,14 @@ _IPOPT = {
 }
 
 
+_INSTALLED: dict[tuple[str, ...], bool] = {}
+
+
+def refresh() -> None:
+    """Forget which backends are installed (after installing one at run time)."""
+    _INSTALLED.clear()
+
+
 @dataclass(frozen=True)
 class Backend:
     """A backend keyword: where it lives, what it needs and the methods it implements."""
@@ -121,8 +129,17 @@ class Backend:
     doc: str = ""
 
     def installed(self) -> bool:
-        """Whether every package it needs can be imported (checked without importing)."""
-        return all(importlib.util.find_spec(mod) is not None for mod in self.requires)
+        """Whether every package it needs can be imported (checked without importing).
+
+        The answer is cached per set of packages (a file-system search is slow on a hot
+        path); :func:`refresh` forgets it after installing a package at run time.
+        """
+        found = _INSTALLED.get(self.requires)
+        if found is None:
+            found = _INSTALLED[self.requires] = all(
+                importlib.util.find_spec(mod) is not None for mod in self.requires
+            )
+        return found
 
     def load(self):
         """Import and return the backend module."""
@@ -198,6 +215,9 @@ def resolve_backend(method: str, backend: str = "auto") -> Backend:
         one whose packages are not installed (the message gives the pip extra).
     """
     method = _check_method(method)
+    spec = BACKENDS.get(backend) if isinstance(backend, str) else None
+    if spec is not None and method in spec.methods and spec.installed():
+        return spec  # the hot path: a named, installed backend
     installed = available_backends()[method]
     if backend == "auto":
         if not installed:  # pragma: no cover - grid and analytic need only numpy

@@ -10,11 +10,13 @@ from hypothesis import strategies as st
 import cca_opt
 from cca_opt.encounter import random_encounter
 
+# Derandomised by default, so that every run of the suite (CI included) checks the same
+# examples; `pytest --hypothesis-profile=explore` searches new ones.
 settings.register_profile(
-    "default", deadline=None, max_examples=60, suppress_health_check=[HealthCheck.too_slow]
+    "default", deadline=None, max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.register_profile(
-    "ci", deadline=None, max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+    "explore", deadline=None, max_examples=500, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.load_profile("default")
 

@@ -78,7 +78,10 @@ def test_mirrored_scenario_gives_mirrored_trajectory(run):
     extra = {} if method == "orca" else {"tie_break": "left"}
     a = simulate(sc, method, backend, noise=0.0, **opts)
     b = simulate(sc.mirrored(), method, backend, noise=0.0, **opts, **extra)
-    assert np.allclose(b.trajectory.positions, a.trajectory.positions * flip, atol=1e-5)
+    # the paper's stage-1 SOCP fixes v*'s direction to ~1e-5 only (formulations/dcca_stage1_paper.md)
+    paper_socp = method == "dcca" and backend != "grid" and opts.get("relative", "paper") == "paper"
+    tol = 1e-4 if paper_socp else 1e-5
+    assert np.allclose(b.trajectory.positions, a.trajectory.positions * flip, atol=tol)
     swap = {"left": "right", "right": "left", "": ""}
     assert [swap[s] for s in a.trajectory.sides.ravel()] == list(b.trajectory.sides.ravel())
 

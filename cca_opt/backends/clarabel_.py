@@ -52,10 +52,10 @@ def _csc(dense_pattern: np.ndarray) -> sparse.csc_matrix:
     return sparse.csc_matrix((np.zeros(len(rows)), rows, indptr), shape=dense_pattern.shape)
 
 
-def _fill(mat: sparse.csc_matrix, dense: np.ndarray) -> np.ndarray:
-    """Values of ``dense`` at ``mat``'s structural entries, in CSC order."""
+def _flat_index(mat: sparse.csc_matrix) -> np.ndarray:
+    """Positions in a row-major dense array of ``mat``'s structural entries, in CSC order."""
     cols = np.repeat(np.arange(mat.shape[1]), np.diff(mat.indptr))
-    return dense[mat.indices, cols]
+    return mat.indices * mat.shape[1] + cols
 
 
 class _Structure:
@@ -64,14 +64,16 @@ class _Structure:
     def __init__(self, p_pattern, a_pattern, cones):
         self.P = _csc(np.triu(p_pattern))
         self.A = _csc(a_pattern)
+        self._p_index, self._a_index = _flat_index(self.P), _flat_index(self.A)
         self.cones = cones
         self.n = a_pattern.shape[1]
         self._solver = None
         self._key = None
 
     def solve(self, p_dense, q, a_dense, b, settings: dict, name: str):
-        p_vals = _fill(self.P, np.triu(p_dense))
-        a_vals = _fill(self.A, a_dense)
+        """Solve with the dense data ``P`` (its upper triangle is used), ``q``, ``A``, ``b``."""
+        p_vals = p_dense.ravel()[self._p_index]
+        a_vals = a_dense.ravel()[self._a_index]
         key = tuple(sorted(settings.items()))
         if self._solver is None or key != self._key:
             self._solver = clarabel.DefaultSolver(
@@ -87,7 +89,9 @@ class _Structure:
             self._solver.update(P=p_vals, q=np.asarray(q, float), A=a_vals, b=np.asarray(b, float))
         try:
             sol = self._solver.solve()
-        except BaseException as exc:  # noqa: BLE001 - a panic in the native solver
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except BaseException as exc:  # a panic in the native solver derives from BaseException
             self._solver = None
             raise SolverError(f"Clarabel raised while solving {name}: {exc}") from exc
         raw = str(sol.status)
