@@ -16,7 +16,7 @@ from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
 from .geometry import SIDES, cvo
 from .registry import AUTO_ORDER, METHODS, available_backends
 from .solution import FEASIBILITY_TOL, Solution
-from .solve import solve
+from .solve import solve, solve_many
 
 __version__ = "0.1.0"
 
@@ -36,4 +36,5 @@ __all__ = [
     "cvo",
     "paper_encounter",
     "solve",
+    "solve_many",
 ]

@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import registry
+from . import batch, registry
 from .encounter import Encounter
 from .evaluation import cost, own_optima
-from .exceptions import ProblemError
+from .exceptions import ProblemError, SolverError
 from .geometry import CVO, cvo
 from .solution import OPTIMAL, Solution
 
@@ -24,6 +24,37 @@ class Candidate:
     side: str | None
     status: str = OPTIMAL
     extras: dict = field(default_factory=dict)
+
+
+@dataclass
+class Candidates:
+    """Many candidates as arrays (what a backend's ``solve_batch`` returns)."""
+
+    v_a: np.ndarray  # (N, 2)
+    v_b: np.ndarray  # (N, 2)
+    side: list  # N sides (None where no side was chosen)
+    status: list | None = None  # N statuses; None: all OPTIMAL
+    extras: list | None = None  # N dicts
+
+    @classmethod
+    def of(cls, candidates: list[Candidate]) -> Candidates:
+        """Pack a list of :class:`Candidate`."""
+        if not candidates:
+            return cls(np.zeros((0, 2)), np.zeros((0, 2)), [], [], [])
+        return cls(
+            np.array([c.v_a for c in candidates], dtype=float),
+            np.array([c.v_b for c in candidates], dtype=float),
+            [c.side for c in candidates],
+            [c.status for c in candidates],
+            [c.extras for c in candidates],
+        )
+
+    def candidate(self, k: int) -> Candidate:
+        """The k-th as a :class:`Candidate`."""
+        status = OPTIMAL if self.status is None else self.status[k]
+        return Candidate(
+            self.v_a[k], self.v_b[k], self.side[k], status, self.extras[k] if self.extras else {}
+        )
 
 
 def check_encounter(encounter) -> Encounter:
@@ -112,3 +143,70 @@ def solve(
         candidate = module.solve(method, encounter, geometry, opts)
     elapsed = time.perf_counter() - start
     return finish(encounter, candidate, method, spec.name, elapsed, geometry, opts["tol"])
+
+
+def solve_many(
+    encounters, method: str = registry.DEFAULT_METHOD, backend: str = "auto", **options
+) -> list[Solution]:
+    """Solve many encounters with one method and backend, amortising every set-up.
+
+    The same answers as ``[solve(e, method, backend, **options) for e in encounters]``,
+    computed with the collision check, the costs and the feasibility check vectorised
+    over encounters; the ``grid`` (FCCA) and ``analytic`` backends are vectorised over
+    encounters too, and ``clarabel``, ``cvxpy`` and ``ipopt`` reuse one solver object.
+    Each solution's ``solve_time`` is the batch's wall time divided by its size.
+
+    Raises
+    ------
+    ProblemError, BackendNotFound
+        As :func:`solve`, before anything is solved.
+    SolverError
+        A solver failed, or an answer failed the feasibility check (the message names
+        the encounter's index).
+    """
+    encs = list(encounters)
+    for k, e in enumerate(encs):
+        if not isinstance(e, Encounter):
+            raise ProblemError(f"encounters[{k}] must be a cca_opt.Encounter, got {type(e).__name__}")
+    spec = registry.resolve_backend(method, backend)
+    opts = registry.check_options(method, spec.name, options)
+    module = spec.load()
+    start = time.perf_counter()
+    E = batch.EncounterBatch.of(encs)
+    geo = batch.cvos(E)
+    own_a, own_b = batch.own_optima(E)
+    idx = np.flatnonzero(geo.contains(own_a - own_b))
+    n = len(encs)
+    v_a, v_b = own_a.copy(), own_b.copy()
+    sides, statuses, extras = [None] * n, [OPTIMAL] * n, [None] * n
+    if idx.size:
+        sub = [encs[i] for i in idx]
+        if hasattr(module, "solve_batch"):
+            found = module.solve_batch(method, sub, opts)
+        else:
+            found = [module.solve(method, e, cvo(e), opts) for e in sub]
+        if isinstance(found, list):
+            found = Candidates.of(found)
+        v_a[idx], v_b[idx] = found.v_a, found.v_b
+        for j, i in enumerate(idx):
+            sides[i] = found.side[j]
+            if found.status is not None:
+                statuses[i] = found.status[j]
+            extras[i] = found.extras[j] if found.extras else {}
+    elapsed = time.perf_counter() - start
+    costs = batch.cost(E, v_a, v_b)
+    worst = batch.residuals(E, geo, v_a, v_b)
+    bad = np.flatnonzero(~(worst <= opts["tol"]))
+    if bad.size:
+        k = int(bad[0])
+        raise SolverError(
+            f"{method}/{spec.name} returned an infeasible point for encounters[{k}] (largest residual "
+            f"{worst[k]:.3g}, tolerance {opts['tol']:g}): V_A={v_a[k].tolist()}, V_B={v_b[k].tolist()}",
+            status=statuses[k], extras={"index": k, "residual": float(worst[k])},
+        )  # fmt: skip
+    per = elapsed / max(n, 1)
+    return [
+        Solution(v_a[k], v_b[k], float(costs[k]), sides[k], statuses[k], method, spec.name, per,
+                 bool(geo.overlap[k]), extras[k] if extras[k] is not None else {"own_optimum": True})
+        for k in range(n)
+    ]  # fmt: skip

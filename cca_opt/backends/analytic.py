@@ -1,39 +1,63 @@
-"""``analytic``: the closed-form SCCA rule (model §4, paper §5.4).
+"""``analytic``: the closed-form SCCA rule (model §4, paper §5.4), vectorised over encounters.
 
 Both robots keep full speed and turn by the same angle ``delta``:
 ``V_A = Vmax_A e(r_A - delta)``, ``V_B = Vmax_B e(r_B - delta)``. Then ``V_A - V_B`` is
 the desired relative velocity rotated by ``-delta``, and it lies on the edge of
 ``side`` when ``delta = wrap(theta_rel - edge_heading(side))``. Of the two
-candidates, the one with the lower FCCA cost is taken (ties: ``tie_break``).
+candidates, the one with the lower FCCA cost is taken (ties: ``tie_break``). When both
+robots desire the same velocity (``theta_rel`` undefined) ``V_A - V_B = 0`` for every
+``delta``, which lies on both edges: ``delta = 0`` is taken, each robot moving at its
+desired velocity.
 Formulation: ``formulations/scca.md``; tests: ``tests/test_analytic.py``.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..batch import EncounterBatch, choose_sides, cost, cvos, desired_relative_heading, unit, wrap
 from ..encounter import Encounter
-from ..evaluation import cost, desired_relative_heading
-from ..geometry import CVO, SIDES, choose_side, unit, wrap
-from ..solve import Candidate
+from ..geometry import CVO, SIDES
+from ..solve import Candidate, Candidates
 
 
-def candidates(encounter: Encounter, geometry: CVO) -> dict[str, tuple]:
-    """The SCCA candidate of each side: ``side -> (V_A, V_B, delta)``."""
-    theta = desired_relative_heading(encounter)
+def _candidates(E: EncounterBatch) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The SCCA candidate of each side for every encounter: ``side -> (V_A, V_B, delta)``."""
+    geo = cvos(E)
+    theta, defined = desired_relative_heading(E)
     out = {}
     for side in SIDES:
-        delta = 0.0 if theta is None else float(wrap(theta - geometry.edge_heading(side)))
+        delta = np.where(defined, wrap(theta - geo.edge_heading(side)), 0.0)
         out[side] = (
-            encounter.v_max_a * unit(encounter.r_a - delta),
-            encounter.v_max_b * unit(encounter.r_b - delta),
+            E.v_max_a[:, None] * unit(E.r_a - delta),
+            E.v_max_b[:, None] * unit(E.r_b - delta),
             delta,
         )
     return out
 
 
+def candidates(encounter: Encounter, geometry: CVO | None = None) -> dict[str, tuple]:
+    """The SCCA candidate of each side of one encounter: ``side -> (V_A, V_B, delta)``."""
+    return {
+        s: (a[0], b[0], float(d[0])) for s, (a, b, d) in _candidates(EncounterBatch.of([encounter])).items()
+    }
+
+
+def solve_batch(method: str, encounters: list, options: dict) -> Candidates:
+    """The SCCA answers of many predicted collisions, vectorised."""
+    E = EncounterBatch.of(encounters)
+    cands = _candidates(E)
+    costs = {s: cost(E, c[0], c[1]) for s, c in cands.items()}
+    sides = choose_sides(costs["left"], costs["right"], options["tie_break"], options["tie_tol"])
+    left = sides == "left"
+    pick = [np.where(left[:, None] if k < 2 else left, cands["left"][k], cands["right"][k]) for k in range(3)]
+    extras = [
+        {"delta": float(d), "side_costs": {"left": float(cl), "right": float(cr)}}
+        for d, cl, cr in zip(pick[2], costs["left"], costs["right"])
+    ]
+    return Candidates(pick[0], pick[1], list(sides), None, extras)
+
+
 def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
-    """The SCCA answer of a predicted collision."""
-    cands = candidates(encounter, geometry)
-    costs = {side: float(cost(encounter, c[0], c[1])) for side, c in cands.items()}
-    side = choose_side(costs, options["tie_break"], options["tie_tol"])
-    v_a, v_b, delta = cands[side]
-    return Candidate(v_a, v_b, side, extras={"delta": delta, "side_costs": costs})
+    """The SCCA answer of one predicted collision."""
+    return solve_batch(method, [encounter], options).candidate(0)

@@ -17,8 +17,9 @@ import numpy as np
 
 from ..encounter import Encounter
 from ..evaluation import relative_evaluation, robot_cost
-from ..geometry import CVO, SIDES, choose_side, unit
-from ..lattice import polar_lattice
+from ..batch import EncounterBatch
+from ..geometry import CVO, SIDES, choose_side, cvo, unit
+from ..lattice import polar_lattice, unit_lattice
 from ..solve import Candidate
 
 #: Number of pair evaluations held in memory at once by the FCCA search
@@ -26,6 +27,13 @@ from ..solve import Candidate
 CHUNK_PAIRS = 1 << 20
 #: Relative tolerance under which two lattice values count as an exact tie.
 _EXACT_TIE = 1e-12
+
+
+def solve_batch(method: str, encounters: list, options: dict) -> list[Candidate]:
+    """Run the grid search of ``method`` on many encounters (FCCA vectorised over them)."""
+    if method == "fcca":
+        return fcca_batch(encounters, options["resolution"], options["tie_break"], options["tie_tol"])
+    return [solve(method, e, cvo(e), options) for e in encounters]
 
 
 def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
@@ -44,7 +52,7 @@ def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Ca
 
 def _tie_bound(best: float) -> float:
     """Largest value that ties exactly with ``best``."""
-    return best + _EXACT_TIE * max(1.0, abs(best))
+    return best + _EXACT_TIE * np.maximum(1.0, np.abs(best))
 
 
 def _pick(values: np.ndarray, keys: np.ndarray) -> int:
@@ -69,49 +77,63 @@ def _pair_keys(geometry: CVO, v_a: np.ndarray, v_b: np.ndarray) -> np.ndarray:
 
 
 def fcca(encounter: Encounter, geometry: CVO, resolution: int, tie_break: str, tie_tol: float) -> Candidate:
-    """Exhaustive FCCA search over all lattice pairs (O(a^4) in time, chunked in memory)."""
-    lat_a = polar_lattice(resolution, encounter.v_max_a)
-    lat_b = polar_lattice(resolution, encounter.v_max_b)
-    j_a = robot_cost(encounter, "a", lat_a)
-    j_b = robot_cost(encounter, "b", lat_b)
-    s_a = {side: lat_a @ geometry.normal(side) for side in SIDES}
-    s_b = {side: lat_b @ geometry.normal(side) for side in SIDES}
-    rows = max(1, CHUNK_PAIRS // len(lat_b))
-    best = {side: np.inf for side in SIDES}
-    found: dict[str, list] = {side: [] for side in SIDES}  # (value, i, j) within a tie of best
-    for lo in range(0, len(lat_a), rows):
-        hi = min(lo + rows, len(lat_a))
-        total = j_a[lo:hi, None] + j_b[None, :]
-        for side in SIDES:
-            vals = np.where(s_a[side][lo:hi, None] <= s_b[side][None, :], total, np.inf)
-            m = vals.min()
-            if not np.isfinite(m) or (np.isfinite(best[side]) and m > _tie_bound(best[side])):
-                continue
-            best[side] = min(best[side], m)
-            i, j = np.nonzero(vals <= _tie_bound(m))
-            found[side].extend(zip(vals[i, j], i + lo, j))
-    picks = {}
-    for side in SIDES:
-        cand = [(v, i, j) for v, i, j in found[side] if v <= _tie_bound(best[side])]
-        vals = np.array([c[0] for c in cand])
-        ii = np.array([c[1] for c in cand])
-        jj = np.array([c[2] for c in cand])
-        k = _pick(vals, _pair_keys(geometry, lat_a[ii], lat_b[jj]))
-        picks[side] = (ii[k], jj[k])
-    side = choose_side(best, tie_break, tie_tol)
-    i, j = picks[side]
-    n = len(lat_a)
-    return Candidate(
-        lat_a[i].copy(),
-        lat_b[j].copy(),
-        side,
-        extras={
-            "resolution": resolution,
-            "lattice_points": n,
-            "pairs_evaluated": n * len(lat_b),
-            "side_costs": {s: float(best[s]) for s in SIDES},
-        },
-    )
+    """Exhaustive FCCA search over all lattice pairs of one encounter."""
+    return fcca_batch([encounter], resolution, tie_break, tie_tol)[0]
+
+
+def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> list[Candidate]:
+    """Exhaustive FCCA search over all lattice pairs, vectorised over encounters.
+
+    O(a^4) pair evaluations per encounter; encounters are processed in groups and
+    rows of A's lattice in blocks, so that at most :data:`CHUNK_PAIRS` pairs are held
+    at once whatever the resolution or the number of encounters.
+    """
+    base = unit_lattice(resolution)
+    n = len(base)
+    group = max(1, CHUNK_PAIRS // (n * n))
+    rows = n if group > 1 else max(1, CHUNK_PAIRS // n)
+    out = []
+    for g0 in range(0, len(encounters), group):
+        encs = encounters[g0 : g0 + group]
+        geos = [cvo(e) for e in encs]
+        E = EncounterBatch.of(encs)
+        lat_a = E.v_max_a[:, None, None] * base  # (G, n, 2), as polar_lattice(a, Vmax_A)
+        lat_b = E.v_max_b[:, None, None] * base
+        j_a = np.stack([robot_cost(e, "a", la) for e, la in zip(encs, lat_a)])
+        j_b = np.stack([robot_cost(e, "b", lb) for e, lb in zip(encs, lat_b)])
+        s_a = {s: np.stack([la @ g.normal(s) for la, g in zip(lat_a, geos)]) for s in SIDES}
+        s_b = {s: np.stack([lb @ g.normal(s) for lb, g in zip(lat_b, geos)]) for s in SIDES}
+        best = {s: np.full(len(encs), np.inf) for s in SIDES}
+        found = {s: [[] for _ in encs] for s in SIDES}  # per encounter: (value, i, j) near its best
+        for lo in range(0, n, rows):
+            hi = min(lo + rows, n)
+            total = j_a[:, lo:hi, None] + j_b[:, None, :]
+            for side in SIDES:
+                vals = np.where(s_a[side][:, lo:hi, None] <= s_b[side][:, None, :], total, np.inf)
+                m = vals.min(axis=(1, 2))
+                keep = np.isfinite(m) & ~(m > _tie_bound(best[side]))
+                if not keep.any():
+                    continue
+                best[side] = np.where(keep, np.minimum(best[side], m), best[side])
+                bound = np.where(keep, _tie_bound(m), -np.inf)
+                g, i, j = np.nonzero(vals <= bound[:, None, None])
+                for gg, ii, jj, v in zip(g, i + lo, j, vals[g, i, j]):
+                    found[side][gg].append((v, ii, jj))
+        for k, (enc, geo) in enumerate(zip(encs, geos)):
+            bests = {s: float(best[s][k]) for s in SIDES}
+            picks = {}
+            for side in SIDES:
+                cand = [c for c in found[side][k] if c[0] <= _tie_bound(bests[side])]
+                ii = np.array([c[1] for c in cand])
+                jj = np.array([c[2] for c in cand])
+                pick = _pick(np.array([c[0] for c in cand]), _pair_keys(geo, lat_a[k][ii], lat_b[k][jj]))
+                picks[side] = (ii[pick], jj[pick])
+            side = choose_side(bests, tie_break, tie_tol)
+            i, j = picks[side]
+            out.append(Candidate(lat_a[k][i].copy(), lat_b[k][j].copy(), side, extras={
+                "resolution": resolution, "lattice_points": n, "pairs_evaluated": n * n,
+                "side_costs": bests}))  # fmt: skip
+    return out
 
 
 def dcca(
