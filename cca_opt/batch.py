@@ -1,5 +1,7 @@
-"""Many encounters at once: the encounter data as arrays, and the geometry and evaluation
-of model §2-§3 vectorised over encounters (used by :func:`cca_opt.solve_many`).
+"""Many encounters at once, for :func:`cca_opt.solve_many`.
+
+The encounter data as arrays, and the geometry and evaluation of model §2-§3
+vectorised over encounters.
 
 Each function here is the array form of one in :mod:`cca_opt.geometry` or
 :mod:`cca_opt.evaluation`; ``tests/test_batch.py`` checks them against those.
@@ -11,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .encounter import Encounter
 from .geometry import SIDES, project_disk, wrap
 
 _COLUMNS = (
@@ -70,6 +71,7 @@ class CVOs:
     normals: dict  # side -> (N, 2)
 
     def edge_heading(self, side: str) -> np.ndarray:
+        """Heading of each CVO's edge on ``side``."""
         return self.phi + self.alpha if side == "left" else self.phi - self.alpha
 
     def penetration(self, v) -> np.ndarray:

@@ -75,6 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_simulate_parser(sub)
     add_report_parser(sub)
     add_validate_parser(sub)
+    from .validation.bench import add_parser as add_bench_parser
+
+    add_bench_parser(sub)
     return parser
 
 

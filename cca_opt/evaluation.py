@@ -99,10 +99,12 @@ def desired_relative_heading(encounter: Encounter) -> float | None:
     zero, so no relative heading is preferred and the ``paper`` evaluation drops its
     heading term (reading; it keeps the evaluation role-invariant).
     """
-    w = desired_relative_velocity(encounter)
-    if w[0] == 0.0 and w[1] == 0.0:
+    e = encounter
+    wx = e.v_max_a * math.cos(e.r_a) - e.v_max_b * math.cos(e.r_b)
+    wy = e.v_max_a * math.sin(e.r_a) - e.v_max_b * math.sin(e.r_b)
+    if wx == 0.0 and wy == 0.0:
         return None
-    return float(heading(w))
+    return math.atan2(wy, wx)
 
 
 def nearest_target(encounter: Encounter) -> np.ndarray:

@@ -116,6 +116,10 @@ class CVO:
 
     def side_values(self, v) -> tuple[np.ndarray, np.ndarray]:
         """``(n_left . v, n_right . v)``: v is in ``H_side`` iff its value is <= 0."""
+        nl, nr = self._normals["left"], self._normals["right"]
+        if isinstance(v, np.ndarray) and v.shape == (2,):  # scalar hot path
+            x, y = float(v[0]), float(v[1])
+            return x * float(nl[0]) + y * float(nl[1]), x * float(nr[0]) + y * float(nr[1])
         v = np.asarray(v, dtype=float)
         return v @ self.normal("left"), v @ self.normal("right")
 
@@ -126,11 +130,15 @@ class CVO:
     def penetration(self, v) -> np.ndarray:
         """Euclidean distance from ``v`` to the CVO's complement (0 outside the CVO) [m/s]."""
         left, right = self.side_values(v)
+        if isinstance(left, float):
+            return max(0.0, min(left, right))
         return np.maximum(0.0, np.minimum(left, right))
 
     def contains(self, v) -> np.ndarray:
         """Whether ``v`` lies in the open cone (a collision is predicted)."""
         left, right = self.side_values(v)
+        if isinstance(left, float):
+            return min(left, right) > 0.0
         return np.minimum(left, right) > 0.0
 
     def side_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
@@ -185,6 +193,8 @@ class Disk:
 
     def excess(self, v) -> np.ndarray:
         """``max(0, |v| - radius)``: how far ``v`` lies outside [m/s]."""
+        if isinstance(v, np.ndarray) and v.shape == (2,):
+            return max(0.0, math.hypot(v[0], v[1]) - self.radius)
         v = np.asarray(v, dtype=float)
         return np.maximum(0.0, np.hypot(v[..., 0], v[..., 1]) - self.radius)
 
@@ -195,6 +205,9 @@ class Disk:
 
 def project_disk(v, radius) -> np.ndarray:
     """Vectorised Euclidean projection of ``v`` onto ``{ |V| <= radius }``."""
+    if isinstance(v, np.ndarray) and v.shape == (2,) and isinstance(radius, float):  # scalar hot path
+        n = math.hypot(v[0], v[1])
+        return v * (radius / n) if n > radius else v.astype(float, copy=True)
     v = np.asarray(v, dtype=float)
     n = np.hypot(v[..., 0], v[..., 1])
     with np.errstate(over="ignore", divide="ignore"):

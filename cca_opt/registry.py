@@ -110,6 +110,7 @@ _IPOPT = {
 
 
 _INSTALLED: dict[tuple[str, ...], bool] = {}
+_LOADED: dict[str, object] = {}
 
 
 def refresh() -> None:
@@ -143,7 +144,10 @@ class Backend:
 
     def load(self):
         """Import and return the backend module."""
-        return importlib.import_module(self.module)
+        module = _LOADED.get(self.module)
+        if module is None:
+            module = _LOADED[self.module] = importlib.import_module(self.module)
+        return module
 
 
 BACKENDS: dict[str, Backend] = {

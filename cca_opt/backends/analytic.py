@@ -13,11 +13,15 @@ Formulation: ``formulations/scca.md``; tests: ``tests/test_analytic.py``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..batch import EncounterBatch, choose_sides, cost, cvos, desired_relative_heading, unit, wrap
 from ..encounter import Encounter
-from ..geometry import CVO, SIDES
+from ..evaluation import cost as scalar_cost
+from ..evaluation import desired_relative_heading as desired_relative_heading_scalar
+from ..geometry import CVO, SIDES, choose_side
 from ..solve import Candidate, Candidates
 
 
@@ -59,5 +63,24 @@ def solve_batch(method: str, encounters: list, options: dict) -> Candidates:
 
 
 def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
-    """The SCCA answer of one predicted collision."""
-    return solve_batch(method, [encounter], options).candidate(0)
+    """The SCCA answer of one predicted collision.
+
+    Scalar arithmetic: the array form's per-call overhead would dominate a single
+    decision; ``tests/test_batch.py`` checks that both agree.
+    """
+    theta = desired_relative_heading_scalar(encounter)
+    e = encounter
+    cands, costs = {}, {}
+    for side in SIDES:
+        delta = (
+            0.0
+            if theta is None
+            else (theta - geometry.edge_heading(side) + math.pi) % (2 * math.pi) - math.pi
+        )
+        v_a = np.array((e.v_max_a * math.cos(e.r_a - delta), e.v_max_a * math.sin(e.r_a - delta)))
+        v_b = np.array((e.v_max_b * math.cos(e.r_b - delta), e.v_max_b * math.sin(e.r_b - delta)))
+        cands[side] = (v_a, v_b, delta)
+        costs[side] = float(scalar_cost(e, v_a, v_b))
+    side = choose_side(costs, options["tie_break"], options["tie_tol"])
+    v_a, v_b, delta = cands[side]
+    return Candidate(v_a, v_b, side, extras={"delta": delta, "side_costs": costs})

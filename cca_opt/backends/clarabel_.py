@@ -11,6 +11,7 @@ require). Tests: ``tests/test_clarabel.py``.
 from __future__ import annotations
 
 import threading
+import time
 
 import clarabel
 import numpy as np
@@ -88,14 +89,17 @@ class _Structure:
         else:
             self._solver.update(P=p_vals, q=np.asarray(q, float), A=a_vals, b=np.asarray(b, float))
         try:
+            start = time.perf_counter()
             sol = self._solver.solve()
+            call = time.perf_counter() - start
         except (KeyboardInterrupt, SystemExit):
             raise
         except BaseException as exc:  # a panic in the native solver derives from BaseException
             self._solver = None
             raise SolverError(f"Clarabel raised while solving {name}: {exc}") from exc
         raw = str(sol.status)
-        info = {"solver_status": raw, "iterations": int(sol.iterations), "solver_time": float(sol.solve_time)}
+        info = {"solver_status": raw, "iterations": int(sol.iterations), "solver_time": call,
+                "clarabel_time": float(sol.solve_time)}  # fmt: skip
         status = STATUS_MAP.get(raw)
         if status is None:
             raise SolverError(f"Clarabel failed on {name}: status {raw}", status=raw, extras=info)

@@ -9,6 +9,7 @@ Tests: ``tests/test_cvxpy.py``.
 from __future__ import annotations
 
 import threading
+import time
 import warnings
 
 import cvxpy as cp
@@ -50,7 +51,9 @@ class _Problem:
                 # where none are passed: settings that changed since the last solve need a fresh one
                 fresh = kwargs != self._settings
                 self._settings = dict(kwargs)
+                start = time.perf_counter()
                 self.problem.solve(**{**SOLVE_KWARGS, "warm_start": not fresh, **kwargs})
+                call = time.perf_counter() - start
         except cp.error.SolverError as exc:
             raise SolverError(f"CVXPY/Clarabel failed on {self.name}: {exc}") from exc
         except (TypeError, ValueError) as exc:
@@ -60,7 +63,8 @@ class _Problem:
         info = {
             "solver_status": raw,
             "iterations": stats.num_iters,
-            "solver_time": stats.solve_time,
+            "call_time": call,  # the whole Problem.solve
+            "solver_time": stats.solve_time,  # Clarabel's own timer
             "compile_time": self.problem.compilation_time,
         }
         status = STATUS_MAP.get(raw)

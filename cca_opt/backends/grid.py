@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..batch import EncounterBatch
 from ..encounter import Encounter
 from ..evaluation import relative_evaluation, robot_cost
-from ..batch import EncounterBatch
 from ..geometry import CVO, SIDES, choose_side, cvo, unit
 from ..lattice import polar_lattice, unit_lattice
 from ..solve import Candidate
@@ -119,7 +119,7 @@ def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> l
                 g, i, j = np.nonzero(vals <= bound[:, None, None])
                 for gg, ii, jj, v in zip(g, i + lo, j, vals[g, i, j]):
                     found[side][gg].append((v, ii, jj))
-        for k, (enc, geo) in enumerate(zip(encs, geos)):
+        for k, geo in enumerate(geos):
             bests = {s: float(best[s][k]) for s in SIDES}
             picks = {}
             for side in SIDES:

@@ -17,6 +17,7 @@ the best converged answer is returned. Tests: ``tests/test_ipopt.py``.
 from __future__ import annotations
 
 import threading
+import time
 
 import casadi as ca
 import numpy as np
@@ -127,11 +128,18 @@ def solve(method, encounter, geometry, options) -> Candidate:
         starts += [(f"start:{i}", a, b) for i, (a, b) in enumerate(spec)]
     runs, best = [], {s: None for s in SIDES}
     for label, a0, b0 in starts:
+        start = time.perf_counter()
         res = nlp(x0=np.concatenate([a0, b0]), p=params, lbg=-np.inf, ubg=0.0)
+        call = time.perf_counter() - start
         stats = nlp.stats()
         raw = stats["return_status"]
         x = np.asarray(res["x"], dtype=float).ravel()
-        run = {"start": label, "solver_status": raw, "iterations": int(stats.get("iter_count", -1))}
+        run = {
+            "start": label,
+            "solver_status": raw,
+            "iterations": int(stats.get("iter_count", -1)),
+            "solver_time": call,  # the nlpsol call: CasADi and IPOPT
+        }
         status = STATUS_MAP.get(raw)
         v_a, v_b = x[:2], x[2:]
         if status is not None:

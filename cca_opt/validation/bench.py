@@ -1,0 +1,407 @@
+"""``cca-opt bench``: decision times, grid memory, simulation times and batch throughput.
+
+Everything is measured side by side in one process on the same seeded encounters:
+each round solves one encounter with every configuration in turn, so that a slow
+moment of the machine affects all of them alike, and the figures are medians and
+ratios of medians, never single times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+from ..encounter import random_encounter
+from ..solve import solve, solve_many
+
+#: Decision configurations: label -> (method, backend, options). The first is the reference.
+CONFIGS = {
+    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
+    "fcca/grid-16": ("fcca", "grid", {"resolution": 16}),
+    "fcca/clarabel": ("fcca", "clarabel", {}),
+    "fcca/cvxpy": ("fcca", "cvxpy", {}),
+    "fcca/ipopt": ("fcca", "ipopt", {}),
+    "dcca-paper/grid-32": ("dcca", "grid", {"resolution": 32, "relative": "paper"}),
+    "dcca-nearest/grid-32": ("dcca", "grid", {"resolution": 32, "relative": "nearest"}),
+    "dcca-paper/clarabel": ("dcca", "clarabel", {"relative": "paper"}),
+    "dcca-nearest/clarabel": ("dcca", "clarabel", {"relative": "nearest"}),
+    "dcca-paper/cvxpy": ("dcca", "cvxpy", {"relative": "paper"}),
+    "scca/analytic": ("scca", "analytic", {}),
+}
+REFERENCE = "fcca/grid-32"
+#: Solved only on every 10th encounter (it takes about 0.1 s a decision).
+SLOW = {"fcca/grid-64": ("fcca", "grid", {"resolution": 64})}
+#: Simulation configurations (one 20-s paper simulation each).
+SIMS = {
+    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
+    "fcca/clarabel": ("fcca", "clarabel", {}),
+    "fcca/cvxpy": ("fcca", "cvxpy", {}),
+    "fcca/ipopt": ("fcca", "ipopt", {}),
+    "dcca/grid-32": ("dcca", "grid", {"resolution": 32}),
+    "dcca/clarabel": ("dcca", "clarabel", {}),
+    "scca/analytic": ("scca", "analytic", {}),
+    "orca/pyrvo": ("orca", "auto", {}),
+}
+#: Memory: grid configurations whose peak allocation is measured.
+MEMORY = {
+    "fcca/grid-16": ("fcca", 16),
+    "fcca/grid-32": ("fcca", 32),
+    "fcca/grid-64": ("fcca", 64),
+    "fcca/grid-128": ("fcca", 128),
+    "dcca/grid-64": ("dcca", 64),
+    "dcca/grid-256": ("dcca", 256),
+}
+
+
+def _has_pyrvo() -> bool:
+    return importlib.util.find_spec("pyrvo") is not None
+
+
+def _orca_query_times(encounters) -> list[float]:
+    """Time of one ORCA query per robot on each encounter (robot A's view)."""
+    from ..sim.orca import OrcaRobot
+    from ..sim.scenario import Scenario
+
+    out = []
+    for e in encounters:
+        sc = Scenario(
+            positions=[e.p_a, e.p_b],
+            velocities=[e.v_a, e.v_b],
+            directions=[e.r_a, e.r_b],
+            radius=[e.radius_a, e.radius_b],
+            v_max=[e.v_max_a, e.v_max_b],
+        )
+        robot = OrcaRobot(sc, 0, time_horizon=5.0, neighbor_dist=None)
+        robot.query(e.p_a, e.v_a, e.p_b, e.v_b)  # warm-up
+        start = time.perf_counter()
+        robot.query(e.p_a, e.v_a, e.p_b, e.v_b)
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def decisions(encounters) -> dict:
+    """Per-decision times, interleaved over configurations, and the FCCA-cost gaps."""
+    configs = {**CONFIGS, **SLOW}
+    for method, backend, opts in configs.values():
+        solve(encounters[0], method, backend, **opts)  # warm-up: imports, solver objects
+    times = {k: [] for k in configs}
+    costs = {k: [] for k in configs}
+    for idx, e in enumerate(encounters):
+        for label, (method, backend, opts) in configs.items():
+            if label in SLOW and idx % 10:
+                continue
+            start = time.perf_counter()
+            sol = solve(e, method, backend, **opts)
+            times[label].append(time.perf_counter() - start)
+            costs[label].append(sol.cost)
+    exact = np.array(costs["fcca/clarabel"])
+    out = {}
+    for label in configs:
+        t = np.array(times[label])
+        ref = np.array(times[REFERENCE]) if label not in SLOW else np.array(times[REFERENCE])[::10]
+        gap = np.maximum(0.0, np.array(costs[label]) - (exact if label not in SLOW else exact[::10]))
+        out[label] = {
+            "n": int(t.size),
+            "median": float(np.median(t)),
+            "p90": float(np.percentile(t, 90)),
+            "ratio_to_reference": float(np.median(t) / np.median(ref)),
+            "median_gap": float(np.median(gap)),
+        }
+    if _has_pyrvo():
+        q = np.array(_orca_query_times(encounters))
+        out["orca/pyrvo query"] = {
+            "n": int(q.size),
+            "median": float(np.median(q)),
+            "p90": float(np.percentile(q, 90)),
+            "ratio_to_reference": float(np.median(q) / np.median(times[REFERENCE])),
+            "median_gap": None,
+        }
+        for r in out.values():
+            r["ratio_to_orca"] = r["median"] / float(np.median(q))
+    return out
+
+
+def profile(encounters) -> dict:
+    """Where the time of a decision goes: the solver itself against everything around it."""
+    out = {}
+    for label, (method, backend, opts) in (
+        ("fcca/clarabel", CONFIGS["fcca/clarabel"]),
+        ("fcca/cvxpy", CONFIGS["fcca/cvxpy"]),
+        ("fcca/ipopt", CONFIGS["fcca/ipopt"]),
+    ):
+        total, call, native = [], [], []
+        for e in encounters:
+            start = time.perf_counter()
+            sol = solve(e, method, backend, **opts)
+            total.append(time.perf_counter() - start)
+            runs = list(sol.extras.get("sides", {}).values()) if backend != "ipopt" else sol.extras["starts"]
+            call.append(sum(r.get("call_time", r["solver_time"]) for r in runs))
+            # the solver's own timer: Clarabel's (directly or under CVXPY); IPOPT's is not separated
+            native.append(
+                sum(r.get("clarabel_time", r["solver_time"] if "call_time" in r else np.nan) for r in runs)
+            )
+        t, c, s = np.median(total), np.median(call), np.median(native)
+        out[label] = {
+            "decision": float(t),
+            "solver_call": float(c),
+            "solver_own": float(s),
+            "ours": float(t - c),
+            "solver_share": float(c / t),
+        }
+    return out
+
+
+def memory(encounter) -> dict:
+    """Peak memory the grid searches allocate (tracemalloc), and one process's peak RSS."""
+    out = {}
+    for label, (method, a) in MEMORY.items():
+        tracemalloc.start()
+        start = time.perf_counter()
+        solve(encounter, method, "grid", resolution=a)
+        elapsed = time.perf_counter() - start
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out[label] = {"peak_bytes": int(peak), "seconds": elapsed}
+    code = (
+        "import resource, numpy as np, cca_opt;"
+        "from cca_opt.encounter import random_encounter;"
+        "e = random_encounter(np.random.default_rng(0));"
+        "{}"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    rss = {}
+    for name, body in (
+        ("import only", ""),
+        ("fcca/grid-64", "cca_opt.solve(e, 'fcca', 'grid', resolution=64);"),
+    ):
+        res = subprocess.run(
+            [sys.executable, "-c", code.format(body)], capture_output=True, text=True, check=True
+        )
+        rss[name] = int(res.stdout.split()[-1]) * 1024  # ru_maxrss is in KiB on Linux
+    out["process_peak_rss_bytes"] = rss
+    return out
+
+
+def simulations(repeats: int) -> dict:
+    """Time of one 20-s paper simulation (orthogonal, seed 0, paper noise) per method, interleaved."""
+    from ..sim import simulate
+
+    sims = {k: v for k, v in SIMS.items() if v[0] != "orca" or _has_pyrvo()}
+    for method, backend, opts in sims.values():
+        simulate("orthogonal", method, backend, seed=0, **opts)  # warm-up
+    times = {k: [] for k in sims}
+    for _ in range(repeats):
+        for label, (method, backend, opts) in sims.items():
+            start = time.perf_counter()
+            simulate("orthogonal", method, backend, seed=0, **opts)
+            times[label].append(time.perf_counter() - start)
+    ref = np.median(times["fcca/grid-32"])
+    out = {
+        k: {"median": float(np.median(v)), "ratio_to_reference": float(np.median(v) / ref)}
+        for k, v in times.items()
+    }
+    if "orca/pyrvo" in times:
+        for r in out.values():
+            r["ratio_to_orca"] = r["median"] / float(np.median(times["orca/pyrvo"]))
+    return out
+
+
+def batches(encounters, repeats: int) -> dict:
+    """Throughput of ``solve_many`` against a loop of ``solve``, on the same encounters."""
+    out = {}
+    for label, (method, backend, opts), copies in (
+        ("fcca/clarabel", CONFIGS["fcca/clarabel"], 1),
+        ("dcca-nearest/clarabel", CONFIGS["dcca-nearest/clarabel"], 1),
+        ("fcca/grid-8", ("fcca", "grid", {"resolution": 8}), 1),
+        ("scca/analytic", CONFIGS["scca/analytic"], 250),
+    ):
+        encs = list(encounters) * copies
+        solve_many(encs[:10], method, backend, **opts)
+        batch, loop = [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            solve_many(encs, method, backend, **opts)
+            batch.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            for e in encounters:
+                solve(e, method, backend, **opts)
+            loop.append((time.perf_counter() - start) * copies)
+        n = len(encs)
+        out[label] = {
+            "decisions": n,
+            "batch_per_second": float(n / np.median(batch)),
+            "loop_per_second": float(n / np.median(loop)),
+            "speed_up": float(np.median(loop) / np.median(batch)),
+        }
+    return out
+
+
+def targets(res: dict) -> list[dict]:
+    """The performance targets, each with its measured value and whether it is met."""
+    d, s, m, b = res["decisions"], res["simulations"], res["memory"], res["batches"]
+    grid_over_clarabel = d["fcca/grid-32"]["median"] / d["fcca/clarabel"]["median"]
+    rows = [
+        ("fcca/clarabel median per decision <= 0.4 ms", d["fcca/clarabel"]["median"] * 1e3, "ms", 0.4, "<="),
+        ("fcca/grid-32 / fcca/clarabel time ratio >= 300", grid_over_clarabel, "x", 300, ">="),
+        ("fcca/grid-32 cost gap larger than fcca/clarabel's", d["fcca/grid-32"]["median_gap"], "", 0.0, ">"),
+        ("fcca/cvxpy median per decision <= 3 ms", d["fcca/cvxpy"]["median"] * 1e3, "ms", 3.0, "<="),
+        ("fcca/ipopt median per decision <= 5 ms", d["fcca/ipopt"]["median"] * 1e3, "ms", 5.0, "<="),
+        ("scca/analytic median per decision <= 30 us", d["scca/analytic"]["median"] * 1e6, "us", 30.0, "<="),
+        ("fcca/grid-32 one decision <= 0.3 s", d["fcca/grid-32"]["median"], "s", 0.3, "<="),
+        (
+            "fcca/grid-64 process peak memory < 2 GB",
+            m["process_peak_rss_bytes"]["fcca/grid-64"] / 1e9,
+            "GB",
+            2.0,
+            "<",
+        ),
+        (
+            "one 20-s simulation with fcca/clarabel <= 60 ms",
+            s["fcca/clarabel"]["median"] * 1e3,
+            "ms",
+            60.0,
+            "<=",
+        ),
+        (
+            "solve_many fcca/clarabel >= 3000 decisions/s",
+            b["fcca/clarabel"]["batch_per_second"],
+            "/s",
+            3000,
+            ">=",
+        ),
+        (
+            "solve_many scca/analytic >= 100000 decisions/s",
+            b["scca/analytic"]["batch_per_second"],
+            "/s",
+            1e5,
+            ">=",
+        ),
+    ]
+    ops = {"<=": np.less_equal, ">=": np.greater_equal, "<": np.less, ">": np.greater}
+    return [
+        {"target": t, "measured": float(v), "unit": u, "limit": lim, "met": bool(ops[op](v, lim))}
+        for t, v, u, lim, op in rows
+    ]
+
+
+def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
+    """The whole benchmark."""
+    rng = np.random.default_rng(seed)
+    encs = [random_encounter(rng, collision=True) for _ in range(n_encounters)]
+    res = {"encounters": n_encounters, "seed": seed, "repeats": repeats}
+    res["decisions"] = decisions(encs)
+    res["profile"] = profile(encs[:100])
+    res["memory"] = memory(encs[0])
+    res["simulations"] = simulations(repeats)
+    res["batches"] = batches(encs, repeats)
+    res["targets"] = targets(res)
+    return res
+
+
+def _fmt_time(t: float) -> str:
+    return f"{t * 1e6:8.1f} us" if t < 1e-3 else f"{t * 1e3:8.3f} ms" if t < 1 else f"{t:8.3f} s "
+
+
+def format_tables(res: dict) -> str:
+    """The benchmark's tables as plain text."""
+    orca = "orca/pyrvo query" in res["decisions"]
+    lines = [
+        f"Decision time, {res['encounters']} seeded encounters that predict a collision, interleaved "
+        f"(fcca/grid-64 on every 10th); ratios of medians to {REFERENCE}"
+        + (" and to one ORCA query" if orca else ""),
+        f"{'configuration':<24}{'n':>5}{'median':>13}{'p90':>13}{'/grid-32':>11}"
+        + ("{:>10}".format("/ORCA") if orca else "")
+        + f"{'median gap':>12}",
+    ]
+    for label, r in sorted(res["decisions"].items(), key=lambda kv: kv[1]["median"]):
+        gap = "-" if r["median_gap"] is None else f"{r['median_gap']:.2e}"
+        lines.append(
+            f"{label:<24}{r['n']:>5}{_fmt_time(r['median']):>13}{_fmt_time(r['p90']):>13}"
+            f"{r['ratio_to_reference']:>11.4f}"
+            + (f"{r['ratio_to_orca']:>10.2f}" if orca else "")
+            + f"{gap:>12}"
+        )
+    lines += [
+        "",
+        "Where a decision's time goes (medians over 100 encounters): the calls into the solver "
+        "package (both sides, or every start), of which the solver's own timer, and the rest (ours: "
+        "problem data, collision check, costs, feasibility check)",
+        f"{'configuration':<16}{'decision':>13}{'solver calls':>14}{'own timer':>13}{'ours':>13}"
+        f"{'calls share':>13}",
+    ]
+    for label, r in res["profile"].items():
+        lines.append(
+            f"{label:<16}{_fmt_time(r['decision']):>13}{_fmt_time(r['solver_call']):>14}"
+            f"{_fmt_time(r['solver_own']):>13}{_fmt_time(r['ours']):>13}{r['solver_share'] * 100:>12.0f}%"
+        )
+    mem = res["memory"]
+    lines += [
+        "",
+        "Grid memory: peak allocated by one search (tracemalloc), and one Python process's peak RSS",
+        f"{'search':<16}{'peak':>12}{'time':>13}",
+    ]
+    for label, r in mem.items():
+        if label != "process_peak_rss_bytes":
+            lines.append(f"{label:<16}{r['peak_bytes'] / 2**20:>9.1f} MiB{_fmt_time(r['seconds']):>13}")
+    for name, v in mem["process_peak_rss_bytes"].items():
+        lines.append(f"process peak RSS, {name}: {v / 2**20:.0f} MiB")
+    lines += [
+        "",
+        f"One 20-s paper simulation (orthogonal, seed 0, paper noise), median of {res['repeats']}, "
+        "interleaved",
+        f"{'method':<16}{'median':>13}{'/grid-32':>11}" + ("{:>10}".format("/ORCA") if orca else ""),
+    ]
+    for label, r in sorted(res["simulations"].items(), key=lambda kv: kv[1]["median"]):
+        lines.append(
+            f"{label:<16}{_fmt_time(r['median']):>13}{r['ratio_to_reference']:>11.4f}"
+            + (f"{r['ratio_to_orca']:>10.2f}" if "ratio_to_orca" in r else "")
+        )
+    lines += [
+        "",
+        "Batch solving: solve_many against a loop of solve on the same encounters",
+        f"{'configuration':<24}{'decisions':>10}{'batch /s':>12}{'loop /s':>12}{'speed-up':>10}",
+    ]
+    for label, r in res["batches"].items():
+        lines.append(
+            f"{label:<24}{r['decisions']:>10}{r['batch_per_second']:>12.0f}{r['loop_per_second']:>12.0f}"
+            f"{r['speed_up']:>9.1f}x"
+        )
+    lines += ["", "Targets"]
+    for t in res["targets"]:
+        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['measured']:.4g} {t['unit']}")
+    return "\n".join(lines)
+
+
+def add_parser(sub) -> None:
+    """Register ``cca-opt bench``."""
+    p = sub.add_parser("bench", help="measure decision times, grid memory, simulations and batch throughput")
+    p.add_argument("--encounters", type=int, default=200)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--seed", type=int, default=2004)
+    p.add_argument("--json", default=None, help="also write the raw numbers to this file")
+    p.set_defaults(func=_cmd)
+
+
+def _cmd(args) -> int:
+    res = run(args.encounters, args.repeats, args.seed)
+    print(format_tables(res))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=1)
+    return 0
+
+
+def script() -> int:
+    """Entry of ``validation/bench.py``."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(["bench", *sys.argv[1:]])
+    return args.func(args)

@@ -1,0 +1,11 @@
+"""The benchmark (also `cca-opt bench`).
+
+Usage: python validation/bench.py [--encounters N] [--repeats R] [--json PATH].
+"""
+
+import sys
+
+from cca_opt.validation.bench import script
+
+if __name__ == "__main__":
+    sys.exit(script())
