@@ -41,8 +41,10 @@ def test_array_forms_match_the_scalar_model(encs):
         assert batch.residuals(E, geo, va, vb)[k] == pytest.approx(want, abs=1e-12)
 
 
-@given(st.lists(st.sampled_from([0.0, 1.0, 1.0 + 1e-9, -2.0, 5e6, np.inf]), min_size=2, max_size=2),
-       st.sampled_from(["left", "right"]))
+@given(
+    st.lists(st.sampled_from([0.0, 1.0, 1.0 + 1e-9, -2.0, 5e6, np.inf]), min_size=2, max_size=2),
+    st.sampled_from(["left", "right"]),
+)
 def test_choose_sides_matches_choose_side(vals, tie_break):
     left, right = vals
     want = choose_side({"left": left, "right": right}, tie_break)

@@ -1,9 +1,10 @@
 """``cca-opt bench``: decision times, grid memory, simulation times and batch throughput.
 
-Everything is measured side by side in one process on the same seeded encounters:
-each round solves one encounter with every configuration in turn, so that a slow
-moment of the machine affects all of them alike, and the figures are medians and
-ratios of medians, never single times.
+Everything is measured side by side in one process on the same seeded encounters,
+in rounds: each round runs every configuration in turn over all the encounters (a
+block per configuration, as a robot running one method would), so that a slow
+moment of the machine affects all of them alike; the figures are medians over every
+decision of every round, and ratios of medians, never single times.
 """
 
 from __future__ import annotations
@@ -86,29 +87,29 @@ def _orca_query_times(encounters) -> list[float]:
     return out
 
 
-def decisions(encounters) -> dict:
-    """Per-decision times, interleaved over configurations, and the FCCA-cost gaps."""
+def decisions(encounters, repeats: int = 3) -> dict:
+    """Per-decision times over ``repeats`` rounds of every configuration, and the FCCA-cost gaps."""
     configs = {**CONFIGS, **SLOW}
     for method, backend, opts in configs.values():
         solve(encounters[0], method, backend, **opts)  # warm-up: imports, solver objects
     times = {k: [] for k in configs}
     costs = {k: [] for k in configs}
-    for idx, e in enumerate(encounters):
+    for _ in range(repeats):
         for label, (method, backend, opts) in configs.items():
-            if label in SLOW and idx % 10:
-                continue
-            start = time.perf_counter()
-            sol = solve(e, method, backend, **opts)
-            times[label].append(time.perf_counter() - start)
-            costs[label].append(sol.cost)
+            costs[label] = []
+            for e in encounters[::10] if label in SLOW else encounters:
+                start = time.perf_counter()
+                sol = solve(e, method, backend, **opts)
+                times[label].append(time.perf_counter() - start)
+                costs[label].append(sol.cost)
     exact = np.array(costs["fcca/clarabel"])
     out = {}
     for label in configs:
         t = np.array(times[label])
-        ref = np.array(times[REFERENCE]) if label not in SLOW else np.array(times[REFERENCE])[::10]
+        ref = np.array(times[REFERENCE])
         gap = np.maximum(0.0, np.array(costs[label]) - (exact if label not in SLOW else exact[::10]))
         out[label] = {
-            "n": int(t.size),
+            "n": len(costs[label]),
             "median": float(np.median(t)),
             "p90": float(np.percentile(t, 90)),
             "ratio_to_reference": float(np.median(t) / np.median(ref)),
@@ -136,22 +137,19 @@ def profile(encounters) -> dict:
         ("fcca/cvxpy", CONFIGS["fcca/cvxpy"]),
         ("fcca/ipopt", CONFIGS["fcca/ipopt"]),
     ):
-        total, call, native = [], [], []
+        total, call, compile_ = [], [], []
         for e in encounters:
             start = time.perf_counter()
             sol = solve(e, method, backend, **opts)
             total.append(time.perf_counter() - start)
             runs = list(sol.extras.get("sides", {}).values()) if backend != "ipopt" else sol.extras["starts"]
             call.append(sum(r.get("call_time", r["solver_time"]) for r in runs))
-            # the solver's own timer: Clarabel's (directly or under CVXPY); IPOPT's is not separated
-            native.append(
-                sum(r.get("clarabel_time", r["solver_time"] if "call_time" in r else np.nan) for r in runs)
-            )
-        t, c, s = np.median(total), np.median(call), np.median(native)
+            compile_.append(sum(r.get("compile_time", 0.0) for r in runs))
+        t, c, k = np.median(total), np.median(call), np.median(compile_)
         out[label] = {
             "decision": float(t),
             "solver_call": float(c),
-            "solver_own": float(s),
+            "cvxpy_compile": float(k),
             "ours": float(t - c),
             "solver_share": float(c / t),
         }
@@ -296,7 +294,7 @@ def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
     rng = np.random.default_rng(seed)
     encs = [random_encounter(rng, collision=True) for _ in range(n_encounters)]
     res = {"encounters": n_encounters, "seed": seed, "repeats": repeats}
-    res["decisions"] = decisions(encs)
+    res["decisions"] = decisions(encs, repeats=max(1, min(repeats, 3)))
     res["profile"] = profile(encs[:100])
     res["memory"] = memory(encs[0])
     res["simulations"] = simulations(repeats)
@@ -313,7 +311,7 @@ def format_tables(res: dict) -> str:
     """The benchmark's tables as plain text."""
     orca = "orca/pyrvo query" in res["decisions"]
     lines = [
-        f"Decision time, {res['encounters']} seeded encounters that predict a collision, interleaved "
+        f"Decision time, {res['encounters']} seeded encounters that predict a collision, in rounds "
         f"(fcca/grid-64 on every 10th); ratios of medians to {REFERENCE}"
         + (" and to one ORCA query" if orca else ""),
         f"{'configuration':<24}{'n':>5}{'median':>13}{'p90':>13}{'/grid-32':>11}"
@@ -331,15 +329,16 @@ def format_tables(res: dict) -> str:
     lines += [
         "",
         "Where a decision's time goes (medians over 100 encounters): the calls into the solver "
-        "package (both sides, or every start), of which the solver's own timer, and the rest (ours: "
-        "problem data, collision check, costs, feasibility check)",
-        f"{'configuration':<16}{'decision':>13}{'solver calls':>14}{'own timer':>13}{'ours':>13}"
+        "package (both sides, or every start; for CVXPY, of which its compilation of the "
+        "parameters into solver data), and the rest (ours: problem data, collision check, costs, "
+        "feasibility check)",
+        f"{'configuration':<16}{'decision':>13}{'solver calls':>14}{'cvxpy compile':>15}{'ours':>13}"
         f"{'calls share':>13}",
     ]
     for label, r in res["profile"].items():
         lines.append(
             f"{label:<16}{_fmt_time(r['decision']):>13}{_fmt_time(r['solver_call']):>14}"
-            f"{_fmt_time(r['solver_own']):>13}{_fmt_time(r['ours']):>13}{r['solver_share'] * 100:>12.0f}%"
+            f"{_fmt_time(r['cvxpy_compile']):>15}{_fmt_time(r['ours']):>13}{r['solver_share'] * 100:>12.0f}%"
         )
     mem = res["memory"]
     lines += [
