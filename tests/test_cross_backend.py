@@ -65,7 +65,7 @@ def test_ipopt_is_never_below_and_almost_always_equal(exact):
 
 @pytest.mark.parametrize("relative", ["paper", "nearest"])
 def test_dcca_clarabel_is_never_worse_than_the_grid_in_its_stage1_evaluation(relative):
-    for e in ENCS[:100]:
+    for e in ENCS:
         c = cca_opt.solve(e, "dcca", "clarabel", relative=relative)
         for a in (8, 16):
             g = cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative)
@@ -96,7 +96,7 @@ def test_dcca_grid_converges_to_clarabel(relative):
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
 @pytest.mark.parametrize("relative", ["paper", "nearest"])
 def test_dcca_matches_the_exact_reference(backend, relative):
-    for e in ENCS[:60]:
+    for e in ENCS:
         sol = cca_opt.solve(e, "dcca", backend, relative=relative)
         ref = reference.solve(e, "dcca", relative=relative)
         assert sol.side == ref.side

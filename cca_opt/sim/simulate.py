@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _validate, registry
+from .._jsonio import jsonable
 from ..encounter import Encounter
 from ..evaluation import own_optimum
 from ..exceptions import ProblemError, SolverError
@@ -101,24 +102,16 @@ class SimResult:
         """Write the run as ``.npz`` (arrays, with metrics and config as JSON) or ``.json``."""
         path = Path(path)
         if path.suffix == ".json":
-            path.write_text(json.dumps(self.to_dict(), indent=1, default=_jsonable))
+            path.write_text(json.dumps(self.to_dict(), indent=1, default=jsonable))
         elif path.suffix == ".npz":
             meta = json.dumps(
                 {"metrics": self.metrics, "config": self.config, "scenario": self.scenario.to_dict()},
-                default=_jsonable,
+                default=jsonable,
             )
             np.savez(path, meta=np.array(meta), **self.trajectory.__dict__)
         else:
             raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
         return path
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
 
 
 def _controller(method, backend, options):

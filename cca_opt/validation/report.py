@@ -15,8 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
+from .._jsonio import jsonable
 from . import accuracy, agreement, closed_loop, paper_figures
 from .executor import Executor
 
@@ -158,17 +157,9 @@ def build(
         "figures": figures,
     }
     results = {"meta": meta, **results}
-    (outdir / "results.json").write_text(json.dumps(results, indent=1, default=_json))
+    (outdir / "results.json").write_text(json.dumps(results, indent=1, default=jsonable))
     (outdir / "report.md").write_text(markdown(results))
     return results
-
-
-def _json(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(type(obj).__name__)
 
 
 def markdown(results: dict) -> str:
@@ -313,7 +304,7 @@ def run_part(name: str, outdir, preset: str = "quick", workers=None, scheduler=N
             data = closed_loop.run(cfg, ex)
             closed_loop.plot(data, outdir)
             text = closed_loop.markdown(data)
-    (outdir / f"{name}.json").write_text(json.dumps(data, indent=1, default=_json))
+    (outdir / f"{name}.json").write_text(json.dumps(data, indent=1, default=jsonable))
     (outdir / f"{name}.md").write_text(text + "\n")
     return text
 
