@@ -57,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_backends)
 
     p = sub.add_parser("solve", help="solve one encounter and print the solution as JSON")
-    p.add_argument("--p-a", default="-5,0", help="position of A, 'x,y' [m]")
+    p.add_argument(
+        "--p-a", default="-5,0", help="position of A, x,y [m] (write --p-a=-5,0 for a leading minus)"
+    )
     p.add_argument("--p-b", default="5,0")
     p.add_argument("--v-a", default="1,0", help="previous velocity of A, 'x,y' [m/s]")
     p.add_argument("--v-b", default="-1,0")
