@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate
-from ..exceptions import BackendNotFound
+from ..exceptions import BackendNotFound, ProblemError
 
 #: ORCA options accepted by ``simulate(..., method="orca")`` and their defaults.
 ORCA_OPTIONS = {
@@ -23,8 +23,6 @@ ORCA_OPTIONS = {
 
 def check_options(options: dict) -> dict:
     """Validate ORCA options (a :class:`~cca_opt.ProblemError` names an unknown one)."""
-    from ..exceptions import ProblemError
-
     unknown = sorted(set(options) - set(ORCA_OPTIONS))
     if unknown:
         raise ProblemError(

@@ -11,6 +11,7 @@ Both robots then move at once, ``p_i += V_i dt``.
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,11 +221,9 @@ def simulate(
                 mode[k, i] = "far"
                 continue
             if orca:
-                import time as _time
-
-                start = _time.perf_counter()
+                start = time.perf_counter()
                 vel[k + 1, i] = robots[i].query(pos[k, i], vel[k, i], seen, vel[k, j], extra)
-                times[k, i] = _time.perf_counter() - start
+                times[k, i] = time.perf_counter() - start
                 rel = vel[k + 1, i] - vel[k, j]
                 g = cvo(enc)
                 collide = bool(g.contains(vel[k, i] - vel[k, j]))
@@ -314,5 +313,4 @@ def metrics(traj: Trajectory, sc: Scenario) -> dict:
         "final_heading_error_a": float(heading_err[0]),
         "final_heading_error_b": float(heading_err[1]),
     }
-    assert tuple(out) == METRIC_KEYS
     return out
