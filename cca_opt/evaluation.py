@@ -87,11 +87,6 @@ def mean_speed(encounter: Encounter) -> float:
     return 0.5 * (encounter.v_max_a + encounter.v_max_b)
 
 
-def desired_relative_velocity(encounter: Encounter) -> np.ndarray:
-    """``Vmax_A e(r_A) - Vmax_B e(r_B)``: the relative velocity at the desired velocities."""
-    return encounter.v_max_a * unit(encounter.r_a) - encounter.v_max_b * unit(encounter.r_b)
-
-
 def desired_relative_heading(encounter: Encounter) -> float | None:
     """``theta_rel = angle(Vmax_A e(r_A) - Vmax_B e(r_B))`` [rad].
 

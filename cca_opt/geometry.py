@@ -154,17 +154,6 @@ class CVO:
         return None
 
 
-def cvo_angles(p_a, p_b, combined_radius):
-    """Vectorised ``(phi, alpha, distance)`` of the CVO for arrays of positions."""
-    p = np.asarray(p_b, dtype=float) - np.asarray(p_a, dtype=float)
-    d = np.hypot(p[..., 0], p[..., 1])
-    phi = np.arctan2(p[..., 1], p[..., 0])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(d > 0, np.asarray(combined_radius, dtype=float) / np.where(d > 0, d, 1.0), 1.0)
-    alpha = np.arcsin(np.minimum(1.0, ratio))
-    return phi, alpha, d
-
-
 def cvo(encounter: Encounter) -> CVO:
     """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2), computed once per encounter."""
     cached = encounter.__dict__.get("_cvo")

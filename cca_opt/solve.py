@@ -49,13 +49,6 @@ class Candidates:
             [c.extras for c in candidates],
         )
 
-    def candidate(self, k: int) -> Candidate:
-        """The k-th as a :class:`Candidate`."""
-        status = OPTIMAL if self.status is None else self.status[k]
-        return Candidate(
-            self.v_a[k], self.v_b[k], self.side[k], status, self.extras[k] if self.extras else {}
-        )
-
 
 def check_encounter(encounter) -> Encounter:
     """Return ``encounter`` if it is an :class:`Encounter`, else raise ``ProblemError``."""
