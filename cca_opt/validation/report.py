@@ -162,6 +162,29 @@ def build(
     return results
 
 
+def _closed_loop_summary(part: dict) -> str:
+    """One line: how often the methods make contact under the paper's noise, with and without the margin."""
+
+    def rates(variant, orca):
+        return [
+            row["collision_rate"]
+            for ml, variants in part["results"].items()
+            if ml.startswith("ORCA") == orca and variant in variants
+            for row in variants[variant].values()
+        ]
+
+    cca, cca_m = rates("as in the paper", False), rates("margin 1 sigma", False)
+    orca = rates("as in the paper", True)
+    text = (
+        f"- Closed loop under the paper's noise ({part['seeds']} seeds per scenario): the CCA methods "
+        f"make contact in {min(cca) * 100:.0f}-{max(cca) * 100:.0f} % of runs as the paper has them, "
+        f"and in at most {max(cca_m) * 100:.0f} % with the radius margin of 1 sigma"
+    )
+    if orca:
+        text += f"; ORCA in {min(orca) * 100:.0f}-{max(orca) * 100:.0f} %"
+    return text + "."
+
+
 def markdown(results: dict) -> str:
     """The whole report."""
     meta = results["meta"]
@@ -195,6 +218,7 @@ def markdown(results: dict) -> str:
             else ""
         )
         + f"SCCA takes {acc['scca/analytic']['median_time'] * 1e6:.0f} us.",
+        _closed_loop_summary(results["closed_loop"]),
         "",
         "## 1. Agreement with the references",
         "",
