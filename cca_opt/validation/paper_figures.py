@@ -259,7 +259,11 @@ def _fig8_discussion(f8) -> str:
         "a finite range also absorbs the per-decision overhead that does not grow with a (the "
         "constant c and the decisions' count, which changes with the trajectory), which is why "
         "neither fit need hit the count's exponent exactly. The paper does not give its range "
-        "of resolutions; ours is in the table of `results.json` (`fig8`)."
+        "of resolutions; ours is in the table of `results.json` (`fig8`). "
+        f"Absolute times do not compare across the two machines and implementations (the paper's "
+        f"{PAPER['scca_seconds_per_simulation']} s per SCCA simulation on a {PAPER['machine']} against our "
+        f"{f8['backends']['SCCA analytic']:.4f} s in Python); the ratios between methods measured "
+        "in one run here do."
     )
 
 
