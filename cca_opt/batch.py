@@ -132,7 +132,9 @@ def residuals(E: EncounterBatch, geo: CVOs, v_a, v_b) -> np.ndarray:
     """Largest constraint residual of each pair [m/s] (see :func:`cca_opt.solution.residuals`)."""
     speed_a = np.maximum(0.0, np.hypot(v_a[:, 0], v_a[:, 1]) - E.v_max_a)
     speed_b = np.maximum(0.0, np.hypot(v_b[:, 0], v_b[:, 1]) - E.v_max_b)
-    return np.maximum(np.maximum(speed_a, speed_b), geo.penetration(v_a - v_b))
+    worst = np.maximum(np.maximum(speed_a, speed_b), geo.penetration(v_a - v_b))
+    finite = np.isfinite(v_a).all(axis=1) & np.isfinite(v_b).all(axis=1)
+    return np.where(finite, worst, np.inf)
 
 
 def choose_sides(left, right, tie_break: str, tie_tol: float) -> np.ndarray:

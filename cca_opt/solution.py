@@ -27,10 +27,13 @@ def residuals(encounter: Encounter, v_a, v_b) -> dict[str, float]:
     """Constraint residuals of a velocity pair, each >= 0 and 0 when satisfied [m/s].
 
     ``speed_a``/``speed_b``: ``max(0, |V_i| - Vmax_i)``; ``cvo``: the distance from
-    ``V_A - V_B`` to the CVO's complement; ``max``: the largest of the three.
+    ``V_A - V_B`` to the CVO's complement; ``max``: the largest of the three. A pair
+    that is not finite has every residual ``inf``.
     """
     v_a = np.asarray(v_a, dtype=float)
     v_b = np.asarray(v_b, dtype=float)
+    if not (np.isfinite(v_a).all() and np.isfinite(v_b).all()):
+        return dict.fromkeys(("speed_a", "speed_b", "cvo", "max"), float("inf"))  # NaN or inf: infeasible
     out = {
         "speed_a": float(reachable_velocity(encounter, "a").excess(v_a)),
         "speed_b": float(reachable_velocity(encounter, "b").excess(v_b)),

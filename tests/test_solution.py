@@ -44,3 +44,15 @@ def test_to_dict_is_plain():
 
     d = sol([0.5, -0.5], [-0.5, 0.5]).to_dict()
     assert json.loads(json.dumps(d))["v_a"] == [0.5, -0.5]
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0], [np.inf, 0.0], [0.0, -np.inf]])
+def test_non_finite_velocities_never_pass(bad):
+    s = sol(bad, [0.0, 0.0])
+    assert s.residuals(E)["max"] == np.inf and not s.is_feasible(E)
+    with pytest.raises(SolverError):
+        s.verify(E)
+    from cca_opt import batch
+
+    B = batch.EncounterBatch.of([E])
+    assert batch.residuals(B, batch.cvos(B), np.array([bad]), np.zeros((1, 2)))[0] == np.inf

@@ -144,7 +144,7 @@ def solve(method, encounter, geometry, options) -> Candidate:
         v_a, v_b = x[:2], x[2:]
         if status is not None:
             res_max = residuals(encounter, v_a, v_b)["max"]
-            if res_max > options["tol"]:
+            if not res_max <= options["tol"]:
                 status, run["infeasible"] = None, res_max
         run["converged"] = status is not None
         if status is not None:
