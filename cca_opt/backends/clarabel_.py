@@ -17,7 +17,7 @@ import clarabel
 import numpy as np
 from scipy import sparse
 
-from ..exceptions import SolverError
+from ..exceptions import ProblemError, SolverError
 from ..programs import QuadraticPair, RelativeProgram, paper_direction
 from ..solution import INACCURATE, OPTIMAL
 from . import _halfplanes
@@ -110,8 +110,6 @@ def _settings(overrides: dict) -> clarabel.DefaultSettings:
     st = clarabel.DefaultSettings()
     for name, value in {**SETTINGS, **overrides}.items():
         if not hasattr(st, name):
-            from ..exceptions import ProblemError
-
             allowed = sorted(n for n in dir(st) if not n.startswith("_") and n != "default")
             raise ProblemError(f"unknown Clarabel setting {name!r}; allowed: {', '.join(allowed)}")
         setattr(st, name, value)
