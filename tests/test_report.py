@@ -37,6 +37,8 @@ def test_report_end_to_end(built):
         c for c in data["agreement"]["checks"] if not c["passed"]
     ]
     assert set(data["fig8"]) >= {"fcca", "dcca", "backends", "paper"}
+    assert data["fig7"]["check_runs"] == 3 and len(data["fig7"]["claims"]) == 7
+    assert {c["verdict"] for c in data["fig7"]["claims"]} <= {"agrees", "differs", "undecided"}
     assert data["fig8"]["paper"]["fig8_b_fcca"] == 3.59
     assert "fcca/clarabel" in data["accuracy_time"]["results"]
     md = (out / "report.md").read_text()
@@ -105,6 +107,20 @@ def test_fit_power_recovers_a_known_exponent():
     x = np.arange(2, 40, 3.0)
     f = fit_power(x, 3e-6 * x**3.6 + 0.02)
     assert f["b"] == pytest.approx(3.6, abs=1e-3) and f["c"] == pytest.approx(0.02, rel=1e-3)
+
+
+def test_std_ratio_and_its_interval_decide_only_with_enough_runs():
+    from cca_opt.validation.paper_figures import _verdict, std_ratio
+
+    rng = np.random.default_rng(0)
+    wide, narrow = rng.normal(0, 2.0, 200), [rng.normal(0, 1.0, 200), rng.normal(0, 0.5, 200)]
+    r = std_ratio(wide, narrow)
+    assert r["ratio"] == pytest.approx(np.std(wide) / np.std(narrow[0]))
+    assert 1 < r["ci95"][0] < r["ratio"] < r["ci95"][1] and _verdict(r["ci95"]) == "agrees"
+    assert _verdict(std_ratio(narrow[0], [wide])["ci95"]) == "differs"
+    few = std_ratio(rng.normal(0, 1.2, 10), [rng.normal(0, 1.0, 10)])  # 20 % wider: 10 runs can't tell
+    assert _verdict(few["ci95"]) == "undecided"
+    assert std_ratio(wide, narrow) == r  # seeded bootstrap
 
 
 def test_cli_validate_and_report_entry_points(tmp_path, capsys):

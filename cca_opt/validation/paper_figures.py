@@ -54,52 +54,141 @@ def _stats(values) -> dict:
     return {"mean": float(np.nanmean(v)), "std": float(np.nanstd(v)), "n": int(np.isfinite(v).sum())}
 
 
+#: The paper's three methods as Fig. 7 runs them; its claim about their spread is also
+#: checked on ``fig7_check_runs`` seeds, since 10 runs cannot order standard deviations.
+FIG7_PAPER = {"FCCA": "FCCA grid-16", "DCCA": "DCCA grid-16", "SCCA": "SCCA analytic"}
+_BOOTSTRAP = 2000
+
+
 def fig7(cfg: dict, executor) -> dict:
-    """10 runs per (method, scenario): mean and std of progress and impulse."""
+    """10 runs per (method, scenario): mean and std of progress and impulse.
+
+    The paper's three methods also run on ``cfg["fig7_check_runs"]`` seeds (the first
+    ``fig7_runs`` of them are the table's), for the check of the paper's statement that
+    SCCA's standard deviation is the largest.
+    """
     runs = cfg["fig7_runs"]
+    check = max(runs, cfg.get("fig7_check_runs", runs))
+    n_of = {lab: (check if lab in FIG7_PAPER.values() else runs) for lab in FIG7_CONFIGS}
     tasks = [
         {"scenario": sc, "method": m, "backend": b, "options": o, "seed": s, "noise": 0.05}
         for label, (m, b, o) in FIG7_CONFIGS.items()
         for sc in PAPER_SCENARIOS
-        for s in range(runs)
+        for s in range(n_of[label])
     ]
     flat = executor.map(sim_task, tasks, desc="fig7")
-    out, i = {}, 0
+    out, samples, i = {}, {}, 0
     for label in FIG7_CONFIGS:
         out[label] = {}
         for sc in PAPER_SCENARIOS:
-            ms = flat[i : i + runs]
-            i += runs
-            out[label][sc] = {k: _stats([m[k] for m in ms]) for k in ("progress", "impulse")}
-            out[label][sc]["collisions"] = int(sum(m["collided"] for m in ms))
-    return {"runs": runs, "noise": 0.05, "results": out, "claims": _fig7_claims(out)}
+            ms = flat[i : i + n_of[label]]
+            i += n_of[label]
+            samples[label, sc] = {k: [m[k] for m in ms] for k in ("progress", "impulse")}
+            out[label][sc] = {k: _stats(samples[label, sc][k][:runs]) for k in ("progress", "impulse")}
+            out[label][sc]["collisions"] = int(sum(m["collided"] for m in ms[:runs]))
+    return {
+        "runs": runs,
+        "check_runs": check,
+        "noise": 0.05,
+        "results": out,
+        "claims": _fig7_claims(out, samples, runs, check),
+    }
 
 
-def _fig7_claims(out) -> list[dict]:
-    """The paper's statements about Fig. 7, checked on our runs."""
+def std_ratio(x, others, n_boot: int = _BOOTSTRAP, seed: int = 7) -> dict:
+    """``std(x) / max(std(o) for o in others)`` with a seeded percentile-bootstrap 95 % interval."""
+    x = np.asarray(x, float)
+    others = [np.asarray(o, float) for o in others]
+    ratio = float(np.std(x) / max(np.std(o) for o in others))
+    rng = np.random.default_rng(seed)
+
+    def boot(v):
+        return np.std(v[rng.integers(0, len(v), size=(n_boot, len(v)))], axis=1)
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = boot(x) / np.max([boot(o) for o in others], axis=0)
+    r = r[np.isfinite(r)]
+    lo, hi = np.percentile(r, [2.5, 97.5]) if r.size else (np.nan, np.nan)
+    return {"ratio": ratio, "ci95": [float(lo), float(hi)]}
+
+
+def _verdict(ci) -> str:
+    """``agrees`` if the interval of the ratio lies above 1, ``differs`` below, else ``undecided``."""
+    return "agrees" if ci[0] > 1 else "differs" if ci[1] < 1 else "undecided"
+
+
+def _fig7_claims(out, samples, runs: int, check: int) -> list[dict]:
+    """The paper's statements about Fig. 7, checked on our runs.
+
+    "In each graph plot, the standard deviation of the SCCA method is larger than that of
+    the FCCA method and the DCCA method": for each scenario and evaluation, the ratio of
+    SCCA's standard deviation to the larger of FCCA's and DCCA's, on the table's ``runs``
+    and on ``check`` runs with a bootstrap interval; ``holds`` is the verdict on ``check``.
+    """
+    f, d, s = FIG7_PAPER["FCCA"], FIG7_PAPER["DCCA"], FIG7_PAPER["SCCA"]
     claims = []
-    for sc in PAPER_SCENARIOS:
-        s_std = out["SCCA analytic"][sc]["progress"]["std"]
-        others = [out["FCCA grid-16"][sc]["progress"]["std"], out["DCCA grid-16"][sc]["progress"]["std"]]
-        claims.append(
-            {
-                "claim": f"{sc}: SCCA's standard deviation of progress is larger than FCCA's and DCCA's",
-                "holds": bool(s_std > max(others)),
-                "detail": f"SCCA {s_std:.3f}, FCCA grid {others[0]:.3f}, DCCA grid {others[1]:.3f}",
-            }
-        )
-    f, d = (
-        out["FCCA grid-16"]["orthogonal"]["progress"]["mean"],
-        out["DCCA grid-16"]["orthogonal"]["progress"]["mean"],
-    )
+    for key in ("progress", "impulse"):
+        for sc in PAPER_SCENARIOS:
+            x, others = samples[s, sc][key], [samples[f, sc][key], samples[d, sc][key]]
+            few = std_ratio(x[:runs], [o[:runs] for o in others])
+            many = std_ratio(x, others)
+            std = {m: float(np.std(samples[lab, sc][key])) for m, lab in FIG7_PAPER.items()}
+            claims.append(
+                {
+                    "claim": f"{sc}: SCCA's standard deviation of {key} is larger than FCCA's and DCCA's",
+                    "kind": "std",
+                    "evaluation": key,
+                    "scenario": sc,
+                    "ratio_runs": few["ratio"],
+                    "ratio_check": many["ratio"],
+                    "ci95_check": many["ci95"],
+                    "std_check": std,
+                    "verdict": _verdict(many["ci95"]),
+                    "holds": _verdict(many["ci95"]) == "agrees",
+                    "detail": (
+                        f"std ratio SCCA / max(FCCA, DCCA): {few['ratio']:.2f} on {runs} runs, "
+                        f"{many['ratio']:.2f} [{many['ci95'][0]:.2f}, {many['ci95'][1]:.2f}] on {check} "
+                        f"(SCCA {std['SCCA']:.3f}, FCCA {std['FCCA']:.3f}, DCCA {std['DCCA']:.3f})"
+                    ),
+                }
+            )
+    fm, dm = (out[f]["orthogonal"]["progress"]["mean"], out[d]["orthogonal"]["progress"]["mean"])
     claims.append(
         {
             "claim": "orthogonal (case 1): DCCA's progress is poor, below FCCA's",
-            "holds": bool(d < f),
-            "detail": f"DCCA grid {d:.3f}, FCCA grid {f:.3f}",
+            "kind": "mean",
+            "verdict": "agrees" if dm < fm else "differs",
+            "holds": bool(dm < fm),
+            "detail": f"DCCA grid {dm:.3f}, FCCA grid {fm:.3f} ({runs} runs)",
         }
     )
     return claims
+
+
+def _fig7_discussion(f7) -> str:
+    """Why our spread of SCCA differs from the paper's, from the numbers of this run."""
+    std_claims = [c for c in f7["claims"] if c["kind"] == "std"]
+    counts = {v: sum(c["verdict"] == v for c in std_claims) for v in ("agrees", "differs", "undecided")}
+    n = f7["runs"]
+    why = (
+        " Where ours differs, the "
+        "reason we see is the SCCA rule itself as the model page reads it: both robots always "
+        "run at Vmax and turn by the same angle onto a CVO edge, so perception noise moves only "
+        "that angle, while the grid searches also choose each robot's speed and snap it to the "
+        "lattice, which noise moves too. The paper does not give the lattice resolution or the "
+        "number of decisions behind Fig. 7 (we use a = 16), nor how its SCCA picks between the "
+        "two edges step by step; an SCCA that flips between edges would spread more than ours "
+        "(its inconsistent steps are in part 4)."
+    )
+    return (
+        f"The paper's statement that SCCA has the largest standard deviation in every plot: on "
+        f"{f7['check_runs']} runs per scenario it agrees in {counts['agrees']}, differs in "
+        f"{counts['differs']} and is undecided (the 95 % bootstrap interval of the ratio contains 1) "
+        f"in {counts['undecided']} of the {len(std_claims)} plots. With {n} runs, as in the paper, a "
+        f"sample standard deviation has a relative standard error of about "
+        f"{100 / np.sqrt(2 * (n - 1)):.0f} %, so an ordering of the three methods' spreads "
+        f"read off {n} runs is mostly noise, ours and the paper's alike." + (why if counts["differs"] else "")
+    )
 
 
 def _time_sim(method, backend, options, repeats: int) -> float:
@@ -291,10 +380,10 @@ def markdown(f7, f8, f9) -> str:
             f"/{3 * f7['runs']} |"
         )
     lines += ["", "| the paper says | ours | detail |", "| --- | --- | --- |"]
+    lines += [f"| {c['claim']} | {c['verdict']} | {c['detail']} |" for c in f7["claims"]]
     lines += [
-        f"| {c['claim']} | {'agrees' if c['holds'] else 'differs'} | {c['detail']} |" for c in f7["claims"]
-    ]
-    lines += [
+        "",
+        _fig7_discussion(f7),
         "",
         "![Fig. 7](fig7.png)",
         "",

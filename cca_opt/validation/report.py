@@ -24,6 +24,7 @@ QUICK = {
     "n_random": 100,
     "seed": 2004,
     "fig7_runs": 10,
+    "fig7_check_runs": 40,
     "fig8_fcca_resolutions": [2, 4, 6, 8, 12, 16, 20, 24, 28, 32],
     "fig8_dcca_resolutions": [2, 4, 8, 16, 32, 64, 128],
     "fig8_repeats": 3,
@@ -45,6 +46,7 @@ FULL = {
     "fig9_resolutions": [2, 3, 4, 5, 6, 8, 12, 16, 24, 32, 48],
     "accuracy_encounters": 300,
     "accuracy_large_grid_encounters": 60,
+    "fig7_check_runs": 200,
     "closed_loop_seeds": 200,
 }
 #: A tiny configuration for the end-to-end test.
@@ -52,6 +54,7 @@ TINY = {
     **QUICK,
     "n_random": 4,
     "fig7_runs": 2,
+    "fig7_check_runs": 3,
     "fig8_fcca_resolutions": [2, 3, 4, 6],
     "fig8_dcca_resolutions": [2, 4, 8, 16],
     "fig9_runs": 1,
@@ -250,10 +253,12 @@ def markdown(results: dict) -> str:
         "Top-level keys: " + ", ".join(f"`{k}`" for k in RESULT_KEYS) + ". `meta`: command, preset, config, "
         "versions, machine, executor, date, elapsed seconds per part, figure files. `agreement`: per "
         "backend feasibility and FCCA-cost gaps, and the checks. `fig7`/`fig9`: mean and std of progress "
-        "and impulse. `fig8`: seconds per simulation per resolution, the fits, the backends' lines and "
-        "the paper's numbers. `accuracy_time`: per configuration median/p90 time, median/max gap, "
-        "feasibility. `closed_loop`: per method, option set and scenario the collision rate and its "
-        "95 % interval, inconsistent and unilateral steps, progress, impulse, separation.",
+        "and impulse; `fig7.claims`: the paper's statements with our verdicts, standard-deviation "
+        "ratios and their bootstrap intervals. `fig8`: seconds per simulation per resolution, the "
+        "fits, the backends' lines and the paper's numbers. `accuracy_time`: per configuration "
+        "median/p90 time, median/max gap, feasibility. `closed_loop`: per method, option set and "
+        "scenario the collision rate and its 95 % interval, inconsistent and unilateral steps, "
+        "progress, impulse, separation.",
         "",
     ]
     return "\n".join(lines)
