@@ -51,6 +51,13 @@ def integer(name: str, value, *, low: int) -> int:
     return int(value)
 
 
+def boolean(name: str, value) -> bool:
+    """Return ``value`` if it is a bool (``True``/``False``, NumPy's included), or raise."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ProblemError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def choice(name: str, value, allowed: Iterable[str]) -> str:
     """Return ``value`` if it is one of ``allowed``, or raise naming them."""
     allowed = tuple(allowed)

@@ -47,6 +47,20 @@ def quadratic_pair(encounter: Encounter) -> QuadraticPair:
     )
 
 
+def half_plane_bound(q: QuadraticPair, n: np.ndarray) -> float:
+    """Lower bound on ``k_A |V_A - c_A|^2 + k_B |V_B - c_B|^2`` over ``n . (V_A - V_B) <= 0``.
+
+    The speed limits dropped, the program is a projection onto a half-plane in the
+    metric ``diag(k_A, k_A, k_B, k_B)``, with the closed form
+    ``max(0, n . (c_A - c_B))^2 / (1/k_A + 1/k_B)`` (``|n| = 1``). The FCCA program of
+    that side, which adds the speed limits, can only cost more (``formulations/fcca_exact.md``).
+    """
+    t = float(n[0]) * float(q.c_a[0] - q.c_b[0]) + float(n[1]) * float(q.c_a[1] - q.c_b[1])
+    if t <= 0.0:
+        return 0.0
+    return t * t / (1.0 / q.k_a + 1.0 / q.k_b)
+
+
 def admissible_heading(theta: float | None, geometry: CVO, side: str) -> float:
     """The heading of ``H_side`` closest to ``theta`` (model §4, ``paper`` evaluation).
 

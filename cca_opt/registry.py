@@ -100,6 +100,11 @@ _GRID_DCCA = {**_GRID_FCCA, "relative": Option("paper", _relative, "stage-1 rela
 _RELATIVE = {"relative": Option("paper", _relative, "stage-1 relative evaluation")}
 _CLARABEL = {"settings": Option(None, _optional_dict, "Clarabel settings overriding the package's")}
 _CVXPY = {"settings": Option(None, _optional_dict, "keyword arguments of cvxpy.Problem.solve")}
+_PRUNE = {
+    "prune": Option(
+        True, _validate.boolean, "skip the half-plane whose closed-form lower bound shows it cannot win"
+    )
+}
 _IPOPT = {
     "starts": Option(
         None, _starts, "'sides' (default: one start per half-plane), 'own' or a list of (v_a, v_b)"
@@ -167,7 +172,7 @@ BACKENDS: dict[str, Backend] = {
             "cca_opt.backends.clarabel_",
             ("clarabel", "scipy"),
             "clarabel",
-            {"fcca": _CLARABEL, "dcca": {**_RELATIVE, **_CLARABEL}},
+            {"fcca": {**_CLARABEL, **_PRUNE}, "dcca": {**_RELATIVE, **_CLARABEL}},
             "per-half-plane convex programs in Clarabel's standard form",
         ),
         Backend(
@@ -175,7 +180,7 @@ BACKENDS: dict[str, Backend] = {
             "cca_opt.backends.cvxpy_",
             ("cvxpy", "clarabel"),
             "cvxpy",
-            {"fcca": _CVXPY, "dcca": {**_RELATIVE, **_CVXPY}},
+            {"fcca": {**_CVXPY, **_PRUNE}, "dcca": {**_RELATIVE, **_CVXPY}},
             "the same convex programs modelled in CVXPY (DPP, compiled once)",
         ),
         Backend(

@@ -120,6 +120,7 @@ def test_unknown_option_lists_the_allowed():
         ("fcca", "clarabel", {"tol": -1.0}, "tol"),
         ("fcca", "clarabel", {"tie_tol": np.nan}, "tie_tol"),
         ("fcca", "clarabel", {"settings": "fast"}, "settings"),
+        ("fcca", "cvxpy", {"prune": "yes"}, "prune"),
         ("fcca", "ipopt", {"starts": []}, "starts"),
         ("fcca", "ipopt", {"starts": "many"}, "starts"),
         ("fcca", "ipopt", {"warm_start": ([0, 0],)}, "warm_start"),

@@ -2,11 +2,15 @@
 
 import numpy as np
 import pytest
-from conftest import seeded_encounters
+from conftest import encounters, seeded_encounters
+from hypothesis import given
 
 import cca_opt
 from cca_opt import ProblemError, SolverError, reference
-from cca_opt.backends import clarabel_
+from cca_opt.backends import _halfplanes, clarabel_
+from cca_opt.evaluation import cost
+from cca_opt.geometry import SIDES, cvo
+from cca_opt.programs import half_plane_bound, quadratic_pair
 
 ENCS = seeded_encounters(60, seed=11)
 ORTHOGONAL = cca_opt.paper_encounter(np.pi / 2, distance=5.0)
@@ -76,3 +80,53 @@ def test_paper_stage2_on_the_outer_circle_has_a_single_point():
     assert sol.extras["stage2"] == {"single_feasible_point": True}
     assert np.hypot(*sol.relative_velocity) == pytest.approx(2.0)
     assert np.allclose(sol.v_a, -sol.v_b)
+
+
+@given(encounters())
+def test_half_plane_bound_is_below_each_sides_exact_optimum(e):
+    q, geo = quadratic_pair(e), cvo(e)
+    const = float(cost(e, q.c_a, q.c_b))
+    for s in SIDES:
+        a, b = reference.fcca_side(q, geo.normal(s))
+        assert const + half_plane_bound(q, geo.normal(s)) <= float(cost(e, a, b)) + 1e-12
+
+
+def test_half_plane_bound_is_exact_when_the_speed_limits_are_slack():
+    e = cca_opt.Encounter([-5, 0], [5, 0], [0.2, 0], [-0.2, 0], 0.0, np.pi, w_v=0.1)  # centres well inside
+    q, geo = quadratic_pair(e), cvo(e)
+    sol = cca_opt.solve(e, "fcca", "clarabel", prune=False)
+    s = sol.side
+    assert sol.extras["side_costs"][s] == pytest.approx(
+        float(cost(e, q.c_a, q.c_b)) + half_plane_bound(q, geo.normal(s))
+    )
+
+
+@pytest.mark.parametrize("tie_tol", [1e-7, 0.05])
+def test_pruning_changes_nothing_but_the_work(tie_tol):
+    pruned = 0
+    for e in ENCS:
+        a = cca_opt.solve(e, "fcca", "clarabel", tie_tol=tie_tol)
+        b = cca_opt.solve(e, "fcca", "clarabel", tie_tol=tie_tol, prune=False)
+        assert a.side == b.side and np.array_equal(a.v_a, b.v_a) and np.array_equal(a.v_b, b.v_b)
+        assert b.extras["pruned"] == [] and None not in b.extras["side_costs"].values()
+        for s in a.extras["pruned"]:
+            assert a.extras["side_costs"][s] is None and s not in a.extras["sides"] and s != a.side
+            assert a.extras["side_bounds"][s] <= b.extras["side_costs"][s] + 1e-12
+        pruned += bool(a.extras["pruned"])
+    assert pruned > len(ENCS) / 2  # the bound does rule out most second sides
+
+
+def test_a_tie_is_never_pruned():
+    for tie_break in SIDES:
+        sol = cca_opt.solve(
+            cca_opt.paper_encounter(np.pi, distance=5.0), "fcca", "clarabel", tie_break=tie_break
+        )
+        assert sol.extras["pruned"] == [] and sol.side == tie_break
+
+
+def test_cannot_win():
+    assert _halfplanes.cannot_win(1.0 + 1e-6, 1.0, 1e-7)
+    assert not _halfplanes.cannot_win(1.0 + 1e-8, 1.0, 1e-7)  # within the tie tolerance
+    assert not _halfplanes.cannot_win(150.0, 100.0, 0.5)  # relative to max(1, |value|): a tie
+    assert not _halfplanes.cannot_win(1e9, 0.0, 1.0)  # tie_tol >= 1: every pair may tie
+    assert _halfplanes.cannot_win(-1.0, -1.5, 0.1) and not _halfplanes.cannot_win(-1.0, -1.05, 0.1)

@@ -15,7 +15,7 @@ import numpy as np
 from ..encounter import Encounter
 from ..evaluation import cost
 from ..geometry import CVO, SIDES, choose_side
-from ..programs import QuadraticPair, RelativeProgram, quadratic_pair, relative_program
+from ..programs import QuadraticPair, RelativeProgram, half_plane_bound, quadratic_pair, relative_program
 from ..solution import INACCURATE, OPTIMAL
 from ..solve import Candidate
 
@@ -56,6 +56,62 @@ def single_point_stage2(q: QuadraticPair, v_star: np.ndarray):
     return v_star, v_star * (q.v_max_a / radius)
 
 
+#: Relative slack added to the tie tolerance before a side is pruned, for the solver's
+#: error in the value of the side that was solved (1e-10 in the objective).
+PRUNE_SLACK = 1e-9
+
+
+def cannot_win(bound: float, value: float, tie_tol: float) -> bool:
+    """Whether a side whose value is at least ``bound`` loses to a side of ``value`` on every tie-break.
+
+    :func:`~cca_opt.geometry.choose_side` takes the lower value unless the two agree
+    within ``tie_tol * max(1, |left|, |right|)``. ``x - value - tie_tol * max(1, |x|,
+    |value|)`` does not decrease in ``x`` when ``tie_tol < 1``, so it is positive at
+    every value ``x >= bound`` once it is at ``bound``.
+    """
+    tol = tie_tol + PRUNE_SLACK
+    return tol < 1.0 and bound - value > tol * max(1.0, abs(bound), abs(value))
+
+
+def _fcca(programs: ConvexPrograms, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
+    """FCCA: the better half-plane program, the second one skipped if its bound shows it loses.
+
+    The side with the lower closed-form bound (:func:`~cca_opt.programs.half_plane_bound`)
+    is solved first; the other side is solved only if its bound does not rule it out
+    (option ``prune``, on by default). A pruned side's cost is reported as None and its
+    bound in ``extras["side_bounds"]``; the answer is the same either way.
+    """
+    q = quadratic_pair(encounter)
+    const = float(cost(encounter, q.c_a, q.c_b))  # J at the centres: the completed square's constant
+    bounds = {s: const + half_plane_bound(q, geometry.normal(s)) for s in SIDES}
+    order = sorted(SIDES, key=bounds.__getitem__)
+    res, values = {}, {}
+    for s in order:
+        if res and options["prune"] and cannot_win(bounds[s], min(values.values()), options["tie_tol"]):
+            values[s] = None
+            continue
+        res[s] = programs.fcca_side(q, geometry.normal(s), options)
+        x = res[s][0]
+        values[s] = float(cost(encounter, x[:2], x[2:]))
+    if len(res) == 1:
+        side = order[0]
+    else:
+        side = choose_side(values, options["tie_break"], options["tie_tol"])
+    x = res[side][0]
+    return Candidate(
+        x[:2],
+        x[2:],
+        side,
+        worst(r[1] for r in res.values()),
+        extras={
+            "side_costs": {s: values[s] for s in SIDES},
+            "side_bounds": bounds,
+            "pruned": [s for s in SIDES if s not in res],
+            "sides": {s: r[2] for s, r in res.items()},
+        },
+    )
+
+
 def worst(statuses) -> str:
     """``INACCURATE`` if any status is, else ``OPTIMAL``."""
     return INACCURATE if INACCURATE in statuses else OPTIMAL
@@ -65,20 +121,10 @@ def solve(
     programs: ConvexPrograms, method: str, encounter: Encounter, geometry: CVO, options: dict
 ) -> Candidate:
     """Solve ``method`` ("fcca" or "dcca") as the better of its two half-plane programs."""
+    if method == "fcca":
+        return _fcca(programs, encounter, geometry, options)
     tie = options["tie_break"], options["tie_tol"]
     q = quadratic_pair(encounter)
-    if method == "fcca":
-        res = {s: programs.fcca_side(q, geometry.normal(s), options) for s in SIDES}
-        values = {s: float(cost(encounter, x[:2], x[2:])) for s, (x, _, _) in res.items()}
-        side = choose_side(values, *tie)
-        x = res[side][0]
-        return Candidate(
-            x[:2],
-            x[2:],
-            side,
-            worst(r[1] for r in res.values()),
-            extras={"side_costs": values, "sides": {s: r[2] for s, r in res.items()}},
-        )
     kind = options["relative"]
     progs = {s: relative_program(encounter, geometry, s, kind) for s in SIDES}
     res = {s: programs.relative_side(progs[s], options) for s in SIDES}
