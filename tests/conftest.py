@@ -16,7 +16,11 @@ settings.register_profile(
     "default", deadline=None, max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
 settings.register_profile(
-    "explore", deadline=None, max_examples=500, suppress_health_check=[HealthCheck.too_slow]
+    "explore",
+    deadline=None,
+    max_examples=500,
+    derandomize=False,
+    suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("default")
 
