@@ -109,6 +109,19 @@ class RelativeProgram:
         d = v - self.target
         return float(self.scale * (d @ d))
 
+    def bound(self) -> float:
+        """A lower bound on this side's optimal :meth:`value`, in closed form.
+
+        ``paper``: ``-radius + penalty``, since ``|v| <= radius`` (it is the optimum, at
+        ``v = radius e(psi)``). ``nearest``: with the disk dropped, the scaled squared
+        distance of the target to the half-plane ``n . v <= 0``,
+        ``scale * max(0, n . target)^2``.
+        """
+        if self.kind == "paper":
+            return -self.radius + self.penalty
+        t = max(0.0, float(self.n @ self.target))
+        return float(self.scale * t * t)
+
 
 def relative_program(encounter: Encounter, geometry: CVO, side: str, kind: str) -> RelativeProgram:
     """The stage-1 program of ``side`` for the relative evaluation ``kind``."""

@@ -172,7 +172,7 @@ BACKENDS: dict[str, Backend] = {
             "cca_opt.backends.clarabel_",
             ("clarabel", "scipy"),
             "clarabel",
-            {"fcca": {**_CLARABEL, **_PRUNE}, "dcca": {**_RELATIVE, **_CLARABEL}},
+            {"fcca": {**_CLARABEL, **_PRUNE}, "dcca": {**_RELATIVE, **_CLARABEL, **_PRUNE}},
             "per-half-plane convex programs in Clarabel's standard form",
         ),
         Backend(
@@ -180,7 +180,7 @@ BACKENDS: dict[str, Backend] = {
             "cca_opt.backends.cvxpy_",
             ("cvxpy", "clarabel"),
             "cvxpy",
-            {"fcca": {**_CVXPY, **_PRUNE}, "dcca": {**_RELATIVE, **_CVXPY}},
+            {"fcca": {**_CVXPY, **_PRUNE}, "dcca": {**_RELATIVE, **_CVXPY, **_PRUNE}},
             "the same convex programs modelled in CVXPY (DPP, compiled once)",
         ),
         Backend(

@@ -10,7 +10,7 @@ from cca_opt import ProblemError, SolverError, reference
 from cca_opt.backends import _halfplanes, clarabel_
 from cca_opt.evaluation import cost
 from cca_opt.geometry import SIDES, cvo
-from cca_opt.programs import half_plane_bound, quadratic_pair
+from cca_opt.programs import half_plane_bound, quadratic_pair, relative_program
 
 ENCS = seeded_encounters(60, seed=11)
 ORTHOGONAL = cca_opt.paper_encounter(np.pi / 2, distance=5.0)
@@ -101,17 +101,34 @@ def test_half_plane_bound_is_exact_when_the_speed_limits_are_slack():
     )
 
 
+@given(encounters())
+@pytest.mark.parametrize("kind", ["paper", "nearest"])
+def test_relative_bound_is_below_each_sides_exact_optimum(kind, e):
+    geo = cvo(e)
+    for s in SIDES:
+        prog = relative_program(e, geo, s, kind)
+        assert prog.bound() <= prog.value(reference.relative_side(prog)) + 1e-12
+
+
+PRUNED_RUNS = [
+    ("fcca", {}, "side_costs"),
+    ("dcca", {}, "side_values"),
+    ("dcca", {"relative": "nearest"}, "side_values"),
+]
+
+
+@pytest.mark.parametrize("method,opts,key", PRUNED_RUNS)
 @pytest.mark.parametrize("tie_tol", [1e-7, 0.05])
-def test_pruning_changes_nothing_but_the_work(tie_tol):
+def test_pruning_changes_nothing_but_the_work(method, opts, key, tie_tol):
     pruned = 0
     for e in ENCS:
-        a = cca_opt.solve(e, "fcca", "clarabel", tie_tol=tie_tol)
-        b = cca_opt.solve(e, "fcca", "clarabel", tie_tol=tie_tol, prune=False)
+        a = cca_opt.solve(e, method, "clarabel", tie_tol=tie_tol, **opts)
+        b = cca_opt.solve(e, method, "clarabel", tie_tol=tie_tol, prune=False, **opts)
         assert a.side == b.side and np.array_equal(a.v_a, b.v_a) and np.array_equal(a.v_b, b.v_b)
-        assert b.extras["pruned"] == [] and None not in b.extras["side_costs"].values()
+        assert b.extras["pruned"] == [] and None not in b.extras[key].values()
         for s in a.extras["pruned"]:
-            assert a.extras["side_costs"][s] is None and s not in a.extras["sides"] and s != a.side
-            assert a.extras["side_bounds"][s] <= b.extras["side_costs"][s] + 1e-12
+            assert a.extras[key][s] is None and s not in a.extras["sides"] and s != a.side
+            assert a.extras["side_bounds"][s] <= b.extras[key][s] + 1e-9
         pruned += bool(a.extras["pruned"])
     assert pruned > len(ENCS) / 2  # the bound does rule out most second sides
 

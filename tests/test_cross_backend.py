@@ -69,7 +69,7 @@ def test_dcca_clarabel_is_never_worse_than_the_grid_in_its_stage1_evaluation(rel
         c = cca_opt.solve(e, "dcca", "clarabel", relative=relative)
         for a in (8, 16):
             g = cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative)
-            best_c = min(c.extras["side_values"].values())
+            best_c = min(v for v in c.extras["side_values"].values() if v is not None)
             assert best_c <= g.extras["stage1_value"] + 1e-7 * max(1, abs(best_c))
 
 

@@ -73,43 +73,37 @@ def cannot_win(bound: float, value: float, tie_tol: float) -> bool:
     return tol < 1.0 and bound - value > tol * max(1.0, abs(bound), abs(value))
 
 
-def _fcca(programs: ConvexPrograms, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
-    """FCCA: the better half-plane program, the second one skipped if its bound shows it loses.
+def better_side(solve_side, value_of, bounds: dict, options: dict):
+    """Solve the sides in the order of their lower bounds and keep the better one.
 
-    The side with the lower closed-form bound (:func:`~cca_opt.programs.half_plane_bound`)
-    is solved first; the other side is solved only if its bound does not rule it out
-    (option ``prune``, on by default). A pruned side's cost is reported as None and its
-    bound in ``extras["side_bounds"]``; the answer is the same either way.
+    ``solve_side(side)`` returns ``(x, status, info)``, ``value_of(side, x)`` the side's
+    value at ``x``, and ``bounds[side]`` a lower bound on that value. The side with the
+    lower bound is solved first; the other is solved only if its bound does not show
+    that it loses on every tie-break (:func:`cannot_win`; option ``prune``, on by
+    default): the side chosen is the same either way. Returns ``(side, results,
+    values)``, with ``values[side]`` None for a pruned side and no entry in ``results``.
     """
-    q = quadratic_pair(encounter)
-    const = float(cost(encounter, q.c_a, q.c_b))  # J at the centres: the completed square's constant
-    bounds = {s: const + half_plane_bound(q, geometry.normal(s)) for s in SIDES}
     order = sorted(SIDES, key=bounds.__getitem__)
     res, values = {}, {}
     for s in order:
         if res and options["prune"] and cannot_win(bounds[s], min(values.values()), options["tie_tol"]):
             values[s] = None
             continue
-        res[s] = programs.fcca_side(q, geometry.normal(s), options)
-        x = res[s][0]
-        values[s] = float(cost(encounter, x[:2], x[2:]))
+        res[s] = solve_side(s)
+        values[s] = value_of(s, res[s][0])
     if len(res) == 1:
         side = order[0]
     else:
         side = choose_side(values, options["tie_break"], options["tie_tol"])
-    x = res[side][0]
-    return Candidate(
-        x[:2],
-        x[2:],
-        side,
-        worst(r[1] for r in res.values()),
-        extras={
-            "side_costs": {s: values[s] for s in SIDES},
-            "side_bounds": bounds,
-            "pruned": [s for s in SIDES if s not in res],
-            "sides": {s: r[2] for s, r in res.items()},
-        },
-    )
+    return side, res, {s: values[s] for s in SIDES}
+
+
+def _side_extras(res: dict, bounds: dict) -> dict:
+    return {
+        "side_bounds": bounds,
+        "pruned": [s for s in SIDES if s not in res],
+        "sides": {s: r[2] for s, r in res.items()},
+    }
 
 
 def worst(statuses) -> str:
@@ -120,16 +114,36 @@ def worst(statuses) -> str:
 def solve(
     programs: ConvexPrograms, method: str, encounter: Encounter, geometry: CVO, options: dict
 ) -> Candidate:
-    """Solve ``method`` ("fcca" or "dcca") as the better of its two half-plane programs."""
-    if method == "fcca":
-        return _fcca(programs, encounter, geometry, options)
-    tie = options["tie_break"], options["tie_tol"]
+    """Solve ``method`` ("fcca" or "dcca") as the better of its two half-plane programs.
+
+    FCCA's bound is :func:`~cca_opt.programs.half_plane_bound` plus the constant of the
+    completed square, DCCA stage 1's is :meth:`~cca_opt.programs.RelativeProgram.bound`;
+    a pruned side's cost or value is None in the extras.
+    """
     q = quadratic_pair(encounter)
+    if method == "fcca":
+        const = float(cost(encounter, q.c_a, q.c_b))  # J at the centres: the completed square's constant
+        bounds = {s: const + half_plane_bound(q, geometry.normal(s)) for s in SIDES}
+        side, res, values = better_side(
+            lambda s: programs.fcca_side(q, geometry.normal(s), options),
+            lambda s, x: float(cost(encounter, x[:2], x[2:])),
+            bounds,
+            options,
+        )
+        x = res[side][0]
+        return Candidate(
+            x[:2],
+            x[2:],
+            side,
+            worst(r[1] for r in res.values()),
+            extras={"side_costs": values, **_side_extras(res, bounds)},
+        )
     kind = options["relative"]
     progs = {s: relative_program(encounter, geometry, s, kind) for s in SIDES}
-    res = {s: programs.relative_side(progs[s], options) for s in SIDES}
-    values = {s: progs[s].value(res[s][0]) for s in SIDES}
-    side = choose_side(values, *tie)
+    bounds = {s: progs[s].bound() for s in SIDES}
+    side, res, values = better_side(
+        lambda s: programs.relative_side(progs[s], options), lambda s, v: progs[s].value(v), bounds, options
+    )
     v_star = res[side][0]
     ring = single_point_stage2(q, v_star)
     if ring is None:
@@ -146,7 +160,7 @@ def solve(
             "relative": kind,
             "relative_velocity": v_star.tolist(),
             "side_values": values,
-            "sides": {s: r[2] for s, r in res.items()},
+            **_side_extras(res, bounds),
             "stage2": info2,
         },
     )

@@ -15,6 +15,12 @@ DCCA_GRID_RESOLUTIONS = (8, 16, 32, 64)
 SLACK = 1e-7
 
 
+def _best_value(side_values) -> float:
+    """The better side's stage-1 value (a pruned side's is None); NaN without sides."""
+    found = [v for v in (side_values or {}).values() if v is not None]
+    return min(found) if found else np.nan
+
+
 def _configs():
     out = {k: v for k, v in CONFIGS.items() if v[1] != "grid"}
     for a in FCCA_GRID_RESOLUTIONS:
@@ -124,7 +130,7 @@ def run(cfg: dict, executor) -> dict:
     )
     for rel in ("paper", "nearest"):
         c = res[f"dcca-{rel}/clarabel"]
-        best = np.array([min(r["side_values"].values()) if r["side_values"] else np.nan for r in c])
+        best = np.array([_best_value(r["side_values"]) for r in c])
         dist = []
         for a in DCCA_GRID_RESOLUTIONS:
             g = res[f"dcca-{rel}/grid-{a}"]
