@@ -11,6 +11,9 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     res = bench.run(n_encounters=4, repeats=1)
     assert set(res["decisions"]) >= set(bench.CONFIGS) | {"fcca/grid-24", "orca/pyrvo query"}
     assert res["decisions"][bench.REFERENCE]["ratio_to_reference"] == 1.0
+    d = res["decisions"]
+    assert d["fcca/clarabel both sides"]["pruned"] == 0.0 and 0.0 <= d["fcca/clarabel"]["pruned"] <= 1.0
+    assert d["fcca/grid-32"]["pruned"] is None and d["scca/analytic"]["pruned"] is None
     assert all(r["median"] > 0 and "ratio_to_orca" in r for r in res["decisions"].values())
     assert set(res["simulations"]) == set(bench.SIMS)
     assert res["memory"]["fcca/grid-16"]["peak_bytes"] > 0

@@ -27,6 +27,7 @@ CONFIGS = {
     "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
     "fcca/grid-16": ("fcca", "grid", {"resolution": 16}),
     "fcca/clarabel": ("fcca", "clarabel", {}),
+    "fcca/clarabel both sides": ("fcca", "clarabel", {"prune": False}),
     "fcca/cvxpy": ("fcca", "cvxpy", {}),
     "fcca/ipopt": ("fcca", "ipopt", {}),
     "dcca-paper/grid-32": ("dcca", "grid", {"resolution": 32, "relative": "paper"}),
@@ -94,14 +95,16 @@ def decisions(encounters, repeats: int = 3) -> dict:
         solve(encounters[0], method, backend, **opts)  # warm-up: imports, solver objects
     times = {k: [] for k in configs}
     costs = {k: [] for k in configs}
+    pruned = {k: [] for k in configs}
     for _ in range(repeats):
         for label, (method, backend, opts) in configs.items():
-            costs[label] = []
+            costs[label], pruned[label] = [], []
             for e in encounters[::10] if label in SLOW else encounters:
                 start = time.perf_counter()
                 sol = solve(e, method, backend, **opts)
                 times[label].append(time.perf_counter() - start)
                 costs[label].append(sol.cost)
+                pruned[label].append(bool(sol.extras.get("pruned")) if "pruned" in sol.extras else None)
     exact = np.array(costs["fcca/clarabel"])
     out = {}
     for label in configs:
@@ -114,6 +117,8 @@ def decisions(encounters, repeats: int = 3) -> dict:
             "p90": float(np.percentile(t, 90)),
             "ratio_to_reference": float(np.median(t) / np.median(ref)),
             "median_gap": float(np.median(gap)),
+            # share of decisions that solved one half-plane only (None: the backend solves both)
+            "pruned": None if None in pruned[label] else float(np.mean(pruned[label])),
         }
     if _has_pyrvo():
         q = np.array(_orca_query_times(encounters))
@@ -123,6 +128,7 @@ def decisions(encounters, repeats: int = 3) -> dict:
             "p90": float(np.percentile(q, 90)),
             "ratio_to_reference": float(np.median(q) / np.median(times[REFERENCE])),
             "median_gap": None,
+            "pruned": None,
         }
         for r in out.values():
             r["ratio_to_orca"] = r["median"] / float(np.median(q))
@@ -314,24 +320,26 @@ def format_tables(res: dict) -> str:
         f"Decision time, {res['encounters']} seeded encounters that predict a collision, in rounds "
         f"(fcca/grid-64 on every 10th); ratios of medians to {REFERENCE}"
         + (" and to one ORCA query" if orca else ""),
-        f"{'configuration':<24}{'n':>5}{'median':>13}{'p90':>13}{'/grid-32':>11}"
+        f"{'configuration':<26}{'n':>5}{'median':>13}{'p90':>13}{'/grid-32':>11}"
         + ("{:>10}".format("/ORCA") if orca else "")
-        + f"{'median gap':>12}",
+        + f"{'median gap':>12}{'one side':>10}",
     ]
     for label, r in sorted(res["decisions"].items(), key=lambda kv: kv[1]["median"]):
         gap = "-" if r["median_gap"] is None else f"{r['median_gap']:.2e}"
+        one = "-" if r.get("pruned") is None else f"{r['pruned'] * 100:.0f} %"
         lines.append(
-            f"{label:<24}{r['n']:>5}{_fmt_time(r['median']):>13}{_fmt_time(r['p90']):>13}"
+            f"{label:<26}{r['n']:>5}{_fmt_time(r['median']):>13}{_fmt_time(r['p90']):>13}"
             f"{r['ratio_to_reference']:>11.4f}"
             + (f"{r['ratio_to_orca']:>10.2f}" if orca else "")
-            + f"{gap:>12}"
+            + f"{gap:>12}{one:>10}"
         )
     lines += [
         "",
         "Where a decision's time goes (medians over 100 encounters): the calls into the solver "
         "package (both sides, or every start; for CVXPY, of which its compilation of the "
         "parameters into solver data), and the rest (ours: problem data, collision check, costs, "
-        "feasibility check)",
+        'feasibility check); "one side" above is the share of decisions whose second half-plane '
+        "program was pruned by its closed-form bound",
         f"{'configuration':<16}{'decision':>13}{'solver calls':>14}{'cvxpy compile':>15}{'ours':>13}"
         f"{'calls share':>13}",
     ]
