@@ -74,6 +74,19 @@ def test_fcca_grid_swapped_gives_the_swapped_pair(e, a):
     assert np.allclose(swp.v_a, sol.v_b, atol=1e-12) and np.allclose(swp.v_b, sol.v_a, atol=1e-12)
 
 
+def test_pairs_at_the_apex_are_admissible_in_both_robots_searches():
+    """A's ring 1 and B's ring 3 share the point (-0.25, 0.433) (1.5 * 1/3 = 0.5 * 3/3), so
+    V_A = V_B is a lattice pair up to an ulp; found by the explore profile, where the two
+    robots' rounding put it on different sides and they chose different pairs."""
+    e = cca_opt.Encounter([0, 0], [2.99743904, -0.96843132], [0, 0], [0, 0], 0.0, 2.0,
+                          radius_b=2.0, v_max_a=1.5, v_max_b=0.5, w_v=2.0)  # fmt: skip
+    sol = cca_opt.solve(e, "fcca", "grid", resolution=3)
+    swp = cca_opt.solve(e.swapped(), "fcca", "grid", resolution=3)
+    assert np.allclose(sol.v_a, [-0.25, np.sqrt(3) / 4]) and np.allclose(sol.v_a, sol.v_b)
+    assert swp.side == sol.side and np.array_equal(swp.v_a, sol.v_b) and np.array_equal(swp.v_b, sol.v_a)
+    assert sol.extras["side_costs"]["left"] == sol.extras["side_costs"]["right"]  # the apex is in both
+
+
 def test_chunking_does_not_change_the_answer(monkeypatch):
     rng = np.random.default_rng(3)
     encs = [cca_opt.encounter.random_encounter(rng) for _ in range(10)]

@@ -27,6 +27,13 @@ from ..solve import Candidate
 CHUNK_PAIRS = 1 << 20
 #: Relative tolerance under which two lattice values count as an exact tie.
 _EXACT_TIE = 1e-12
+#: A lattice relative velocity is admissible on a side when ``n . v <= ADMIT_TOL (Vmax_A +
+#: Vmax_B)``. Lattice pairs whose relative velocity is exactly on the half-plane's
+#: boundary (the apex above all: the robots' lattices share points wherever
+#: ``Vmax_A m_A = Vmax_B m_B``) come out a few ulps to either side depending on which
+#: robot solves; the slack admits them in both robots' searches alike, so both pick
+#: the same pair. It is far below the feasibility check's tolerance (1e-6 m/s).
+ADMIT_TOL = 1e-12
 
 
 def solve_batch(method: str, encounters: list, options: dict) -> list[Candidate]:
@@ -101,7 +108,8 @@ def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> l
         lat_b = E.v_max_b[:, None, None] * base
         j_a = np.stack([robot_cost(e, "a", la) for e, la in zip(encs, lat_a)])
         j_b = np.stack([robot_cost(e, "b", lb) for e, lb in zip(encs, lat_b)])
-        s_a = {s: np.stack([la @ g.normal(s) for la, g in zip(lat_a, geos)]) for s in SIDES}
+        slack = ADMIT_TOL * (E.v_max_a + E.v_max_b)[:, None]
+        s_a = {s: np.stack([la @ g.normal(s) for la, g in zip(lat_a, geos)]) - slack for s in SIDES}
         s_b = {s: np.stack([lb @ g.normal(s) for lb, g in zip(lat_b, geos)]) for s in SIDES}
         best = {s: np.full(len(encs), np.inf) for s in SIDES}
         found = {s: [[] for _ in encs] for s in SIDES}  # per encounter: (value, i, j) near its best
@@ -142,7 +150,8 @@ def dcca(
     """Two-stage DCCA search: ``v*`` on the lattice of ``RV_AB``, then ``V_A`` on that of ``RV_A``."""
     lat_rel = polar_lattice(resolution, encounter.v_max_a + encounter.v_max_b)
     j_rel = relative_evaluation(encounter, lat_rel, relative)
-    admissible = {side: lat_rel @ geometry.normal(side) <= 0.0 for side in SIDES}
+    slack = ADMIT_TOL * (encounter.v_max_a + encounter.v_max_b)
+    admissible = {side: lat_rel @ geometry.normal(side) <= slack for side in SIDES}
     best = {side: float(j_rel[admissible[side]].min()) for side in SIDES}  # the origin is in both
     side = choose_side(best, tie_break, tie_tol)
     idx = np.flatnonzero(admissible[side])
