@@ -258,6 +258,23 @@ def options_of(method: str, backend: str) -> dict[str, Option]:
     return {**COMMON_OPTIONS, **BACKENDS[backend].methods[method]}
 
 
+#: Per (method, backend): the allowed options and their checked defaults (built on first use;
+#: every default passes its own check, ``tests/test_api.py``). Backends read their options and
+#: never mutate them: the checked defaults (an empty settings dict among them) are shared.
+_CHECKED: dict[tuple[str, str], tuple[dict[str, Option], dict]] = {}
+
+
+def _allowed_and_defaults(method: str, backend: str) -> tuple[dict[str, Option], dict]:
+    found = _CHECKED.get((method, backend))
+    if found is None:
+        allowed = options_of(method, backend)
+        found = _CHECKED[method, backend] = (
+            allowed,
+            {name: opt.check(name, opt.default) for name, opt in allowed.items()},
+        )
+    return found
+
+
 def check_options(method: str, backend: str, options: dict) -> dict:
     """Validate ``options`` and return them completed with defaults.
 
@@ -266,14 +283,15 @@ def check_options(method: str, backend: str, options: dict) -> dict:
     ProblemError
         An unknown option (the message lists the allowed ones) or a bad value.
     """
-    allowed = options_of(method, backend)
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise ProblemError(
-            f"unknown option{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
-            f"for {method}/{backend}; allowed: {', '.join(sorted(allowed))}"
-        )
-    out = {}
-    for name, opt in allowed.items():
-        out[name] = opt.check(name, options.get(name, opt.default))
+    allowed, defaults = _allowed_and_defaults(method, backend)
+    out = dict(defaults)
+    for name, value in options.items():
+        opt = allowed.get(name)
+        if opt is None:
+            unknown = sorted(set(options) - set(allowed))
+            raise ProblemError(
+                f"unknown option{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                f"for {method}/{backend}; allowed: {', '.join(sorted(allowed))}"
+            )
+        out[name] = opt.check(name, value)
     return out
