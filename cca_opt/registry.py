@@ -52,8 +52,19 @@ def _positive(name, value):
     return _validate.real(name, value, low=0.0)
 
 
+#: Largest lattice resolution the grids accept: a lattice holds ``a^2 + 1`` points per
+#: robot, and the FCCA search ``(a^2 + 1)^2`` pairs (about 1 s per decision at a = 128).
+MAX_RESOLUTION = 1024
+
+
 def _resolution(name, value):
-    return _validate.integer(name, value, low=1)
+    a = _validate.integer(name, value, low=1)
+    if a > MAX_RESOLUTION:
+        raise ProblemError(
+            f"{name} must be an integer in 1..{MAX_RESOLUTION} (a lattice of a^2 + 1 points per robot; "
+            f"the FCCA search evaluates (a^2 + 1)^2 pairs), got {value!r}"
+        )
+    return a
 
 
 def _relative(name, value):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,6 +158,11 @@ def solve_many(
         A solver failed, or an answer failed the feasibility check (the message names
         the encounter's index).
     """
+    if isinstance(encounters, Encounter) or not isinstance(encounters, Iterable):
+        raise ProblemError(
+            "encounters must be an iterable of cca_opt.Encounter (a list, say), "
+            f"got {type(encounters).__name__}"
+        )
     encs = list(encounters)
     for k, e in enumerate(encs):
         if not isinstance(e, Encounter):

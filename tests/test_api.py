@@ -114,6 +114,8 @@ def test_unknown_option_lists_the_allowed():
     [
         ("fcca", "grid", {"resolution": 0}, "resolution"),
         ("fcca", "grid", {"resolution": 2.5}, "resolution"),
+        ("fcca", "grid", {"resolution": 10**6}, "resolution"),
+        ("dcca", "grid", {"resolution": 1025}, "resolution"),
         ("dcca", "grid", {"relative": "closest"}, "relative"),
         ("dcca", "clarabel", {"relative": None}, "relative"),
         ("fcca", "clarabel", {"tie_break": "up"}, "tie_break"),

@@ -82,6 +82,9 @@ def test_solve_many_edge_cases():
     assert cca_opt.solve_many([], "scca", "analytic") == []
     with pytest.raises(ProblemError, match=r"encounters\[1\]"):
         cca_opt.solve_many([MIXED[0], "not an encounter"], "scca")
+    for one in (MIXED[0], 3):
+        with pytest.raises(ProblemError, match="encounters must be an iterable"):
+            cca_opt.solve_many(one, "scca")
     with pytest.raises(ProblemError, match="resolution"):
         cca_opt.solve_many(MIXED, "fcca", "grid", resolution=-1)
     sols = cca_opt.solve_many(iter(MIXED[:3]), "fcca", "clarabel")
