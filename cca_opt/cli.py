@@ -23,6 +23,9 @@ def _cmd_backends(args) -> int:
             spec = registry.BACKENDS[name]
             state = "installed" if name in avail[method] else f"missing: pip install 'cca_opt[{spec.extra}]'"
             rows.append(f"  {name:<9} {state:<44} {spec.doc}")
+            if args.options:
+                for opt_name, opt in registry.options_of(method, name).items():
+                    rows.append(f"      {opt_name:<13} default {opt.default!r:<8} {opt.doc}")
         print(f"{method}:")
         print("\n".join(rows))
     return 0
@@ -54,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("backends", help="list the methods and their backends")
+    p.add_argument("--options", action="store_true", help="also list each backend's options and defaults")
     p.set_defaults(func=_cmd_backends)
 
     p = sub.add_parser("solve", help="solve one encounter and print the solution as JSON")

@@ -12,6 +12,17 @@ def test_backends_lists_every_method(capsys):
         assert word in out
 
 
+def test_backends_options_lists_every_option_with_its_default(capsys):
+    from cca_opt import registry
+
+    assert main(["backends", "--options"]) == 0
+    out = capsys.readouterr().out
+    for method in registry.METHODS:
+        for backend in registry.AUTO_ORDER[method]:
+            for name, opt in registry.options_of(method, backend).items():
+                assert f"{name:<13} default {opt.default!r:<8} {opt.doc}" in out
+
+
 def test_solve_prints_a_verified_solution(capsys):
     assert (
         main(["solve", "--method", "dcca", "--backend", "clarabel", "--options", '{"relative": "nearest"}'])
