@@ -62,7 +62,8 @@ def cost(encounter: Encounter, v_a, v_b) -> np.ndarray:
 def centre(encounter: Encounter, robot: str) -> np.ndarray:
     """``c_i = v_i + (w_v Vmax_i / (2 w_e)) e(r_i)``: ``J_i`` is a scaled ``|V - c_i|^2``."""
     r, v_prev, v_max = _robot(encounter, robot)
-    return v_prev + (encounter.w_v * v_max / (2.0 * encounter.w_e)) * unit(r)
+    k = encounter.w_v * v_max / (2.0 * encounter.w_e)
+    return np.array((float(v_prev[0]) + k * math.cos(r), float(v_prev[1]) + k * math.sin(r)))
 
 
 def curvature(encounter: Encounter, robot: str) -> float:

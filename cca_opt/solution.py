@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +33,12 @@ def residuals(encounter: Encounter, v_a, v_b) -> dict[str, float]:
     """
     v_a = np.asarray(v_a, dtype=float)
     v_b = np.asarray(v_b, dtype=float)
-    if not (np.isfinite(v_a).all() and np.isfinite(v_b).all()):
+    if v_a.shape == (2,) and v_b.shape == (2,):  # the hot path: plain floats
+        ax, ay, bx, by = float(v_a[0]), float(v_a[1]), float(v_b[0]), float(v_b[1])
+        finite = math.isfinite(ax) and math.isfinite(ay) and math.isfinite(bx) and math.isfinite(by)
+    else:
+        finite = bool(np.isfinite(v_a).all() and np.isfinite(v_b).all())
+    if not finite:
         return dict.fromkeys(("speed_a", "speed_b", "cvo", "max"), float("inf"))  # NaN or inf: infeasible
     out = {
         "speed_a": float(reachable_velocity(encounter, "a").excess(v_a)),
