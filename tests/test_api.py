@@ -149,3 +149,20 @@ def test_tie_break_decides_a_symmetric_encounter():
         assert right.side == "right" and left.side == "left", (method, backend)
         # right: A (heading +x) veers to -y, passing B on its left
         assert right.v_a[1] < 0 < left.v_a[1]
+
+
+def test_the_readme_example_runs_and_says_what_it_shows():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"## Use\n\n```python\n(.*?)```", text, re.S).group(1)
+    ns: dict = {}
+    exec(compile(block, "README.md", "exec"), ns)
+    sol, enc = ns["sol"], ns["enc"]
+    assert sol.side == "right" and sol.status == "optimal"  # as the comments say
+    assert sol.residuals(enc) == {"speed_a": 0.0, "speed_b": 0.0, "cvo": 0.0, "max": 0.0}
+    assert str(cca_opt.available_backends()).replace(" ", "") in block.replace("#", "").replace(
+        "\n", ""
+    ).replace(" ", "")
+    assert ns["run"].metrics["collided"] in (True, False)
