@@ -13,9 +13,10 @@ from __future__ import annotations
 from .encounter import Encounter, paper_encounter
 from .evaluation import cost
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
-from .geometry import SIDES, cvo
+from .geometry import PIECES, SIDES, cvo
 from .registry import AUTO_ORDER, METHODS, available_backends
 from .solution import FEASIBILITY_TOL, Solution
+from .status import STATUSES
 from .solve import solve, solve_many
 
 __version__ = "0.1.0"
@@ -24,7 +25,9 @@ __all__ = [
     "AUTO_ORDER",
     "FEASIBILITY_TOL",
     "METHODS",
+    "PIECES",
     "SIDES",
+    "STATUSES",
     "BackendNotFound",
     "CCAError",
     "Encounter",

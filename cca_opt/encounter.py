@@ -1,4 +1,4 @@
-"""The encounter: the data of one joint decision of two robots (model §1)."""
+"""The encounter: the data of one joint decision of two robots (``formulations/model.md`` §1)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _validate
+from .exceptions import ProblemError
 
 #: Paper Table 1 defaults.
 TABLE1 = {"radius": 1.0, "v_max": 1.0, "dt": 0.5, "reaction_radius": 7.0, "noise": 0.05}
+
+#: A previous velocity may exceed its robot's speed limit by this fraction at most (the
+#: feasibility check's default tolerance): a robot cannot have moved faster than it can.
+PREVIOUS_SPEED_TOL = 1e-6
+
+
+def check_previous_speed(name: str, v, v_max: float) -> None:
+    """Raise :class:`ProblemError` if ``|v| > v_max (1 + PREVIOUS_SPEED_TOL)``."""
+    speed = float(np.hypot(v[0], v[1]))
+    if speed > v_max * (1.0 + PREVIOUS_SPEED_TOL):
+        raise ProblemError(
+            f"{name} has speed {speed:.6g}, above the speed limit {v_max:.6g} (a previous velocity "
+            f"must lie in the robot's speed disk; clip it to the limit or raise the limit)"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +51,8 @@ class Encounter:
     Raises
     ------
     ProblemError
-        If a field is not finite, has the wrong shape or is out of range; the
+        If a field is not finite, has the wrong shape or is out of range (a previous
+        speed above its limit among them, beyond :data:`PREVIOUS_SPEED_TOL`); the
         message names the field, its value and what is allowed.
     """
 
@@ -64,6 +80,8 @@ class Encounter:
             setv(self, name, _validate.real(name, getattr(self, name), low=0.0))
         setv(self, "w_v", _validate.real("w_v", self.w_v, low=0.0, strict=False))
         setv(self, "w_e", _validate.real("w_e", self.w_e, low=0.0))
+        check_previous_speed("v_a", self.v_a, self.v_max_a)
+        check_previous_speed("v_b", self.v_b, self.v_max_b)
         setv(
             self,
             "_key",
@@ -150,7 +168,7 @@ _FIELDS = (
 
 
 def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **fields) -> Encounter:
-    """Return the paper's encounter geometry for crossing angle ``beta`` [rad] (model §6).
+    """Return the paper's encounter geometry for crossing angle ``beta`` [rad] (``formulations/model.md`` §6).
 
     Robot A heads along ``r_a = 0`` and B along ``r_b = beta``; robot i is at
     ``-distance * e(r_i)`` and moves at ``v_max * e(r_i)``, so that both would reach
@@ -172,43 +190,3 @@ def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **f
     )
     base.update(fields)
     return Encounter(**base)
-
-
-def random_encounter(
-    rng: np.random.Generator,
-    collision: bool | None = True,
-    distance: tuple[float, float] = (2.2, 8.0),
-    v_max: tuple[float, float] = (0.5, 1.5),
-) -> Encounter:
-    """A random encounter, for tests, validation and benchmarks.
-
-    Speeds ``Vmax_i`` and the distance are uniform in the given ranges, radii 1, the
-    desired directions uniform, the previous velocities uniform in the speed disks.
-    ``collision=True`` places B so that the own optima predict a collision (the
-    direction from A to B within 0.95 of the CVO's half-angle of their relative
-    velocity); ``False`` so that they do not; ``None`` places B uniformly.
-    """
-    from .evaluation import own_optima  # evaluation imports this module
-    from .geometry import heading
-
-    v_max_a, v_max_b = rng.uniform(*v_max, size=2)
-    r_a, r_b = rng.uniform(-np.pi, np.pi, size=2)
-
-    def in_disk(radius):
-        ang, rad = rng.uniform(-np.pi, np.pi), radius * np.sqrt(rng.uniform())
-        return rad * np.array([np.cos(ang), np.sin(ang)])
-
-    v_a, v_b = in_disk(v_max_a), in_disk(v_max_b)
-    d = rng.uniform(*distance)
-    p_a = rng.uniform(-5.0, 5.0, size=2)
-    base = Encounter(p_a, p_a + [d, 0.0], v_a, v_b, r_a, r_b, v_max_a=v_max_a, v_max_b=v_max_b)
-    a, b = own_optima(base)
-    alpha = np.arcsin(min(1.0, base.combined_radius / d))
-    rel = float(heading(a - b))
-    if collision is None:
-        direction = rng.uniform(-np.pi, np.pi)
-    elif collision:
-        direction = rel + 0.95 * alpha * rng.uniform(-1.0, 1.0)
-    else:
-        direction = rel + np.pi + (np.pi - alpha) * 0.95 * rng.uniform(-1.0, 1.0)
-    return base.replace(p_b=p_a + d * np.array([np.cos(direction), np.sin(direction)]))

@@ -1,4 +1,4 @@
-"""Evaluation functions of the CCA (model §3 and §4); all minimised.
+"""Evaluation functions of the CCA (``formulations/model.md`` §3 and §4); all minimised.
 
 The paper maximises E; this package minimises ``J = -E``:
 
@@ -9,7 +9,13 @@ The paper maximises E; this package minimises ``J = -E``:
 - FCCA cost ``J = J_A(V_A) + J_B(V_B)`` (the collision term is the constraint
   ``V_A - V_B`` outside the CVO).
 
-Every function is vectorised over a trailing axis of length 2.
+Lower is better; ``J`` is negative when the robots make progress along their desired
+directions at little change of velocity (its least value is ``-w_v`` per robot,
+reached at full speed along ``r_i`` from ``v_i = V``).
+
+Every function takes an :class:`~cca_opt.Encounter` or an
+:class:`~cca_opt.batch.EncounterBatch` (the same fields as arrays over encounters),
+and velocities with a trailing axis of length 2.
 """
 
 from __future__ import annotations
@@ -19,98 +25,106 @@ import math
 import numpy as np
 
 from . import _validate
-from .encounter import Encounter
-from .geometry import heading, project_disk, unit, wrap
+from .geometry import dot, heading, project_disk, unit, wrap
 
 #: Relative evaluations of the DCCA's first stage (model §4).
 RELATIVE_EVALUATIONS = ("paper", "nearest")
 
 
+def _bcast(x, v):
+    """``x`` (a scalar or an array over encounters) broadcast against velocities ``v``."""
+    x = np.asarray(x, dtype=float)
+    return x.reshape(x.shape + (1,) * (np.ndim(v) - 1 - x.ndim)) if x.ndim else x
+
+
 def navigation(v, r, v_max) -> np.ndarray:
     """``J_v(V) = -(V . e(r)) / Vmax`` (the paper's ``-E_v``)."""
-    return -(np.asarray(v, dtype=float) @ unit(r)) / v_max
+    return -dot(v, unit(r)) / v_max
 
 
 def energy(v, v_prev, v_max) -> np.ndarray:
     """``J_e(V) = |V - v_prev|^2 / Vmax^2`` (the paper's ``-E_e``)."""
     dv = np.asarray(v, dtype=float) - np.asarray(v_prev, dtype=float)
-    return np.sum(dv * dv, axis=-1) / (v_max * v_max)
+    return dot(dv, dv) / (v_max * v_max)
 
 
-def _robot(encounter: Encounter, robot: str):
+def _robot(encounter, robot: str):
     if robot == "a":
         return encounter.r_a, encounter.v_a, encounter.v_max_a
     return encounter.r_b, encounter.v_b, encounter.v_max_b
 
 
-def robot_cost(encounter: Encounter, robot: str, v) -> np.ndarray:
-    """``J_i(V) = w_v J_v,i(V) + w_e J_e,i(V)`` for ``robot`` in ``("a", "b")``."""
+def robot_cost(encounter, robot: str, v) -> np.ndarray:
+    """``J_i(V) = w_v J_v,i(V) + w_e J_e,i(V)`` for ``robot`` in ``("a", "b")``.
+
+    ``v`` has shape (2,) or (M, 2) for one encounter, (N, 2) or (N, M, 2) for N.
+    """
     r, v_prev, v_max = _robot(encounter, robot)
-    if isinstance(v, np.ndarray) and v.shape == (2,):  # one velocity: plain floats are faster
-        x, y = float(v[0]), float(v[1])
-        dx, dy = x - float(v_prev[0]), y - float(v_prev[1])
-        nav = -(x * math.cos(r) + y * math.sin(r)) / v_max
-        return np.float64(encounter.w_v * nav + encounter.w_e * (dx * dx + dy * dy) / (v_max * v_max))
-    return encounter.w_v * navigation(v, r, v_max) + encounter.w_e * energy(v, v_prev, v_max)
+    v = np.asarray(v, dtype=float)
+    if np.ndim(v_max) and v.ndim == 3:  # N encounters, M velocities each
+        r, v_max = r[:, None], v_max[:, None]
+        v_prev = v_prev[:, None, :]
+        w_v, w_e = _bcast(encounter.w_v, v), _bcast(encounter.w_e, v)
+    else:
+        w_v, w_e = encounter.w_v, encounter.w_e
+    return w_v * navigation(v, r, v_max) + w_e * energy(v, v_prev, v_max)
 
 
-def cost(encounter: Encounter, v_a, v_b) -> np.ndarray:
+def cost(encounter, v_a, v_b) -> np.ndarray:
     """The FCCA cost ``J_A(V_A) + J_B(V_B)`` (lower is better)."""
     return robot_cost(encounter, "a", v_a) + robot_cost(encounter, "b", v_b)
 
 
-def centre(encounter: Encounter, robot: str) -> np.ndarray:
+def centre(encounter, robot: str) -> np.ndarray:
     """``c_i = v_i + (w_v Vmax_i / (2 w_e)) e(r_i)``: ``J_i`` is a scaled ``|V - c_i|^2``."""
     r, v_prev, v_max = _robot(encounter, robot)
-    k = encounter.w_v * v_max / (2.0 * encounter.w_e)
-    return np.array((float(v_prev[0]) + k * math.cos(r), float(v_prev[1]) + k * math.sin(r)))
+    k = np.asarray(encounter.w_v * v_max / (2.0 * encounter.w_e))
+    return np.asarray(v_prev, dtype=float) + k[..., None] * unit(r)
 
 
-def curvature(encounter: Encounter, robot: str) -> float:
-    """``w_e / Vmax_i^2``: ``J_i(V) = curvature * |V - c_i|^2 + const``."""
+def curvature(encounter, robot: str):
+    """``k_i = w_e / Vmax_i^2``: ``J_i(V) = k_i |V - c_i|^2 + J_i(c_i)``."""
     v_max = encounter.v_max_a if robot == "a" else encounter.v_max_b
     return encounter.w_e / (v_max * v_max)
 
 
-def own_optimum(encounter: Encounter, robot: str) -> np.ndarray:
+def own_optimum(encounter, robot: str) -> np.ndarray:
     """Robot i's own optimum ``c*_i``: the projection of ``c_i`` onto ``RV_i``."""
     v_max = encounter.v_max_a if robot == "a" else encounter.v_max_b
     return project_disk(centre(encounter, robot), v_max)
 
 
-def own_optima(encounter: Encounter) -> tuple[np.ndarray, np.ndarray]:
+def own_optima(encounter) -> tuple[np.ndarray, np.ndarray]:
     """``(c*_A, c*_B)``, the unconstrained optimum of the FCCA cost."""
     return own_optimum(encounter, "a"), own_optimum(encounter, "b")
 
 
-def mean_speed(encounter: Encounter) -> float:
+def mean_speed(encounter):
     """``Vbar = (Vmax_A + Vmax_B) / 2``."""
     return 0.5 * (encounter.v_max_a + encounter.v_max_b)
 
 
-def desired_relative_heading(encounter: Encounter) -> float | None:
+def desired_relative_heading(encounter):
     """``theta_rel = angle(Vmax_A e(r_A) - Vmax_B e(r_B))`` [rad].
 
-    None when both robots desire the same velocity: the desired relative velocity is
+    NaN when both robots desire the same velocity: the desired relative velocity is
     zero, so no relative heading is preferred and the ``paper`` evaluation drops its
     heading term (reading; it keeps the evaluation role-invariant).
     """
-    e = encounter
-    wx = e.v_max_a * math.cos(e.r_a) - e.v_max_b * math.cos(e.r_b)
-    wy = e.v_max_a * math.sin(e.r_a) - e.v_max_b * math.sin(e.r_b)
-    if wx == 0.0 and wy == 0.0:
-        return None
-    return math.atan2(wy, wx)
+    w = (np.asarray(encounter.v_max_a)[..., None] * unit(encounter.r_a)
+         - np.asarray(encounter.v_max_b)[..., None] * unit(encounter.r_b))  # fmt: skip
+    out = np.where((w[..., 0] == 0.0) & (w[..., 1] == 0.0), np.nan, np.arctan2(w[..., 1], w[..., 0]))
+    return float(out) if out.ndim == 0 else out
 
 
-def nearest_target(encounter: Encounter) -> np.ndarray:
+def nearest_target(encounter) -> np.ndarray:
     """``c*_A - c*_B``, the target of the ``nearest`` relative evaluation."""
     a, b = own_optima(encounter)
     return a - b
 
 
-def relative_evaluation(encounter: Encounter, v, kind: str = "paper") -> np.ndarray:
-    """The DCCA's first-stage evaluation ``J_rel(v)`` of relative velocities.
+def relative_evaluation(encounter, v, kind: str = "paper") -> np.ndarray:
+    """The DCCA's first-stage evaluation ``J_rel(v)`` of relative velocities (one encounter).
 
     Parameters
     ----------
@@ -129,10 +143,10 @@ def relative_evaluation(encounter: Encounter, v, kind: str = "paper") -> np.ndar
     if kind == "paper":
         speed = np.hypot(v[..., 0], v[..., 1])
         theta = desired_relative_heading(encounter)
-        if theta is None:
+        if math.isnan(theta):
             return -speed
         # the zero vector has no heading: its term is the mean over all headings
         off = np.where(speed > 0.0, np.abs(wrap(heading(v) - theta)), np.pi / 2)
         return -speed + (2.0 * vbar / np.pi) * off
     dv = v - nearest_target(encounter)
-    return np.sum(dv * dv, axis=-1) / (vbar * vbar)
+    return dot(dv, dv) / (vbar * vbar)

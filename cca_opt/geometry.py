@@ -1,46 +1,64 @@
-"""Velocity-space geometry of an encounter (model §2).
+"""Velocity-space geometry of a pair of robots (``formulations/model.md`` §2, §7).
 
 The common velocity obstacle (CVO) of robots A and B is the open cone
 
     VO_AB = { v : v . e(phi) > |v| cos(alpha) },
 
-with ``p = p_B - p_A``, ``phi = angle(p)`` and ``alpha = asin(min(1, (R_A + R_B)/|p|))``.
-A collision is predicted when the relative velocity ``v = V_A - V_B`` lies in it.
-Its complement is the union of two closed half-planes through the origin, each
-written here as ``n_side . v <= 0``:
+with ``p = p_B - p_A``, ``phi = angle(p)`` and ``alpha = asin(min(1, R / |p|))``,
+``R = R_A + R_B``. A collision is predicted when the relative velocity
+``v = V_A - V_B`` lies in it. The admissible relative velocities are a union of
+closed half-planes, the **pieces**, each written ``n . v <= b`` with ``|n| = 1``:
 
-- ``"left"``:  ``H_left  = { v : u+ x v >= 0 }``, ``u+ = e(phi + alpha)``,
-  ``n_left = e(phi + alpha - pi/2)``;
-- ``"right"``: ``H_right = { v : u- x v <= 0 }``, ``u- = e(phi - alpha)``,
-  ``n_right = e(phi - alpha + pi/2)``.
+- ``"left"``:  ``n = e(phi + alpha - pi/2)``, ``b = 0`` (``u+ x v >= 0``, ``u+ = e(phi + alpha)``);
+- ``"right"``: ``n = e(phi - alpha + pi/2)``, ``b = 0`` (``u- x v <= 0``, ``u- = e(phi - alpha)``);
+- ``"front"``, with a finite horizon ``tau``: ``n = e(phi)``, ``b = (|p| - R) / tau``: no relative
+  velocity in it closes the distance to ``R`` within ``tau`` (``formulations/horizon.md``);
+- ``"apart"``, only when the robots already touch or overlap (``|p| <= R``): ``n = e(phi)``,
+  ``b = -s``, relative velocities that separate them at least at the speed ``s``; it is then
+  the only piece.
 
-"right" means that each robot veers right and passes the other on its left. The
-side is role-invariant: the swapped encounter maps ``H_left`` to ``H_left``.
-All functions accept arrays of velocities with a trailing axis of length 2.
+"right" means that each robot veers right and passes the other on its left. Every
+piece is role-invariant: swapping A and B negates both ``n`` and ``v``.
+
+Everything here works on one pair (floats, vectors of shape (2,)) and on arrays of
+pairs (leading axes) alike; :class:`CVO` holds either.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
-from .encounter import Encounter
-
-#: The two half-planes of the CVO's complement. The first is not the default.
+#: The two legs of the cone, the sides of the paper's CVO. The first is not the default.
 SIDES = ("left", "right")
+#: Every piece of the CVO's complement, in the order in which ties are broken after the
+#: preferred side: the preferred side, the other side, the front, then apart.
+PIECES = ("left", "right", "front", "apart")
 #: Default side when the two sides are equally good (keep-right rule).
 DEFAULT_SIDE = "right"
 
 
 def unit(theta) -> np.ndarray:
     """``e(theta) = (cos theta, sin theta)``, vectorised: shape ``theta.shape + (2,)``."""
-    if isinstance(theta, (float, int, np.floating)):  # the scalar hot path
+    if isinstance(theta, (float, int)):  # the scalar hot path
         return np.array((math.cos(theta), math.sin(theta)))
     theta = np.asarray(theta, dtype=float)
     return np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+
+
+def dot(a, b) -> np.ndarray:
+    """Dot product over the last axis."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
+def norm(v) -> np.ndarray:
+    """Euclidean norm over the last axis."""
+    v = np.asarray(v, dtype=float)
+    return np.hypot(v[..., 0], v[..., 1])
 
 
 def cross(a, b) -> np.ndarray:
@@ -62,156 +80,174 @@ def heading(v) -> np.ndarray:
     return np.where(zero, 0.0, np.arctan2(v[..., 1], v[..., 0]))
 
 
-def other_side(side: str) -> str:
-    """The side that is not ``side``."""
-    return "left" if side == "right" else "right"
+def project_disk(v, radius) -> np.ndarray:
+    """Euclidean projection of ``v`` onto ``{ |V| <= radius }``, vectorised over leading axes."""
+    v = np.asarray(v, dtype=float)
+    n = norm(v)
+    radius = np.asarray(radius, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        scale = np.where(n > radius, radius / np.where(n > 0, n, 1.0), 1.0)
+    return v * scale[..., None]
 
 
 @dataclass(frozen=True)
 class CVO:
-    """The common velocity obstacle of an encounter.
+    """The pieces of the CVO's complement for one pair or for an array of pairs.
 
     Attributes
     ----------
-    phi : float
+    phi : float or ndarray
         ``angle(p_B - p_A)`` [rad]; 0 when the centres coincide.
-    alpha : float
-        Half-angle ``asin(min(1, (R_A + R_B)/d))`` [rad]; ``pi/2`` on overlap.
-    distance : float
+    alpha : float or ndarray
+        Half-angle ``asin(min(1, R / d))`` [rad]; ``pi/2`` on overlap.
+    distance : float or ndarray
         Centre distance ``d`` [m].
-    overlap : bool
-        ``d <= R_A + R_B``: the robots already touch or overlap. The cone is then
-        the open half-plane ``v . e(phi) > 0`` and both sides of its complement are
-        the single half-plane ``v . e(phi) <= 0`` (move apart).
+    combined_radius : float or ndarray
+        ``R = R_A + R_B`` [m].
+    overlap : bool or ndarray
+        ``d <= R``: the robots already touch or overlap; the only piece is ``"apart"``.
+    horizon : float
+        ``tau`` [s]; ``inf`` (the paper's cone) leaves out the front piece.
+    normals, offsets, valid : dict
+        Per piece: ``n`` (shape ``(..., 2)``), ``b`` and whether the piece exists.
     """
 
-    phi: float
-    alpha: float
-    distance: float
-    overlap: bool
+    phi: object
+    alpha: object
+    distance: object
+    combined_radius: object
+    overlap: object
+    horizon: float
+    normals: dict
+    offsets: dict
+    valid: dict
 
-    @cached_property
+    @property
     def axis(self) -> np.ndarray:
         """``e(phi)``, the direction from A to B."""
-        return unit(self.phi)
+        return self.normals["front"]
 
-    @cached_property
-    def _normals(self) -> dict[str, np.ndarray]:
-        return {
-            "left": unit(self.phi + self.alpha - np.pi / 2),
-            "right": unit(self.phi - self.alpha + np.pi / 2),
-        }
+    @property
+    def pieces(self) -> tuple[str, ...]:
+        """The pieces that exist for this (single) pair, in :data:`PIECES` order."""
+        return tuple(p for p in PIECES if bool(self.valid[p]))
 
-    def edge(self, side: str) -> np.ndarray:
-        """Edge direction of the cone on ``side``: ``u+`` (left) or ``u-`` (right)."""
-        return unit(self.edge_heading(side))
-
-    def edge_heading(self, side: str) -> float:
-        """Heading of the edge on ``side``: ``phi + alpha`` (left) or ``phi - alpha`` (right)."""
+    def edge_heading(self, side: str):
+        """Heading of the cone's leg on ``side``: ``phi + alpha`` (left) or ``phi - alpha`` (right)."""
         return self.phi + self.alpha if side == "left" else self.phi - self.alpha
 
-    def normal(self, side: str) -> np.ndarray:
-        """Outward normal ``n`` of the half-plane ``H_side = { v : n . v <= 0 }``."""
-        return self._normals[side]
+    def edge(self, side: str) -> np.ndarray:
+        """Direction of the cone's leg on ``side``: ``u+`` (left) or ``u-`` (right)."""
+        return unit(self.edge_heading(side))
 
-    def side_values(self, v) -> tuple[np.ndarray, np.ndarray]:
-        """``(n_left . v, n_right . v)``: v is in ``H_side`` iff its value is <= 0."""
-        nl, nr = self._normals["left"], self._normals["right"]
-        if isinstance(v, np.ndarray) and v.shape == (2,):  # scalar hot path
-            x, y = float(v[0]), float(v[1])
-            return x * float(nl[0]) + y * float(nl[1]), x * float(nr[0]) + y * float(nr[1])
+    def normal(self, piece: str) -> np.ndarray:
+        """Outward normal ``n`` of ``piece = { v : n . v <= b }``."""
+        return self.normals[piece]
+
+    def offset(self, piece: str):
+        """Offset ``b`` of ``piece = { v : n . v <= b }``."""
+        return self.offsets[piece]
+
+    def values(self, v) -> dict:
+        """Per piece, ``n . v - b`` (``inf`` where the piece does not exist): ``v`` is in it iff <= 0."""
         v = np.asarray(v, dtype=float)
-        return v @ self.normal("left"), v @ self.normal("right")
+        out = {}
+        for p in PIECES:
+            val = dot(v, self.normals[p]) - self.offsets[p]
+            out[p] = np.where(self.valid[p], val, np.inf)
+        return out
 
-    def in_half_plane(self, v, side: str, tol: float = 0.0) -> np.ndarray:
-        """Whether ``v`` lies in the closed half-plane ``H_side`` (within ``tol``)."""
-        return np.asarray(v, dtype=float) @ self.normal(side) <= tol
+    def penetration(self, v):
+        """Distance from ``v`` to the admissible set, the union of the pieces (0 outside the CVO)."""
+        vals = self.values(v)
+        out = np.maximum(0.0, np.minimum.reduce([vals[p] for p in PIECES]))
+        return float(out) if out.ndim == 0 else out
 
-    def penetration(self, v) -> np.ndarray:
-        """Euclidean distance from ``v`` to the CVO's complement (0 outside the CVO) [m/s]."""
-        left, right = self.side_values(v)
-        if isinstance(left, float):
-            return max(0.0, min(left, right))
-        return np.maximum(0.0, np.minimum(left, right))
+    def contains(self, v):
+        """Whether ``v`` lies in no piece: a collision is predicted."""
+        vals = self.values(v)
+        out = np.minimum.reduce([vals[p] for p in PIECES]) > 0.0
+        return bool(out) if out.ndim == 0 else out
 
-    def contains(self, v) -> np.ndarray:
-        """Whether ``v`` lies in the open cone (a collision is predicted)."""
-        left, right = self.side_values(v)
-        if isinstance(left, float):
-            return min(left, right) > 0.0
-        return np.minimum(left, right) > 0.0
-
-    def side_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
-        """The side whose half-plane holds ``v`` (``prefer`` if both), or None."""
-        left, right = self.side_values(v)
-        in_left, in_right = left <= tol, right <= tol
-        if in_left and in_right:
-            return prefer
-        if in_left:
-            return "left"
-        if in_right:
-            return "right"
+    def piece_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
+        """The piece holding the (single) velocity ``v`` within ``tol``, in :func:`tie_order`; or None."""
+        vals = self.values(v)
+        for p in tie_order(prefer):
+            if float(vals[p]) <= tol:
+                return p
         return None
 
 
-def cvo(encounter: Encounter) -> CVO:
-    """The common velocity obstacle ``VO_AB`` of ``encounter`` (model §2), computed once per encounter."""
-    cached = encounter.__dict__.get("_cvo")
-    if cached is not None:
-        return cached
-    px, py = float(encounter.p_b[0] - encounter.p_a[0]), float(encounter.p_b[1] - encounter.p_a[1])
-    d = math.hypot(px, py)
-    rr = encounter.combined_radius
-    alpha = math.asin(min(1.0, rr / d)) if d > 0 else math.pi / 2
-    phi = math.atan2(py, px) if d > 0 else 0.0
-    out = CVO(phi=phi, alpha=alpha, distance=d, overlap=d <= rr)
-    object.__setattr__(encounter, "_cvo", out)  # the encounter is immutable, and so is its CVO
-    return out
+def tie_order(prefer: str = DEFAULT_SIDE) -> tuple[str, ...]:
+    """The pieces in the order ties are broken: ``prefer``, the other side, front, apart."""
+    other = "left" if prefer == "right" else "right"
+    return (prefer, other, "front", "apart")
 
 
-@dataclass(frozen=True)
-class Disk:
-    """A reachable-velocity set ``{ V : |V| <= radius }`` (model §2)."""
+def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0) -> CVO:
+    """The pieces of the CVO of relative position ``p = p_B - p_A`` (one pair or an array of pairs).
 
-    radius: float
+    Parameters
+    ----------
+    p : array_like, shape (..., 2)
+        Position of B relative to A [m].
+    combined_radius : float or array_like
+        ``R = R_A + R_B`` [m].
+    horizon : float
+        ``tau`` [s], ``inf`` for the paper's cone.
+    separation : float or array_like
+        The separating speed ``s`` of the ``"apart"`` piece on overlap [m/s].
+    """
+    p = np.asarray(p, dtype=float)
+    d = norm(p)
+    rr = np.asarray(combined_radius, dtype=float)
+    pos = d > 0
+    safe_d = np.where(pos, d, 1.0)
+    alpha = np.where(pos, np.arcsin(np.minimum(1.0, rr / safe_d)), np.pi / 2)
+    phi = np.where(pos, np.arctan2(p[..., 1], p[..., 0]), 0.0)
+    overlap = d <= rr
+    axis = unit(phi)
+    finite = math.isfinite(horizon)
+    zeros = np.zeros_like(d)
+    normals = {
+        "left": unit(phi + alpha - np.pi / 2),
+        "right": unit(phi - alpha + np.pi / 2),
+        "front": axis,
+        "apart": axis,
+    }
+    offsets = {
+        "left": zeros,
+        "right": zeros,
+        "front": (d - rr) / horizon if finite else np.full_like(d, np.inf),
+        "apart": -np.broadcast_to(np.asarray(separation, dtype=float), d.shape),
+    }
+    not_overlap = ~overlap
+    valid = {
+        "left": not_overlap,
+        "right": not_overlap,
+        "front": not_overlap & finite,
+        "apart": overlap,
+    }
+    if d.ndim == 0:  # one pair: plain Python scalars where they are scalars
+        return CVO(
+            float(phi), float(alpha), float(d), float(rr), bool(overlap), horizon,
+            normals, {k: float(v) for k, v in offsets.items()}, {k: bool(v) for k, v in valid.items()},
+        )  # fmt: skip
+    return CVO(phi, alpha, d, rr, overlap, horizon, normals, offsets, valid)
 
-    def contains(self, v, tol: float = 0.0) -> np.ndarray:
-        """Whether ``|v| <= radius + tol``."""
-        v = np.asarray(v, dtype=float)
-        return np.hypot(v[..., 0], v[..., 1]) <= self.radius + tol
 
-    def excess(self, v) -> np.ndarray:
-        """``max(0, |v| - radius)``: how far ``v`` lies outside [m/s]."""
-        if isinstance(v, np.ndarray) and v.shape == (2,):
-            return max(0.0, math.hypot(v[0], v[1]) - self.radius)
-        v = np.asarray(v, dtype=float)
-        return np.maximum(0.0, np.hypot(v[..., 0], v[..., 1]) - self.radius)
-
-    def project(self, v) -> np.ndarray:
-        """Euclidean projection of ``v`` onto the disk."""
-        return project_disk(v, self.radius)
+#: Default separating speed of the ``"apart"`` piece, as a fraction of ``Vmax_A + Vmax_B``.
+SEPARATION = 0.1
 
 
-def project_disk(v, radius) -> np.ndarray:
-    """Vectorised Euclidean projection of ``v`` onto ``{ |V| <= radius }``."""
-    if isinstance(v, np.ndarray) and v.shape == (2,) and isinstance(radius, float):  # scalar hot path
-        n = math.hypot(v[0], v[1])
-        return v * (radius / n) if n > radius else v.astype(float, copy=True)
-    v = np.asarray(v, dtype=float)
-    n = np.hypot(v[..., 0], v[..., 1])
-    with np.errstate(over="ignore", divide="ignore"):
-        scale = np.where(n > radius, np.asarray(radius, dtype=float) / np.where(n > 0, n, 1.0), 1.0)
-    return v * scale[..., None]
+def cvo(encounter, horizon: float = math.inf, separation: float = SEPARATION) -> CVO:
+    """The pieces of the CVO of ``encounter``.
 
-
-def reachable_velocity(encounter: Encounter, robot: str) -> Disk:
-    """``RV_i = { V : |V| <= Vmax_i }`` for ``robot`` in ``("a", "b")``."""
-    return Disk(encounter.v_max_a if robot == "a" else encounter.v_max_b)
-
-
-def relative_reachable_velocity(encounter: Encounter) -> Disk:
-    """``RV_AB = RV_A (+) RV_B = { v : |v| <= Vmax_A + Vmax_B }`` (Minkowski sum)."""
-    return Disk(encounter.v_max_a + encounter.v_max_b)
+    ``separation`` is the ``"apart"`` piece's separating speed as a fraction of
+    ``Vmax_A + Vmax_B`` (used only when the robots touch or overlap).
+    """
+    speed = separation * (encounter.v_max_a + encounter.v_max_b)
+    return pair_geometry(encounter.p_b - encounter.p_a, encounter.combined_radius, horizon, speed)
 
 
 def min_distance(p_a, p_b, v_a, v_b, dt):
@@ -229,22 +265,41 @@ def min_distance(p_a, p_b, v_a, v_b, dt):
     return np.hypot(q[..., 0], q[..., 1])
 
 
-#: Default tolerance under which the two sides' values count as equal (relative to
+#: Default tolerance under which two pieces' values count as equal (relative to
 #: ``max(1, |value|)``); above the accuracy of every backend, so that both robots,
-#: each solving with itself as A, take the same side of a tie.
+#: each solving with itself as A, take the same piece of a tie.
 TIE_TOL = 1e-7
 
 
-def choose_side(values: dict[str, float], tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> str:
-    """Pick the side with the lower value; ``tie_break`` when they agree within ``tie_tol``.
+def choose_piece(values: dict, tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> str:
+    """The piece with the lowest value; of those within ``tie_tol`` of it, the first in :func:`tie_order`.
 
-    ``values`` maps ``"left"`` and ``"right"`` to the optimal value of that side's
-    program (``inf`` if it has no feasible point).
+    ``values`` maps piece names to the optimal value of that piece's program (``inf``
+    or a missing key: the piece does not exist or has no feasible point). If every
+    value is infinite, ``tie_break``.
     """
-    left, right = float(values["left"]), float(values["right"])
-    if np.isinf(left) and np.isinf(right):
+    order = [p for p in tie_order(tie_break) if p in values]
+    finite = [float(values[p]) for p in order if math.isfinite(float(values[p]))]
+    if not finite:
         return tie_break
-    scale = max(1.0, abs(left) if np.isfinite(left) else 0.0, abs(right) if np.isfinite(right) else 0.0)
-    if abs(left - right) <= tie_tol * scale:
-        return tie_break
-    return "left" if left < right else "right"
+    best = min(finite)
+    scale = max(1.0, max(abs(x) for x in finite))
+    for p in order:
+        v = float(values[p])
+        if math.isfinite(v) and v - best <= tie_tol * scale:
+            return p
+    return tie_break  # pragma: no cover - the best is always within its own tolerance
+
+
+def choose_pieces(values: dict, tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> np.ndarray:
+    """:func:`choose_piece` for arrays of values: an array of piece names."""
+    order = [p for p in tie_order(tie_break) if p in values]
+    vals = np.stack([np.asarray(values[p], dtype=float) for p in order])
+    fin = np.isfinite(vals)
+    best = np.min(np.where(fin, vals, np.inf), axis=0)
+    scale = np.maximum(1.0, np.max(np.where(fin, np.abs(vals), 0.0), axis=0))
+    with np.errstate(invalid="ignore"):
+        ok = fin & (vals - best <= tie_tol * scale)
+    first = np.argmax(ok, axis=0)
+    names = np.array(order, dtype=object)[first]
+    return np.where(ok.any(axis=0), names, tie_break)

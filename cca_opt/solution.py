@@ -9,41 +9,36 @@ import numpy as np
 
 from .encounter import Encounter
 from .exceptions import SolverError
-from .geometry import cvo, reachable_velocity
+from .geometry import SEPARATION, CVO, cvo, norm
+from .status import INACCURATE, INFEASIBLE, OPTIMAL, RELAXED, STATUSES
 
-#: The program was solved to the backend's full accuracy (for the grids: the
-#: lattice optimum; for ``analytic``: the closed form).
-OPTIMAL = "optimal"
-#: The solver stopped at reduced accuracy, but the point passed the feasibility check.
-INACCURATE = "inaccurate"
-#: Statuses a returned :class:`Solution` can carry; failures raise :class:`SolverError`.
-STATUSES = (OPTIMAL, INACCURATE)
+__all__ = ["FEASIBILITY_TOL", "INACCURATE", "OPTIMAL", "RELAXED", "STATUSES", "Solution", "residuals"]
 
-#: Default tolerance of the feasibility check [m/s]: a speed may exceed ``Vmax`` and the
-#: relative velocity may lie inside the CVO by at most this distance.
+#: Default tolerance of the feasibility check, relative to the speed scale: a speed may
+#: exceed ``Vmax_i`` by ``tol * Vmax_i``, and the relative velocity may lie inside the CVO
+#: by ``tol * (Vmax_A + Vmax_B)``.
 FEASIBILITY_TOL = 1e-6
 
+_KEYS = ("speed_a", "speed_b", "cvo", "max")
 
-def residuals(encounter: Encounter, v_a, v_b) -> dict[str, float]:
-    """Constraint residuals of a velocity pair, each >= 0 and 0 when satisfied [m/s].
 
-    ``speed_a``/``speed_b``: ``max(0, |V_i| - Vmax_i)``; ``cvo``: the distance from
-    ``V_A - V_B`` to the CVO's complement; ``max``: the largest of the three. A pair
-    that is not finite has every residual ``inf``.
+def residuals(encounter: Encounter, v_a, v_b, geometry: CVO | None = None) -> dict[str, float]:
+    """Constraint residuals of a velocity pair, relative to the speed scale; each >= 0, 0 when met.
+
+    ``speed_a``/``speed_b``: ``max(0, |V_i| - Vmax_i) / Vmax_i``; ``cvo``: the distance from
+    ``V_A - V_B`` to the admissible pieces of ``geometry`` (default: the encounter's CVO,
+    infinite horizon), over ``Vmax_A + Vmax_B``; ``max``: the largest. A pair that is not
+    finite has every residual ``inf``.
     """
     v_a = np.asarray(v_a, dtype=float)
     v_b = np.asarray(v_b, dtype=float)
-    if v_a.shape == (2,) and v_b.shape == (2,):  # the hot path: plain floats
-        ax, ay, bx, by = float(v_a[0]), float(v_a[1]), float(v_b[0]), float(v_b[1])
-        finite = math.isfinite(ax) and math.isfinite(ay) and math.isfinite(bx) and math.isfinite(by)
-    else:
-        finite = bool(np.isfinite(v_a).all() and np.isfinite(v_b).all())
-    if not finite:
-        return dict.fromkeys(("speed_a", "speed_b", "cvo", "max"), float("inf"))  # NaN or inf: infeasible
+    if not (np.isfinite(v_a).all() and np.isfinite(v_b).all()):
+        return dict.fromkeys(_KEYS, math.inf)  # NaN or inf: infeasible
+    g = cvo(encounter) if geometry is None else geometry
     out = {
-        "speed_a": float(reachable_velocity(encounter, "a").excess(v_a)),
-        "speed_b": float(reachable_velocity(encounter, "b").excess(v_b)),
-        "cvo": float(cvo(encounter).penetration(v_a - v_b)),
+        "speed_a": max(0.0, float(norm(v_a)) - encounter.v_max_a) / encounter.v_max_a,
+        "speed_b": max(0.0, float(norm(v_b)) - encounter.v_max_b) / encounter.v_max_b,
+        "cvo": float(g.penetration(v_a - v_b)) / (encounter.v_max_a + encounter.v_max_b),
     }
     out["max"] = max(out.values())
     return out
@@ -59,22 +54,30 @@ class Solution:
         Next velocities ``V_A``, ``V_B`` [m/s].
     cost : float
         FCCA cost ``J_A(V_A) + J_B(V_B)`` of the returned pair, whatever the method,
-        so that methods compare on one scale.
-    side : {"left", "right"} or None
-        Half-plane of the CVO's complement holding ``V_A - V_B``; None when no
-        collision was predicted and the own optima are returned.
+        so that methods compare on one scale (lower is better; negative when the
+        robots make progress along their desired directions).
+    side : {"left", "right", "front", "apart"} or None
+        The piece of the CVO's complement holding ``V_A - V_B``: a leg of the cone, the
+        horizon's front piece, or, when the robots already touch or overlap, the
+        separating piece ``"apart"``; None when no collision was predicted and the own
+        optima are returned.
     status : str
-        One of :data:`STATUSES`.
+        One of :data:`STATUSES`: ``"optimal"`` (certified: ``extras["certificate"]``),
+        ``"inaccurate"`` (feasible, not certified).
     method, backend : str
         What produced it.
     solve_time : float
-        Wall time of the decision [s] (collision check and backend; not the input
-        validation or the final feasibility check).
+        Wall time of the decision [s] (collision check, backend and certificate; not the
+        input validation or the final feasibility check).
     overlap : bool
         The robots already touch or overlap (``d <= R_A + R_B``): a degraded state in
-        which the only admissible relative velocities move them apart.
+        which the answer is the cheapest pair that separates them (piece ``"apart"``).
     extras : dict
-        Backend details (lattice size, iterations, per-side costs, ...).
+        Backend details, one schema for all (:data:`cca_opt.candidate.EXTRAS`).
+    horizon : float
+        The time horizon ``tau`` [s] the decision used (``inf``: the paper's cone).
+    separation : float
+        The ``"apart"`` piece's separating speed, a fraction of ``Vmax_A + Vmax_B``.
     """
 
     v_a: np.ndarray
@@ -87,35 +90,41 @@ class Solution:
     solve_time: float = 0.0
     overlap: bool = False
     extras: dict = field(default_factory=dict)
+    horizon: float = math.inf
+    separation: float = SEPARATION
+
+    @property
+    def piece(self) -> str | None:
+        """The piece holding ``V_A - V_B`` (the same as :attr:`side`)."""
+        return self.side
 
     @property
     def relative_velocity(self) -> np.ndarray:
         """``V_A - V_B``."""
         return self.v_a - self.v_b
 
-    @property
-    def collision_predicted(self) -> bool:
-        """Whether the own optima predicted a collision (a side had to be chosen)."""
-        return self.side is not None
+    def geometry(self, encounter: Encounter) -> CVO:
+        """The pieces this solution was checked against."""
+        return cvo(encounter, self.horizon, self.separation)
 
     def residuals(self, encounter: Encounter) -> dict[str, float]:
         """Constraint residuals of this solution for ``encounter`` (see :func:`residuals`)."""
-        return residuals(encounter, self.v_a, self.v_b)
+        return residuals(encounter, self.v_a, self.v_b, self.geometry(encounter))
 
     def is_feasible(self, encounter: Encounter, tol: float = FEASIBILITY_TOL) -> bool:
         """Whether every residual is at most ``tol``."""
         return self.residuals(encounter)["max"] <= tol
 
-    def verify(self, encounter: Encounter, tol: float = FEASIBILITY_TOL) -> Solution:
+    def verify(self, encounter: Encounter, tol: float = FEASIBILITY_TOL, geometry: CVO | None = None) -> Solution:
         """Return ``self`` if feasible within ``tol``, else raise :class:`SolverError`."""
-        res = self.residuals(encounter)
+        res = residuals(encounter, self.v_a, self.v_b, geometry or self.geometry(encounter))
         if not res["max"] <= tol:
             raise SolverError(
                 f"{self.method}/{self.backend} returned an infeasible point "
-                f"(residuals {res}, tolerance {tol:g}): V_A={self.v_a.tolist()}, "
+                f"(relative residuals {res}, tolerance {tol:g}): V_A={self.v_a.tolist()}, "
                 f"V_B={self.v_b.tolist()}",
-                status=self.status,
-                extras={"residuals": res, **self.extras},
+                status=INFEASIBLE,
+                extras={"residuals": res, "backend_status": self.status, **self.extras},
             )
         return self
 
@@ -131,5 +140,7 @@ class Solution:
             "backend": self.backend,
             "solve_time": self.solve_time,
             "overlap": self.overlap,
+            "horizon": self.horizon,
+            "separation": self.separation,
             "extras": self.extras,
         }

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt.encounter import random_encounter
+from cca_opt.sampling import random_encounter
 
 # Derandomised by default, so that every run of the suite (CI included) checks the same
 # examples; `pytest --hypothesis-profile=explore` searches new ones.
@@ -47,8 +47,35 @@ def run_id(run):
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
 coord = st.floats(-20.0, 20.0, allow_nan=False)
-speed_comp = st.floats(-2.0, 2.0, allow_nan=False)
 angle = st.floats(-np.pi, np.pi, allow_nan=False)
+
+
+def previous_velocity(v_max):
+    """A previous velocity in the speed disk: at rest, at full speed or inside."""
+    fraction = st.one_of(st.just(0.0), st.just(1.0), st.floats(0.0, 1.0))
+    return st.tuples(fraction, angle).map(lambda fa: v_max * fa[0] * np.array([np.cos(fa[1]), np.sin(fa[1])]))
+
+
+@st.composite
+def extreme_encounters(draw):
+    """Valid encounters at the edges of scale: speed ratios 1e-6..1e6, radii 1e-3..1e3,
+    weights 1e-3..1e3, distances just outside contact or far."""
+    log = lambda lo, hi: st.floats(lo, hi).map(lambda x: 10.0**x)  # noqa: E731
+    radius_a, radius_b = draw(log(-3, 3)), draw(log(-3, 3))
+    v_max_a = draw(log(-3, 3))
+    v_max_b = v_max_a * draw(log(-6, 6))
+    rr = radius_a + radius_b
+    gap = draw(st.one_of(log(-6, -2), log(-2, 1)))
+    direction = draw(angle)
+    p_a = np.array([draw(coord), draw(coord)])
+    p_b = p_a + rr * (1 + gap) * np.array([np.cos(direction), np.sin(direction)])
+    r_a = draw(angle)
+    r_b = draw(st.one_of(st.just(r_a + np.pi), angle))
+    return cca_opt.Encounter(
+        p_a, p_b, draw(previous_velocity(v_max_a)), draw(previous_velocity(v_max_b)), r_a, r_b,
+        radius_a=radius_a, radius_b=radius_b, v_max_a=v_max_a, v_max_b=v_max_b,
+        w_v=draw(log(-3, 3)), w_e=draw(log(-3, 3)),
+    )  # fmt: skip
 
 
 @st.composite
@@ -64,8 +91,8 @@ def encounters(draw, overlap: bool = True):
     v_max_b = draw(st.floats(0.1, 3.0))
     r_a = draw(angle)
     r_b = draw(st.one_of(st.just(r_a), angle))
-    v_a = draw(st.one_of(st.just((0.0, 0.0)), st.tuples(speed_comp, speed_comp)))
-    v_b = draw(st.one_of(st.just((0.0, 0.0)), st.tuples(speed_comp, speed_comp)))
+    v_a = draw(previous_velocity(v_max_a))
+    v_b = draw(previous_velocity(v_max_b))
     return cca_opt.Encounter(
         p_a,
         p_b,

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import cca_opt
 from cca_opt import ProblemError, SolverError, batch
 from cca_opt.evaluation import cost, desired_relative_heading, own_optima
-from cca_opt.geometry import choose_side, cvo
+from cca_opt.geometry import cvo
 from cca_opt.solution import residuals
 
 MIXED = seeded_encounters(30, seed=5) + seeded_encounters(10, seed=6, collision=False)
@@ -17,38 +17,27 @@ MIXED = seeded_encounters(30, seed=5) + seeded_encounters(10, seed=6, collision=
 
 @settings(max_examples=30)
 @given(st.lists(encounters(), min_size=1, max_size=6))
-def test_array_forms_match_the_scalar_model(encs):
+def test_the_model_runs_on_a_batch_unchanged(encs):
+    """Geometry and evaluation, written once, give the same numbers on a batch as one by one."""
     E = batch.EncounterBatch.of(encs)
     geo = batch.cvos(E)
-    a, b = batch.own_optima(E)
-    theta, defined = batch.desired_relative_heading(E)
+    a, b = own_optima(E)
+    theta = desired_relative_heading(E)
     rng = np.random.default_rng(0)
     va, vb = rng.normal(size=(len(encs), 2)), rng.normal(size=(len(encs), 2))
     for k, e in enumerate(encs):
         g = cvo(e)
         assert np.array_equal(E.p_b[k], e.p_b) and E.w_e[k] == e.w_e and E.v_max_b[k] == e.v_max_b
-        assert geo.alpha[k] == pytest.approx(g.alpha, abs=1e-12) and bool(geo.overlap[k]) == g.overlap
-        for side in ("left", "right"):
-            assert np.allclose(geo.normals[side][k], g.normal(side), atol=1e-12)
+        assert geo.alpha[k] == g.alpha and bool(geo.overlap[k]) == g.overlap
+        for piece in g.pieces:
+            assert np.array_equal(geo.normals[piece][k], g.normal(piece))
         oa, ob = own_optima(e)
         assert np.allclose(a[k], oa, atol=1e-12) and np.allclose(b[k], ob, atol=1e-12)
         th = desired_relative_heading(e)
-        assert bool(defined[k]) == (th is not None)
-        if th is not None:
-            assert theta[k] == pytest.approx(th, abs=1e-12)
-        assert batch.cost(E, va, vb)[k] == pytest.approx(float(cost(e, va[k], vb[k])), abs=1e-9)
+        assert np.isnan(theta[k]) == np.isnan(th) and (np.isnan(th) or theta[k] == pytest.approx(th, abs=1e-12))
+        assert cost(E, va, vb)[k] == pytest.approx(float(cost(e, va[k], vb[k])), abs=1e-9)
         want = residuals(e, va[k], vb[k])["max"]
         assert batch.residuals(E, geo, va, vb)[k] == pytest.approx(want, abs=1e-12)
-
-
-@given(
-    st.lists(st.sampled_from([0.0, 1.0, 1.0 + 1e-9, -2.0, 5e6, np.inf]), min_size=2, max_size=2),
-    st.sampled_from(["left", "right"]),
-)
-def test_choose_sides_matches_choose_side(vals, tie_break):
-    left, right = vals
-    want = choose_side({"left": left, "right": right}, tie_break)
-    assert batch.choose_sides([left], [right], tie_break, 1e-7)[0] == want
 
 
 @pytest.mark.parametrize("run", RUNS, ids=run_id)
@@ -63,7 +52,8 @@ def test_solve_many_equals_solve_one_by_one(run):
         assert np.allclose(m.v_a, s.v_a, atol=1e-12) and np.allclose(m.v_b, s.v_b, atol=1e-12)
         assert m.cost == pytest.approx(s.cost, abs=1e-12)
         assert m.method == method and m.backend == backend and m.is_feasible(e)
-        assert (m.extras == {"own_optimum": True}) == (s.extras == {"own_optimum": True})
+        assert m.extras.get("own_optimum") == s.extras.get("own_optimum")
+        assert (m.extras.get("certificate") is None) == (s.extras.get("certificate") is None)
 
 
 def test_solve_many_grid_groups_and_row_chunks(monkeypatch):
@@ -91,12 +81,24 @@ def test_solve_many_edge_cases():
     assert len(sols) == 3 and all(s.solve_time > 0 for s in sols)
 
 
-def test_solve_many_checks_every_answer():
-    """A tolerance below the solver's accuracy fails the check in both entry points."""
-    encs = seeded_encounters(20, seed=9)
-    with pytest.raises(SolverError) as one:
-        for e in encs:
-            cca_opt.solve(e, "fcca", "clarabel", tol=1e-15)
-    with pytest.raises(SolverError, match=r"encounters\[\d+\]") as many:
-        cca_opt.solve_many(encs, "fcca", "clarabel", tol=1e-15)
-    assert "infeasible" in str(one.value) and many.value.extras["residual"] > 1e-15
+def test_both_entry_points_check_every_answer(monkeypatch):
+    """A backend that returns a point outside the speed disk fails the check in solve and solve_many."""
+    from cca_opt.backends import analytic
+
+    real = analytic.solve
+
+    def too_fast(method, encounter, geometry, options):
+        found = real(method, encounter, geometry, options)
+        found.v_a = found.v_a * (1 + 1e-3)
+        return found
+
+    monkeypatch.setattr(analytic, "solve", too_fast)
+    monkeypatch.delattr(analytic, "solve_batch")
+    encs = seeded_encounters(5, seed=9)
+    with pytest.raises(SolverError, match="infeasible") as one:
+        cca_opt.solve(encs[0], "scca", "analytic")
+    assert one.value.status == "infeasible" and one.value.extras["residuals"]["speed_a"] > 1e-4
+    with pytest.raises(SolverError, match=r"encounters\[0\]") as many:
+        cca_opt.solve_many(encs, "scca", "analytic")
+    assert many.value.status == "infeasible" and many.value.extras["residual"] > 1e-4
+    assert cca_opt.solve(encs[0], "scca", "analytic", tol=1e-2).is_feasible(encs[0], tol=1e-2)

@@ -3,7 +3,8 @@ import pytest
 
 import cca_opt
 from cca_opt import Encounter, ProblemError
-from cca_opt.encounter import paper_encounter, random_encounter
+from cca_opt.encounter import paper_encounter
+from cca_opt.sampling import random_encounter
 from cca_opt.evaluation import own_optima
 from cca_opt.geometry import cvo
 

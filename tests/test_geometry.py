@@ -1,19 +1,20 @@
 import numpy as np
 import pytest
 from conftest import encounters
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cca_opt import Encounter
 from cca_opt.geometry import (
+    PIECES,
     SIDES,
-    choose_side,
+    choose_piece,
+    choose_pieces,
     cross,
     cvo,
     min_distance,
+    pair_geometry,
     project_disk,
-    reachable_velocity,
-    relative_reachable_velocity,
     unit,
     wrap,
 )
@@ -36,17 +37,19 @@ def test_membership_straight_ahead_and_behind():
     g = cvo(enc((10.0, 0.0)))
     assert g.contains([1.0, 0.0]) and not g.contains([-1.0, 0.0])
     assert not g.contains([0.0, 0.0])  # the apex is outside the open cone
-    assert g.side_of([-1.0, 0.0]) == "right" and g.side_of([-1.0, 0.0], prefer="left") == "left"
-    assert g.side_of([0.0, -1.0]) == "right" and g.side_of([0.0, 1.0]) == "left"
-    assert g.side_of([1.0, 0.0]) is None
+    assert g.piece_of([-1.0, 0.0]) == "right" and g.piece_of([-1.0, 0.0], prefer="left") == "left"
+    assert g.piece_of([0.0, -1.0]) == "right" and g.piece_of([0.0, 1.0]) == "left"
+    assert g.piece_of([1.0, 0.0]) is None
+    assert g.pieces == ("left", "right")
 
 
 def test_half_planes_as_in_the_model():
     """H_left = {u+ x v >= 0}, H_right = {u- x v <= 0}."""
     g = cvo(enc((3.0, 4.0), radius_a=0.7, radius_b=1.1))
     v = np.random.default_rng(0).normal(size=(500, 2))
-    assert np.array_equal(g.in_half_plane(v, "left"), cross(g.edge("left"), v) >= 0)
-    assert np.array_equal(g.in_half_plane(v, "right"), cross(g.edge("right"), v) <= 0)
+    vals = g.values(v)
+    assert np.array_equal(vals["left"] <= 0, cross(g.edge("left"), v) >= 0)
+    assert np.array_equal(vals["right"] <= 0, cross(g.edge("right"), v) <= 0)
 
 
 @given(encounters(overlap=False), vel)
@@ -58,9 +61,10 @@ def test_contains_is_the_cone_of_the_model(e, v):
 
 
 @given(encounters(), vel)
-def test_complement_is_the_union_of_the_half_planes(e, v):
+def test_complement_is_the_union_of_the_pieces(e, v):
     g = cvo(e)
-    assert bool(g.contains(v)) == (not (g.in_half_plane(v, "left") or g.in_half_plane(v, "right")))
+    vals = g.values(v)
+    assert bool(g.contains(v)) == (not any(vals[p] <= 0 for p in g.pieces))
 
 
 @given(encounters(), vel)
@@ -70,12 +74,12 @@ def test_penetration_is_the_distance_to_the_complement(e, v):
     if not g.contains(v):
         assert pen == 0.0
         return
-    # distance to each half-plane is n . v; moving by it along -n lands on the edge
+    # distance to each piece is n . v - b; moving by it along -n lands on its edge
     dists = []
-    for side in SIDES:
-        n = g.normal(side)
-        w = v - (n @ v) * n
-        assert g.in_half_plane(w, side, tol=1e-12)
+    for piece in g.pieces:
+        n, b = g.normal(piece), g.offset(piece)
+        w = v - (n @ v - b) * n
+        assert g.values(w)[piece] <= 1e-12 * (1 + np.hypot(*v))
         dists.append(np.hypot(*(v - w)))
     assert pen == pytest.approx(min(dists), rel=1e-9, abs=1e-12)
 
@@ -89,11 +93,11 @@ def test_sides_are_role_invariant(e, v):
         assert val == pytest.approx(val_swapped, abs=1e-9)
 
 
-def test_overlap_is_the_move_apart_half_plane():
-    g = cvo(enc((1.5, 0.0)))
-    assert g.overlap and g.alpha == pytest.approx(np.pi / 2)
-    assert np.allclose(g.normal("left"), g.normal("right")) and np.allclose(g.normal("left"), g.axis)
-    assert g.contains([0.1, 5.0]) and not g.contains([-0.1, 5.0])
+def test_overlap_leaves_only_the_separating_piece():
+    g = cvo(enc((1.5, 0.0), v_max_a=1.0, v_max_b=2.0), separation=0.1)
+    assert g.overlap and g.alpha == pytest.approx(np.pi / 2) and g.pieces == ("apart",)
+    assert np.allclose(g.normal("apart"), g.axis) and g.offset("apart") == pytest.approx(-0.3)
+    assert g.contains([-0.2, 5.0]) and not g.contains([-0.31, 5.0])
     assert cvo(enc((2.0, 0.0))).overlap  # touching counts
 
 
@@ -102,13 +106,48 @@ def test_coincident_centres_do_not_crash():
     assert g.overlap and g.phi == 0.0 and g.distance == 0.0
 
 
-def test_reachable_sets():
-    e = enc(v_max_a=0.5, v_max_b=2.0)
-    assert reachable_velocity(e, "a").radius == 0.5 and reachable_velocity(e, "b").radius == 2.0
-    assert relative_reachable_velocity(e).radius == 2.5
-    disk = reachable_velocity(e, "a")
-    assert disk.contains([0.3, 0.4]) and not disk.contains([0.3, 0.41])
-    assert disk.excess([3.0, 4.0]) == pytest.approx(4.5)
+def test_horizon_adds_the_front_piece():
+    g = cvo(enc((10.0, 0.0)), horizon=4.0)
+    assert g.pieces == ("left", "right", "front")
+    assert np.allclose(g.normal("front"), [1, 0]) and g.offset("front") == pytest.approx((10 - 2) / 4)
+    # straight at B at 1.9 m/s: closes 7.6 m in 4 s, short of contact at 8 m: no collision within tau
+    assert not g.contains([1.9, 0.0]) and g.piece_of([1.9, 0.0]) == "front"
+    assert g.contains([2.1, 0.0]) and cvo(enc((10.0, 0.0))).contains([1.9, 0.0])
+
+
+@given(encounters(overlap=False), vel, st.floats(0.1, 50.0))
+def test_front_piece_never_reaches_contact_within_the_horizon(e, v, tau):
+    """Moving at a relative velocity in the front piece, the robots stay apart for t <= tau."""
+    g = cvo(e, horizon=tau)
+    n, b = g.normal("front"), g.offset("front")
+    v = v - max(0.0, n @ v - b) * n  # into the front piece
+    d = min_distance(e.p_a, e.p_b, v, np.zeros(2), tau)
+    assert d >= e.combined_radius * (1 - 1e-9)
+
+
+@given(encounters(), vel, st.sampled_from([np.inf, 0.5, 3.0]))
+def test_pieces_are_the_same_for_both_robots(e, v, tau):
+    g, s = cvo(e, horizon=tau), cvo(e.swapped(), horizon=tau)
+    assert g.pieces == s.pieces
+    for piece in g.pieces:
+        assert np.allclose(g.normal(piece), -s.normal(piece), atol=1e-12)
+        assert g.offset(piece) == pytest.approx(s.offset(piece), abs=1e-12)
+        assert g.values(v)[piece] == pytest.approx(s.values(-v)[piece], abs=1e-9)
+
+
+@settings(max_examples=30)
+@given(st.lists(encounters(), min_size=1, max_size=5), st.sampled_from([np.inf, 2.0]))
+def test_one_pair_and_many_pairs_run_the_same_code(encs, tau):
+    p = np.array([e.p_b - e.p_a for e in encs])
+    rr = np.array([e.combined_radius for e in encs])
+    sep = np.array([0.1 * (e.v_max_a + e.v_max_b) for e in encs])
+    many = pair_geometry(p, rr, tau, sep)
+    for k, e in enumerate(encs):
+        one = cvo(e, horizon=tau)
+        assert many.alpha[k] == one.alpha and bool(many.overlap[k]) == one.overlap
+        for piece in PIECES:
+            assert bool(many.valid[piece][k]) == one.valid[piece]
+            assert np.array_equal(many.normals[piece][k], one.normal(piece))
 
 
 @given(vel, st.floats(0.1, 3))
@@ -144,9 +183,23 @@ def test_wrap():
     assert np.allclose(wrap([0.0, 3 * np.pi, -3 * np.pi / 2, np.pi]), [0.0, -np.pi, np.pi / 2, -np.pi])
 
 
-def test_choose_side_tie_break():
-    assert choose_side({"left": 1.0, "right": 2.0}) == "left"
-    assert choose_side({"left": 1.0, "right": 1.0 + 1e-9}) == "right"
-    assert choose_side({"left": 1.0, "right": 1.0 + 1e-9}, tie_break="left") == "left"
-    assert choose_side({"left": np.inf, "right": 3.0}) == "right"
-    assert choose_side({"left": 5e6, "right": 5e6 + 1.0}, tie_tol=1e-6) == "right"
+def test_choose_piece_tie_break():
+    assert choose_piece({"left": 1.0, "right": 2.0}) == "left"
+    assert choose_piece({"left": 1.0, "right": 1.0 + 1e-9}) == "right"
+    assert choose_piece({"left": 1.0, "right": 1.0 + 1e-9}, tie_break="left") == "left"
+    assert choose_piece({"left": np.inf, "right": 3.0}) == "right"
+    assert choose_piece({"left": 5e6, "right": 5e6 + 1.0}, tie_tol=1e-6) == "right"
+    # ties: the preferred side, the other side, then the front
+    assert choose_piece({"left": 1.0, "right": 2.0, "front": 1.0}) == "left"
+    assert choose_piece({"left": 2.0, "right": 2.0, "front": 1.0}) == "front"
+    assert choose_piece({"left": 1.0, "right": 1.0, "front": 1.0}, "left") == "left"
+
+
+@given(
+    st.lists(st.sampled_from([0.0, 1.0, 1.0 + 1e-9, -2.0, 5e6, np.inf]), min_size=3, max_size=3),
+    st.sampled_from(["left", "right"]),
+)
+def test_choose_pieces_matches_choose_piece(vals, tie_break):
+    values = dict(zip(("left", "right", "front"), vals))
+    want = choose_piece(values, tie_break)
+    assert choose_pieces({k: [v] for k, v in values.items()}, tie_break)[0] == want

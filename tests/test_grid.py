@@ -84,7 +84,7 @@ def test_pairs_at_the_apex_are_admissible_in_both_robots_searches():
     swp = cca_opt.solve(e.swapped(), "fcca", "grid", resolution=3)
     assert np.allclose(sol.v_a, [-0.25, np.sqrt(3) / 4]) and np.allclose(sol.v_a, sol.v_b)
     assert swp.side == sol.side and np.array_equal(swp.v_a, sol.v_b) and np.array_equal(swp.v_b, sol.v_a)
-    assert sol.extras["side_costs"]["left"] == sol.extras["side_costs"]["right"]  # the apex is in both
+    assert sol.extras["piece_costs"]["left"] == sol.extras["piece_costs"]["right"]  # the apex is in both
 
 
 def test_chunking_does_not_change_the_answer(monkeypatch):

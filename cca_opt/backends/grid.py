@@ -1,13 +1,14 @@
-"""``grid``: the paper's exhaustive lattice searches (model §5).
+"""``grid``: the paper's exhaustive lattice searches (``formulations/model.md`` §5).
 
 FCCA: every pair of the two robots' polar lattices, O(a^4), evaluated in chunks of
 rows so that memory stays bounded whatever the resolution. DCCA: stage 1 over the
 lattice of ``RV_AB``, stage 2 over the lattice of ``RV_A``, O(2 a^2).
 
-A pair is admissible on a side when ``n_side . (V_A - V_B) <= 0`` (the half-plane
-form of "outside the CVO"); each side's best is found, and the sides are compared
-with the tie-break. Exact ties inside one side are broken by a role-invariant key,
-so that the swapped encounter selects the swapped pair.
+A pair is admissible on a piece when ``n . (V_A - V_B) <= b`` (the half-plane form
+of "outside the CVO"); each piece's best is found, and the pieces are compared with
+the tie-break. Exact ties inside one piece are broken by a role-invariant key, so
+that the swapped encounter selects the swapped pair. The answer is the lattice
+optimum; its certificate reports the gap to the continuous program's exact bound.
 Formulation: ``formulations/grid_references.md``; tests: ``tests/test_grid.py``.
 """
 
@@ -15,12 +16,42 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..batch import EncounterBatch
+from ..candidate import Candidate
+from ..certificate import REPORT
 from ..encounter import Encounter
-from ..evaluation import relative_evaluation, robot_cost
-from ..geometry import CVO, SIDES, choose_side, cvo, unit
+from ..evaluation import RELATIVE_EVALUATIONS, relative_evaluation, robot_cost
+from ..exceptions import ProblemError
+from ..geometry import CVO, choose_piece, unit
 from ..lattice import polar_lattice, unit_lattice
-from ..solve import Candidate
+from ..options import Option, choice
+from ..programs import RELATIVE_PIECES
+from .. import _validate
+
+#: Largest lattice resolution the grids accept: a lattice holds ``a^2 + 1`` points per
+#: robot, and the FCCA search ``(a^2 + 1)^2`` pairs (about 1 s per decision at a = 128).
+MAX_RESOLUTION = 1024
+
+
+def _resolution(name, value):
+    a = _validate.integer(name, value, low=1)
+    if a > MAX_RESOLUTION:
+        raise ProblemError(
+            f"{name} must be an integer in 1..{MAX_RESOLUTION} (a lattice of a^2 + 1 points per robot; "
+            f"the FCCA search evaluates (a^2 + 1)^2 pairs), got {value!r}"
+        )
+    return a
+
+
+_RES = {"resolution": Option(16, _resolution, "lattice resolution a (a^2 + 1 points per robot)",
+                             f"an integer in 1..{MAX_RESOLUTION}")}  # fmt: skip
+#: Options of this backend, per method.
+OPTIONS = {
+    "fcca": _RES,
+    "dcca": {**_RES, "relative": Option("paper", choice(*RELATIVE_EVALUATIONS), "stage-1 relative evaluation",
+                                        "'paper' or 'nearest'")},
+}  # fmt: skip
+#: The lattice optimum is the answer; FCCA's certificate gives its gap to the continuous optimum.
+CERTIFY = {"fcca": REPORT}
 
 #: Number of pair evaluations held in memory at once by the FCCA search
 #: (about 8 MB per float64 temporary).
@@ -38,15 +69,19 @@ ADMIT_TOL = 1e-12
 
 def solve_batch(method: str, encounters: list, options: dict) -> list[Candidate]:
     """Run the grid search of ``method`` on many encounters (FCCA vectorised over them)."""
+    from ..solve import geometry_of  # the loader of backends: imported on use only
+
+    geos = [geometry_of(e, options) for e in encounters]
     if method == "fcca":
-        return fcca_batch(encounters, options["resolution"], options["tie_break"], options["tie_tol"])
-    return [solve(method, e, cvo(e), options) for e in encounters]
+        return fcca_batch(encounters, geos, options["resolution"], options["tie_break"], options["tie_tol"])
+    return [solve(method, e, g, options) for e, g in zip(encounters, geos)]
 
 
 def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
     """Run the grid search of ``method`` ("fcca" or "dcca")."""
     if method == "fcca":
-        return fcca(encounter, geometry, options["resolution"], options["tie_break"], options["tie_tol"])
+        return fcca_batch([encounter], [geometry], options["resolution"], options["tie_break"],
+                          options["tie_tol"])[0]  # fmt: skip
     return dcca(
         encounter,
         geometry,
@@ -83,12 +118,7 @@ def _pair_keys(geometry: CVO, v_a: np.ndarray, v_b: np.ndarray) -> np.ndarray:
     return np.column_stack([mean, rel @ geometry.axis, rel @ unit(geometry.phi + np.pi / 2)])
 
 
-def fcca(encounter: Encounter, geometry: CVO, resolution: int, tie_break: str, tie_tol: float) -> Candidate:
-    """Exhaustive FCCA search over all lattice pairs of one encounter."""
-    return fcca_batch([encounter], resolution, tie_break, tie_tol)[0]
-
-
-def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> list[Candidate]:
+def fcca_batch(encounters, geos, resolution: int, tie_break: str, tie_tol: float) -> list[Candidate]:
     """Exhaustive FCCA search over all lattice pairs, vectorised over encounters.
 
     O(a^4) pair evaluations per encounter; encounters are processed in groups and
@@ -100,23 +130,27 @@ def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> l
     group = max(1, CHUNK_PAIRS // (n * n))
     rows = n if group > 1 else max(1, CHUNK_PAIRS // n)
     out = []
+    pieces = [p for p in ("left", "right", "front") if any(g.valid[p] for g in geos)]
     for g0 in range(0, len(encounters), group):
         encs = encounters[g0 : g0 + group]
-        geos = [cvo(e) for e in encs]
-        E = EncounterBatch.of(encs)
-        lat_a = E.v_max_a[:, None, None] * base  # (G, n, 2), as polar_lattice(a, Vmax_A)
-        lat_b = E.v_max_b[:, None, None] * base
+        gs = geos[g0 : g0 + group]
+        v_max_a = np.array([e.v_max_a for e in encs])
+        v_max_b = np.array([e.v_max_b for e in encs])
+        lat_a = v_max_a[:, None, None] * base  # (G, n, 2), as polar_lattice(a, Vmax_A)
+        lat_b = v_max_b[:, None, None] * base
         j_a = np.stack([robot_cost(e, "a", la) for e, la in zip(encs, lat_a)])
         j_b = np.stack([robot_cost(e, "b", lb) for e, lb in zip(encs, lat_b)])
-        slack = ADMIT_TOL * (E.v_max_a + E.v_max_b)[:, None]
-        s_a = {s: np.stack([la @ g.normal(s) for la, g in zip(lat_a, geos)]) - slack for s in SIDES}
-        s_b = {s: np.stack([lb @ g.normal(s) for lb, g in zip(lat_b, geos)]) for s in SIDES}
-        best = {s: np.full(len(encs), np.inf) for s in SIDES}
-        found = {s: [[] for _ in encs] for s in SIDES}  # per encounter: (value, i, j) near its best
+        slack = ADMIT_TOL * (v_max_a + v_max_b)[:, None]
+        # n . (V_A - V_B) <= b  as  n . V_A - b - slack <= n . V_B  (an invalid piece admits nothing)
+        off = {p: np.array([g.offset(p) if g.valid[p] else -np.inf for g in gs])[:, None] for p in pieces}
+        s_a = {p: np.stack([la @ g.normal(p) for la, g in zip(lat_a, gs)]) - off[p] - slack for p in pieces}
+        s_b = {p: np.stack([lb @ g.normal(p) for lb, g in zip(lat_b, gs)]) for p in pieces}
+        best = {p: np.full(len(encs), np.inf) for p in pieces}
+        found = {p: [[] for _ in encs] for p in pieces}  # per encounter: (value, i, j) near its best
         for lo in range(0, n, rows):
             hi = min(lo + rows, n)
             total = j_a[:, lo:hi, None] + j_b[:, None, :]
-            for side in SIDES:
+            for side in pieces:
                 vals = np.where(s_a[side][:, lo:hi, None] <= s_b[side][:, None, :], total, np.inf)
                 m = vals.min(axis=(1, 2))
                 keep = np.isfinite(m) & ~(m > _tie_bound(best[side]))
@@ -127,20 +161,20 @@ def fcca_batch(encounters, resolution: int, tie_break: str, tie_tol: float) -> l
                 g, i, j = np.nonzero(vals <= bound[:, None, None])
                 for gg, ii, jj, v in zip(g, i + lo, j, vals[g, i, j]):
                     found[side][gg].append((v, ii, jj))
-        for k, geo in enumerate(geos):
-            bests = {s: float(best[s][k]) for s in SIDES}
+        for k, geo in enumerate(gs):
+            bests = {p: float(best[p][k]) for p in pieces if geo.valid[p]}
             picks = {}
-            for side in SIDES:
+            for side in bests:
                 cand = [c for c in found[side][k] if c[0] <= _tie_bound(bests[side])]
                 ii = np.array([c[1] for c in cand])
                 jj = np.array([c[2] for c in cand])
                 pick = _pick(np.array([c[0] for c in cand]), _pair_keys(geo, lat_a[k][ii], lat_b[k][jj]))
                 picks[side] = (ii[pick], jj[pick])
-            side = choose_side(bests, tie_break, tie_tol)
+            side = choose_piece(bests, tie_break, tie_tol)
             i, j = picks[side]
             out.append(Candidate(lat_a[k][i].copy(), lat_b[k][j].copy(), side, extras={
                 "resolution": resolution, "lattice_points": n, "pairs_evaluated": n * n,
-                "side_costs": bests}))  # fmt: skip
+                "piece_costs": bests}))  # fmt: skip
     return out
 
 
@@ -151,9 +185,10 @@ def dcca(
     lat_rel = polar_lattice(resolution, encounter.v_max_a + encounter.v_max_b)
     j_rel = relative_evaluation(encounter, lat_rel, relative)
     slack = ADMIT_TOL * (encounter.v_max_a + encounter.v_max_b)
-    admissible = {side: lat_rel @ geometry.normal(side) <= slack for side in SIDES}
-    best = {side: float(j_rel[admissible[side]].min()) for side in SIDES}  # the origin is in both
-    side = choose_side(best, tie_break, tie_tol)
+    pieces = [p for p in geometry.pieces if p in RELATIVE_PIECES[relative]]
+    admissible = {p: lat_rel @ geometry.normal(p) <= geometry.offset(p) + slack for p in pieces}
+    best = {p: float(j_rel[admissible[p]].min()) for p in pieces}  # the origin is in every piece
+    side = choose_piece(best, tie_break, tie_tol)
     idx = np.flatnonzero(admissible[side])
     rel_keys = np.column_stack([lat_rel[idx] @ geometry.axis, lat_rel[idx] @ unit(geometry.phi + np.pi / 2)])
     order = np.lexsort((*np.round(rel_keys, 9).T[::-1], j_rel[idx]))
@@ -181,6 +216,6 @@ def dcca(
             "relative_velocity": v_star.tolist(),
             "stage1_value": float(j_rel[idx[order[tried - 1]]]),
             "stage1_candidates_tried": tried,
-            "side_values": best,
+            "piece_values": best,
         },
     )

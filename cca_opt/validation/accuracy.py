@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from ..encounter import random_encounter
+from ..sampling import random_encounter
 from ..exceptions import CCAError
 from ..solve import solve
 from ._plot import pyplot, save

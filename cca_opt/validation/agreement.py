@@ -15,9 +15,9 @@ DCCA_GRID_RESOLUTIONS = (8, 16, 32, 64)
 SLACK = 1e-7
 
 
-def _best_value(side_values) -> float:
+def _best_value(piece_values) -> float:
     """The better side's stage-1 value (a pruned side's is None); NaN without sides."""
-    found = [v for v in (side_values or {}).values() if v is not None]
+    found = [v for v in (piece_values or {}).values() if v is not None]
     return min(found) if found else np.nan
 
 
@@ -130,7 +130,7 @@ def run(cfg: dict, executor) -> dict:
     )
     for rel in ("paper", "nearest"):
         c = res[f"dcca-{rel}/clarabel"]
-        best = np.array([_best_value(r["side_values"]) for r in c])
+        best = np.array([_best_value(r["piece_values"]) for r in c])
         dist = []
         for a in DCCA_GRID_RESOLUTIONS:
             g = res[f"dcca-{rel}/grid-{a}"]

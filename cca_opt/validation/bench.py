@@ -19,7 +19,7 @@ import tracemalloc
 
 import numpy as np
 
-from ..encounter import random_encounter
+from ..sampling import random_encounter
 from ..solve import solve, solve_many
 
 #: Decision configurations: label -> (method, backend, options). The first is the reference.
@@ -175,7 +175,7 @@ def memory(encounter) -> dict:
         out[label] = {"peak_bytes": int(peak), "seconds": elapsed}
     code = (
         "import resource, numpy as np, cca_opt;"
-        "from cca_opt.encounter import random_encounter;"
+        "from cca_opt.sampling import random_encounter;"
         "e = random_encounter(np.random.default_rng(0));"
         "{}"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"

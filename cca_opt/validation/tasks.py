@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..encounter import Encounter, paper_encounter, random_encounter
+from ..encounter import Encounter, paper_encounter
+from ..sampling import random_encounter
 from ..exceptions import CCAError
 from ..sim.scenario import PAPER_SCENARIOS
 from ..solve import solve
@@ -62,7 +63,7 @@ def solve_task(args) -> dict:
         "v_a": sol.v_a.tolist(),
         "v_b": sol.v_b.tolist(),
         "residual": sol.residuals(enc)["max"],
-        "side_values": ex.get("side_values"),
+        "piece_values": ex.get("piece_values"),
         "stage1_value": ex.get("stage1_value"),
         "relative_velocity": sol.relative_velocity.tolist(),
     }

@@ -1,0 +1,92 @@
+"""Keyword options: their declaration type and the checkers shared by the backends.
+
+Each backend declares its own options next to the code that reads them (an
+``OPTIONS`` dict per method in its module); the options every backend accepts are
+:data:`COMMON_OPTIONS`. :mod:`cca_opt.registry` checks a call's options against both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from . import _validate
+from .certificate import GAP_TOL
+from .exceptions import ProblemError
+from .geometry import SEPARATION, SIDES, TIE_TOL
+from .solution import FEASIBILITY_TOL
+
+
+@dataclass(frozen=True)
+class Option:
+    """A keyword option: its default, a checker, a one-line description and its allowed values."""
+
+    default: Any
+    check: Callable[[str, Any], Any]
+    doc: str
+    allowed: str
+
+    def describe(self) -> str:
+        """``default <value>; <allowed>: <doc>`` in one line."""
+        return f"default {self.default!r}; {self.allowed}: {self.doc}"
+
+
+def settings_dict(name, value):
+    """None or a dict (a copy), else :class:`ProblemError`."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ProblemError(f"{name} must be a dict of solver settings, got {value!r}")
+    return dict(value)
+
+
+def fraction(name, value):
+    """A real number in ``[0, 1)``."""
+    x = _validate.real(name, value)
+    if not 0.0 <= x < 1.0:
+        raise ProblemError(f"{name} must be a number in [0, 1), got {value!r}")
+    return x
+
+
+def positive(name, value):
+    """A real number > 0."""
+    return _validate.real(name, value, low=0.0)
+
+
+def horizon(name, value):
+    """A time horizon: a real number > 0, or ``inf`` (the paper's cone)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value == math.inf:
+        return math.inf
+    return _validate.real(name, value, low=0.0)
+
+
+def boolean(name, value):
+    """True or False."""
+    return _validate.boolean(name, value)
+
+
+def choice(*allowed):
+    """A checker accepting one of ``allowed``."""
+
+    def check(name, value):
+        return _validate.choice(name, value, allowed)
+
+    return check
+
+
+#: Options that every method and backend accepts.
+COMMON_OPTIONS = {
+    "tie_break": Option("right", choice(*SIDES), "side taken when two pieces are equally good (keep-right)",
+                        "'left' or 'right'"),
+    "tie_tol": Option(TIE_TOL, fraction, "relative tolerance under which two pieces tie", "a number in [0, 1)"),
+    "tol": Option(FEASIBILITY_TOL, positive, "tolerance of the final feasibility check, relative to the speeds",
+                  "a number > 0"),
+    "gap_tol": Option(GAP_TOL, positive, "tolerance of the certified optimality gap, relative to the cost",
+                      "a number > 0"),
+    "horizon": Option(math.inf, horizon, "time horizon tau [s]: collisions after tau do not count",
+                      "a number > 0 or inf"),
+    "separation": Option(SEPARATION, fraction,
+                         "on overlap, the separating speed as a fraction of Vmax_A + Vmax_B", "a number in [0, 1)"),
+}  # fmt: skip
