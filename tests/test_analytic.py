@@ -14,7 +14,7 @@ from cca_opt.geometry import SIDES, cross, cvo, heading, wrap
 def test_scca_keeps_full_speed_and_grazes_a_cvo_edge(e):
     sol = cca_opt.solve(e, "scca", "analytic")
     assert sol.is_feasible(e)
-    if sol.side is None:
+    if sol.side is None or sol.overlap:  # overlap: the separating program of every method
         return
     assert np.hypot(*sol.v_a) == pytest.approx(e.v_max_a, rel=1e-12)
     assert np.hypot(*sol.v_b) == pytest.approx(e.v_max_b, rel=1e-12)

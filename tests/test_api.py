@@ -15,8 +15,8 @@ PAPER = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4
 def test_available_backends_lists_everything_installed_by_the_test_extra():
     got = cca_opt.available_backends()
     assert set(got) == set(METHODS)
-    assert got["fcca"] == ("clarabel", "cvxpy", "ipopt", "grid")
-    assert got["dcca"] == ("clarabel", "cvxpy", "grid")
+    assert got["fcca"] == ("clarabel", "cvxpy", "dual", "ipopt", "grid")
+    assert got["dcca"] == ("clarabel", "cvxpy", "dual", "grid")
     assert got["scca"] == ("analytic",)
 
 
@@ -46,7 +46,8 @@ def test_far_apart_robots_keep_their_own_optima(run):
     # 100 m apart, B crossing A's course far ahead: relative velocity well off the CVO
     e = Encounter([0, 0], [100, 0], [0.5, 0], [0, 0.5], 0.0, np.pi / 2)
     sol = cca_opt.solve(e, method, backend, **opts)
-    assert sol.side is None and sol.extras == {"own_optimum": True}
+    assert sol.side is None and sol.extras["own_optimum"] is True
+    assert sol.extras["certificate"]["gap"] == 0.0 and sol.status == "optimal"
     assert np.allclose(sol.v_a, [1.0, 0.0]) and np.allclose(sol.v_b, [0.0, 1.0])
 
 
@@ -55,8 +56,8 @@ def test_overlapping_robots_move_apart_and_report_it(run):
     method, backend, opts = run
     e = Encounter([0, 0], [1.5, 0.2], [1, 0], [-1, 0], 0.0, np.pi)
     sol = cca_opt.solve(e, method, backend, **opts)
-    assert sol.overlap and sol.side is not None and sol.is_feasible(e)
-    assert sol.relative_velocity @ cca_opt.cvo(e).axis <= 1e-6
+    assert sol.overlap and sol.side == "apart" and sol.extras["overlap"] and sol.is_feasible(e)
+    assert sol.relative_velocity @ cca_opt.cvo(e).axis <= -0.2 * (1 - 1e-9)
 
 
 def test_not_an_encounter():
@@ -121,6 +122,11 @@ def test_unknown_option_lists_the_allowed():
         ("fcca", "clarabel", {"tie_break": "up"}, "tie_break"),
         ("fcca", "clarabel", {"tol": -1.0}, "tol"),
         ("fcca", "clarabel", {"tie_tol": np.nan}, "tie_tol"),
+        ("fcca", "clarabel", {"tie_tol": 1.0}, "tie_tol"),
+        ("fcca", "dual", {"horizon": 0.0}, "horizon"),
+        ("fcca", "dual", {"horizon": -np.inf}, "horizon"),
+        ("fcca", "dual", {"separation": 1.0}, "separation"),
+        ("fcca", "dual", {"gap_tol": 0}, "gap_tol"),
         ("fcca", "clarabel", {"settings": "fast"}, "settings"),
         ("fcca", "cvxpy", {"prune": "yes"}, "prune"),
         ("fcca", "ipopt", {"starts": []}, "starts"),
@@ -159,10 +165,12 @@ def test_the_readme_example_runs_and_says_what_it_shows():
     block = re.search(r"## Use\n\n```python\n(.*?)```", text, re.S).group(1)
     ns: dict = {}
     exec(compile(block, "README.md", "exec"), ns)
-    sol, enc = ns["sol"], ns["enc"]
+    sol, enc, swp, run = ns["sol"], ns["enc"], ns["swp"], ns["run"]
     assert sol.side == "right" and sol.status == "optimal"  # as the comments say
+    assert round(sol.cost, 2) == -1.88 and sol.extras["certificate"]["gap"] < 1e-9
     assert sol.residuals(enc) == {"speed_a": 0.0, "speed_b": 0.0, "cvo": 0.0, "max": 0.0}
+    assert np.allclose(swp.v_a, sol.v_b) and np.allclose(swp.v_b, sol.v_a)
     assert str(cca_opt.available_backends()).replace(" ", "") in block.replace("#", "").replace(
         "\n", ""
     ).replace(" ", "")
-    assert ns["run"].metrics["collided"] in (True, False)
+    assert run.metrics["collided"] is False and f"{run.metrics['progress']:.2f}" == "0.95"

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt import reference
+from cca_opt.sampling import random_encounter
 from cca_opt.backends import grid
 from cca_opt.geometry import TIE_TOL, cvo
 from cca_opt.lattice import polar_lattice
@@ -63,7 +63,9 @@ def test_fcca_grid_cost_never_increases_when_the_resolution_doubles(e, a):
 @given(encounters(), st.sampled_from([3, 4, 8]))
 def test_fcca_grid_is_never_below_the_exact_optimum(e, a):
     sol = cca_opt.solve(e, "fcca", "grid", resolution=a)
-    assert sol.cost >= reference.solve(e, "fcca").cost - 1e-9
+    assert sol.cost >= cca_opt.solve(e, "fcca", "dual").cost - 1e-9
+    cert = sol.extras["certificate"]
+    assert cert["gap"] >= -1e-9 and sol.status == "optimal"  # the lattice optimum; its gap is reported
 
 
 @given(encounters(overlap=False), st.sampled_from([3, 4, 8]))
@@ -89,7 +91,7 @@ def test_pairs_at_the_apex_are_admissible_in_both_robots_searches():
 
 def test_chunking_does_not_change_the_answer(monkeypatch):
     rng = np.random.default_rng(3)
-    encs = [cca_opt.encounter.random_encounter(rng) for _ in range(10)]
+    encs = [random_encounter(rng) for _ in range(10)]
     whole = [cca_opt.solve(e, "fcca", "grid", resolution=6) for e in encs]
     monkeypatch.setattr(grid, "CHUNK_PAIRS", 50)  # a few rows per chunk
     for e, w in zip(encs, whole):

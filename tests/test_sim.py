@@ -119,9 +119,9 @@ def test_margin_and_hysteresis_change_the_run():
 def test_hysteresis_keeps_each_robots_side():
     """With a threshold larger than any cost difference, a robot never switches side."""
     for seed in range(5):
-        tr = simulate("face_to_face", "fcca", "clarabel", seed=seed, hysteresis=1e3).trajectory
+        tr = simulate("face_to_face", "fcca", "clarabel", seed=seed, hysteresis=0.99).trajectory
         for i in (0, 1):
-            chosen = [s for s in tr.sides[:, i] if s]
+            chosen = [s for s in tr.sides[:, i] if s in ("left", "right")]  # "apart": the robots overlap
             assert len(set(chosen)) <= 1
 
 

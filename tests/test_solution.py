@@ -19,8 +19,8 @@ def test_residuals_zero_for_feasible_pair():
 def test_residuals_measure_each_violation():
     r = residuals(E, [1.2, 0.0], [0.0, 0.0])
     assert r["speed_a"] == pytest.approx(0.2) and r["speed_b"] == 0.0
-    # V_A - V_B = (1.2, 0) straight at B: distance to the CVO's complement
-    assert r["cvo"] == pytest.approx(1.2 * np.sin(np.arcsin(0.4)))
+    # V_A - V_B = (1.2, 0) straight at B: distance to the CVO's complement, over Vmax_A + Vmax_B
+    assert r["cvo"] == pytest.approx(1.2 * np.sin(np.arcsin(0.4)) / 2)
     assert r["max"] == pytest.approx(max(0.2, r["cvo"]))
 
 
@@ -34,9 +34,12 @@ def test_verify_passes_feasible_and_raises_on_infeasible():
     assert "infeasible" in str(info.value) and info.value.extras["residuals"]["cvo"] > 0
 
 
-def test_tolerance_is_applied():
+def test_tolerance_is_applied_relative_to_the_speeds():
     s = sol([1.0 + FEASIBILITY_TOL / 2, 0.0], [0.0, 1.0])
     assert s.is_feasible(E) and not s.is_feasible(E, tol=0.0)
+    slow = Encounter([0, 0], [5, 0], [1e-6, 0], [-1e-6, 0], 0.0, np.pi, v_max_a=1e-6, v_max_b=1e-6)
+    tiny = sol([1e-6 * (1 + 1e-3), 0.0], [0.0, 0.0])  # 1e-9 m/s over the limit: 1e-3 of it
+    assert tiny.residuals(slow)["speed_a"] == pytest.approx(1e-3) and not tiny.is_feasible(slow)
 
 
 def test_to_dict_is_plain():

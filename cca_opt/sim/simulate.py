@@ -1,7 +1,8 @@
 """The decentralised closed loop of the paper's experiments (model §6).
 
-At every step each robot decides alone, with itself as A: it perceives the other's
-position with isotropic Gaussian noise ``sigma = noise * l^2`` (``l`` the true
+At every step each robot decides alone, with itself as A (:func:`perceive`,
+:func:`robot_encounter`, then :func:`cca_step` or :func:`orca_step`): it perceives the
+other's position with isotropic Gaussian noise ``sigma = noise * l^2`` (``l`` the true
 distance), drawn from its own random stream; the other's previous velocity and
 desired direction are known. Beyond the reaction radius (perceived distance) it
 takes its own optimum; otherwise it solves the encounter and executes its own half.
@@ -22,7 +23,7 @@ from .._jsonio import jsonable
 from ..encounter import Encounter
 from ..evaluation import own_optimum
 from ..exceptions import ProblemError, SolverError
-from ..geometry import cross, cvo, min_distance, unit
+from ..geometry import SIDES, cross, cvo, min_distance, project_disk, unit
 from ..solve import solve
 from .scenario import Scenario, get_scenario
 
@@ -53,10 +54,6 @@ METRIC_KEYS = (
 #: the CCA's answers graze the CVO's edge, so a noise-free pass is tangent to contact.
 CONTACT_TOL = 1e-6
 
-#: Per-robot step modes recorded in ``Trajectory.mode``.
-MODES = ("far", "free", "avoid", "failed")
-
-
 @dataclass
 class Trajectory:
     """Everything that happened in one run; index ``[k, i]`` is step k, robot i (0 = A)."""
@@ -66,8 +63,8 @@ class Trajectory:
     velocities: np.ndarray  # (K+1, 2, 2) executed velocities; [0] the initial ones
     perceived: np.ndarray  # (K, 2, 2) position of the other robot as robot i perceived it
     distance: np.ndarray  # (K,) true centre distance at each decision
-    sides: np.ndarray  # (K, 2) "left", "right" or "" (no side chosen)
-    mode: np.ndarray  # (K, 2) one of MODES
+    sides: np.ndarray  # (K, 2) the piece chosen ("left", "right", "front", "apart") or "" (none)
+    mode: np.ndarray  # (K, 2) "far", "free", "avoid" or "failed"
     status: np.ndarray  # (K, 2) solve status ("" when no program was solved)
     solve_time: np.ndarray  # (K, 2) decision time [s] (nan when no solve)
 
@@ -116,17 +113,81 @@ class SimResult:
 
 
 def _controller(method, backend, options):
-    """Validate the method's configuration up front and return a per-robot decision function."""
+    """Validate the method's configuration up front: ``(backend name, options, ORCA robot class or None)``."""
     if method == "orca":
         from .orca import OrcaRobot, check_options
 
         if backend not in ("auto", "pyrvo"):
             raise ProblemError(f"method 'orca' runs on backend 'pyrvo' (or 'auto'), got {backend!r}")
-        orca_opts = check_options(options)
-        return "pyrvo", orca_opts, OrcaRobot
+        return "pyrvo", check_options(options), OrcaRobot
     spec = registry.resolve_backend(method, backend)
     registry.check_options(method, spec.name, options)
     return spec.name, dict(options), None
+
+
+def _check_arguments(seed, noise, margin, hysteresis, options):
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    noise = _validate.real("noise", noise, low=0.0, strict=False)
+    margin = _validate.real("margin", margin, low=0.0, strict=False)
+    hysteresis = _validate.real("hysteresis", hysteresis, low=0.0, strict=False)
+    if not hysteresis < 1.0:
+        raise ProblemError(f"hysteresis must be a number in [0, 1) (a relative cost threshold), got {hysteresis!r}")
+    if hysteresis and ("tie_break" in options or "tie_tol" in options):
+        raise ProblemError("hysteresis sets tie_break and tie_tol itself; pass one or the other")
+    return int(seed), noise, margin, hysteresis
+
+
+def perceive(rng, own, other, noise):
+    """The other robot's position as this robot perceives it: ``sigma = noise * l^2`` (model §6)."""
+    sigma = noise * float(np.hypot(*(other - own))) ** 2
+    return other + sigma * rng.standard_normal(2)
+
+
+def robot_encounter(sc: Scenario, i: int, pos, vel, seen, extra: float) -> Encounter:
+    """Robot ``i``'s encounter, with itself as A: the other perceived at ``seen``, its own radius inflated."""
+    j = 1 - i
+    return Encounter(pos[i], seen, vel[i], vel[j], sc.directions[i], sc.directions[j],
+                     radius_a=sc.radius[i] + extra, radius_b=sc.radius[j], v_max_a=sc.v_max[i],
+                     v_max_b=sc.v_max[j], w_v=sc.w_v, w_e=sc.w_e)  # fmt: skip
+
+
+@dataclass
+class _Step:
+    """What one robot did at one step."""
+
+    velocity: np.ndarray
+    mode: str
+    side: str = ""
+    status: str = ""
+    time: float = float("nan")
+
+
+def cca_step(enc: Encounter, method: str, backend: str, opts: dict, last_side, hysteresis: float) -> _Step:
+    """One CCA decision: solve the encounter, execute A's half; on a solver failure, the SCCA rule."""
+    step_opts = dict(opts)
+    if hysteresis and last_side in SIDES:
+        step_opts.update(tie_break=last_side, tie_tol=hysteresis)
+    try:
+        sol = solve(enc, method, backend, **step_opts)
+    except SolverError as exc:
+        # record the failure and fall back to the closed-form SCCA, always feasible
+        fallback = solve(enc, "scca", "analytic")
+        return _Step(fallback.v_a, "failed", status=f"failed:{exc.status or 'error'}"[:24])
+    if sol.side is None:
+        return _Step(sol.v_a, "free", status=sol.status, time=sol.solve_time)
+    return _Step(sol.v_a, "avoid", sol.side, sol.status, sol.solve_time)
+
+
+def orca_step(robot, enc: Encounter, extra: float) -> _Step:
+    """One ORCA query; the side is read off where the new relative velocity passes the CVO."""
+    start = time.perf_counter()
+    v = robot.query(enc.p_a, enc.v_a, enc.p_b, enc.v_b, extra)
+    elapsed = time.perf_counter() - start
+    g = cvo(enc)
+    if not g.contains(enc.v_a - enc.v_b):
+        return _Step(v, "free", time=elapsed)
+    return _Step(v, "avoid", "left" if cross(g.axis, v - enc.v_b) > 0 else "right", time=elapsed)
 
 
 def simulate(
@@ -158,28 +219,24 @@ def simulate(
         ``kappa``: each robot inflates its radius by ``kappa * N * lhat^2`` of the perceived
         distance ``lhat`` (0: the paper as written).
     hysteresis : float
-        Side hysteresis: a robot keeps the side it chose last unless the other side is
-        better by more than this (relative to ``max(1, |value|)``); 0: off.
+        Side hysteresis in ``[0, 1)``: a robot keeps the side it chose last unless the other
+        side is better by more than this (relative to ``max(1, |value|)``); 0: off.
     **options
         Passed to :func:`cca_opt.solve` (e.g. ``resolution``, ``relative``, ``tie_break``,
-        ``starts``), or for ORCA ``time_horizon`` and ``neighbor_dist``.
+        ``horizon``), or for ORCA ``time_horizon`` and ``neighbor_dist``.
 
     Returns
     -------
     SimResult
-        ``metrics`` (keys :data:`METRIC_KEYS`) and the whole trajectory.
+        ``metrics`` (keys :data:`METRIC_KEYS`) and the whole trajectory. Each robot
+        executes its velocity clipped to its speed disk (an answer may exceed it by the
+        feasibility tolerance).
     """
     sc = get_scenario(scenario)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
-    noise = _validate.real("noise", noise, low=0.0, strict=False)
-    margin = _validate.real("margin", margin, low=0.0, strict=False)
-    hysteresis = _validate.real("hysteresis", hysteresis, low=0.0, strict=False)
-    if hysteresis and ("tie_break" in options or "tie_tol" in options):
-        raise ProblemError("hysteresis sets tie_break and tie_tol itself; pass one or the other")
+    seed, noise, margin, hysteresis = _check_arguments(seed, noise, margin, hysteresis, options)
     backend_name, opts, orca = _controller(method, backend, options)
 
-    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2)]
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)]
     robots = [orca(sc, i, **opts) for i in (0, 1)] if orca else None
     K, dt = sc.steps, sc.dt
     pos = np.zeros((K + 1, 2, 2))
@@ -196,77 +253,28 @@ def simulate(
     for k in range(K):
         dist[k] = np.hypot(*(pos[k, 1] - pos[k, 0]))
         for i in (0, 1):
-            j = 1 - i
-            sigma = noise * dist[k] ** 2
-            seen = pos[k, j] + sigma * rngs[i].standard_normal(2)
-            perceived[k, i] = seen
+            seen = perceived[k, i] = perceive(rngs[i], pos[k, i], pos[k, 1 - i], noise)
             lhat = float(np.hypot(*(seen - pos[k, i])))
             extra = margin * noise * lhat**2
-            enc = Encounter(
-                pos[k, i],
-                seen,
-                vel[k, i],
-                vel[k, j],
-                sc.directions[i],
-                sc.directions[j],
-                radius_a=sc.radius[i] + extra,
-                radius_b=sc.radius[j],
-                v_max_a=sc.v_max[i],
-                v_max_b=sc.v_max[j],
-                w_v=sc.w_v,
-                w_e=sc.w_e,
-            )
-            if lhat > sc.reaction_radius:
-                vel[k + 1, i] = own_optimum(enc, "a")
-                mode[k, i] = "far"
-                continue
-            if orca:
-                start = time.perf_counter()
-                vel[k + 1, i] = robots[i].query(pos[k, i], vel[k, i], seen, vel[k, j], extra)
-                times[k, i] = time.perf_counter() - start
-                rel = vel[k + 1, i] - vel[k, j]
-                g = cvo(enc)
-                collide = bool(g.contains(vel[k, i] - vel[k, j]))
-                mode[k, i] = "avoid" if collide else "free"
-                if collide:
-                    sides[k, i] = "left" if cross(g.axis, rel) > 0 else "right"
-                continue
-            step_opts = dict(opts)
-            if hysteresis and last_side[i] is not None:
-                step_opts.update(tie_break=last_side[i], tie_tol=hysteresis)
-            try:
-                sol = solve(enc, method, backend_name, **step_opts)
-            except SolverError as exc:
-                # record the failure and fall back to the closed-form SCCA, always feasible
-                fallback = solve(enc, "scca", "analytic")
-                vel[k + 1, i] = fallback.v_a
-                mode[k, i], status[k, i] = "failed", f"failed:{exc.status or 'error'}"[:24]
-                continue
-            vel[k + 1, i] = sol.v_a
-            times[k, i] = sol.solve_time
-            status[k, i] = sol.status
-            if sol.side is None:
-                mode[k, i] = "free"
+            enc = robot_encounter(sc, i, pos[k], vel[k], seen, extra)
+            if lhat > sc.reaction_radius:  # the reaction radius applies to the perceived distance
+                step = _Step(own_optimum(enc, "a"), "far")
+            elif orca:
+                step = orca_step(robots[i], enc, extra)
             else:
-                mode[k, i], sides[k, i] = "avoid", sol.side
-                last_side[i] = sol.side
+                step = cca_step(enc, method, backend_name, opts, last_side[i], hysteresis)
+                if step.side in SIDES:  # a leg: the memory of hysteresis ("apart" and "front" keep it)
+                    last_side[i] = step.side
+            vel[k + 1, i] = project_disk(step.velocity, sc.v_max[i])
+            mode[k, i], sides[k, i], status[k, i], times[k, i] = step.mode, step.side, step.status, step.time
         pos[k + 1] = pos[k] + vel[k + 1] * dt
 
-    traj = Trajectory(
-        t=np.arange(K + 1) * dt,
-        positions=pos,
-        velocities=vel,
-        perceived=perceived,
-        distance=dist,
-        sides=sides,
-        mode=mode,
-        status=status,
-        solve_time=times,
-    )
+    traj = Trajectory(t=np.arange(K + 1) * dt, positions=pos, velocities=vel, perceived=perceived, distance=dist,
+                      sides=sides, mode=mode, status=status, solve_time=times)  # fmt: skip
     config = {
         "method": method,
         "backend": backend_name,
-        "seed": int(seed),
+        "seed": seed,
         "noise": noise,
         "margin": margin,
         "hysteresis": hysteresis,

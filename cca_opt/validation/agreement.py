@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import reference
 from ..geometry import cross, cvo, heading, wrap
 from ..solve import solve
 from .tasks import CONFIGS, encounter_set, solve_task
@@ -70,8 +69,8 @@ def run(cfg: dict, executor) -> dict:
     tasks = [(e, *configs[lab]) for lab in labels for e in encs]
     flat = executor.map(solve_task, tasks, desc="agreement")
     res = {lab: flat[i * len(encs) : (i + 1) * len(encs)] for i, lab in enumerate(labels)}
-    exact = [reference.solve(e, "fcca") for e in encs]
-    ref_dcca = {rel: [reference.solve(e, "dcca", relative=rel) for e in encs] for rel in ("paper", "nearest")}
+    exact = [solve(e, "fcca", "dual") for e in encs]
+    ref_dcca = {rel: [solve(e, "dcca", "dual", relative=rel) for e in encs] for rel in ("paper", "nearest")}
     exact_cost = np.array([r.cost for r in exact])
 
     table = {}

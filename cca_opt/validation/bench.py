@@ -148,9 +148,8 @@ def profile(encounters) -> dict:
             start = time.perf_counter()
             sol = solve(e, method, backend, **opts)
             total.append(time.perf_counter() - start)
-            runs = list(sol.extras.get("sides", {}).values()) if backend != "ipopt" else sol.extras["starts"]
-            call.append(sum(r.get("call_time", r["solver_time"]) for r in runs))
-            compile_.append(sum(r.get("compile_time", 0.0) for r in runs))
+            call.append(sol.extras["solver_time"])
+            compile_.append(sum(r.get("compile_time", 0.0) for r in sol.extras["solver_calls"]))
         t, c, k = np.median(total), np.median(call), np.median(compile_)
         out[label] = {
             "decision": float(t),
