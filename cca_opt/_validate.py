@@ -24,37 +24,44 @@ def vector2(name: str, value) -> np.ndarray:
     return arr
 
 
+def _show(value) -> str:
+    """``value`` as a reader would write it (a NumPy scalar as its plain number)."""
+    if isinstance(value, (np.integer, np.floating, np.bool_)):
+        return repr(value.item())
+    return repr(value)
+
+
 def real(name: str, value, *, low: float | None = None, strict: bool = True) -> float:
     """Return ``value`` as a finite float, optionally bounded below, or raise.
 
     ``strict`` makes the bound exclusive (``value > low``), otherwise inclusive.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ProblemError(f"{name} must be a real number, got {value!r}")
+        raise ProblemError(f"{name} must be a real number, got {_show(value)}")
     x = float(value)
     if not math.isfinite(x):
-        raise ProblemError(f"{name} must be finite, got {value!r}")
+        raise ProblemError(f"{name} must be finite, got {_show(value)}")
     if low is not None:
         if strict and not x > low:
-            raise ProblemError(f"{name} must be > {low:g}, got {value!r}")
+            raise ProblemError(f"{name} must be > {low:g}, got {_show(value)}")
         if not strict and not x >= low:
-            raise ProblemError(f"{name} must be >= {low:g}, got {value!r}")
+            raise ProblemError(f"{name} must be >= {low:g}, got {_show(value)}")
     return x
 
 
 def integer(name: str, value, *, low: int) -> int:
     """Return ``value`` as an int >= ``low``, or raise."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ProblemError(f"{name} must be an integer >= {low}, got {value!r}")
+        raise ProblemError(f"{name} must be an integer >= {low}, got {_show(value)}")
     if value < low:
-        raise ProblemError(f"{name} must be an integer >= {low}, got {value!r}")
+        raise ProblemError(f"{name} must be an integer >= {low}, got {_show(value)}")
     return int(value)
 
 
 def boolean(name: str, value) -> bool:
     """Return ``value`` if it is a bool (``True``/``False``, NumPy's included), or raise."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ProblemError(f"{name} must be True or False, got {value!r}")
+        raise ProblemError(f"{name} must be True or False, got {_show(value)}")
     return bool(value)
 
 

@@ -1,39 +1,131 @@
-"""The cca-opt command line: backends and solve (simulate, report and bench have their own tests)."""
+"""The cca-opt command line: every bad argument is one line and exit status 2, before any work."""
 
 import json
+import subprocess
+import sys
+import time
 
-from cca_opt.cli import main
+import numpy as np
+import pytest
+
+from cca_opt.cli import angle, main
+
+BAD = [
+    (["solve", "--p-a=abc"], "--p-a"),
+    (["solve", "--options", "{resolution: 8}"], "--options"),
+    (["solve", "--options", "[1,2]"], "--options"),
+    (["solve", "--r-a=pie"], "--r-a"),
+    (["solve", "--v-max-a", "0"], "--v-max-a"),
+    (["solve", "--radius-b", "-1"], "--radius-b"),
+    (["solve", "--v-b=-1.5,0"], "v_b"),
+    (["solve", "--options", '{"tie_tol": 2}'], "tie_tol"),
+    (["solve", "--encounter", "/nonexistent/e.json"], "--encounter"),
+    (["solve", "--backend", "gurobi"], "gurobi"),
+    (["solve", "--method", "xcca"], "--method"),
+    (["simulate", "--options", "nope"], "--options"),
+    (["simulate", "--plot", "/nonexistent/x.png"], "--plot"),
+    (["simulate", "--save", "/nonexistent/x.json"], "--save"),
+    (["simulate", "--save", "x.csv"], "--save"),
+    (["simulate", "--plot", "x.svg"], "--plot"),
+    (["simulate", "--scenario", "crossing:nan"], "beta must be finite, got nan"),
+    (["simulate", "--scenario", "square"], "scenario"),
+    (["simulate", "--hysteresis", "2"], "--hysteresis"),
+    (["simulate", "--seed", "-1"], "--seed"),
+    (["report", "--out", "/proc/x"], "--out"),
+    (["report", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+    (["report", "--scheduler", "nowhere"], "--scheduler"),
+    (["report", "--workers", "0"], "--workers"),
+    (["bench", "--encounters", "0"], "--encounters"),
+    (["bench", "--repeats", "-1"], "--repeats"),
+    (["bench", "--json", "out.txt"], "--json"),
+    (["validate", "everything"], "part"),
+    (["nonsense"], "command"),
+]
+
+
+@pytest.mark.parametrize("argv,field", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_every_bad_argument_is_one_line_and_exit_status_2(argv, field, capsys):
+    start = time.perf_counter()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cca-opt: error: ") and err.count("\n") == 1 and field in err, err
+    assert "Traceback" not in err and time.perf_counter() - start < 5  # before any long work
+
+
+def test_the_console_script_exits_2_without_a_traceback():
+    res = subprocess.run([sys.executable, "-m", "cca_opt", "solve", "--p-a=abc"], capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "--p-a" in res.stderr and not res.stdout
+
+
+def test_version_and_python_m(capsys):
+    import cca_opt
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"cca-opt {cca_opt.__version__}"
+    res = subprocess.run([sys.executable, "-m", "cca_opt", "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and "solve" in res.stdout and "``" not in res.stdout
+
+
+def test_a_missing_extra_is_named_with_its_pip_line(monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    assert main(["simulate", "--plot", "x.png"]) == 2
+    assert "pip install 'cca_opt[report]'" in capsys.readouterr().err
+    assert main(["report", "--out", "somewhere"]) == 2
+    err = capsys.readouterr().err
+    assert "matplotlib" in err and "pip install 'cca_opt[report]'" in err
+
+
+@pytest.mark.parametrize(
+    "text,value", [("1.5", 1.5), ("pi", np.pi), ("-pi/2", -np.pi / 2), ("3pi/4", 0.75 * np.pi),
+                   ("0.5*pi", 0.5 * np.pi), ("-2", -2.0), ("1e-3", 1e-3)]
+)  # fmt: skip
+def test_angles(text, value):
+    assert angle(text) == pytest.approx(value)
 
 
 def test_backends_lists_every_method(capsys):
     assert main(["backends"]) == 0
     out = capsys.readouterr().out
-    for word in ("fcca:", "dcca:", "scca:", "clarabel", "ipopt", "analytic", "installed"):
+    for word in ("fcca:", "dcca:", "scca:", "clarabel", "dual", "ipopt", "analytic", "installed"):
         assert word in out
 
 
-def test_backends_options_lists_every_option_with_its_default(capsys):
+def test_backends_options_lists_every_option_with_its_default_and_values(capsys):
     from cca_opt import registry
+    from cca_opt.sim.orca import ORCA_OPTIONS
 
     assert main(["backends", "--options"]) == 0
     out = capsys.readouterr().out
     for method in registry.METHODS:
         for backend in registry.AUTO_ORDER[method]:
             for name, opt in registry.options_of(method, backend).items():
-                assert f"{name:<13} default {opt.default!r:<8} {opt.doc}" in out
+                assert f"{name:<13} default {opt.default!r}; {opt.allowed}: {opt.doc}" in out
+    assert "'paper' or 'nearest'" in out and "orca" in out
+    assert all(name in out for name in ORCA_OPTIONS)
 
 
-def test_solve_prints_a_verified_solution(capsys):
-    assert (
-        main(["solve", "--method", "dcca", "--backend", "clarabel", "--options", '{"relative": "nearest"}'])
-        == 0
-    )
+def test_solve_prints_a_verified_solution(capsys, tmp_path):
+    assert main(["solve", "--method", "dcca", "--backend", "clarabel", "--options", '{"relative": "nearest"}']) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "dcca" and out["side"] == "right" and out["residuals"]["max"] <= 1e-6
+    assert main(["solve", "--r-b=pi/2", "--p-b=0,-5", "--v-b=0,1", "--v-max-b", "2", "--radius-a", "0.5"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "optimal" and out["residuals"]["max"] <= 1e-6
+    enc = tmp_path / "e.json"
+    enc.write_text(json.dumps({"p_b": [3, 0], "v_max_b": 1e-6, "v_b": [0, 0], "r_b": 0.0}))
+    assert main(["solve", "--encounter", str(enc)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert np.hypot(*out["v_b"]) <= 1e-6 * (1 + 1e-6)
+    enc.write_text(json.dumps({"p_c": [3, 0]}))
+    assert main(["solve", "--encounter", str(enc)]) == 2
+    assert "p_c" in capsys.readouterr().err
 
 
-def test_errors_exit_with_2_and_a_message(capsys):
-    assert main(["solve", "--backend", "gurobi"]) == 2
-    assert "unknown backend 'gurobi'" in capsys.readouterr().err
-    assert main(["solve", "--backend", "grid", "--options", '{"resolution": 0}']) == 2
-    assert "resolution" in capsys.readouterr().err
+def test_plot_prints_the_path_it_wrote(tmp_path, capsys):
+    png = tmp_path / "y.png"
+    assert main(["simulate", "--scenario", "aslant", "--method", "scca", "--plot", str(png)]) == 0
+    assert f"plot: {png}" in capsys.readouterr().out and png.stat().st_size > 5000

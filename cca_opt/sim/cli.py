@@ -2,25 +2,44 @@
 
 from __future__ import annotations
 
-import json
+from ..cli import UsageError, count, json_object, nonnegative_float, output_file, require
 
 
 def add_simulate_parser(sub) -> None:
     """Register the ``simulate`` sub-command."""
     p = sub.add_parser("simulate", help="run one closed-loop two-robot encounter and print its metrics")
-    p.add_argument(
-        "--scenario", default="orthogonal", help="orthogonal, face_to_face, aslant or crossing:<degrees>"
-    )
-    p.add_argument("--method", default="fcca", help="fcca, dcca, scca or orca")
-    p.add_argument("--backend", default="auto")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--noise", type=float, default=0.05, help="noise coefficient N (sigma = N l^2)")
-    p.add_argument("--margin", type=float, default=0.0, help="radius inflation kappa (in sigma)")
-    p.add_argument("--hysteresis", type=float, default=0.0, help="side hysteresis threshold")
-    p.add_argument("--options", default="", help="solver options as JSON, e.g. '{\"resolution\": 16}'")
-    p.add_argument("--plot", default=None, help="write the trajectory plot to this PNG")
-    p.add_argument("--save", default=None, help="write the run to this .npz or .json")
-    p.set_defaults(func=run)
+    p.add_argument("--scenario", default="orthogonal",
+                   help="orthogonal, face_to_face, aslant or crossing:<degrees> (default orthogonal)")
+    p.add_argument("--method", default="fcca", help="fcca, dcca, scca or orca (default fcca)")
+    p.add_argument("--backend", default="auto", help="a backend of the method, or auto (orca: pyrvo)")
+    p.add_argument("--seed", type=count(0), default=0, help="seed of the robots' perception (default 0)")
+    p.add_argument("--noise", type=nonnegative_float, default=0.05,
+                   help="noise coefficient N, sigma = N l^2 (default 0.05, the paper's)")
+    p.add_argument("--margin", type=nonnegative_float, default=0.0,
+                   help="radius inflation kappa, in sigma of the perceived distance (default 0)")
+    p.add_argument("--hysteresis", type=nonnegative_float, default=0.0,
+                   help="side hysteresis threshold in [0, 1) (default 0: off)")
+    p.add_argument("--options", type=json_object, default={},
+                   help="solver options as a JSON object, e.g. '{\"resolution\": 16}'")
+    p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trajectory plot to this PNG")
+    p.add_argument("--save", default=None, metavar="FILE", help="write the run to this .npz or .json")
+    p.set_defaults(func=run, check=check)
+
+
+def check(args) -> None:
+    """Everything that can be checked before the run."""
+    from .scenario import get_scenario
+
+    if args.hysteresis >= 1.0:
+        raise UsageError(f"--hysteresis must be a number in [0, 1), got {args.hysteresis:g}")
+    if args.plot:
+        output_file(args.plot, "--plot", (".png",))
+        require("matplotlib", what="--plot")
+    if args.save:
+        output_file(args.save, "--save", (".npz", ".json"))
+    if args.method == "orca":
+        require("pyrvo", what="--method orca")
+    get_scenario(args.scenario)
 
 
 def format_metrics(metrics: dict) -> str:
@@ -37,17 +56,8 @@ def run(args) -> int:
     """Run ``cca-opt simulate``."""
     from .simulate import simulate
 
-    opts = json.loads(args.options) if args.options else {}
-    result = simulate(
-        args.scenario,
-        args.method,
-        args.backend,
-        seed=args.seed,
-        noise=args.noise,
-        margin=args.margin,
-        hysteresis=args.hysteresis,
-        **opts,
-    )
+    result = simulate(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
+                      margin=args.margin, hysteresis=args.hysteresis, **args.options)  # fmt: skip
     cfg = result.config
     print(
         f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
@@ -58,8 +68,7 @@ def run(args) -> int:
     if args.plot:
         from .plot import plot_run
 
-        plot_run(result, args.plot)
-        print(f"plot: {args.plot}")
+        print(f"plot: {plot_run(result, args.plot)}")
     if args.save:
         print(f"saved: {result.save(args.save)}")
     return 0

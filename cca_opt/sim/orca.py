@@ -11,14 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _validate
 from ..exceptions import BackendNotFound, ProblemError
+from ..options import Option, positive
 
-#: ORCA options accepted by ``simulate(..., method="orca")`` and their defaults.
+
+def _positive_or_none(name, value):
+    return None if value is None else positive(name, value)
+
+
+#: ORCA options accepted by ``simulate(..., method="orca")``, their defaults and meaning.
 ORCA_OPTIONS = {
-    "time_horizon": 5.0,  # ORCA's tau [s]: how far ahead reciprocal collisions are avoided
-    "neighbor_dist": None,  # [m]; None: the scenario's reaction radius
-}
+    "time_horizon": Option(5.0, positive, "ORCA's tau [s]: how far ahead reciprocal collisions are avoided",
+                           "a number > 0"),
+    "neighbor_dist": Option(None, _positive_or_none, "neighbour distance [m]; None: the reaction radius",
+                            "None or a number > 0"),
+}  # fmt: skip
 
 
 def check_options(options: dict) -> dict:
@@ -29,12 +36,7 @@ def check_options(options: dict) -> dict:
             f"unknown option(s) {', '.join(map(repr, unknown))} for method 'orca'; "
             f"allowed: {', '.join(sorted(ORCA_OPTIONS))}"
         )
-    out = dict(ORCA_OPTIONS)
-    out.update(options)
-    out["time_horizon"] = _validate.real("time_horizon", out["time_horizon"], low=0.0)
-    if out["neighbor_dist"] is not None:
-        out["neighbor_dist"] = _validate.real("neighbor_dist", out["neighbor_dist"], low=0.0)
-    return out
+    return {name: opt.check(name, options.get(name, opt.default)) for name, opt in ORCA_OPTIONS.items()}
 
 
 def _pyrvo():

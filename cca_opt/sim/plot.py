@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..geometry import min_distance
@@ -13,7 +15,8 @@ def plot_run(result, path=None, every: int = 4, ax=None):
     """Draw both trajectories of a run.
 
     The robots' discs every ``every`` steps, the closest approach (continuous in
-    time) and the side each robot chose at each step; saved to ``path`` if given.
+    time) and the side each robot chose at each step. Saved to ``path`` if given, and
+    then the path is returned; otherwise the axes.
     """
     import matplotlib
 
@@ -24,8 +27,12 @@ def plot_run(result, path=None, every: int = 4, ax=None):
 
     tr, sc = result.trajectory, result.scenario
     own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    pad = float(np.max(sc.radius)) * 1.2
+    lo, hi = tr.positions.reshape(-1, 2).min(axis=0) - pad, tr.positions.reshape(-1, 2).max(axis=0) + pad
+    if own:  # a figure of the data's own aspect ratio, the legend beside it
+        width = 7.5
+        height = float(np.clip(width * 0.78 * (hi[1] - lo[1]) / (hi[0] - lo[0]), 2.2, 7.0)) + 1.2
+        fig, ax = plt.subplots(figsize=(width, height))
     colours = ("tab:blue", "tab:orange")
     for i, name in enumerate("AB"):
         p = tr.positions[:, i]
@@ -60,12 +67,15 @@ def plot_run(result, path=None, every: int = 4, ax=None):
         fontsize=9,
     )
     ax.set_aspect("equal")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
     if own and path is not None:
         fig.tight_layout()
-        fig.savefig(path, dpi=120)
+        fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
+        return Path(path)
     return ax

@@ -9,7 +9,6 @@ decision of every round, and ratios of medians, never single times.
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import subprocess
@@ -385,14 +384,24 @@ def format_tables(res: dict) -> str:
     return "\n".join(lines)
 
 
+def _check(args) -> None:
+    from ..cli import output_file, require
+
+    require("clarabel", "cvxpy", "casadi", what="cca-opt bench")
+    if args.json:
+        output_file(args.json, "--json", (".json",))
+
+
 def add_parser(sub) -> None:
     """Register ``cca-opt bench``."""
+    from ..cli import count
+
     p = sub.add_parser("bench", help="measure decision times, grid memory, simulations and batch throughput")
-    p.add_argument("--encounters", type=int, default=200)
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--seed", type=int, default=2004)
-    p.add_argument("--json", default=None, help="also write the raw numbers to this file")
-    p.set_defaults(func=_cmd)
+    p.add_argument("--encounters", type=count(1), default=200, help="seeded encounters (default 200)")
+    p.add_argument("--repeats", type=count(1), default=5, help="rounds of every configuration (default 5)")
+    p.add_argument("--seed", type=count(0), default=2004, help="seed of the encounters (default 2004)")
+    p.add_argument("--json", default=None, metavar="FILE.json", help="also write the raw numbers to this file")
+    p.set_defaults(func=_cmd, check=_check)
 
 
 def _cmd(args) -> int:
@@ -406,8 +415,6 @@ def _cmd(args) -> int:
 
 def script() -> int:
     """Entry of ``validation/bench.py``."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    args = parser.parse_args(["bench", *sys.argv[1:]])
-    return args.func(args)
+    from ..cli import main
+
+    return main(["bench", *sys.argv[1:]])

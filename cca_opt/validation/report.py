@@ -6,7 +6,6 @@ produced them) and ``DIR/results.json`` (every raw number).
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import importlib.metadata
 import json
@@ -19,7 +18,7 @@ from .._jsonio import jsonable
 from . import accuracy, agreement, closed_loop, paper_figures
 from .executor import Executor
 
-#: The quick report (the README's main job; a few minutes on 2 cores).
+#: The quick report (the README's main job).
 QUICK = {
     "n_random": 100,
     "seed": 2004,
@@ -36,7 +35,7 @@ QUICK = {
     "accuracy_dcca_resolutions": [16, 64],
     "closed_loop_seeds": 40,
 }
-#: The full report: the paper's 10 runs, 100 seeds per scenario in closed loop, finer sweeps.
+#: The full report: 200 seeds per scenario in closed loop, finer sweeps.
 FULL = {
     **QUICK,
     "n_random": 400,
@@ -264,29 +263,32 @@ def markdown(results: dict) -> str:
     return "\n".join(lines)
 
 
+def _check(args) -> None:
+    """Everything ``report`` and ``validate`` can check before they start."""
+    from ..cli import output_dir, require, scheduler_address
+
+    require("matplotlib", "scipy", "tqdm", "clarabel", "cvxpy", "casadi", what=f"cca-opt {args.command}")
+    output_dir(args.out, "--out")
+    args.scheduler = scheduler_address(args.scheduler)
+
+
 def add_parser(sub) -> None:
     """Register ``cca-opt report``."""
+    from ..cli import count
+
     p = sub.add_parser("report", help="run the validation and write DIR/report.md and DIR/results.json")
-    p.add_argument("--out", default="report", help="output directory (default: report)")
+    p.add_argument("--out", default="report", help="output directory, created if needed (default: report)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument(
-        "--quick",
-        dest="preset",
-        action="store_const",
-        const="quick",
-        help="the quick report (default): a few minutes on 2 cores",
-    )
-    g.add_argument(
-        "--full",
-        dest="preset",
-        action="store_const",
-        const="full",
-        help="the full report: 100 seeds per scenario in closed loop, finer sweeps",
-    )
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="address of a Dask scheduler to run the sweeps on")
+    g.add_argument("--quick", dest="preset", action="store_const", const="quick",
+                   help=f"the quick report (default): {QUICK['closed_loop_seeds']} seeds per scenario in closed loop")
+    g.add_argument("--full", dest="preset", action="store_const", const="full",
+                   help=f"the full report: {FULL['closed_loop_seeds']} seeds per scenario in closed loop, "
+                   "finer sweeps")
+    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://host:port) to run the sweeps on")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.set_defaults(func=_cmd, preset="quick")
+    p.set_defaults(func=_cmd, check=_check, preset="quick")
 
 
 def _cmd(args) -> int:
@@ -340,26 +342,26 @@ def run_part(name: str, outdir, preset: str = "quick", workers=None, scheduler=N
 
 def add_validate_parser(sub) -> None:
     """Register ``cca-opt validate PART``."""
+    from ..cli import count
+
     p = sub.add_parser("validate", help="run one part of the report and print it")
     p.add_argument("part", choices=PARTS)
-    p.add_argument("--out", default="report", help="output directory (default: report)")
-    p.add_argument("--full", dest="preset", action="store_const", const="full", default="quick")
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--scheduler", default=None)
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--out", default="report", help="output directory, created if needed (default: report)")
+    p.add_argument("--full", dest="preset", action="store_const", const="full", default="quick",
+                   help="the full preset's sizes (default: the quick preset's)")
+    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the sweeps on")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(
-        func=lambda a: (
-            print(run_part(a.part, a.out, a.preset, a.workers, a.scheduler, not a.no_progress)) or 0
-        )
+        func=lambda a: print(run_part(a.part, a.out, a.preset, a.workers, a.scheduler, not a.no_progress)) or 0,
+        check=_check,
     )
 
 
 def script(part: str | None = None) -> int:
     """Entry of the scripts in ``validation/``: the report, or one part of it."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_parser(sub)
-    add_validate_parser(sub)
+    from ..cli import main
+
     argv = sys.argv[1:]
-    args = parser.parse_args(["report", *argv] if part is None else ["validate", part, *argv])
-    return args.func(args)
+
+    return main(["report", *argv] if part is None else ["validate", part, *argv])
