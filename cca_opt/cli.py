@@ -270,9 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_solve)
 
     from .sim.cli import add_simulate_parser
-    from .validation.bench import add_parser as add_bench_parser
-    from .validation.report import add_parser as add_report_parser
-    from .validation.report import add_validate_parser
+    from .validation.commands import add_bench_parser, add_report_parser, add_validate_parser
 
     add_simulate_parser(sub)
     add_report_parser(sub)

@@ -5,20 +5,31 @@ import json
 import numpy as np
 import pytest
 
-from cca_opt.validation import closed_loop, report
+from cca_opt.validation import closed_loop, render, report
 from cca_opt.validation.executor import Executor
+from cca_opt.validation.paper_figures import verdict
 from cca_opt.validation.tasks import sim_task
 
-TIME_KEYS = ("time", "seconds", "elapsed", "date", "backends", "decision_time", "executor", "fit")
+#: Keys whose values are measured in seconds (or say when and where): everything else must repeat.
+TIME_KEYS = {"median_time", "p90_time", "seconds", "elapsed_seconds", "date", "executor", "fit", "command",
+             "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max"}  # fmt: skip
 
 
-def strip_times(obj):
-    """The results without anything measured in seconds (or the date)."""
+def strip_times(obj, path=()):
+    """The results without anything measured in seconds; ``fig8.backends`` holds seconds too."""
     if isinstance(obj, dict):
-        return {k: strip_times(v) for k, v in obj.items() if not any(t in k for t in TIME_KEYS)}
+        return {k: strip_times(v, (*path, k)) for k, v in obj.items()
+                if k not in TIME_KEYS and (*path, k) != ("fig8", "backends")}  # fmt: skip
     if isinstance(obj, list):
-        return [strip_times(v) for v in obj]
+        return [strip_times(v, path) for v in obj]
     return obj
+
+
+def test_strip_times_keeps_the_agreement_table():
+    results = {"agreement": {"backends": {"fcca/clarabel": {"median_gap": 1e-9}}},
+               "fig8": {"backends": {"fcca/clarabel": 0.01}, "fcca": {"seconds": [1.0], "resolutions": [2]}}}
+    assert strip_times(results) == {"agreement": {"backends": {"fcca/clarabel": {"median_gap": 1e-9}}},
+                                    "fig8": {"fcca": {"resolutions": [2]}}}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -31,16 +42,21 @@ def built(tmp_path_factory):
 def test_report_end_to_end(built):
     out, results = built
     data = json.loads((out / "results.json").read_text())
-    assert tuple(data) == report.RESULT_KEYS
+    assert tuple(data) == tuple(k for k in render.RESULT_KEYS if k != "fleets")
     assert data["meta"]["config"]["closed_loop_seeds"] == 2 and data["meta"]["versions"]["cca_opt"]
     assert all(c["passed"] for c in data["agreement"]["checks"]), [
         c for c in data["agreement"]["checks"] if not c["passed"]
     ]
     assert set(data["fig8"]) >= {"fcca", "dcca", "backends", "paper"}
     assert data["fig7"]["check_runs"] == 3 and len(data["fig7"]["claims"]) == 7
-    assert {c["verdict"] for c in data["fig7"]["claims"]} <= {"agrees", "differs", "undecided"}
-    assert data["fig8"]["paper"]["fig8_b_fcca"] == 3.59
-    assert "fcca/clarabel" in data["accuracy_time"]["results"]
+    for c in data["fig7"]["claims"]:  # each verdict is what its interval says
+        if c["kind"] == "std":
+            assert c["verdict"] == verdict(c["ci95_check"]) and c["holds"] == (c["verdict"] == "agrees")
+    b = data["fig8"]["fcca"]["fit"]["b"]
+    assert f"| exponent b of the FCCA grid fit | 3.59 | {b:.2f} |" in (out / "report.md").read_text()
+    acc = data["accuracy_time"]["results"]
+    assert acc["fcca/dual"]["min_gap"] == 0.0 and acc["fcca/clarabel"]["optimal_rate"] == 1.0
+    assert abs(acc["fcca/clarabel"]["min_gap"]) < 1e-8 and acc["fcca/grid-4"]["min_gap"] > 0
     md = (out / "report.md").read_text()
     for heading in (
         "## 1. Agreement",
@@ -66,7 +82,7 @@ def test_same_seeds_same_numbers(built, tmp_path):
     _, first = built
     again = report.build(tmp_path, "tiny", workers=1, progress=False, command="test")
     a, b = strip_times(first), strip_times(again)
-    a["meta"].pop("command"), b["meta"].pop("command")
+    assert a["agreement"]["backends"] and a["agreement"]["backends"] == b["agreement"]["backends"]
     assert a == b
 
 
@@ -94,6 +110,26 @@ def test_executor_preserves_order_in_every_mode():
     assert len({m["min_separation"] for m in a}) > 1
 
 
+def test_local_executor_without_distributed(monkeypatch):
+    """Local processes need no Dask; asking for a scheduler without it names the extra."""
+    import builtins
+
+    from cca_opt import BackendNotFound
+
+    real = builtins.__import__
+
+    def no_distributed(name, *args, **kwargs):
+        if name == "distributed" or name.startswith("distributed."):
+            raise ImportError("no distributed")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_distributed)
+    with Executor(workers=2) as ex:
+        assert ex.kind == "processes" and ex.map(abs, [-1, -2, 3]) == [1, 2, 3]
+    with pytest.raises(BackendNotFound, match=r"pip install 'cca_opt\[dist\]'"):
+        Executor(scheduler="tcp://127.0.0.1:8786")
+
+
 def test_executor_rejects_bad_workers():
     from cca_opt import ProblemError
 
@@ -110,7 +146,8 @@ def test_fit_power_recovers_a_known_exponent():
 
 
 def test_std_ratio_and_its_interval_decide_only_with_enough_runs():
-    from cca_opt.validation.paper_figures import _verdict, std_ratio
+    from cca_opt.validation.paper_figures import std_ratio
+    from cca_opt.validation.paper_figures import verdict as _verdict
 
     rng = np.random.default_rng(0)
     wide, narrow = rng.normal(0, 2.0, 200), [rng.normal(0, 1.0, 200), rng.normal(0, 0.5, 200)]
@@ -130,3 +167,12 @@ def test_cli_validate_and_report_entry_points(tmp_path, capsys):
     assert args.preset == "full" and args.workers == 2
     args = build_parser().parse_args(["validate", "accuracy", "--out", str(tmp_path)])
     assert args.part == "accuracy" and args.preset == "quick"
+    help_text = build_parser()._subparsers._group_actions[0].choices["report"].format_help()
+    assert f"{report.FULL['closed_loop_seeds']} seeds" in help_text  # the help says what the code runs
+
+
+def test_noise_free_sentence_comes_from_the_data():
+    part = {"a/x": {sc: {"contact": 2.0, "min_separation": 2.0 + 1e-9} for sc in ("orthogonal", "face_to_face", "aslant")},
+            "b/y": {sc: {"contact": 2.0, "min_separation": 2.3} for sc in ("orthogonal", "face_to_face", "aslant")}}
+    text = render._noise_free_sentence(part)
+    assert "a/x pass within 1e-6 m of contact" in text and "b/y keeps at least 0.300 m" in text

@@ -5,7 +5,7 @@ Usage: python validation/agreement.py [--out DIR] [--full].
 
 import sys
 
-from cca_opt.validation.report import script
+from cca_opt.validation.commands import script
 
 if __name__ == "__main__":
-    sys.exit(script("agreement"))
+    sys.exit(script("validate", "agreement"))

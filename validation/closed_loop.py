@@ -5,7 +5,7 @@ Usage: python validation/closed_loop.py [--out DIR] [--full].
 
 import sys
 
-from cca_opt.validation.report import script
+from cca_opt.validation.commands import script
 
 if __name__ == "__main__":
-    sys.exit(script("closed-loop"))
+    sys.exit(script("validate", "closed-loop"))

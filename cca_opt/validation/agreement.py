@@ -1,4 +1,7 @@
-"""Agreement of every method and backend with the exact references (report part 1)."""
+"""Agreement of every method and backend with the exact references (report part 1): pure data.
+
+Rendered by :func:`cca_opt.validation.render.agreement`.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +9,9 @@ import numpy as np
 
 from ..geometry import cross, cvo, heading, wrap
 from ..solve import solve
-from .tasks import CONFIGS, encounter_set, solve_task
+from .configs import configs
+from .tasks import encounter_set, solve_task
 
-FCCA_GRID_RESOLUTIONS = (4, 8, 16, 32)
-DCCA_GRID_RESOLUTIONS = (8, 16, 32, 64)
 #: Slack of "never below/above" comparisons (solver accuracy, far below any lattice gap).
 SLACK = 1e-7
 
@@ -20,19 +22,20 @@ def _best_value(piece_values) -> float:
     return min(found) if found else np.nan
 
 
-def _configs():
-    out = {k: v for k, v in CONFIGS.items() if v[1] != "grid"}
-    for a in FCCA_GRID_RESOLUTIONS:
-        out[f"fcca/grid-{a}"] = ("fcca", "grid", {"resolution": a})
-    for rel in ("paper", "nearest"):
-        for a in DCCA_GRID_RESOLUTIONS:
-            out[f"dcca-{rel}/grid-{a}"] = ("dcca", "grid", {"resolution": a, "relative": rel})
+def _configs(labels) -> dict:
+    """The part's configurations, grouped by method and ordered by resolution."""
+    out = configs(labels)
     return dict(
         sorted(
             out.items(),
             key=lambda kv: (kv[1][0], kv[0].split("/")[0], kv[1][1] == "grid", kv[1][2].get("resolution", 0)),
         )
     )
+
+
+def _resolutions(labels, head: str) -> list[int]:
+    """The grid resolutions among ``labels`` of ``head`` (``"fcca"``, ``"dcca-paper"``, ...), ascending."""
+    return sorted(int(lab.rsplit("-", 1)[1]) for lab in labels if lab.startswith(f"{head}/grid-"))
 
 
 def _series(keys, values) -> str:
@@ -64,10 +67,12 @@ def run(cfg: dict, executor) -> dict:
     """Run the agreement checks on ``cfg["n_random"]`` random encounters and the paper's geometries."""
     named = encounter_set(cfg["n_random"], seed=cfg.get("seed", 2004))
     encs = [e for _, e in named]
-    configs = _configs()
+    configs = _configs(cfg["agreement"])
     labels = list(configs)
+    fcca_grids = _resolutions(labels, "fcca")
+    dcca_grids = {rel: _resolutions(labels, f"dcca-{rel}") for rel in ("paper", "nearest")}
     tasks = [(e, *configs[lab]) for lab in labels for e in encs]
-    flat = executor.map(solve_task, tasks, desc="agreement")
+    flat = executor.map(solve_task, tasks, desc="agreement: solves")
     res = {lab: flat[i * len(encs) : (i + 1) * len(encs)] for i, lab in enumerate(labels)}
     exact = [solve(e, "fcca", "dual") for e in encs]
     ref_dcca = {rel: [solve(e, "dcca", "dual", relative=rel) for e in encs] for rel in ("paper", "nearest")}
@@ -101,9 +106,16 @@ def run(cfg: dict, executor) -> dict:
     clar = np.array([r["cost"] for r in res["fcca/clarabel"]])
     d = float(np.max(np.abs(clar - exact_cost)))
     check(
-        "fcca/clarabel equals the solver-free exact optimum (cost within 1e-8)",
+        "fcca/clarabel equals the solver-free exact optimum (fcca/dual; cost within 1e-8)",
         d <= 1e-8,
         f"max abs difference {d:.2e}",
+    )
+    certified = [r["ok"] and r["status"] == "optimal" and r["certified"] for lab in labels
+                 if configs[lab][1] in ("clarabel", "cvxpy") for r in res[lab]]  # fmt: skip
+    check(
+        "every clarabel and cvxpy answer is certified optimal (gap to a dual bound within tolerance)",
+        all(certified),
+        f"{sum(certified)} of {len(certified)}",
     )
     cv = np.array([r["cost"] for r in res["fcca/cvxpy"]])
     d = float(np.max(np.abs(cv - clar)))
@@ -118,20 +130,20 @@ def run(cfg: dict, executor) -> dict:
         f"{eq * 100:.1f} %",
     )
     med = []
-    for a in FCCA_GRID_RESOLUTIONS:
+    for a in fcca_grids:
         g = np.array([r["cost"] for r in res[f"fcca/grid-{a}"]]) - clar
         med.append(float(np.median(g)))
         check(f"fcca/grid-{a} never below the exact optimum", g.min() >= -SLACK, f"min gap {g.min():.2e}")
     check(
         "fcca/grid median gap shrinks as the resolution doubles",
         all(b < a for a, b in zip(med, med[1:])),
-        _series(FCCA_GRID_RESOLUTIONS, med),
+        _series(fcca_grids, med),
     )
     for rel in ("paper", "nearest"):
         c = res[f"dcca-{rel}/clarabel"]
         best = np.array([_best_value(r["piece_values"]) for r in c])
         dist = []
-        for a in DCCA_GRID_RESOLUTIONS:
+        for a in dcca_grids[rel]:
             g = res[f"dcca-{rel}/grid-{a}"]
             s1 = np.array([r["stage1_value"] if r["stage1_value"] is not None else np.nan for r in g])
             worse = np.nanmin(s1 - best)
@@ -153,7 +165,7 @@ def run(cfg: dict, executor) -> dict:
         check(
             f"dcca-{rel}/grid converges to dcca-{rel}/clarabel (median distance of v*)",
             all(b < a for a, b in zip(dist, dist[1:])),
-            _series(DCCA_GRID_RESOLUTIONS, dist),
+            _series(dcca_grids[rel], dist),
         )
         tol = 1e-4 if rel == "paper" else 1e-6
         for backend in ("clarabel", "cvxpy"):
@@ -179,30 +191,3 @@ def run(cfg: dict, executor) -> dict:
         "exact_cost": exact_cost.tolist(),
     }
 
-
-def markdown(part: dict) -> str:
-    """Part 1 of the report as markdown."""
-    lines = [
-        f"Encounters: {part['encounters']} (seeded random ones that predict a collision, and the "
-        "paper's three geometries at distances 3, 5, 7 m with B offset by -0.5, 0, +0.5 m).",
-        "",
-        "| method/backend | feasible | failures | median gap | max gap |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for lab, t in part["backends"].items():
-        lines.append(
-            f"| {lab} | {t['feasible_rate'] * 100:.1f} % | {t['failures']} | "
-            f"{t['median_gap']:.2e} | {t['max_gap']:.2e} |"
-        )
-    lines += [
-        "",
-        "The gap is the FCCA cost `J_A + J_B` of the answer minus the exact FCCA optimum "
-        "(negative gaps are impossible for FCCA backends; DCCA and SCCA answer other programs, "
-        "so their gap is what they give up on the FCCA's objective).",
-        "",
-        "| check | result | detail |",
-        "| --- | --- | --- |",
-    ]
-    for c in part["checks"]:
-        lines.append(f"| {c['name']} | {'PASS' if c['passed'] else 'FAIL'} | {c['detail']} |")
-    return "\n".join(lines)

@@ -20,45 +20,16 @@ import numpy as np
 
 from ..sampling import random_encounter
 from ..solve import solve, solve_many
+from .configs import BENCH, BENCH_REFERENCE, config, configs
 
-#: Decision configurations: label -> (method, backend, options). The first is the reference.
-CONFIGS = {
-    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
-    "fcca/grid-16": ("fcca", "grid", {"resolution": 16}),
-    "fcca/clarabel": ("fcca", "clarabel", {}),
-    "fcca/clarabel both sides": ("fcca", "clarabel", {"prune": False}),
-    "fcca/cvxpy": ("fcca", "cvxpy", {}),
-    "fcca/ipopt": ("fcca", "ipopt", {}),
-    "dcca-paper/grid-32": ("dcca", "grid", {"resolution": 32, "relative": "paper"}),
-    "dcca-nearest/grid-32": ("dcca", "grid", {"resolution": 32, "relative": "nearest"}),
-    "dcca-paper/clarabel": ("dcca", "clarabel", {"relative": "paper"}),
-    "dcca-nearest/clarabel": ("dcca", "clarabel", {"relative": "nearest"}),
-    "dcca-paper/cvxpy": ("dcca", "cvxpy", {"relative": "paper"}),
-    "scca/analytic": ("scca", "analytic", {}),
-}
-REFERENCE = "fcca/grid-32"
-#: Solved only on every 10th encounter (it takes about 0.1 s a decision).
-SLOW = {"fcca/grid-64": ("fcca", "grid", {"resolution": 64})}
+CONFIGS = configs(BENCH["decisions"])
+REFERENCE = BENCH_REFERENCE
+#: Solved only on every 10th encounter (about 0.1 s a decision).
+SLOW = configs(BENCH["slow"])
 #: Simulation configurations (one 20-s paper simulation each).
-SIMS = {
-    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
-    "fcca/clarabel": ("fcca", "clarabel", {}),
-    "fcca/cvxpy": ("fcca", "cvxpy", {}),
-    "fcca/ipopt": ("fcca", "ipopt", {}),
-    "dcca/grid-32": ("dcca", "grid", {"resolution": 32}),
-    "dcca/clarabel": ("dcca", "clarabel", {}),
-    "scca/analytic": ("scca", "analytic", {}),
-    "orca/pyrvo": ("orca", "auto", {}),
-}
+SIMS = configs(BENCH["simulations"])
 #: Memory: grid configurations whose peak allocation is measured.
-MEMORY = {
-    "fcca/grid-16": ("fcca", 16),
-    "fcca/grid-32": ("fcca", 32),
-    "fcca/grid-64": ("fcca", 64),
-    "fcca/grid-128": ("fcca", 128),
-    "dcca/grid-64": ("dcca", 64),
-    "dcca/grid-256": ("dcca", 256),
-}
+MEMORY = dict(BENCH["memory"])
 
 
 def _has_pyrvo() -> bool:
@@ -89,14 +60,14 @@ def _orca_query_times(encounters) -> list[float]:
 
 def decisions(encounters, repeats: int = 3) -> dict:
     """Per-decision times over ``repeats`` rounds of every configuration, and the FCCA-cost gaps."""
-    configs = {**CONFIGS, **SLOW}
-    for method, backend, opts in configs.values():
+    table = {**CONFIGS, **SLOW}
+    for method, backend, opts in table.values():
         solve(encounters[0], method, backend, **opts)  # warm-up: imports, solver objects
-    times = {k: [] for k in configs}
-    costs = {k: [] for k in configs}
-    pruned = {k: [] for k in configs}
+    times = {k: [] for k in table}
+    costs = {k: [] for k in table}
+    pruned = {k: [] for k in table}
     for _ in range(repeats):
-        for label, (method, backend, opts) in configs.items():
+        for label, (method, backend, opts) in table.items():
             costs[label], pruned[label] = [], []
             for e in encounters[::10] if label in SLOW else encounters:
                 start = time.perf_counter()
@@ -104,19 +75,19 @@ def decisions(encounters, repeats: int = 3) -> dict:
                 times[label].append(time.perf_counter() - start)
                 costs[label].append(sol.cost)
                 pruned[label].append(bool(sol.extras.get("pruned")) if "pruned" in sol.extras else None)
-    exact = np.array(costs["fcca/clarabel"])
+    exact = np.array([solve(e, "fcca", "dual").cost for e in encounters])  # the solver-free reference
     out = {}
-    for label in configs:
+    for label in table:
         t = np.array(times[label])
         ref = np.array(times[REFERENCE])
-        gap = np.maximum(0.0, np.array(costs[label]) - (exact if label not in SLOW else exact[::10]))
+        gap = np.array(costs[label]) - (exact if label not in SLOW else exact[::10])  # signed
         out[label] = {
             "n": len(costs[label]),
             "median": float(np.median(t)),
             "p90": float(np.percentile(t, 90)),
             "ratio_to_reference": float(np.median(t) / np.median(ref)),
             "median_gap": float(np.median(gap)),
-            # share of decisions that solved one half-plane only (None: the backend solves both)
+            # share of decisions that pruned a piece (None: the backend solves every piece)
             "pruned": None if None in pruned[label] else float(np.mean(pruned[label])),
         }
     if _has_pyrvo():
@@ -137,18 +108,14 @@ def decisions(encounters, repeats: int = 3) -> dict:
 def profile(encounters) -> dict:
     """Where the time of a decision goes: the solver itself against everything around it."""
     out = {}
-    for label, (method, backend, opts) in (
-        ("fcca/clarabel", CONFIGS["fcca/clarabel"]),
-        ("fcca/cvxpy", CONFIGS["fcca/cvxpy"]),
-        ("fcca/ipopt", CONFIGS["fcca/ipopt"]),
-    ):
+    for label, (method, backend, opts) in configs(BENCH["profile"]).items():
         total, call, compile_ = [], [], []
         for e in encounters:
             start = time.perf_counter()
             sol = solve(e, method, backend, **opts)
             total.append(time.perf_counter() - start)
-            call.append(sol.extras["solver_time"])
-            compile_.append(sum(r.get("compile_time", 0.0) for r in sol.extras["solver_calls"]))
+            call.append(sol.extras.get("solver_time", 0.0))  # dual: no solver package
+            compile_.append(sum(r.get("compile_time", 0.0) for r in sol.extras.get("solver_calls", ())))
         t, c, k = np.median(total), np.median(call), np.median(compile_)
         out[label] = {
             "decision": float(t),
@@ -218,12 +185,8 @@ def simulations(repeats: int) -> dict:
 def batches(encounters, repeats: int) -> dict:
     """Throughput of ``solve_many`` against a loop of ``solve``, on the same encounters."""
     out = {}
-    for label, (method, backend, opts), copies in (
-        ("fcca/clarabel", CONFIGS["fcca/clarabel"], 1),
-        ("dcca-nearest/clarabel", CONFIGS["dcca-nearest/clarabel"], 1),
-        ("fcca/grid-8", ("fcca", "grid", {"resolution": 8}), 1),
-        ("scca/analytic", CONFIGS["scca/analytic"], 250),
-    ):
+    for label, copies in BENCH["batches"]:
+        method, backend, opts = config(label)
         encs = list(encounters) * copies
         solve_many(encs[:10], method, backend, **opts)
         batch, loop = [], []
@@ -252,7 +215,8 @@ def targets(res: dict) -> list[dict]:
     rows = [
         ("fcca/clarabel median per decision <= 0.4 ms", d["fcca/clarabel"]["median"] * 1e3, "ms", 0.4, "<="),
         ("fcca/grid-32 / fcca/clarabel time ratio >= 300", grid_over_clarabel, "x", 300, ">="),
-        ("fcca/grid-32 cost gap larger than fcca/clarabel's", d["fcca/grid-32"]["median_gap"], "", 0.0, ">"),
+        ("fcca/grid-32 median cost gap larger than fcca/clarabel's (both to fcca/dual)",
+         d["fcca/grid-32"]["median_gap"], "", d["fcca/clarabel"]["median_gap"], ">"),
         ("fcca/cvxpy median per decision <= 3 ms", d["fcca/cvxpy"]["median"] * 1e3, "ms", 3.0, "<="),
         ("fcca/ipopt median per decision <= 5 ms", d["fcca/ipopt"]["median"] * 1e3, "ms", 5.0, "<="),
         ("scca/analytic median per decision <= 30 us", d["scca/analytic"]["median"] * 1e6, "us", 30.0, "<="),
@@ -286,11 +250,20 @@ def targets(res: dict) -> list[dict]:
             ">=",
         ),
     ]
-    ops = {"<=": np.less_equal, ">=": np.greater_equal, "<": np.less, ">": np.greater}
-    return [
-        {"target": t, "measured": float(v), "unit": u, "limit": lim, "met": bool(ops[op](v, lim))}
-        for t, v, u, lim, op in rows
-    ]
+    return [judge(*row) for row in rows]
+
+
+_OPS = {"<=": np.less_equal, ">=": np.greater_equal, "<": np.less, ">": np.greater}
+
+
+def judge(target: str, measured: float, unit: str, limit: float, op: str) -> dict:
+    """One target: met when ``measured op limit``; ``by`` says how far off a missed one is."""
+    met = bool(_OPS[op](measured, limit))
+    by = None
+    if not met and limit not in (0, 0.0):
+        by = float(measured / limit)
+    return {"target": target, "measured": float(measured), "unit": unit, "limit": float(limit), "op": op,
+            "met": met, "ratio_to_limit": by}  # fmt: skip
 
 
 def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
@@ -380,41 +353,6 @@ def format_tables(res: dict) -> str:
         )
     lines += ["", "Targets"]
     for t in res["targets"]:
-        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['measured']:.4g} {t['unit']}")
+        miss = "" if t["met"] or t["ratio_to_limit"] is None else f" ({t['ratio_to_limit']:.3g} x the limit)"
+        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['measured']:.4g} {t['unit']}{miss}")
     return "\n".join(lines)
-
-
-def _check(args) -> None:
-    from ..cli import output_file, require
-
-    require("clarabel", "cvxpy", "casadi", what="cca-opt bench")
-    if args.json:
-        output_file(args.json, "--json", (".json",))
-
-
-def add_parser(sub) -> None:
-    """Register ``cca-opt bench``."""
-    from ..cli import count
-
-    p = sub.add_parser("bench", help="measure decision times, grid memory, simulations and batch throughput")
-    p.add_argument("--encounters", type=count(1), default=200, help="seeded encounters (default 200)")
-    p.add_argument("--repeats", type=count(1), default=5, help="rounds of every configuration (default 5)")
-    p.add_argument("--seed", type=count(0), default=2004, help="seed of the encounters (default 2004)")
-    p.add_argument("--json", default=None, metavar="FILE.json", help="also write the raw numbers to this file")
-    p.set_defaults(func=_cmd, check=_check)
-
-
-def _cmd(args) -> int:
-    res = run(args.encounters, args.repeats, args.seed)
-    print(format_tables(res))
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
-    return 0
-
-
-def script() -> int:
-    """Entry of ``validation/bench.py``."""
-    from ..cli import main
-
-    return main(["bench", *sys.argv[1:]])

@@ -1,20 +1,43 @@
-"""One executor for every sweep: in-process, local processes, or a Dask cluster."""
+"""One executor for every sweep: in-process, local processes, or a Dask cluster; and its progress bars."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
+
 from ..exceptions import BackendNotFound, ProblemError
 
 
-def _progress(total: int, desc: str | None, enabled: bool):
+class _NoBar:
+    def update(self, n=1):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total: int, desc: str | None, enabled: bool, unit: str = "it"):
+    """A tqdm bar whose estimate is the average rate since the start (``smoothing=0``)."""
+    if not enabled:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, leave=False, mininterval=0.5, smoothing=0.0, unit=unit,
+                unit_scale=unit != "it")  # fmt: skip
+
+
+@contextlib.contextmanager
+def progress_bar(total: int, desc: str, enabled: bool, unit: str = "it"):
+    """A progress bar for work done in this process (``bar.update(amount)``), closed on exit."""
+    bar = _progress(total, desc, enabled, unit)
     try:
-        from tqdm.auto import tqdm
-    except ImportError:  # pragma: no cover - tqdm is in the report extra
-        return None
-    return tqdm(total=total, desc=desc, disable=not enabled, leave=False, mininterval=0.5)
+        yield bar
+    finally:
+        bar.close()
 
 
 class Executor:
@@ -62,39 +85,44 @@ class Executor:
         return f"{self.workers} local process{'es' if self.workers > 1 else ''}"
 
     def map(self, fn: Callable, items: Sequence, desc: str | None = None) -> list:
-        """``[fn(x) for x in items]``, computed by the executor's workers."""
+        """``[fn(x) for x in items]``, computed by the executor's workers.
+
+        The items run in a fixed shuffled order (and the results come back in the
+        given order), so that slow and fast tasks mix and the bar's estimate holds.
+        """
         items = list(items)
+        order = np.random.default_rng(0).permutation(len(items))
+        shuffled = [items[i] for i in order]
         bar = _progress(len(items), desc, self.progress)
         try:
             if self._client is not None:
-                return self._map_dask(fn, items, bar)
-            if self.workers == 1 or len(items) <= 1:
-                out = []
-                for x in items:
-                    out.append(fn(x))
-                    if bar is not None:
-                        bar.update()
-                return out
-            if self._pool is None:
-                self._pool = ProcessPoolExecutor(max_workers=self.workers)
-            chunk = max(1, len(items) // (self.workers * 8))
-            out = []
-            for r in self._pool.map(fn, items, chunksize=chunk):
-                out.append(r)
-                if bar is not None:
+                done = self._map_dask(fn, shuffled, bar)
+            elif self.workers == 1 or len(items) <= 1:
+                done = []
+                for x in shuffled:
+                    done.append(fn(x))
                     bar.update()
-            return out
+            else:
+                if self._pool is None:
+                    self._pool = ProcessPoolExecutor(max_workers=self.workers)
+                chunk = max(1, len(items) // (self.workers * 16))
+                done = []
+                for r in self._pool.map(fn, shuffled, chunksize=chunk):
+                    done.append(r)
+                    bar.update()
         finally:
-            if bar is not None:
-                bar.close()
+            bar.close()
+        out = [None] * len(items)
+        for i, r in zip(order, done):
+            out[i] = r
+        return out
 
     def _map_dask(self, fn, items, bar):
         from distributed import as_completed
 
         futures = self._client.map(fn, items, pure=False)
-        if bar is not None:
-            for _ in as_completed(futures):
-                bar.update()
+        for _ in as_completed(futures):
+            bar.update()
         return self._client.gather(futures)
 
     def close(self) -> None:

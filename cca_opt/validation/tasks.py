@@ -10,24 +10,6 @@ from ..exceptions import CCAError
 from ..sim.scenario import PAPER_SCENARIOS
 from ..solve import solve
 
-#: The configurations compared throughout the report: label -> (method, backend, options).
-CONFIGS = {
-    "fcca/clarabel": ("fcca", "clarabel", {}),
-    "fcca/cvxpy": ("fcca", "cvxpy", {}),
-    "fcca/ipopt": ("fcca", "ipopt", {}),
-    "fcca/grid-8": ("fcca", "grid", {"resolution": 8}),
-    "fcca/grid-16": ("fcca", "grid", {"resolution": 16}),
-    "fcca/grid-32": ("fcca", "grid", {"resolution": 32}),
-    "dcca-paper/clarabel": ("dcca", "clarabel", {"relative": "paper"}),
-    "dcca-paper/cvxpy": ("dcca", "cvxpy", {"relative": "paper"}),
-    "dcca-paper/grid-16": ("dcca", "grid", {"resolution": 16, "relative": "paper"}),
-    "dcca-nearest/clarabel": ("dcca", "clarabel", {"relative": "nearest"}),
-    "dcca-nearest/cvxpy": ("dcca", "cvxpy", {"relative": "nearest"}),
-    "dcca-nearest/grid-16": ("dcca", "grid", {"resolution": 16, "relative": "nearest"}),
-    "scca/analytic": ("scca", "analytic", {}),
-}
-
-
 def paper_geometries(distances=(3.0, 5.0, 7.0), offsets=(-0.5, 0.0, 0.5)) -> list[tuple[str, Encounter]]:
     """The paper's three geometries at several distances and lateral offsets of B."""
     out = []
@@ -66,7 +48,17 @@ def solve_task(args) -> dict:
         "piece_values": ex.get("piece_values"),
         "stage1_value": ex.get("stage1_value"),
         "relative_velocity": sol.relative_velocity.tolist(),
+        "certified": _certified(ex.get("certificate")),
     }
+
+
+def _certified(cert) -> bool:
+    """Whether a certificate shows a gap within its tolerance (DCCA: both stages)."""
+    if cert is None:
+        return False
+    if "stage1" in cert:
+        return all(cert[s]["gap"] <= cert[s]["tolerance"] for s in ("stage1", "stage2"))
+    return cert["gap"] <= cert["tolerance"]
 
 
 def sim_task(args: dict) -> dict:
