@@ -54,7 +54,7 @@ def prepare(method: str, backend: str, options: dict) -> Plan:
 
 
 def geometry_of(encounter: Encounter, options: dict) -> CVO:
-    """The pieces of ``encounter``'s CVO under the call's horizon and separation."""
+    """The pieces of ``encounter``'s CVO under the call's horizon and separation (``options``)."""
     return cvo(encounter, options["horizon"], options["separation"])
 
 

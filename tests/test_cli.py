@@ -99,13 +99,23 @@ def test_backends_options_lists_every_option_with_its_default_and_values(capsys)
     from cca_opt.sim.orca import ORCA_OPTIONS
 
     assert main(["backends", "--options"]) == 0
-    out = capsys.readouterr().out
-    for method in registry.METHODS:
-        for backend in registry.AUTO_ORDER[method]:
-            for name, opt in registry.options_of(method, backend).items():
-                assert f"{name:<13} default {opt.default!r}; {opt.allowed}: {opt.doc}" in out
-    assert "'paper' or 'nearest'" in out and "orca" in out
-    assert all(name in out for name in ORCA_OPTIONS)
+    listed, method, backend = {}, None, None
+    for line in capsys.readouterr().out.splitlines():
+        if not line.startswith(" "):
+            method, backend = line.split()[0].rstrip(":"), None
+        elif not line.startswith("      "):
+            backend = line.split()[0]
+        else:
+            listed.setdefault((method, backend), {})[line.split()[0]] = line
+    for m in registry.METHODS:
+        for backend in registry.AUTO_ORDER[m]:
+            opts = registry.options_of(m, backend)
+            assert set(listed[m, backend]) == set(opts)
+            for name, opt in opts.items():
+                line = listed[m, backend][name]
+                assert repr(opt.default) in line and opt.allowed in line and opt.doc in line
+    assert "'paper' or 'nearest'" in listed["dcca", "grid"]["relative"]
+    assert set(listed["orca", None]) == set(ORCA_OPTIONS)
 
 
 def test_solve_prints_a_verified_solution(capsys, tmp_path):

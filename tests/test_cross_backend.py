@@ -270,6 +270,7 @@ def test_near_static_robot_gets_the_certified_optimum(e, backend):
     assert sol.cost == pytest.approx(ref(e).cost, abs=1e-6)
     cert = sol.extras["certificate"]
     assert sol.status == "optimal" and 0 <= cert["gap"] <= cert["tolerance"]
+    assert not cert["recovered"]  # the scaled programs are solved well, not rescued by the dual
 
 
 def _agree_or_flagged(e, method, backend, **opts):

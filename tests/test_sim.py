@@ -110,10 +110,51 @@ def test_margin_and_hysteresis_change_the_run():
     base = simulate("face_to_face", "fcca", "clarabel", seed=5)
     wide = simulate("face_to_face", "fcca", "clarabel", seed=5, margin=2.0)
     assert wide.metrics["min_separation"] > base.metrics["min_separation"]
-    hyst = simulate("face_to_face", "fcca", "clarabel", seed=5, hysteresis=0.5)
-    assert hyst.config["hysteresis"] == 0.5
+    base1 = simulate("face_to_face", "fcca", "clarabel", seed=1)
+    hyst = simulate("face_to_face", "fcca", "clarabel", seed=1, hysteresis=0.5)
+    assert not np.array_equal(hyst.trajectory.sides, base1.trajectory.sides)
     with pytest.raises(ProblemError, match="hysteresis"):
         simulate("face_to_face", "fcca", "clarabel", hysteresis=0.5, tie_break="left")
+    with pytest.raises(ProblemError, match=r"hysteresis must be a number in \[0, 1\)"):
+        simulate("face_to_face", "fcca", "clarabel", hysteresis=1.0)
+
+
+def test_a_moderate_hysteresis_still_lets_a_robot_switch_sides():
+    """Threshold 0.05: robot A of seed 1 goes right, then left when left is better by more, then right."""
+    tr = simulate("face_to_face", "fcca", "clarabel", seed=1, hysteresis=0.05).trajectory
+    chosen = [s for s in tr.sides[:, 0] if s in ("left", "right")]
+    switches = sum(a != b for a, b in zip(chosen, chosen[1:]))
+    assert switches >= 2 and set(chosen) == {"left", "right"}
+
+
+def test_the_reaction_radius_applies_to_the_perceived_distance():
+    """With large noise the perceived distance strays across 7 m: a robot reacts exactly when it perceives
+    the other within the reaction radius, whatever the true distance."""
+    res = simulate("orthogonal", "fcca", "clarabel", seed=4, noise=0.02)
+    tr = res.trajectory
+    lhat = np.hypot(*np.moveaxis(tr.perceived - tr.positions[:-1], -1, 0))  # (K, 2)
+    assert np.array_equal(tr.mode == "far", lhat > 7.0)
+    true_far = tr.distance[:, None] > 7.0
+    assert ((tr.mode != "far") & true_far).any() or ((tr.mode == "far") & ~true_far).any()
+
+
+def test_inconsistent_and_unilateral_steps_on_a_hand_built_trajectory():
+    from cca_opt.sim.simulate import Trajectory, metrics
+
+    sc = get_scenario("face_to_face")
+    K = 6
+    pos = np.zeros((K + 1, 2, 2))
+    pos[:, 0, 0], pos[:, 1, 0] = -10.0, 10.0  # far apart, still
+    traj = Trajectory(
+        t=np.arange(K + 1) * 0.5, positions=pos, velocities=np.zeros((K + 1, 2, 2)),
+        perceived=pos[:-1, ::-1], distance=np.full(K, 20.0),
+        sides=np.array([["left", "left"], ["left", "right"], ["", "right"], ["right", ""], ["", ""],
+                        ["right", "left"]]),
+        mode=np.full((K, 2), "avoid"), status=np.full((K, 2), ""), solve_time=np.full((K, 2), np.nan),
+    )  # fmt: skip
+    m = metrics(traj, sc)
+    assert m["inconsistent_steps"] == 2 and m["unilateral_steps"] == 2
+    assert m["min_separation"] == 20.0 and not m["collided"] and m["decisions"] == 0
 
 
 def test_hysteresis_keeps_each_robots_side():
@@ -206,6 +247,22 @@ def test_robots_that_start_overlapping_are_reported_not_crashed_on(run):
     assert m["collided"] and m["overlap_steps"] >= 1 and m["penetration"] > 0
 
 
+def test_orca_extra_radius_and_neighbour_distance():
+    """A larger radius deviates more; a neighbour beyond neighbor_dist is not seen at all."""
+    from cca_opt.sim.orca import OrcaRobot
+
+    sc = get_scenario("face_to_face")
+    p_a, p_b, v_a, v_b = np.array([-3.0, 0.0]), np.array([3.0, 0.3]), np.array([1.0, 0.0]), np.array([-1.0, 0.0])
+    near = OrcaRobot(sc, 0, time_horizon=5.0, neighbor_dist=None)
+    plain = near.query(p_a, v_a, p_b, v_b)
+    wide = near.query(p_a, v_a, p_b, v_b, extra_radius=1.0)
+    assert abs(wide[1]) > abs(plain[1]) > 1e-3  # both swerve, the inflated robot more
+    blind = OrcaRobot(sc, 0, time_horizon=5.0, neighbor_dist=5.0)  # the other is 6 m away
+    assert np.allclose(blind.query(p_a, v_a, p_b, v_b), [1.0, 0.0])
+    m = simulate("face_to_face", "orca", seed=0, noise=0.0, neighbor_dist=1.0).metrics  # sees nobody in time
+    assert m["collided"]
+
+
 def test_save_npz_and_json(tmp_path):
     res = simulate("orthogonal", "fcca", "clarabel", seed=1)
     js = json.loads(res.save(tmp_path / "run.json").read_text())
@@ -259,5 +316,11 @@ def test_solver_failure_in_the_loop_is_recorded_and_falls_back():
     assert not m["collided"]
 
 
-def test_cca_opt_top_level_is_unchanged_by_sim_import():
-    assert "simulate" not in cca_opt.__all__
+def test_importing_cca_opt_loads_no_solver_or_plotting_package():
+    import subprocess
+    import sys
+
+    code = ("import sys, cca_opt; heavy = {'clarabel', 'cvxpy', 'casadi', 'matplotlib', 'pyrvo', 'scipy'};"
+            "print(sorted(heavy & set(sys.modules)))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

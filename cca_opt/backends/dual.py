@@ -17,7 +17,7 @@ from ..candidate import Candidate, Candidates
 from ..certificate import RECOVER, exact_certificate
 from ..evaluation import RELATIVE_EVALUATIONS, centre, cost, curvature
 from ..dual import solve_pieces
-from ..geometry import choose_pieces
+from ..geometry import choose_pieces, cvo
 from ..options import Option, choice
 from ..status import OPTIMAL
 
@@ -47,9 +47,7 @@ def solve(method, encounter, geometry, options) -> Candidate:
 def solve_batch(method: str, encounters: list, options: dict):
     """FCCA: every encounter's pieces in one vectorised dual solve, certified; DCCA: one by one."""
     if method != "fcca":
-        from ..solve import geometry_of  # the loader of backends: imported on use only
-
-        return [solve(method, e, geometry_of(e, options), options) for e in encounters]
+        return [solve(method, e, cvo(e, options["horizon"], options["separation"]), options) for e in encounters]
     E = EncounterBatch.of(encounters)
     geo = cvos(E, options["horizon"], options["separation"])
     pieces = [p for p in ("left", "right", "front") if np.any(geo.valid[p])]

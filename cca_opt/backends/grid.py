@@ -21,7 +21,7 @@ from ..certificate import REPORT
 from ..encounter import Encounter
 from ..evaluation import RELATIVE_EVALUATIONS, relative_evaluation, robot_cost
 from ..exceptions import ProblemError
-from ..geometry import CVO, choose_piece, unit
+from ..geometry import CVO, choose_piece, cvo, unit
 from ..lattice import polar_lattice, unit_lattice
 from ..options import Option, choice
 from ..programs import RELATIVE_PIECES
@@ -69,9 +69,7 @@ ADMIT_TOL = 1e-12
 
 def solve_batch(method: str, encounters: list, options: dict) -> list[Candidate]:
     """Run the grid search of ``method`` on many encounters (FCCA vectorised over them)."""
-    from ..solve import geometry_of  # the loader of backends: imported on use only
-
-    geos = [geometry_of(e, options) for e in encounters]
+    geos = [cvo(e, options["horizon"], options["separation"]) for e in encounters]
     if method == "fcca":
         return fcca_batch(encounters, geos, options["resolution"], options["tie_break"], options["tie_tol"])
     return [solve(method, e, g, options) for e, g in zip(encounters, geos)]
