@@ -27,7 +27,7 @@ import numpy as np
 from . import _validate
 from .geometry import dot, heading, project_disk, unit, wrap
 
-#: Relative evaluations of the DCCA's first stage (model §4).
+#: Relative evaluations of the DCCA's first stage (``formulations/model.md`` §4).
 RELATIVE_EVALUATIONS = ("paper", "nearest")
 
 

@@ -1,4 +1,4 @@
-"""The paper's polar search lattices (model §5)."""
+"""The paper's polar search lattices (``formulations/model.md`` §5)."""
 
 from __future__ import annotations
 

@@ -108,7 +108,7 @@ def scaled_pair(q: QuadraticPair, n: np.ndarray, b: float) -> ScaledPair:
 
 
 def admissible_heading(theta: float, geometry: CVO, side: str) -> float:
-    """The heading of the leg ``side`` closest to ``theta`` (model §4, ``paper`` evaluation).
+    """The heading of the leg ``side`` closest to ``theta`` (``formulations/model.md`` §4, ``paper`` evaluation).
 
     ``H_left`` holds the headings ``[phi + alpha, phi + alpha + pi]`` and ``H_right``
     those of ``[phi - alpha - pi, phi - alpha]``. With no preferred heading

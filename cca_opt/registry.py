@@ -63,7 +63,7 @@ BACKENDS: dict[str, Backend] = {
     b.name: b
     for b in (
         Backend("grid", "cca_opt.backends.grid", (), None, ("fcca", "dcca"),
-                "the paper's exhaustive lattice searches (model §5)"),
+                "the paper's exhaustive lattice searches (``formulations/model.md`` §5)"),
         Backend("analytic", "cca_opt.backends.analytic", (), None, ("scca",), "the closed-form SCCA rule"),
         Backend("dual", "cca_opt.backends.dual", (), None, ("fcca", "dcca"),
                 "exact per-piece programs by their one-multiplier dual (NumPy, no solver)", exact=True),

@@ -59,7 +59,7 @@ def geometry_of(encounter: Encounter, options: dict) -> CVO:
 
 
 def own_optimum_candidate(encounter: Encounter, geometry: CVO) -> Candidate | None:
-    """The own optima if they predict no collision (model §4, last paragraph), else None."""
+    """The own optima if they predict no collision (``formulations/model.md`` §4, last paragraph), else None."""
     a, b = own_optima(encounter)
     if geometry.contains(a - b):
         return None
@@ -131,7 +131,7 @@ def solve(
     encounter : Encounter
         The decision's data.
     method : {"fcca", "dcca", "scca"}
-        Full, decomposed or simplified CCA (model §4). Default ``"fcca"``.
+        Full, decomposed or simplified CCA (``formulations/model.md`` §4). Default ``"fcca"``.
     backend : str
         A keyword of :data:`cca_opt.registry.BACKENDS` or ``"auto"`` (the first
         installed of :data:`cca_opt.registry.AUTO_ORDER`: clarabel, cvxpy, dual, ipopt,

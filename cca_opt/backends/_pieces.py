@@ -58,7 +58,7 @@ def single_point_stage2(q: QuadraticPair, v_star: np.ndarray):
     Then the disks ``|V_A| <= Vmax_A`` and ``|V_A - v*| <= Vmax_B`` touch at the single
     point ``V_A = Vmax_A v* / (Vmax_A + Vmax_B)``: the program has no interior, so an
     interior-point solver cannot be asked, and its solution is that point. The
-    ``paper`` evaluation always puts ``v*`` there (model §4). Returns
+    ``paper`` evaluation always puts ``v*`` there (``formulations/model.md`` §4). Returns
     ``(v*, V_A)`` with ``v*`` scaled exactly onto the circle.
     """
     radius = q.v_max_a + q.v_max_b

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of the paper's decentralised two-robot experiments (model §6).
+"""Closed-loop simulation of the paper's decentralised two-robot experiments (``formulations/model.md`` §6).
 
 ``simulate(scenario, method, backend, seed, noise=0.05, **options)`` runs one
 encounter; every robot decides alone from its own noisy perception.

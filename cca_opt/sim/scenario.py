@@ -1,4 +1,4 @@
-"""Scenarios of the closed-loop experiments (model §6)."""
+"""Scenarios of the closed-loop experiments (``formulations/model.md`` §6)."""
 
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ class Scenario:
         name: str | None = None,
         **kw,
     ) -> Scenario:
-        """The paper's geometry for crossing angle ``beta`` [rad] (model §6).
+        """The paper's geometry for crossing angle ``beta`` [rad] (``formulations/model.md`` §6).
 
         ``r_A = 0``, ``r_B = beta``; robot i starts at ``-distance e(r_i)`` moving at
         ``v_max e(r_i)``, so that both would reach the origin together.

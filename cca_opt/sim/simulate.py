@@ -1,4 +1,4 @@
-"""The decentralised closed loop of the paper's experiments (model §6).
+"""The decentralised closed loop of the paper's experiments (``formulations/model.md`` §6).
 
 At every step each robot decides alone, with itself as A (:func:`perceive`,
 :func:`robot_encounter`, then :func:`cca_step` or :func:`orca_step`): it perceives the
@@ -139,7 +139,7 @@ def _check_arguments(seed, noise, margin, hysteresis, options):
 
 
 def perceive(rng, own, other, noise):
-    """The other robot's position as this robot perceives it: ``sigma = noise * l^2`` (model §6)."""
+    """The other robot's position as this robot perceives it: ``sigma = noise * l^2`` (``formulations/model.md`` §6)."""
     sigma = noise * float(np.hypot(*(other - own))) ** 2
     return other + sigma * rng.standard_normal(2)
 
@@ -200,7 +200,7 @@ def simulate(
     hysteresis: float = 0.0,
     **options,
 ) -> SimResult:
-    """Run one decentralised two-robot encounter (model §6).
+    """Run one decentralised two-robot encounter (``formulations/model.md`` §6).
 
     Parameters
     ----------
@@ -284,7 +284,7 @@ def simulate(
 
 
 def metrics(traj: Trajectory, sc: Scenario) -> dict:
-    """The metrics of a run (model §6), keys :data:`METRIC_KEYS`."""
+    """The metrics of a run (``formulations/model.md`` §6), keys :data:`METRIC_KEYS`."""
     pos, vel = traj.positions, traj.velocities
     executed = vel[1:]  # (K, 2, 2): V_i,k
     e_r = unit(sc.directions)  # (2, 2)
