@@ -75,17 +75,27 @@ def cost(encounter, v_a, v_b) -> np.ndarray:
     return robot_cost(encounter, "a", v_a) + robot_cost(encounter, "b", v_b)
 
 
+def direction_centre(v_prev, r, v_max, w_v, w_e) -> np.ndarray:
+    """``c = v_prev + (w_v Vmax / (2 w_e)) e(r)``, the centre of the paper's cost (arrays broadcast)."""
+    k = np.asarray(w_v * np.asarray(v_max) / (2.0 * np.asarray(w_e)))
+    return np.asarray(v_prev, dtype=float) + k[..., None] * unit(r)
+
+
+def curvature_of(v_max, w_e):
+    """``k = w_e / Vmax^2``, the curvature of the paper's cost."""
+    return w_e / (v_max * v_max)
+
+
 def centre(encounter, robot: str) -> np.ndarray:
     """``c_i = v_i + (w_v Vmax_i / (2 w_e)) e(r_i)``: ``J_i`` is a scaled ``|V - c_i|^2``."""
     r, v_prev, v_max = _robot(encounter, robot)
-    k = np.asarray(encounter.w_v * v_max / (2.0 * encounter.w_e))
-    return np.asarray(v_prev, dtype=float) + k[..., None] * unit(r)
+    return direction_centre(v_prev, r, v_max, encounter.w_v, encounter.w_e)
 
 
 def curvature(encounter, robot: str):
     """``k_i = w_e / Vmax_i^2``: ``J_i(V) = k_i |V - c_i|^2 + J_i(c_i)``."""
     v_max = encounter.v_max_a if robot == "a" else encounter.v_max_b
-    return encounter.w_e / (v_max * v_max)
+    return curvature_of(v_max, encounter.w_e)
 
 
 def own_optimum(encounter, robot: str) -> np.ndarray:

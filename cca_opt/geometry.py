@@ -184,6 +184,48 @@ def tie_order(prefer: str = DEFAULT_SIDE) -> tuple[str, ...]:
     return (prefer, other, "front", "apart")
 
 
+def cone_pieces(phi, alpha, axis, gap, horizon: float = math.inf, separation=0.0, distance=None,
+                combined_radius=None) -> CVO:  # fmt: skip
+    """The pieces of a velocity obstacle given as a cone, for one or many.
+
+    The cone has mid-heading ``phi`` and half-angle ``alpha`` (its legs at ``phi +/- alpha``);
+    ``axis`` is the unit direction of the front and apart pieces and ``gap`` the distance
+    left before contact along it (``d - R`` for a pair; to the nearest point of an
+    obstacle inflated by the robot's radius). ``gap <= 0`` is an overlap: the only piece
+    is then ``"apart"``, ``axis . v <= -separation``. One implementation for pairs
+    (:func:`pair_geometry`) and obstacles (:mod:`cca_opt.obstacles`).
+    """
+    phi = np.asarray(phi, dtype=float)
+    alpha = np.asarray(alpha, dtype=float)
+    axis = np.asarray(axis, dtype=float)
+    gap = np.asarray(gap, dtype=float)
+    overlap = gap <= 0
+    finite = math.isfinite(horizon)
+    zeros = np.zeros_like(gap)
+    normals = {
+        "left": unit(phi + alpha - np.pi / 2),
+        "right": unit(phi - alpha + np.pi / 2),
+        "front": axis,
+        "apart": axis,
+    }
+    offsets = {
+        "left": zeros,
+        "right": zeros,
+        "front": gap / horizon if finite else np.full_like(gap, np.inf),
+        "apart": -np.broadcast_to(np.asarray(separation, dtype=float), gap.shape),
+    }
+    not_overlap = ~overlap
+    valid = {"left": not_overlap, "right": not_overlap, "front": not_overlap & finite, "apart": overlap}
+    distance = gap if distance is None else np.asarray(distance, dtype=float)
+    rr = zeros if combined_radius is None else np.asarray(combined_radius, dtype=float)
+    if gap.ndim == 0:  # one: plain Python scalars where they are scalars
+        return CVO(
+            float(phi), float(alpha), float(distance), float(rr), bool(overlap), horizon,
+            normals, {k: float(v) for k, v in offsets.items()}, {k: bool(v) for k, v in valid.items()},
+        )  # fmt: skip
+    return CVO(phi, alpha, distance, rr, overlap, horizon, normals, offsets, valid)
+
+
 def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0) -> CVO:
     """The pieces of the CVO of relative position ``p = p_B - p_A`` (one pair or an array of pairs).
 
@@ -205,35 +247,7 @@ def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0)
     safe_d = np.where(pos, d, 1.0)
     alpha = np.where(pos, np.arcsin(np.minimum(1.0, rr / safe_d)), np.pi / 2)
     phi = np.where(pos, np.arctan2(p[..., 1], p[..., 0]), 0.0)
-    overlap = d <= rr
-    axis = unit(phi)
-    finite = math.isfinite(horizon)
-    zeros = np.zeros_like(d)
-    normals = {
-        "left": unit(phi + alpha - np.pi / 2),
-        "right": unit(phi - alpha + np.pi / 2),
-        "front": axis,
-        "apart": axis,
-    }
-    offsets = {
-        "left": zeros,
-        "right": zeros,
-        "front": (d - rr) / horizon if finite else np.full_like(d, np.inf),
-        "apart": -np.broadcast_to(np.asarray(separation, dtype=float), d.shape),
-    }
-    not_overlap = ~overlap
-    valid = {
-        "left": not_overlap,
-        "right": not_overlap,
-        "front": not_overlap & finite,
-        "apart": overlap,
-    }
-    if d.ndim == 0:  # one pair: plain Python scalars where they are scalars
-        return CVO(
-            float(phi), float(alpha), float(d), float(rr), bool(overlap), horizon,
-            normals, {k: float(v) for k, v in offsets.items()}, {k: bool(v) for k, v in valid.items()},
-        )  # fmt: skip
-    return CVO(phi, alpha, d, rr, overlap, horizon, normals, offsets, valid)
+    return cone_pieces(phi, alpha, unit(phi), d - rr, horizon, separation, distance=d, combined_radius=rr)
 
 
 #: Default separating speed of the ``"apart"`` piece, as a fraction of ``Vmax_A + Vmax_B``.

@@ -1,0 +1,418 @@
+"""The decentralised decision: each robot alone, no communication (``formulations/decentralised.md``).
+
+Robot i, with itself as A:
+
+1. takes the neighbours within the reaction radius, at most ``max_neighbours``, nearest
+   first (:func:`neighbours`, a k-d tree);
+2. for each cooperative neighbour j solves the pair's FCCA exactly (:mod:`cca_opt.dual`,
+   every piece, best by the tie-break rule): the optimum ``(V_i*, V_j*)`` on piece
+   ``n . (V_i - V_j) <= b``; if the pair's own optima already lie in a piece, that piece
+   and the own optima. Robot i keeps ``n . V_i <= n . V_i* + s / 2`` with the slack
+   ``s = b - n . (V_i* - V_j*) >= 0``; robot j, solving the same pair, keeps
+   ``-n . V_j <= -n . V_j* + s / 2``, so the pair stays in its piece when both keep theirs;
+3. against a non-cooperative agent or an obstacle takes the whole correction: the piece
+   whose program (its velocity against the other's fixed one) is cheapest, kept whole;
+4. minimises ``J_i`` over its speed disk and all these half-planes, exactly
+   (:mod:`cca_opt.robot_program`); if they have no common point, minimises their largest
+   violation, obstacles kept where possible (status ``relaxed``).
+
+For two robots this is exactly the pair's FCCA. Everything is vectorised over the
+deciding robots and their neighbours (:func:`decide_many`), so that a whole fleet's step is
+a few array operations; :func:`decide` is one robot, :class:`Controller` a robot in a
+user's own loop. Tests: ``tests/test_decide.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _validate
+from .dual import solve_pieces
+from .exceptions import ProblemError, SolverError
+from .fleet import Fleet, check_obstacles, robot_costs
+from .geometry import PIECES, choose_pieces, dot, norm, pair_geometry, tie_order
+from .obstacles import obstacle_geometry
+from .options import COMMON_OPTIONS, Option, fraction, horizon
+from .robot_program import project, relaxed
+from .status import OPTIMAL, RELAXED
+
+#: The share of a safe pair's slack that each robot may use.
+SHARE = 0.5
+
+
+def _reaction(name, value):
+    return horizon(name, value)  # a number > 0 or inf
+
+
+def _count(name, value):
+    return _validate.integer(name, value, low=0)
+
+
+def _nonneg(name, value):
+    return _validate.real(name, value, low=0.0, strict=False)
+
+
+#: Options of the decentralised decision.
+OPTIONS = {
+    "horizon": COMMON_OPTIONS["horizon"],
+    "separation": COMMON_OPTIONS["separation"],
+    "tie_break": COMMON_OPTIONS["tie_break"],
+    "tie_tol": COMMON_OPTIONS["tie_tol"],
+    "tol": COMMON_OPTIONS["tol"],
+    "reaction_radius": Option(math.inf, _reaction, "neighbours farther than this are ignored [m]",
+                              "a number > 0 or inf"),
+    "max_neighbours": Option(10, _count, "at most this many neighbours, nearest first", "an integer >= 0"),
+    "margin": Option(0.0, _nonneg, "added to the deciding robot's radius [m]", "a number >= 0"),
+    "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
+                         "(relative)", "a number in [0, 1)"),
+}  # fmt: skip
+
+
+def check_decide_options(options: dict) -> dict:
+    """The options completed with defaults, or :class:`ProblemError` naming a bad one."""
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for decide; "
+                           f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
+    return {k: opt.check(k, options.get(k, opt.default)) for k, opt in OPTIONS.items()}
+
+
+def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
+    """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
+
+    A k-d tree (``scipy.spatial.cKDTree``) over the positions; one query for all robots.
+    """
+    positions = np.asarray(positions, dtype=float)
+    robots = np.asarray(robots, dtype=int)
+    n = len(positions)
+    k = min(max_neighbours + 1, n)
+    if max_neighbours == 0 or n == 1:
+        return [np.zeros(0, dtype=int) for _ in robots]
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(positions)
+    bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
+    dist, idx = tree.query(positions[robots], k=k, distance_upper_bound=bound * (1 + 1e-12))
+    dist, idx = np.atleast_2d(dist), np.atleast_2d(idx)
+    out = []
+    for r, i in enumerate(robots):
+        keep = (idx[r] < n) & (idx[r] != i)
+        out.append(idx[r][keep][:max_neighbours])
+    return out
+
+
+@dataclass
+class Decision:
+    """One robot's decision.
+
+    Attributes
+    ----------
+    velocity : ndarray, shape (2,)
+        The velocity it executes [m/s].
+    status : str
+        ``"optimal"`` (the exact optimum of its program), ``"relaxed"`` (its constraints had no
+        common point: the least largest violation, ``extras["violation"]``), or
+        ``"passive"`` (a non-cooperative robot keeps its velocity).
+    neighbours : ndarray of int
+        The robots it took into account, nearest first.
+    pieces : dict
+        ``j -> piece`` for each neighbour, ``("obstacle", k) -> piece`` for each obstacle.
+    extras : dict
+        The half-planes ``a . V <= beta`` it kept (``constraints``), the largest gap of the
+        pair programs to their dual bounds (``pair_gap``), timings.
+    """
+
+    velocity: np.ndarray
+    status: str
+    neighbours: np.ndarray
+    pieces: dict = field(default_factory=dict)
+    extras: dict = field(default_factory=dict)
+
+
+def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts):
+    """The constraint each deciding robot keeps against each neighbour (arrays over the rows)."""
+    r_idx = np.concatenate([np.full(len(js), r, dtype=int) for r, js in enumerate(nbrs)]) if nbrs else np.zeros(0, int)
+    j_idx = np.concatenate(nbrs).astype(int) if nbrs else np.zeros(0, int)
+    if not len(j_idx):
+        return r_idx, j_idx, np.zeros((0, 2)), np.zeros(0), np.array([], dtype=object), 0.0
+    i_idx = np.asarray(robots)[r_idx]
+    p_i = fleet.positions[i_idx]
+    p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
+    vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
+    rr = fleet.radius[i_idx] + opts["margin"] + fleet.radius[j_idx]
+    geo = pair_geometry(p_j - p_i, rr, opts["horizon"], opts["separation"] * (vm_i + vm_j))
+    coop = fleet.cooperative[j_idx]
+    v_j = fleet.velocities[j_idx]
+    # B's part of each program: the neighbour's own program if cooperative, else at rest with b shifted
+    k_b = np.where(coop, costs.k[j_idx], 1.0)
+    c_b = np.where(coop[:, None], costs.c[j_idx], 0.0)
+    r_b = np.where(coop, vm_j, 0.0)
+    n = np.stack([geo.normals[p] for p in PIECES], axis=1)  # (M, 4, 2)
+    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
+    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])  # non-cooperative: n . V_i <= b + n . v_j
+    sol = solve_pieces(costs.k[i_idx][:, None], k_b[:, None], costs.c[i_idx][:, None, :], c_b[:, None, :],
+                       vm_i[:, None], r_b[:, None], n, b)  # fmt: skip
+    values = np.where(valid & sol.feasible, sol.value, np.inf)
+    # the own optima already safe: their first piece in the tie order, and the own optima themselves
+    rel_own = own[i_idx] - np.where(coop[:, None], own[j_idx], v_j)
+    holds = valid & (dot(n, rel_own[:, None, :]) <= b + 1e-12 * (vm_i + vm_j)[:, None])
+    order = [PIECES.index(p) for p in tie_order(opts["tie_break"])]
+    safe = holds.any(axis=1)
+    first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
+    chosen = choose_pieces({p: values[:, k] for k, p in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
+    pick = np.where(safe, first_holding, np.array([PIECES.index(p) for p in chosen]))
+    rows = np.arange(len(j_idx))
+    n_pick, b_pick = n[rows, pick], b[rows, pick]
+    vi_star = np.where(safe[:, None], own[i_idx], sol.v_a[rows, pick])
+    vj_star = np.where(safe[:, None], own[j_idx], sol.v_b[rows, pick])
+    slack = b_pick - dot(n_pick, vi_star - vj_star)
+    beta = np.where(coop, dot(n_pick, vi_star) + SHARE * np.maximum(slack, 0.0), b_pick)
+    gaps = np.where(safe, 0.0, (sol.value - sol.lower)[rows, pick])
+    pieces = np.array(PIECES, dtype=object)[pick]
+    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(gaps, initial=0.0))
+
+
+def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
+    """The constraint each deciding robot keeps against each obstacle (whole correction, hard)."""
+    out = []
+    robots = np.asarray(robots)
+    if not obstacles or not len(robots):
+        return out
+    p = fleet.positions[robots]
+    vm = fleet.v_max[robots]
+    for k, obs in enumerate(obstacles):
+        geo = obstacle_geometry(obs, p, fleet.radius[robots] + opts["margin"], opts["horizon"], opts["separation"] * vm)
+        n = np.stack([geo.normals[q] for q in PIECES], axis=1)
+        valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
+        b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
+        sol = solve_pieces(costs.k[robots][:, None], 1.0, costs.c[robots][:, None, :], np.zeros(2), vm[:, None], 0.0, n, b)
+        values = np.where(valid & sol.feasible, sol.value, np.inf)
+        holds = valid & (dot(n, own[robots][:, None, :]) <= b + 1e-12 * vm[:, None])
+        order = [PIECES.index(q) for q in tie_order(opts["tie_break"])]
+        first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
+        chosen = choose_pieces({q: values[:, m] for m, q in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
+        pick = np.where(holds.any(axis=1), first_holding, np.array([PIECES.index(q) for q in chosen]))
+        rows = np.arange(len(robots))
+        out.append((k, n[rows, pick], b[rows, pick], np.array(PIECES, dtype=object)[pick]))
+    return out
+
+
+def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neighbour_lists=None, prefer=None,
+                **options) -> list[Decision]:  # fmt: skip
+    """The decentralised decisions of ``robots`` (default: all), each from its own view.
+
+    Parameters
+    ----------
+    fleet : Fleet
+        The robots as the deciders know them (velocities and objectives of the others are known).
+    robots : array_like of int, optional
+        The deciding robots.
+    obstacles : sequence of Obstacle
+    perceived : array_like, shape (len(robots), N, 2), optional
+        Each decider's perceived positions of all robots (its own row unused); default the
+        fleet's positions (identical perception).
+    neighbour_lists : list of arrays, optional
+        Each decider's neighbours; default :func:`neighbours` on the (true) positions.
+    prefer : list of dict, optional
+        Each decider's last piece per neighbour, kept under ``hysteresis``.
+    **options
+        See :data:`OPTIONS`.
+    """
+    start = time.perf_counter()
+    if not isinstance(fleet, Fleet):
+        raise ProblemError(f"fleet must be a cca_opt.Fleet, got {type(fleet).__name__}")
+    opts = check_decide_options(options)
+    obstacles = check_obstacles(obstacles)
+    n = len(fleet)
+    robots = np.arange(n) if robots is None else np.asarray(robots, dtype=int).reshape(-1)
+    if robots.size and (robots.min() < 0 or robots.max() >= n):
+        raise ProblemError(f"robots must be indices in 0..{n - 1}, got {robots.tolist()}")
+    if perceived is not None:
+        perceived = np.asarray(perceived, dtype=float)
+        if perceived.shape != (len(robots), n, 2) or not np.isfinite(perceived).all():
+            raise ProblemError(f"perceived must be a finite array of shape ({len(robots)}, {n}, 2)")
+    if neighbour_lists is None:
+        neighbour_lists = neighbours(fleet.positions, robots, opts["reaction_radius"], opts["max_neighbours"])
+    costs = robot_costs(fleet)
+    own = costs.own_optima()
+    nbrs = [np.asarray(neighbour_lists[r], dtype=int) if fleet.cooperative[robots[r]] else np.zeros(0, int)
+            for r in range(len(robots))]  # fmt: skip
+    r_idx, j_idx, a_pair, b_pair, pieces, pair_gap = _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts)
+    if prefer is not None and opts["hysteresis"] > 0 and len(j_idx):
+        a_pair, b_pair, pieces = _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, prefer,
+                                                 a_pair, b_pair, pieces)  # fmt: skip
+    obs_rows = _obstacle_rows(fleet, costs, own, robots, obstacles, opts)
+    counts = np.bincount(r_idx, minlength=len(robots)) if len(r_idx) else np.zeros(len(robots), int)
+    m = int(counts.max(initial=0)) + len(obs_rows)
+    R = len(robots)
+    a = np.zeros((R, max(m, 1), 2))
+    beta = np.ones((R, max(m, 1)))
+    active = np.zeros((R, max(m, 1)), dtype=bool)
+    hard = np.zeros((R, max(m, 1)), dtype=bool)
+    slot = np.zeros(R, dtype=int)
+    for row in range(len(r_idx)):
+        r = r_idx[row]
+        a[r, slot[r]], beta[r, slot[r]], active[r, slot[r]] = a_pair[row], b_pair[row], True
+        slot[r] += 1
+    for _, n_o, b_o, _ in obs_rows:
+        for r in range(R):
+            a[r, slot[r]], beta[r, slot[r]], active[r, slot[r]], hard[r, slot[r]] = n_o[r], b_o[r], True, True
+            slot[r] += 1
+    i_all = robots
+    v, ok = project(costs.c[i_all], fleet.v_max[i_all], a, beta, active)
+    decisions = []
+    for r, i in enumerate(robots):
+        mask = r_idx == r
+        pcs = {int(j): str(p) for j, p in zip(j_idx[mask], pieces[mask])}
+        for k, _, _, po in obs_rows:
+            pcs[("obstacle", k)] = str(po[r])
+        cons = {"a": a[r, active[r]].tolist(), "beta": beta[r, active[r]].tolist(), "hard": hard[r, active[r]].tolist()}
+        extras = {"constraints": cons, "pair_gap": pair_gap}
+        if not fleet.cooperative[i]:
+            decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
+            continue
+        if ok[r]:
+            vel, status = v[r], OPTIMAL
+        else:
+            act = active[r]
+            vel, t, kept = relaxed(costs.c[i], float(fleet.v_max[i]), a[r, act], beta[r, act], hard[r, act])
+            status = RELAXED
+            extras.update(violation=t, obstacles_kept=kept)
+        _verify(vel, fleet.v_max[i], a[r, active[r]], beta[r, active[r]], status, extras, opts["tol"], i)
+        decisions.append(Decision(np.asarray(vel, dtype=float), status, nbrs[r], pcs, extras))
+    elapsed = time.perf_counter() - start
+    for d in decisions:
+        d.extras["time"] = elapsed / max(len(decisions), 1)
+    return decisions
+
+
+def _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, prefer, a_pair, b_pair, pieces):
+    """Hysteresis: recompute the rows whose preferred piece is within ``hysteresis`` of the chosen one."""
+    out_a, out_b, out_p = a_pair.copy(), b_pair.copy(), pieces.copy()
+    for row, (r, j) in enumerate(zip(r_idx, j_idx)):
+        want = prefer[r].get(int(j)) if prefer[r] else None
+        if want is None or want == pieces[row]:
+            continue
+        one = {**opts, "tie_break": want if want in ("left", "right") else opts["tie_break"],
+               "tie_tol": opts["hysteresis"]}  # fmt: skip
+        sub_perceived = None if perceived is None else perceived[[r]]
+        _, _, a1, b1, p1, _ = _pair_rows(fleet, costs, own, robots[[r]], [np.array([j])], sub_perceived, one)
+        out_a[row], out_b[row], out_p[row] = a1[0], b1[0], p1[0]
+    return out_a, out_b, out_p
+
+
+def _verify(v, v_max, a, beta, status, extras, tol, i):
+    """Check the decision against its own constraints (the relaxed ones by their violation)."""
+    if not np.isfinite(v).all():
+        raise SolverError(f"robot {i}: the decision is not finite", status="infeasible")
+    over = max(0.0, float(norm(v)) - v_max) / v_max
+    allow = extras.get("violation", 0.0) if status == RELAXED else 0.0
+    worst = float(np.max(dot(a, np.asarray(v)[None, :]) - beta - allow, initial=0.0)) / v_max
+    if over > tol or worst > tol:
+        raise SolverError(f"robot {i}: the decision violates its constraints (speed {over:.3g}, half-planes "
+                          f"{worst:.3g}, relative; tolerance {tol:g})", status="infeasible")  # fmt: skip
+    extras["residual"] = max(over, worst)
+
+
+def decide(fleet: Fleet, i: int, obstacles=(), **options) -> Decision:
+    """Robot ``i``'s velocity from the fleet as it perceives it (here: as given), alone.
+
+    Options: :data:`OPTIONS` (``horizon``, ``reaction_radius``, ``max_neighbours``, ``margin``,
+    ``tie_break``, ...). See :func:`decide_many` for noisy views and many robots at once.
+    """
+    if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+        raise ProblemError(f"i must be a robot index, got {i!r}")
+    return decide_many(fleet, [int(i)], obstacles, **options)[0]
+
+
+def _state(name: str, data, defaults: dict) -> dict:
+    if not isinstance(data, dict):
+        raise ProblemError(f"{name} must be a dict with position, velocity and a goal or a direction, got {data!r}")
+    allowed = {"position", "velocity", "goal", "direction", "radius", "v_max", "w_v", "w_e", "pref_speed", "arrival",
+               "cooperative", "id"}  # fmt: skip
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ProblemError(f"{name}: unknown field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+    for key in ("position", "velocity"):
+        if key not in data:
+            raise ProblemError(f"{name} needs {key!r}")
+    out = {**defaults, **data}
+    if ("goal" in out) == ("direction" in out):
+        raise ProblemError(f"{name} needs exactly one of 'goal' and 'direction'")
+    return out
+
+
+class Controller:
+    """One robot's CCA controller for a user's own loop.
+
+    It holds the robot's parameters, the decision's options, and its memory: the piece
+    it kept against each neighbour (by the neighbour's ``id``), for ``hysteresis``.
+
+    ``ctrl.step(own, neighbours, obstacles) -> (velocity, info)``: ``own`` is a dict with
+    ``position``, ``velocity`` and ``goal`` (a position) or ``direction`` (radians);
+    each neighbour a dict with ``position``, ``velocity``, ``goal`` or ``direction``, and
+    optionally ``radius``, ``v_max``, ``cooperative`` (default True: it runs CCA too) and ``id``.
+
+    Parameters
+    ----------
+    radius, v_max, w_v, w_e, pref_speed, arrival : float
+        This robot's parameters (and the defaults of its neighbours' radius and ``v_max``).
+    **options
+        Options of :func:`decide` (``horizon``, ``reaction_radius``, ``max_neighbours``,
+        ``margin``, ``hysteresis``, ``tie_break``, ...).
+    """
+
+    def __init__(self, radius: float = 1.0, v_max: float = 1.0, w_v: float = 1.0, w_e: float = 1.0,
+                 pref_speed: float | None = None, arrival: float = 1.0, **options):  # fmt: skip
+        self.params = {
+            "radius": _validate.real("radius", radius, low=0.0),
+            "v_max": _validate.real("v_max", v_max, low=0.0),
+            "w_v": _validate.real("w_v", w_v, low=0.0, strict=False),
+            "w_e": _validate.real("w_e", w_e, low=0.0),
+            "arrival": _validate.real("arrival", arrival, low=0.0),
+        }
+        if pref_speed is not None:
+            self.params["pref_speed"] = _validate.real("pref_speed", pref_speed, low=0.0)
+        self.options = check_decide_options(options)
+        self.memory: dict = {}
+
+    def step(self, own: dict, neighbours=(), obstacles=()) -> tuple[np.ndarray, dict]:
+        """This robot's next velocity, and what the decision used."""
+        me = _state("own", own, self.params)
+        others = [_state(f"neighbours[{k}]", nb, {"radius": self.params["radius"], "v_max": self.params["v_max"]})
+                  for k, nb in enumerate(neighbours)]  # fmt: skip
+        states = [me, *others]
+        fleet = Fleet(
+            positions=[s["position"] for s in states],
+            velocities=[s["velocity"] for s in states],
+            directions=[s.get("direction", np.nan) for s in states],
+            goals=[s.get("goal", (np.nan, np.nan)) for s in states],
+            radius=[s["radius"] for s in states],
+            v_max=[s["v_max"] for s in states],
+            w_v=[s.get("w_v", self.params["w_v"]) for s in states],
+            w_e=[s.get("w_e", self.params["w_e"]) for s in states],
+            pref_speed=[s.get("pref_speed", s["v_max"]) for s in states],
+            arrival=[s.get("arrival", self.params["arrival"]) for s in states],
+            cooperative=[True] + [bool(s.get("cooperative", True)) for s in others],
+        )
+        ids = [s.get("id", k) for k, s in enumerate(others)]
+        prefer = [{k + 1: self.memory[i] for k, i in enumerate(ids) if i in self.memory}]
+        d = decide_many(fleet, [0], obstacles, prefer=prefer, **self.options)[0]
+        for j, piece in d.pieces.items():
+            if isinstance(j, int) and piece in ("left", "right"):
+                self.memory[ids[j - 1]] = piece
+        info = {"status": d.status, "neighbours": [ids[j - 1] for j in d.neighbours],
+                "pieces": {ids[j - 1] if isinstance(j, int) else j: p for j, p in d.pieces.items()}, **d.extras}
+        return d.velocity, info
+
+    def reset(self) -> None:
+        """Forget the pieces kept against the neighbours."""
+        self.memory.clear()
+
+
+__all__ = ["Controller", "Decision", "OPTIONS", "decide", "decide_many", "neighbours"]

@@ -1,0 +1,103 @@
+"""One robot's decentralised program, exactly: a projection onto a disk cut by half-planes.
+
+``min k |V - c|^2`` subject to ``|V| <= Vmax`` and ``a_m . V <= beta_m`` (``formulations/decentralised.md``)
+is the Euclidean projection of ``c`` onto a convex set whose boundary is made of
+segments of the lines ``a_m . V = beta_m`` and arcs of the circle. The projection lies in
+the relative interior of one face: the set's interior (then it is ``c``), an edge on a
+line (the projection onto that line), an arc (the radial projection ``Vmax c / |c|``), or
+a vertex (two lines, or a line and the circle, meeting). The feasible candidate nearest
+``c`` among all of them is therefore the exact optimum. Vectorised over robots, with
+each robot's constraints padded to a common count (``active`` marks the real ones).
+
+When the constraints have no common point, :func:`relaxed` minimises their largest
+violation ``t`` (keeping the ``hard`` ones, the obstacles, exactly where they alone are
+feasible), by bisection on ``t`` with the same exact feasibility test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import dot, norm
+
+#: Relative slack of the feasibility test of a candidate (rounding at the data's scale).
+FEAS_TOL = 1e-10
+
+
+def _candidates(c, v_max, a, beta):
+    """Every candidate point of every robot: (R, C, 2) (inactive constraints ``0 . V <= 1`` add harmless ones)."""
+    R, M = beta.shape
+    out = [c[:, None, :]]
+    nc = norm(c)
+    out.append((c * (v_max / np.where(nc > 0, nc, 1.0))[:, None])[:, None, :])
+    # projections onto each line
+    t = dot(a, c[:, None, :]) - beta  # (R, M)
+    out.append(c[:, None, :] - t[..., None] * a)
+    # each line's two points on the circle (foot +/- h tangent)
+    foot = beta[..., None] * a
+    h = np.sqrt(np.maximum(v_max[:, None] ** 2 - beta * beta, 0.0))
+    tang = np.stack([-a[..., 1], a[..., 0]], axis=-1)
+    out += [foot + h[..., None] * tang, foot - h[..., None] * tang]
+    # pairwise intersections of the lines
+    if M > 1:
+        i, j = np.triu_indices(M, 1)
+        ai, aj = a[:, i], a[:, j]
+        det = ai[..., 0] * aj[..., 1] - ai[..., 1] * aj[..., 0]
+        ok = np.abs(det) > 1e-14
+        safe = np.where(ok, det, 1.0)
+        x = (beta[:, i] * aj[..., 1] - beta[:, j] * ai[..., 1]) / safe
+        y = (ai[..., 0] * beta[:, j] - aj[..., 0] * beta[:, i]) / safe
+        pts = np.stack([x, y], axis=-1)
+        out.append(np.where(ok[..., None], pts, np.nan))
+    return np.concatenate(out, axis=1)
+
+
+def _feasible(points, v_max, a, beta, slack):
+    """(R, C): whether each candidate satisfies every constraint within ``slack``."""
+    inside = norm(points) <= v_max[:, None] * (1 + FEAS_TOL)
+    viol = dot(points[:, :, None, :], a[:, None, :, :]) - beta[:, None, :]  # (R, C, M)
+    return inside & np.all(viol <= slack[:, None, None], axis=2) & np.isfinite(points).all(axis=2)
+
+
+def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
+    """The exact projection of each ``c`` (R, 2) onto ``{|V| <= v_max} cap {a . V <= beta}``.
+
+    ``a`` (R, M, 2) unit normals, ``beta`` (R, M), ``active`` (R, M) bool. Returns
+    ``(V, feasible)``; ``V`` is NaN where the set is empty.
+    """
+    c, v_max = np.asarray(c, float), np.asarray(v_max, float)
+    a, beta, active = np.asarray(a, float), np.asarray(beta, float), np.asarray(active, bool)
+    # an inactive constraint never binds: 0 . V <= 1
+    a = np.where(active[..., None], a, 0.0)
+    beta = np.where(active, beta, 1.0)
+    pts = _candidates(c, v_max, a, beta)
+    slack = FEAS_TOL * (v_max + np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0))
+    ok = _feasible(pts, v_max, a, beta, slack)
+    dist = np.where(ok, norm(pts - c[:, None, :]), np.inf)
+    k = np.argmin(dist, axis=1)
+    best = pts[np.arange(len(c)), k]
+    feasible = np.isfinite(dist[np.arange(len(c)), k])
+    return np.where(feasible[:, None], best, np.nan), feasible
+
+
+def relaxed(c, v_max, a, beta, hard, iterations: int = 60) -> tuple[np.ndarray, float, bool]:
+    """One robot: the point nearest ``c`` among those minimising the largest violation of the soft constraints.
+
+    ``a`` (M, 2), ``beta`` (M,), ``hard`` (M,) bool: the hard constraints (obstacles) are
+    kept exactly if they alone have a common point with the disk, else relaxed too.
+    Returns ``(V, t, hard_kept)``: the least violation ``t >= 0`` of the relaxed ones.
+    """
+    c, a, beta, hard = np.asarray(c, float), np.asarray(a, float), np.asarray(beta, float), np.asarray(hard, bool)
+    one = lambda b, act: project(c[None], np.array([v_max]), a[None], b[None], act[None])  # noqa: E731
+    keep = bool(hard.any()) and bool(one(beta, hard)[1][0])
+    soft = ~hard if keep else np.ones(len(beta), dtype=bool)
+    active = np.ones(len(beta), dtype=bool)
+    lo, hi = 0.0, float(np.max(np.abs(beta)) + v_max) * 2 + 1.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        if one(beta + mid * soft, active)[1][0]:
+            hi = mid
+        else:
+            lo = mid
+    v, ok = one(beta + hi * soft, active)
+    return v[0], hi, keep
