@@ -12,7 +12,10 @@ from __future__ import annotations
 
 from .encounter import Encounter, paper_encounter
 from .evaluation import cost
+from .decide import Controller, Decision, decide, decide_many
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
+from .fleet import Fleet, Obstacle
+from .fleet_solve import FleetSolution, solve_fleet
 from .geometry import PIECES, SIDES, cvo
 from .registry import AUTO_ORDER, METHODS, available_backends
 from .solution import FEASIBILITY_TOL, Solution
@@ -29,6 +32,11 @@ __all__ = [
     "SIDES",
     "STATUSES",
     "BackendNotFound",
+    "Controller",
+    "Decision",
+    "Fleet",
+    "FleetSolution",
+    "Obstacle",
     "CCAError",
     "Encounter",
     "ProblemError",
@@ -37,7 +45,10 @@ __all__ = [
     "available_backends",
     "cost",
     "cvo",
+    "decide",
+    "decide_many",
     "paper_encounter",
     "solve",
+    "solve_fleet",
     "solve_many",
 ]

@@ -133,6 +133,70 @@ class Decision:
     extras: dict = field(default_factory=dict)
 
 
+def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin: float = 0.0) -> dict:
+    """Each pair's piece by the pair's own FCCA, exactly (arrays over the pairs ``(i_idx, j_idx)``).
+
+    ``p_j`` are the positions of the j's as i perceives them. A cooperative j: the pair's
+    FCCA on every piece (:func:`cca_opt.dual.solve_pieces`), best by the tie-break rule; if
+    the pair's own optima already lie in a piece, the first such piece and the own optima.
+    A non-cooperative j keeps its velocity: i's program alone against it (``n . V_i <= b + n . v_j``).
+    Returns the pieces' normals ``n`` and offsets ``b`` (M, 4), the chosen index ``pick``,
+    the pair's optimum ``(vi_star, vj_star)``, whether the own optima were ``safe``, and
+    each chosen program's gap to its dual bound.
+    """
+    p_i = fleet.positions[i_idx]
+    vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
+    rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
+    geo = pair_geometry(p_j - p_i, rr, opts["horizon"], opts["separation"] * (vm_i + vm_j))
+    coop = fleet.cooperative[j_idx]
+    v_j = fleet.velocities[j_idx]
+    # B's part of each program: the neighbour's own if cooperative, else at rest with b shifted by n . v_j
+    k_b = np.where(coop, costs.k[j_idx], 1.0)
+    c_b = np.where(coop[:, None], costs.c[j_idx], 0.0)
+    r_b = np.where(coop, vm_j, 0.0)
+    n = np.stack([geo.normals[p] for p in PIECES], axis=1)  # (M, 4, 2)
+    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
+    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])
+    sol = solve_pieces(costs.k[i_idx][:, None], k_b[:, None], costs.c[i_idx][:, None, :], c_b[:, None, :],
+                       vm_i[:, None], r_b[:, None], n, b)  # fmt: skip
+    rel_own = own[i_idx] - np.where(coop[:, None], own[j_idx], v_j)
+    out = _choose(n, b, valid, sol, rel_own, (vm_i + vm_j), opts)
+    rows = np.arange(len(j_idx))
+    safe, pick = out["safe"], out["pick"]
+    out["vi_star"] = np.where(safe[:, None], own[i_idx], sol.v_a[rows, pick])
+    out["vj_star"] = np.where(safe[:, None], own[j_idx], sol.v_b[rows, pick])
+    out["coop"] = coop
+    return out
+
+
+def _choose(n, b, valid, sol, rel_own, scale, opts) -> dict:
+    """The piece of each row: the first holding the own optima, else the best program by the tie-break rule."""
+    values = np.where(valid & sol.feasible, sol.value, np.inf)
+    holds = valid & (dot(n, rel_own[:, None, :]) <= b + 1e-12 * np.asarray(scale)[:, None])
+    order = [PIECES.index(p) for p in tie_order(opts["tie_break"])]
+    safe = holds.any(axis=1)
+    first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
+    chosen = choose_pieces({p: values[:, k] for k, p in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
+    pick = np.where(safe, first_holding, np.array([PIECES.index(p) for p in chosen], dtype=int))
+    rows = np.arange(len(pick))
+    gap = np.where(safe, 0.0, (sol.value - sol.lower)[rows, pick])
+    return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap}
+
+
+def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0.0) -> dict:
+    """Each robot's piece of an obstacle's velocity obstacle: its own program against the static obstacle."""
+    robots = np.asarray(robots)
+    p = fleet.positions[robots]
+    vm = fleet.v_max[robots]
+    geo = obstacle_geometry(obstacle, p, fleet.radius[robots] + margin, opts["horizon"], opts["separation"] * vm)
+    n = np.stack([geo.normals[q] for q in PIECES], axis=1)
+    valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
+    b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
+    sol = solve_pieces(costs.k[robots][:, None], 1.0, costs.c[robots][:, None, :], np.zeros(2), vm[:, None], 0.0, n, b)
+    return _choose(n, b, valid, sol, own[robots], vm, opts)
+
+
 def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts):
     """The constraint each deciding robot keeps against each neighbour (arrays over the rows)."""
     r_idx = np.concatenate([np.full(len(js), r, dtype=int) for r, js in enumerate(nbrs)]) if nbrs else np.zeros(0, int)
@@ -140,65 +204,26 @@ def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts):
     if not len(j_idx):
         return r_idx, j_idx, np.zeros((0, 2)), np.zeros(0), np.array([], dtype=object), 0.0
     i_idx = np.asarray(robots)[r_idx]
-    p_i = fleet.positions[i_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
-    vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
-    rr = fleet.radius[i_idx] + opts["margin"] + fleet.radius[j_idx]
-    geo = pair_geometry(p_j - p_i, rr, opts["horizon"], opts["separation"] * (vm_i + vm_j))
-    coop = fleet.cooperative[j_idx]
-    v_j = fleet.velocities[j_idx]
-    # B's part of each program: the neighbour's own program if cooperative, else at rest with b shifted
-    k_b = np.where(coop, costs.k[j_idx], 1.0)
-    c_b = np.where(coop[:, None], costs.c[j_idx], 0.0)
-    r_b = np.where(coop, vm_j, 0.0)
-    n = np.stack([geo.normals[p] for p in PIECES], axis=1)  # (M, 4, 2)
-    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
-    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
-    b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])  # non-cooperative: n . V_i <= b + n . v_j
-    sol = solve_pieces(costs.k[i_idx][:, None], k_b[:, None], costs.c[i_idx][:, None, :], c_b[:, None, :],
-                       vm_i[:, None], r_b[:, None], n, b)  # fmt: skip
-    values = np.where(valid & sol.feasible, sol.value, np.inf)
-    # the own optima already safe: their first piece in the tie order, and the own optima themselves
-    rel_own = own[i_idx] - np.where(coop[:, None], own[j_idx], v_j)
-    holds = valid & (dot(n, rel_own[:, None, :]) <= b + 1e-12 * (vm_i + vm_j)[:, None])
-    order = [PIECES.index(p) for p in tie_order(opts["tie_break"])]
-    safe = holds.any(axis=1)
-    first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
-    chosen = choose_pieces({p: values[:, k] for k, p in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
-    pick = np.where(safe, first_holding, np.array([PIECES.index(p) for p in chosen]))
+    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, opts["margin"])
     rows = np.arange(len(j_idx))
-    n_pick, b_pick = n[rows, pick], b[rows, pick]
-    vi_star = np.where(safe[:, None], own[i_idx], sol.v_a[rows, pick])
-    vj_star = np.where(safe[:, None], own[j_idx], sol.v_b[rows, pick])
-    slack = b_pick - dot(n_pick, vi_star - vj_star)
-    beta = np.where(coop, dot(n_pick, vi_star) + SHARE * np.maximum(slack, 0.0), b_pick)
-    gaps = np.where(safe, 0.0, (sol.value - sol.lower)[rows, pick])
-    pieces = np.array(PIECES, dtype=object)[pick]
-    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(gaps, initial=0.0))
+    n_pick, b_pick = pp["n"][rows, pp["pick"]], pp["b"][rows, pp["pick"]]
+    vi, vj = pp["vi_star"], pp["vj_star"]
+    slack = b_pick - dot(n_pick, vi - vj)
+    beta = np.where(pp["coop"], dot(n_pick, vi) + SHARE * np.maximum(slack, 0.0), b_pick)
+    pieces = np.array(PIECES, dtype=object)[pp["pick"]]
+    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0))
 
 
 def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
     """The constraint each deciding robot keeps against each obstacle (whole correction, hard)."""
     out = []
-    robots = np.asarray(robots)
     if not obstacles or not len(robots):
         return out
-    p = fleet.positions[robots]
-    vm = fleet.v_max[robots]
+    rows = np.arange(len(robots))
     for k, obs in enumerate(obstacles):
-        geo = obstacle_geometry(obs, p, fleet.radius[robots] + opts["margin"], opts["horizon"], opts["separation"] * vm)
-        n = np.stack([geo.normals[q] for q in PIECES], axis=1)
-        valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
-        b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
-        sol = solve_pieces(costs.k[robots][:, None], 1.0, costs.c[robots][:, None, :], np.zeros(2), vm[:, None], 0.0, n, b)
-        values = np.where(valid & sol.feasible, sol.value, np.inf)
-        holds = valid & (dot(n, own[robots][:, None, :]) <= b + 1e-12 * vm[:, None])
-        order = [PIECES.index(q) for q in tie_order(opts["tie_break"])]
-        first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
-        chosen = choose_pieces({q: values[:, m] for m, q in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
-        pick = np.where(holds.any(axis=1), first_holding, np.array([PIECES.index(q) for q in chosen]))
-        rows = np.arange(len(robots))
-        out.append((k, n[rows, pick], b[rows, pick], np.array(PIECES, dtype=object)[pick]))
+        op = obstacle_pieces(fleet, costs, own, robots, obs, opts, opts["margin"])
+        out.append((k, op["n"][rows, op["pick"]], op["b"][rows, op["pick"]], np.array(PIECES, dtype=object)[op["pick"]]))
     return out
 
 

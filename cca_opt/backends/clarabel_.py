@@ -232,3 +232,40 @@ def programs() -> ClarabelPrograms:
 def solve(method, encounter, geometry, options):
     """Solve ``method`` as the best of its per-piece programs with Clarabel."""
     return _pieces.solve(programs(), method, encounter, geometry, options)
+
+
+def fleet_program(prog, settings: dict):
+    """The fleet's fixed-piece program (``formulations/fleet_fixed_piece.md``) in Clarabel's standard form.
+
+    Built anew for each fleet (its rows change with the pieces). Returns
+    ``(x, status, info)``, ``x`` of shape (Nc, 2) and ``info["duals"]`` the rows' multipliers.
+    """
+    from scipy import sparse
+
+    cl = _clarabel()
+    nc, rw = prog.size, len(prog.beta)
+    p = sparse.diags(np.repeat(2.0 * prog.w, 2)).tocsc()
+    q = -2.0 * (prog.w[:, None] * prog.t).ravel()
+    soc = sparse.lil_matrix((3 * nc, 2 * nc))
+    for k in range(nc):
+        soc[3 * k + 1, 2 * k] = soc[3 * k + 2, 2 * k + 1] = -1.0
+    a = sparse.vstack([sparse.csr_matrix(prog.matrix()), soc.tocsr()]).tocsc() if rw else soc.tocsc()
+    b = np.concatenate([prog.beta, np.tile([1.0, 0.0, 0.0], nc)])
+    cones = ([cl.NonnegativeConeT(rw)] if rw else []) + [cl.SecondOrderConeT(3)] * nc
+    solver = cl.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings(settings))
+    start = time.perf_counter()
+    try:
+        sol = solver.solve()
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BaseException as exc:
+        raise SolverError(f"Clarabel raised on the fleet program: {exc}", status=FAILED) from exc
+    call = time.perf_counter() - start
+    raw = str(sol.status)
+    info = {"solver_status": raw, "iterations": int(sol.iterations), "time": call}
+    status = STATUS_MAP.get(raw)
+    if status is None:
+        status_name = "infeasible" if "Infeasible" in raw else FAILED
+        raise SolverError(f"Clarabel failed on the fleet program: status {raw}", status=status_name, extras=info)
+    info["duals"] = np.array(sol.z, dtype=float)[:rw]
+    return np.array(sol.x, dtype=float).reshape(nc, 2), status, info

@@ -200,3 +200,40 @@ def programs() -> CvxpyPrograms:
 def solve(method, encounter, geometry, options):
     """Solve ``method`` as the best of its per-piece programs with CVXPY."""
     return _pieces.solve(programs(), method, encounter, geometry, options)
+
+
+def fleet_program(prog, settings: dict):
+    """The fleet's fixed-piece program written in CVXPY (the readable reference), solved by Clarabel.
+
+    Returns ``(x, status, info)`` as :func:`cca_opt.backends.clarabel_.fleet_program`.
+    """
+    import cvxpy as cp
+
+    nc = prog.size
+    x = cp.Variable((nc, 2), name="x")
+    objective = cp.Minimize(cp.sum([prog.w[i] * cp.sum_squares(x[i] - prog.t[i]) for i in range(nc)]))
+    constraints = [cp.norm(x[i], 2) <= 1 for i in range(nc)]
+    rows = None
+    if len(prog.beta):
+        a = prog.matrix()
+        rows = a @ cp.reshape(x, (2 * nc,), order="C") <= prog.beta
+        constraints.append(rows)
+    problem = cp.Problem(objective, constraints)
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            problem.solve(**{**SOLVE_KWARGS, **settings})
+    except cp.error.SolverError as exc:
+        raise SolverError(f"CVXPY/Clarabel failed on the fleet program: {exc}", status=FAILED) from exc
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"settings {settings!r} rejected by cvxpy.Problem.solve: {exc}") from exc
+    info = {"solver_status": problem.status, "iterations": problem.solver_stats.num_iters,
+            "time": time.perf_counter() - start, "compile_time": problem.compilation_time}  # fmt: skip
+    status = STATUS_MAP.get(problem.status)
+    if status is None:
+        name = "infeasible" if "infeasible" in str(problem.status) else FAILED
+        raise SolverError(f"CVXPY/Clarabel failed on the fleet program: status {problem.status}", status=name,
+                          extras=info)  # fmt: skip
+    info["duals"] = np.asarray(rows.dual_value, dtype=float).ravel() if rows is not None else np.zeros(0)
+    return np.asarray(x.value, dtype=float), status, info

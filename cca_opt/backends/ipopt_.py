@@ -214,3 +214,66 @@ def solve(method, encounter, geometry, options) -> Candidate:
     c, v_a, v_b, status = best[piece]
     costs = {p: (best[p][0] if p in best else None) for p in geometry.pieces}
     return Candidate(v_a, v_b, piece, status, extras={"piece_costs": costs, "converged": sum(r["converged"] for r in runs), **calls})
+
+
+#: A term made inactive in the fleet NLP's union of pieces (scaled units).
+_OFF = 1e6
+
+
+def _build_fleet(ipopt_options: dict, nc: int, items: tuple):
+    """The fleet's joint NLP for ``nc`` cooperative robots and ``items`` = ((i, j), ...) (j = -1: fixed other)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2 * nc)
+    m = len(items)
+    p = ca.SX.sym("p", 3 * nc + 12 * m)  # w (nc), t (2 nc), then per item 12 numbers
+    w, t = p[:nc], p[nc : 3 * nc]
+    f = 0
+    for k in range(nc):
+        f += w[k] * ca.sumsqr(x[2 * k : 2 * k + 2] - t[2 * k : 2 * k + 2])
+    g = [ca.sumsqr(x[2 * k : 2 * k + 2]) - 1.0 for k in range(nc)]
+    base = 3 * nc
+    for r, (i, j) in enumerate(items):
+        q = p[base + 12 * r : base + 12 * (r + 1)]  # s_i, s_j, off(2), e(2), cos_alpha, kappa, u(2), beta, pad
+        v = q[0] * x[2 * i : 2 * i + 2] - q[2:4]
+        if j >= 0:
+            v = v - q[1] * x[2 * j : 2 * j + 2]
+        cone = ca.dot(v, q[4:6]) - (ca.sqrt(ca.sumsqr(v) + SMOOTHING**2) - SMOOTHING) * q[6] + q[7]
+        front = ca.dot(v, q[8:10]) - q[10]
+        lo = ca.fmin(cone, front)
+        g.append(lo - SMOOTHING * ca.log(1 + ca.exp(-ca.fabs(cone - front) / SMOOTHING)) + SMOOTHING * math.log(2.0))
+    opts = {"ipopt": {**IPOPT_OPTIONS, "max_iter": 500, **ipopt_options}, "print_time": False, "error_on_fail": False}
+    try:
+        return ca.nlpsol("cca_fleet", "ipopt", {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
+    except RuntimeError as exc:
+        raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {exc}") from exc
+
+
+def fleet_solver(ipopt_options: dict, nc: int, items: tuple):
+    """The fleet NLP for this structure (robots and constrained items), built once per thread."""
+    cache = getattr(_local, "fleet", None)
+    if cache is None:
+        cache = _local.fleet = {}
+    key = (tuple(sorted(ipopt_options.items())), nc, items)
+    if key not in cache:
+        cache[key] = _build_fleet(dict(key[0]), nc, items)
+    return cache[key]
+
+
+def fleet_nlp(prog, items, item_params, x0, ipopt_options: dict):
+    """Solve the fleet's joint NLP from ``x0`` (Nc, 2). ``item_params`` (M, 12) per item, as in :func:`_build_fleet`.
+
+    Returns ``(x, status, info)``; a start IPOPT does not converge from raises :class:`SolverError`.
+    """
+    nlp = fleet_solver(ipopt_options, prog.size, tuple(items))
+    params = np.concatenate([prog.w, prog.t.ravel(), np.asarray(item_params, dtype=float).ravel()])
+    start = time.perf_counter()
+    res = nlp(x0=np.asarray(x0, dtype=float).ravel(), p=params, lbg=-np.inf, ubg=0.0)
+    call = time.perf_counter() - start
+    stats = nlp.stats()
+    raw = stats["return_status"]
+    info = {"solver_status": raw, "iterations": int(stats.get("iter_count", -1)), "time": call}
+    status = STATUS_MAP.get(raw)
+    if status is None:
+        raise SolverError(f"IPOPT did not converge on the fleet NLP: {raw}", status=FAILED, extras=info)
+    return np.asarray(res["x"], dtype=float).reshape(-1, 2), status, info

@@ -1,0 +1,164 @@
+"""The decentralised decision (cca_opt.decide; formulations/decentralised.md)."""
+
+import numpy as np
+import pytest
+from conftest import colliding_encounters, encounters
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import cca_opt
+from cca_opt import Controller, Fleet, Obstacle, ProblemError, decide, decide_many
+from cca_opt.geometry import min_distance, pair_geometry
+
+
+@given(encounters())
+def test_for_two_robots_the_decision_is_the_pairs_fcca(e):
+    f = Fleet.from_encounter(e)
+    sol = cca_opt.solve(e, "fcca", "dual")
+    a, b = decide(f, 0), decide(f, 1)
+    assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
+    if sol.side is not None:
+        assert a.pieces[1] == sol.side == b.pieces[0]
+
+
+@given(colliding_encounters(), st.sampled_from([1.0, 4.0]))
+def test_for_two_robots_with_a_horizon_too(e, tau):
+    f = Fleet.from_encounter(e)
+    sol = cca_opt.solve(e, "fcca", "dual", horizon=tau)
+    assert np.allclose(decide(f, 0, horizon=tau).velocity, sol.v_a, atol=1e-9)
+
+
+@st.composite
+def fleets(draw, n_max=8, noncooperative=False, goals=False):
+    n = draw(st.integers(3, n_max))
+    seed = draw(st.integers(0, 2**31))
+    rng = np.random.default_rng(seed)
+    pos = []
+    while len(pos) < n:  # robots at least 2.2 m apart (radius 1): no overlap at the start
+        p = rng.uniform(-7, 7, 2)
+        if all(np.hypot(*(p - q)) > 2.2 for q in pos):
+            pos.append(p)
+    th = rng.uniform(-np.pi, np.pi, n)
+    vel = np.stack([np.cos(th), np.sin(th)], 1) * rng.uniform(0, 1, (n, 1))
+    kw = {"goals": rng.uniform(-8, 8, (n, 2))} if goals else {"directions": rng.uniform(-np.pi, np.pi, n)}
+    coop = rng.uniform(size=n) > 0.3 if noncooperative else True
+    return Fleet(np.array(pos), vel, cooperative=coop, **kw)
+
+
+def _pairs_inside(fleet, decisions, obstacles=(), tau=np.inf):
+    v = np.array([d.velocity for d in decisions])
+    relaxed = [d.status == "relaxed" for d in decisions]
+    bad = []
+    for i in range(len(fleet)):
+        for j in range(i + 1, len(fleet)):
+            if relaxed[i] or relaxed[j] or not (fleet.cooperative[i] or fleet.cooperative[j]):
+                continue
+            g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], tau)
+            if g.penetration(v[i] - v[j]) > 1e-9 * (fleet.v_max[i] + fleet.v_max[j]):
+                bad.append((i, j))
+    return bad
+
+
+@settings(max_examples=60)
+@given(fleets(), st.sampled_from([np.inf, 3.0]))
+def test_identical_perception_keeps_every_pair_outside_its_cvo(fleet, tau):
+    """The safety argument of formulations/decentralised.md: every pair whose two robots both found a
+    feasible program ends in its piece."""
+    ds = decide_many(fleet, horizon=tau)
+    assert _pairs_inside(fleet, ds, tau=tau) == []
+    assert all(d.status in ("optimal", "relaxed") for d in ds)
+
+
+@settings(max_examples=40)
+@given(fleets(noncooperative=True))
+def test_against_non_cooperative_agents_the_robot_takes_the_whole_correction(fleet):
+    ds = decide_many(fleet)
+    for i, d in enumerate(ds):
+        if not fleet.cooperative[i]:
+            assert d.status == "passive" and np.array_equal(d.velocity, fleet.velocities[i])
+    assert _pairs_inside(fleet, ds) == []
+
+
+def test_shared_slack_for_pairs_already_safe():
+    """Robots 0 and 1 head apart (their own optima are safe); robot 2 pushes robot 0 toward 1: without the
+    slack constraint robot 0 could turn into robot 1's path."""
+    f = Fleet([[0, 0], [3, 0], [-1.5, -3]], [[-0.5, 0], [1, 0], [0, 1]], directions=[np.pi, 0.0, np.pi / 2])
+    ds = decide_many(f)
+    assert ds[0].pieces[1] in ("left", "right") and ds[1].pieces[0] == ds[0].pieces[1]
+    assert _pairs_inside(f, ds) == []
+
+
+def test_options_and_neighbours():
+    f = Fleet([[0, 0], [3, 0], [30, 0], [0, 4]], np.zeros((4, 2)), directions=[0, np.pi, np.pi, 0])
+    d = decide(f, 0, reaction_radius=10.0)
+    assert d.neighbours.tolist() == [1, 3]  # nearest first, 30 m away is beyond the reaction radius
+    assert decide(f, 0, max_neighbours=1).neighbours.tolist() == [1]
+    assert decide(f, 0, max_neighbours=0).pieces == {}
+    for bad, match in [({"horizon": -1}, "horizon"), ({"max_neighbours": -1}, "max_neighbours"),
+                       ({"reaction_radius": 0}, "reaction_radius"), ({"margin": -1}, "margin"),
+                       ({"speed": 1}, "unknown option")]:  # fmt: skip
+        with pytest.raises(ProblemError, match=match):
+            decide(f, 0, **bad)
+    with pytest.raises(ProblemError, match="robot index"):
+        decide(f, "0")
+    with pytest.raises(ProblemError, match="robots must be indices"):
+        decide_many(f, [7])
+
+
+def _run(fleet, steps, dt, obstacles=(), **options):
+    """A minimal closed loop: every robot decides, all move at once. Returns positions (K+1, N, 2) and velocities."""
+    pos = [fleet.positions.copy()]
+    vel = [fleet.velocities.copy()]
+    f = fleet
+    for _ in range(steps):
+        ds = decide_many(f, obstacles=obstacles, **options)
+        v = np.array([d.velocity for d in ds])
+        v = np.where(f.cooperative[:, None], cca_opt.geometry.project_disk(v, f.v_max), f.velocities)
+        p = f.positions + v * dt
+        pos.append(p)
+        vel.append(v)
+        f = f.replace(positions=p, velocities=v)
+    return np.array(pos), np.array(vel)
+
+
+def test_a_goal_robot_stops_within_its_tolerance():
+    f = Fleet([[0, 0]], [[0, 0]], goals=[[8, 3]], v_max=2.0, pref_speed=1.0)
+    pos, vel = _run(f, 80, 0.25)
+    assert np.hypot(*(pos[-1, 0] - [8, 3])) < 0.05 and np.hypot(*vel[-1, 0]) < 0.05
+
+
+def test_no_contact_with_a_non_cooperative_walker():
+    """A person walks straight at the robot, which takes the whole avoidance (RVO2 units)."""
+    f = Fleet([[0, 0], [12, 0.3]], [[0, 0], [-1, 0]], goals=[[20, 0], [np.nan, np.nan]], directions=[np.nan, np.pi],
+              radius=1.0, v_max=2.0, pref_speed=1.0, cooperative=[True, False])  # fmt: skip
+    pos, vel = _run(f, 60, 0.25)
+    sep = min_distance(pos[:-1, 0], pos[:-1, 1], vel[1:, 0], vel[1:, 1], 0.25)
+    assert sep.min() >= 2.0 - 1e-6 and np.allclose(vel[1:, 1], [-1, 0])
+
+
+def test_a_disc_and_a_polygon_are_never_entered():
+    obstacles = [Obstacle.disc([6, 0.2], 1.0), Obstacle.polygon([[12, -2.5], [14, -2.5], [14, -0.3], [12, -0.3]])]
+    f = Fleet([[0, 0]], [[0, 0]], goals=[[20, 0]], radius=0.5, v_max=1.0)
+    pos, vel = _run(f, 120, 0.25, obstacles=obstacles, horizon=4.0)
+    for o in obstacles:
+        for a, v in zip(pos[:-1, 0], vel[1:, 0]):
+            for t in np.linspace(0, 0.25, 26):
+                x = a + v * t
+                assert not o.contains(x) and np.hypot(*(o.nearest_point(x) - x)) >= 0.5 - 1e-6
+    assert pos[-1, 0, 0] > 14  # and it got past both
+
+
+def test_controller_in_a_users_loop():
+    ctrl = Controller(radius=1.0, v_max=1.0, horizon=10.0, hysteresis=0.05)
+    own = {"position": [0, 0], "velocity": [1, 0], "direction": 0.0}
+    other = {"position": [6, 0.1], "velocity": [-1, 0], "direction": np.pi, "id": "bob"}
+    v, info = ctrl.step(own, [other])
+    f = Fleet([[0, 0], [6, 0.1]], [[1, 0], [-1, 0]], directions=[0, np.pi])
+    assert np.allclose(v, decide(f, 0, horizon=10.0).velocity)
+    assert info["status"] == "optimal" and info["neighbours"] == ["bob"] and ctrl.memory["bob"] == info["pieces"]["bob"]
+    with pytest.raises(ProblemError, match="exactly one of 'goal' and 'direction'"):
+        ctrl.step({"position": [0, 0], "velocity": [0, 0]})
+    with pytest.raises(ProblemError, match="unknown field"):
+        ctrl.step({**own, "colour": "red"})
+    ctrl.reset()
+    assert ctrl.memory == {}

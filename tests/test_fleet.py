@@ -1,0 +1,127 @@
+"""Fleets and obstacles as data (cca_opt.fleet, cca_opt.obstacles; formulations/model.md §7, obstacles.md, goals.md)."""
+
+import numpy as np
+import pytest
+from conftest import encounters
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import cca_opt
+from cca_opt import Fleet, Obstacle, ProblemError
+from cca_opt.fleet import robot_costs
+from cca_opt.geometry import cvo, min_distance, unit
+from cca_opt.obstacles import obstacle_geometry
+from cca_opt.programs import quadratic_pair
+
+
+@given(encounters())
+def test_an_encounter_is_a_fleet_of_two_both_ways(e):
+    f = Fleet.from_encounter(e)
+    assert len(f) == 2 and f.to_encounter() == e and f.to_encounter(1, 0) == e.swapped()
+    c, q = robot_costs(f), quadratic_pair(e)
+    assert np.allclose(c.k, [q.k_a, q.k_b]) and np.allclose(c.c, [q.c_a, q.c_b])
+    assert c.const.sum() == pytest.approx(q.const, abs=1e-9 * max(1, abs(q.const)))
+    v = np.random.default_rng(0).normal(size=(2, 2))
+    assert c.value(v).sum() == pytest.approx(float(cca_opt.cost(e, v[0], v[1])), rel=1e-9, abs=1e-9)
+
+
+def test_goal_costs_and_arrival():
+    f = Fleet([[0, 0], [5, 0], [9.5, 0]], np.zeros((3, 2)), goals=[[10, 0], [10, 0], [10, 0]], pref_speed=1.0,
+              v_max=2.0)  # fmt: skip
+    u = f.preferred_velocities()
+    assert np.allclose(u, [[1, 0], [1, 0], [0.5, 0]])  # a unit vector, shorter within 1 m
+    c = robot_costs(f)
+    assert np.allclose(c.c, u / 2) and np.allclose(c.k, 2 / 4)  # (w_v u + w_e v) / (w_v + w_e), (w_v + w_e) / Vmax^2
+    v = np.array([[0.3, 0.1], [1.2, -0.5], [0.0, 0.0]])
+    direct = (np.sum((v - u) ** 2, axis=1) + np.sum(v**2, axis=1)) / 4
+    assert np.allclose(c.value(v), direct)
+
+
+def test_mixed_objectives_and_flags():
+    f = Fleet([[0, 0], [5, 0]], [[0, 0], [0, 0]], directions=[0.0, np.nan], goals=[[np.nan, np.nan], [0, 5]],
+              cooperative=[True, False])  # fmt: skip
+    assert f.has_goal.tolist() == [False, True] and f.cooperative.tolist() == [True, False]
+    with pytest.raises(ProblemError, match="robot 1 has a goal"):
+        f.to_encounter()
+
+
+BAD = [
+    (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0]), "velocities must have shape"),
+    (dict(positions=[[0, 0], [1, np.nan]], velocities=np.zeros((2, 2)), directions=[0, 0]), r"positions\[1\]"),
+    (dict(positions=np.zeros((2, 2)), velocities=[[0, 0], [2, 0]], directions=[0, 0]), r"velocities\[1\] has speed"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], radius=[1, -1]), r"radius\[1\]"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], v_max=[1, 0]), r"v_max\[1\]"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], w_e=0), r"w_e\[0\]"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, np.nan]), "robot 1 needs exactly one"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], goals=[[1, 1], [np.nan] * 2]),
+     "robot 0 needs exactly one"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], cooperative="yes"), "cooperative"),
+    (dict(positions=np.zeros((0, 2)), velocities=np.zeros((0, 2)), directions=[]), "at least one robot"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("fields,match", BAD)
+def test_bad_fleets_name_the_robot_and_the_field(fields, match):
+    with pytest.raises(ProblemError, match=match):
+        Fleet(**fields)
+
+
+@pytest.mark.parametrize(
+    "make,match",
+    [(lambda: Obstacle.disc([0, 0], 0), "radius"), (lambda: Obstacle.disc([0, np.inf], 1), "centre"),
+     (lambda: Obstacle.polygon([[0, 0], [1, 0]]), "at least 3"),
+     (lambda: Obstacle.polygon([[0, 0], [2, 0], [1, 1], [1, -1]]), "convex"),
+     (lambda: Obstacle.polygon([[0, 0], [0, 0], [1, 1]]), "repeat"),
+     (lambda: cca_opt.decide(Fleet([[0, 0]], [[0, 0]], directions=[0]), 0, obstacles=["wall"]), r"obstacles\[0\]")],
+)  # fmt: skip
+def test_bad_obstacles(make, match):
+    with pytest.raises(ProblemError, match=match):
+        make()
+
+
+def test_polygon_orientation_and_nearest_point():
+    cw = Obstacle.polygon([[0, 0], [0, 1], [1, 1], [1, 0]])
+    ccw = Obstacle.polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert np.allclose(np.sort(cw.vertices, axis=0), np.sort(ccw.vertices, axis=0))
+    assert np.allclose(cw.nearest_point([3, 0.5]), [1, 0.5]) and cw.contains([0.5, 0.5]) and not cw.contains([2, 2])
+    assert Obstacle.from_dict(cw.to_dict()).vertices.tolist() == cw.vertices.tolist()
+
+
+def _hits(obstacle, p, radius, v, duration):
+    t = np.linspace(0.0, duration, 4001)
+    path = p[None, :] + t[:, None] * v[None, :]
+    if obstacle.kind == "disc":
+        return np.min(np.hypot(*(path - obstacle.centre).T)) < obstacle.radius + radius - 1e-9
+    return any(obstacle.contains(x) or np.hypot(*(obstacle.nearest_point(x) - x)) < radius - 1e-9 for x in path)
+
+
+SQUARE = Obstacle.polygon([[2, -1], [4, -1], [4, 1], [2, 1]])
+TRIANGLE = Obstacle.polygon([[3, -2], [5, 1], [1.5, 2]])
+DISC = Obstacle.disc([4, 0.5], 1.5)
+
+
+@settings(max_examples=60)
+@given(st.sampled_from([SQUARE, TRIANGLE, DISC]), st.floats(-np.pi, np.pi), st.floats(0.05, 1.0),
+       st.sampled_from([np.inf, 2.0, 8.0]), st.floats(0.2, 1.0))  # fmt: skip
+def test_a_velocity_in_a_piece_never_enters_the_obstacle_within_the_horizon(obs, heading, speed, tau, radius):
+    """A robot outside the inflated obstacle, moving at any velocity that lies in one of the pieces, stays off it."""
+    p = np.array([-1.5, 0.0])
+    g = obstacle_geometry(obs, p[None], [radius], tau)
+    v = speed * 3 * unit(heading)
+    pieces = [q for q in ("left", "right", "front") if g.valid[q][0]]
+    inside = [q for q in pieces if float(g.normals[q][0] @ v) <= g.offsets[q][0]]
+    if inside:
+        assert not _hits(obs, p, radius, v, tau if np.isfinite(tau) else 60.0)
+    if not np.isfinite(tau) and not inside:  # in the cone: it does hit, sooner or later
+        assert _hits(obs, p, radius, v, 200.0) or float(np.linalg.norm(v)) == 0
+
+
+def test_a_disc_obstacle_is_the_pair_cone():
+    p = np.array([[0.0, 0.0]])
+    g = obstacle_geometry(Obstacle.disc([5, 0], 1.0), p, [1.0])
+    e = cca_opt.Encounter([0, 0], [5, 0], [0, 0], [0, 0], 0, 0)
+    assert g.alpha[0] == pytest.approx(cvo(e).alpha) and np.allclose(g.normals["left"][0], cvo(e).normal("left"))
+
+
+def test_min_distance_agrees_for_a_walker():
+    assert min_distance(np.zeros(2), np.array([5.0, 0]), np.zeros(2), np.array([-1.0, 0]), 10.0) == 0.0

@@ -1,0 +1,129 @@
+"""The joint FCCA of a fleet (cca_opt.solve_fleet; formulations/fleet_*.md)."""
+
+import itertools
+
+import numpy as np
+import pytest
+from conftest import colliding_encounters
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_decide import fleets
+
+import cca_opt
+from cca_opt import BackendNotFound, Fleet, Obstacle, ProblemError, solve_fleet
+from cca_opt.fleet import robot_costs
+from cca_opt.fleet_solve import _items, _program, _solve_program
+
+BACKENDS = ["clarabel", "cvxpy", "ipopt"]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@settings(max_examples=15)
+@given(e=colliding_encounters())
+def test_for_two_robots_the_joint_decision_is_the_fcca(backend, e):
+    sol = solve_fleet(Fleet.from_encounter(e), backend=backend)
+    ref = cca_opt.solve(e, "fcca", "dual")
+    assert sol.cost == pytest.approx(ref.cost, abs=1e-6 * max(1, abs(ref.cost)))
+    assert sol.pieces[(0, 1)] == ref.side and sol.status == "optimal"
+
+
+@pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
+@settings(max_examples=20)
+@given(fleet=fleets(n_max=6, noncooperative=True))
+def test_every_answer_is_verified_and_certified_for_its_assignment(backend, fleet):
+    obstacles = [Obstacle.disc([0.5, 9.5], 1.0), Obstacle.polygon([[-9, -9], [-8, -9], [-8, -8]])]
+    try:
+        sol = solve_fleet(fleet, backend=backend, obstacles=obstacles)
+    except cca_opt.SolverError as exc:  # non-cooperative agents can leave no feasible point
+        assert exc.status == "infeasible"
+        return
+    res = sol.residuals(fleet, obstacles)
+    assert res["max"] <= 1e-6 and len(res["pairs"]) == sum(
+        fleet.cooperative[i] or fleet.cooperative[j] for i in range(len(fleet)) for j in range(i + 1, len(fleet))
+    )
+    cert = sol.extras["certificate"]
+    assert cert["scope"] == "assignment" and cert["lower_bound"] <= sol.cost + 1e-9 and sol.status == "optimal"
+    assert np.array_equal(sol.velocities[~fleet.cooperative], fleet.velocities[~fleet.cooperative])
+
+
+def _enumerate(fleet, obstacles=(), **opts):
+    """Every assignment of pieces, each solved as the fixed-piece program: the exhaustive optimum."""
+    from cca_opt.fleet_solve import check_fleet_options
+
+    o = check_fleet_options(opts)
+    costs = robot_costs(fleet)
+    items = _items(fleet, obstacles, costs, costs.own_optima(), o)
+    coop_index = {int(i): k for k, i in enumerate(np.flatnonzero(fleet.cooperative))}
+    best = np.inf
+    for combo in itertools.product(*[range(len(it.pieces)) for it in items]):
+        prog = _program(costs, coop_index, items, dict(enumerate(combo)))
+        try:
+            x, _, _, _ = _solve_program("clarabel", prog, {})
+        except cca_opt.SolverError:
+            continue
+        best = min(best, prog.scale * prog.value(x) + prog.const)
+    return best
+
+
+@settings(max_examples=12)
+@given(fleet=fleets(n_max=4), tau=st.sampled_from([np.inf, 4.0]))
+def test_branch_and_bound_equals_exhaustive_enumeration(fleet, tau):
+    exact = solve_fleet(fleet, search="exact", horizon=tau)
+    assert exact.cost == pytest.approx(_enumerate(fleet, horizon=tau), abs=1e-6 * max(1, abs(exact.cost)))
+    assert exact.extras["certificate"]["scope"] == "global" and exact.status == "optimal"
+    pieces = solve_fleet(fleet, horizon=tau)
+    assert exact.cost <= pieces.cost + 1e-7 * max(1, abs(pieces.cost))  # the fixed pieces can only cost more
+
+
+def test_branch_and_bound_finds_better_than_the_pairs_own_pieces():
+    """A fleet where fixing each pair's own piece is not globally optimal (found by the property test's search)."""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n = 4
+        pos = rng.uniform(-5, 5, (n, 2))
+        if min(np.hypot(*(pos[i] - pos[j])) for i in range(n) for j in range(i)) < 2.2:
+            continue
+        th = rng.uniform(-np.pi, np.pi, n)
+        f = Fleet(pos, 0.8 * np.stack([np.cos(th), np.sin(th)], 1), directions=rng.uniform(-np.pi, np.pi, n))
+        a, b = solve_fleet(f), solve_fleet(f, search="exact")
+        if b.cost < a.cost - 1e-3:
+            assert b.extras["nodes"] >= 2
+            return
+    pytest.fail("no fleet where the global optimum beats the pairs' own pieces")
+
+
+@settings(max_examples=10)
+@given(fleet=fleets(n_max=5))
+def test_ipopt_is_a_local_method_no_worse_than_its_start(fleet):
+    ip = solve_fleet(fleet, backend="ipopt")
+    start = solve_fleet(fleet)
+    assert ip.cost <= start.cost + 1e-6 * max(1, abs(start.cost)) and ip.residuals(fleet)["max"] <= 1e-6
+
+
+@given(e=colliding_encounters())
+def test_an_infinite_horizon_reproduces_the_paper_and_a_long_one_nearly(e):
+    """horizon=inf is today's cone; a horizon of 1e9 s gives the same answer (its front piece is the legs' sliver)."""
+    for backend in ("clarabel", "dual"):
+        a = cca_opt.solve(e, "fcca", backend)
+        b = cca_opt.solve(e, "fcca", backend, horizon=np.inf)
+        c = cca_opt.solve(e, "fcca", backend, horizon=1e9)
+        assert np.array_equal(a.v_a, b.v_a) and a.side == b.side
+        assert c.cost == pytest.approx(a.cost, abs=1e-7)
+
+
+def test_size_limits_and_bad_input():
+    big = Fleet(np.arange(14).reshape(7, 2) * 3.0, np.zeros((7, 2)), directions=np.zeros(7))
+    with pytest.raises(ProblemError, match="at most 6 cooperative robots"):
+        solve_fleet(big, search="exact")
+    with pytest.raises(ProblemError, match="search"):
+        solve_fleet(big, search="global")
+    with pytest.raises(ProblemError, match="backend 'clarabel' or 'cvxpy'"):
+        solve_fleet(big.subset([0, 1]), backend="ipopt", search="exact")
+    with pytest.raises(BackendNotFound, match="FCCA only"):
+        solve_fleet(big, method="dcca")
+    with pytest.raises(BackendNotFound, match="unknown fleet backend"):
+        solve_fleet(big, backend="grid")
+    with pytest.raises(ProblemError, match="unknown option"):
+        solve_fleet(big, resolution=8)
+    with pytest.raises(ProblemError, match="cca_opt.Fleet"):
+        solve_fleet("fleet")
