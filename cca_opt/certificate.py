@@ -126,7 +126,11 @@ def certify_dcca(encounter, geometry: CVO, candidate, options: dict, policy: str
 
 
 def exact_certificate(j: float, lower: float, options: dict) -> dict:
-    """The certificate of an answer computed by the exact dual (no solver to recover from)."""
+    """The certificate of an answer computed by the exact dual (no solver to recover from).
+
+    A bound above the answer's own cost can only be rounding (the answer is feasible): it is clipped to it.
+    """
+    lower = min(lower, j)
     return {"lower_bound": lower, "gap": j - lower, "tolerance": allowed_gap(j, lower, options),
             "bound_from": "exact dual", "recovered": False}  # fmt: skip
 

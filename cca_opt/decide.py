@@ -158,30 +158,45 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin: float = 0.0)
     valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
     b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
     b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])
-    sol = solve_pieces(costs.k[i_idx][:, None], k_b[:, None], costs.c[i_idx][:, None, :], c_b[:, None, :],
-                       vm_i[:, None], r_b[:, None], n, b)  # fmt: skip
     rel_own = own[i_idx] - np.where(coop[:, None], own[j_idx], v_j)
-    out = _choose(n, b, valid, sol, rel_own, (vm_i + vm_j), opts)
-    rows = np.arange(len(j_idx))
-    safe, pick = out["safe"], out["pick"]
-    out["vi_star"] = np.where(safe[:, None], own[i_idx], sol.v_a[rows, pick])
-    out["vj_star"] = np.where(safe[:, None], own[j_idx], sol.v_b[rows, pick])
+    out = _choose(n, b, valid, rel_own, vm_i + vm_j, opts,
+                  lambda rows, cols: solve_pieces(costs.k[i_idx][rows], k_b[rows], costs.c[i_idx][rows], c_b[rows],
+                                                  vm_i[rows], r_b[rows], n[rows, cols], b[rows, cols]))  # fmt: skip
+    out["vi_star"] = np.where(out["safe"][:, None], own[i_idx], out["v_a"])
+    out["vj_star"] = np.where(out["safe"][:, None], own[j_idx], out["v_b"])
     out["coop"] = coop
     return out
 
 
-def _choose(n, b, valid, sol, rel_own, scale, opts) -> dict:
-    """The piece of each row: the first holding the own optima, else the best program by the tie-break rule."""
-    values = np.where(valid & sol.feasible, sol.value, np.inf)
+def _choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
+    """The piece of each row: the first holding the own optima, else the best program by the tie-break rule.
+
+    ``solve(rows, cols)`` solves the programs of the rows whose own optima hold no piece, on
+    their valid pieces only (flattened: ``rows`` and ``cols`` index the (row, piece) pairs).
+    """
+    m = len(b)
     holds = valid & (dot(n, rel_own[:, None, :]) <= b + 1e-12 * np.asarray(scale)[:, None])
     order = [PIECES.index(p) for p in tie_order(opts["tie_break"])]
     safe = holds.any(axis=1)
-    first_holding = np.array(order)[np.argmax(holds[:, order], axis=1)]
-    chosen = choose_pieces({p: values[:, k] for k, p in enumerate(PIECES)}, opts["tie_break"], opts["tie_tol"])
-    pick = np.where(safe, first_holding, np.array([PIECES.index(p) for p in chosen], dtype=int))
-    rows = np.arange(len(pick))
-    gap = np.where(safe, 0.0, (sol.value - sol.lower)[rows, pick])
-    return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap}
+    pick = np.array(order)[np.argmax(holds[:, order], axis=1)]
+    values = np.full((m, len(PIECES)), np.inf)
+    v_a, v_b, gap = np.zeros((m, 2)), np.zeros((m, 2)), np.zeros(m)
+    rows, cols = np.nonzero(valid & ~safe[:, None])
+    if rows.size:
+        solve_rows = solve(rows, cols)
+        values[rows, cols] = np.where(solve_rows.feasible, solve_rows.value, np.inf)
+        unsafe = np.flatnonzero(~safe)
+        chosen = choose_pieces({p: values[unsafe, k] for k, p in enumerate(PIECES)}, opts["tie_break"],
+                               opts["tie_tol"])  # fmt: skip
+        pick[unsafe] = [PIECES.index(p) for p in chosen]
+        none = unsafe[~np.isfinite(values[unsafe]).any(axis=1)]  # no piece has a feasible point: its first
+        pick[none] = np.argmax(valid[none], axis=1)
+        hit = pick[rows] == cols  # the solved program of each unsafe row's chosen piece
+        r_hit = rows[hit]
+        v_a[r_hit], v_b[r_hit] = solve_rows.v_a[hit], solve_rows.v_b[hit]
+        gap[r_hit] = (solve_rows.value - solve_rows.lower)[hit]
+    return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap,
+            "v_a": v_a, "v_b": v_b}  # fmt: skip
 
 
 def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0.0) -> dict:
@@ -193,8 +208,10 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
     n = np.stack([geo.normals[q] for q in PIECES], axis=1)
     valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
     b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
-    sol = solve_pieces(costs.k[robots][:, None], 1.0, costs.c[robots][:, None, :], np.zeros(2), vm[:, None], 0.0, n, b)
-    return _choose(n, b, valid, sol, own[robots], vm, opts)
+    k, c = costs.k[robots], costs.c[robots]
+    return _choose(n, b, valid, own[robots], vm, opts,
+                   lambda rows, cols: solve_pieces(k[rows], 1.0, c[rows], np.zeros(2), vm[rows], 0.0, n[rows, cols],
+                                                   b[rows, cols]))  # fmt: skip
 
 
 def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts):
@@ -272,44 +289,45 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         a_pair, b_pair, pieces = _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, prefer,
                                                  a_pair, b_pair, pieces)  # fmt: skip
     obs_rows = _obstacle_rows(fleet, costs, own, robots, obstacles, opts)
-    counts = np.bincount(r_idx, minlength=len(robots)) if len(r_idx) else np.zeros(len(robots), int)
-    m = int(counts.max(initial=0)) + len(obs_rows)
     R = len(robots)
-    a = np.zeros((R, max(m, 1), 2))
-    beta = np.ones((R, max(m, 1)))
-    active = np.zeros((R, max(m, 1)), dtype=bool)
-    hard = np.zeros((R, max(m, 1)), dtype=bool)
-    slot = np.zeros(R, dtype=int)
-    for row in range(len(r_idx)):
-        r = r_idx[row]
-        a[r, slot[r]], beta[r, slot[r]], active[r, slot[r]] = a_pair[row], b_pair[row], True
-        slot[r] += 1
-    for _, n_o, b_o, _ in obs_rows:
-        for r in range(R):
-            a[r, slot[r]], beta[r, slot[r]], active[r, slot[r]], hard[r, slot[r]] = n_o[r], b_o[r], True, True
-            slot[r] += 1
-    i_all = robots
-    v, ok = project(costs.c[i_all], fleet.v_max[i_all], a, beta, active)
+    counts = np.bincount(r_idx, minlength=R) if len(r_idx) else np.zeros(R, int)
+    m = max(int(counts.max(initial=0)) + len(obs_rows), 1)
+    a = np.zeros((R, m, 2))
+    beta = np.ones((R, m))
+    active = np.zeros((R, m), dtype=bool)
+    hard = np.zeros((R, m), dtype=bool)
+    if len(r_idx):  # each row into its robot's next slot (rows are grouped by robot, in order)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(len(r_idx)) - first[r_idx]
+        a[r_idx, slot], beta[r_idx, slot], active[r_idx, slot] = a_pair, b_pair, True
+    for k, (_, n_o, b_o, _) in enumerate(obs_rows):
+        col = counts + k
+        rr = np.arange(R)
+        a[rr, col], beta[rr, col], active[rr, col], hard[rr, col] = n_o, b_o, True, True
+    v, ok = project(costs.c[robots], fleet.v_max[robots], a, beta, active)
+    status = np.where(ok, OPTIMAL, RELAXED).astype(object)
+    violation = np.zeros(R)
+    kept = np.ones(R, dtype=bool)
+    need = np.flatnonzero(~ok & fleet.cooperative[robots])
+    if need.size:  # the constraints have no common point: least largest violation, obstacles kept where possible
+        rv, t, k = relaxed(costs.c[robots[need]], fleet.v_max[robots[need]], a[need], beta[need], active[need],
+                           hard[need])  # fmt: skip
+        v[need], violation[need], kept[need] = rv, t, k
     decisions = []
     for r, i in enumerate(robots):
         mask = r_idx == r
         pcs = {int(j): str(p) for j, p in zip(j_idx[mask], pieces[mask])}
         for k, _, _, po in obs_rows:
             pcs[("obstacle", k)] = str(po[r])
-        cons = {"a": a[r, active[r]].tolist(), "beta": beta[r, active[r]].tolist(), "hard": hard[r, active[r]].tolist()}
+        cons = {"a": a[r, active[r]], "beta": beta[r, active[r]], "hard": hard[r, active[r]]}
         extras = {"constraints": cons, "pair_gap": pair_gap}
         if not fleet.cooperative[i]:
             decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
             continue
-        if ok[r]:
-            vel, status = v[r], OPTIMAL
-        else:
-            act = active[r]
-            vel, t, kept = relaxed(costs.c[i], float(fleet.v_max[i]), a[r, act], beta[r, act], hard[r, act])
-            status = RELAXED
-            extras.update(violation=t, obstacles_kept=kept)
-        _verify(vel, fleet.v_max[i], a[r, active[r]], beta[r, active[r]], status, extras, opts["tol"], i)
-        decisions.append(Decision(np.asarray(vel, dtype=float), status, nbrs[r], pcs, extras))
+        if status[r] == RELAXED:
+            extras.update(violation=float(violation[r]), obstacles_kept=bool(kept[r]))
+        _verify(v[r], fleet.v_max[i], a[r, active[r]], beta[r, active[r]], status[r], extras, opts["tol"], i)
+        decisions.append(Decision(np.asarray(v[r], dtype=float), str(status[r]), nbrs[r], pcs, extras))
     elapsed = time.perf_counter() - start
     for d in decisions:
         d.extras["time"] = elapsed / max(len(decisions), 1)

@@ -66,136 +66,166 @@ class PieceSolution:
     iterations: int
 
 
-def _as(x, shape):
-    return np.broadcast_to(np.asarray(x, dtype=float), shape).copy()
-
-
 class _Pieces:
-    """The data of M per-piece programs and their dual functions."""
+    """The data of M per-piece programs (flattened) and their dual functions.
+
+    Both robots are stacked on a leading axis of length 2, and everything a dual
+    evaluation needs is a scalar per robot and program: with ``q_i = c_i + lam s_i n``
+    (``s_A = -h_A``, ``s_B = h_B``) and ``|n| = 1``, ``|q_i|^2 = |c_i|^2 + 2 lam s_i (c_i . n) + lam^2 s_i^2``
+    and ``q_i . n = c_i . n + lam s_i``, so no vector is formed until the end.
+    """
 
     def __init__(self, k_a, k_b, c_a, c_b, r_a, r_b, n, b):
         n = np.atleast_2d(np.asarray(n, dtype=float))
-        m = np.broadcast_shapes(n.shape[:-1], np.shape(b), np.shape(k_a), np.shape(r_a))
-        self.n = np.broadcast_to(n, m + (2,))
-        self.b = _as(b, m)
-        self.r_a, self.r_b = _as(r_a, m), _as(r_b, m)
-        self.k_a, self.k_b = _as(k_a, m), _as(k_b, m)
-        self.c_a = np.broadcast_to(np.asarray(c_a, dtype=float), m + (2,))
-        self.c_b = np.broadcast_to(np.asarray(c_b, dtype=float), m + (2,))
-        # a robot at rest (r = 0) does not move with lam
-        self.h_a = np.where(self.r_a > 0, 0.5 / self.k_a, 0.0)
-        self.h_b = np.where(self.r_b > 0, 0.5 / self.k_b, 0.0)
-        self.scale = self.r_a + self.r_b + np.abs(self.b)
+        shape = np.broadcast_shapes(n.shape[:-1], np.shape(b), np.shape(k_a), np.shape(k_b), np.shape(r_a),
+                                    np.shape(r_b), np.shape(c_a)[:-1], np.shape(c_b)[:-1])  # fmt: skip
+        flat = lambda x: np.broadcast_to(np.asarray(x, dtype=float), shape).reshape(-1)  # noqa: E731
+        vec = lambda x: np.broadcast_to(np.asarray(x, dtype=float), shape + (2,)).reshape(-1, 2)  # noqa: E731
+        self.shape = shape
+        self.n = vec(n)
+        self.b = flat(b)
+        self.r = np.stack([flat(r_a), flat(r_b)])
+        self.k = np.stack([flat(k_a), flat(k_b)])
+        self.c = np.stack([vec(c_a), vec(c_b)])
+        moving = self.r > 0  # a robot at rest (r = 0) does not move with lam
+        h = np.where(moving, 0.5 / self.k, 0.0)
+        self.s = np.stack([-h[0], h[1]])
+        self.h = h
+        self.cn = self.c[..., 0] * self.n[:, 0] + self.c[..., 1] * self.n[:, 1]
+        self.cc = self.c[..., 0] ** 2 + self.c[..., 1] ** 2
+        self.kk = np.where(moving, self.k, 0.0)
+        self.scale = self.r[0] + self.r[1] + np.abs(self.b)
 
-    def at(self, lam):
-        """``V_A(lam)``, ``V_B(lam)``, ``g(lam)`` and ``g'(lam)``."""
-        n = self.n
-        qa = self.c_a - (lam * self.h_a)[..., None] * n
-        qb = self.c_b + (lam * self.h_b)[..., None] * n
-        na, nb = norm(qa), norm(qb)
-        out_a, out_b = na > self.r_a, nb > self.r_b
+    def take(self, idx) -> _Pieces:
+        """The programs at ``idx`` (a view for the Newton iteration's active ones)."""
+        out = object.__new__(_Pieces)
+        out.shape = (len(idx),)
+        out.n, out.b = self.n[idx], self.b[idx]
+        for name in ("r", "k", "s", "h", "cn", "cc", "kk"):
+            setattr(out, name, getattr(self, name)[:, idx])
+        out.c = self.c[:, idx]
+        out.scale = self.scale[idx]
+        return out
+
+    def scalars(self, lam):
+        """Per robot: ``|q|``, the projection's scale ``t = min(1, r / |q|)`` and ``q . n``."""
+        qn = self.cn + lam * self.s
+        nq = np.sqrt(np.maximum(self.cc + 2.0 * lam * self.s * self.cn + (lam * self.s) ** 2, 0.0))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            sa = np.where(out_a, self.r_a / np.where(na > 0, na, 1.0), 1.0)
-            sb = np.where(out_b, self.r_b / np.where(nb > 0, nb, 1.0), 1.0)
-            va, vb = qa * sa[..., None], qb * sb[..., None]
-            g = dot(n, va) - dot(n, vb) - self.b
-            # d(n . V)/d(lam): -h inside the disk, -h (r/|q|)(1 - (n . q/|q|)^2) on its boundary
-            ca = np.where(out_a, dot(n, qa) / np.where(na > 0, na, 1.0), 0.0)
-            cb = np.where(out_b, dot(n, qb) / np.where(nb > 0, nb, 1.0), 0.0)
-            ta = np.where(out_a, sa * (1.0 - ca * ca), 1.0)
-            tb = np.where(out_b, sb * (1.0 - cb * cb), 1.0)
-        dg = -(self.h_a * ta + self.h_b * tb)
-        return va, vb, g, dg
+            t = np.where(nq > self.r, self.r / np.where(nq > 0, nq, 1.0), 1.0)
+        return nq, t, qn
 
-    def objective(self, va, vb):
-        da, db = va - self.c_a, vb - self.c_b
-        fa = np.where(self.r_a > 0, self.k_a * dot(da, da), 0.0)
-        fb = np.where(self.r_b > 0, self.k_b * dot(db, db), 0.0)
-        return fa + fb
+    def g(self, lam):
+        """``g(lam)`` and ``g'(lam)``."""
+        nq, t, qn = self.scalars(lam)
+        nv = t * qn  # n . V_i(lam)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cos = np.where(t < 1.0, qn / np.where(nq > 0, nq, 1.0), 0.0)
+        slope = np.where(t < 1.0, t * (1.0 - cos * cos), 1.0)
+        return nv[0] - nv[1] - self.b, -(self.h[0] * slope[0] + self.h[1] * slope[1])
+
+    def velocities(self, lam):
+        """``V_A(lam)``, ``V_B(lam)`` (projected with the vectors' own norms: exactly in the disks)."""
+        q = self.c + (lam * self.s)[..., None] * self.n[None]
+        nq = np.hypot(q[..., 0], q[..., 1])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            t = np.where(nq > self.r, self.r / np.where(nq > 0, nq, 1.0), 1.0)
+        v = q * t[..., None]
+        return v[0], v[1]
+
+    def objective_and_g(self, lam):
+        """``f(V(lam))`` (the objective without its constant) and ``g(lam)``."""
+        nq, t, qn = self.scalars(lam)
+        qc = self.cc + lam * self.s * self.cn  # q . c
+        f = self.kk * (t * t * nq * nq - 2.0 * t * qc + self.cc)
+        nv = t * qn
+        return np.maximum(f[0], 0.0) + np.maximum(f[1], 0.0), nv[0] - nv[1] - self.b
 
     def dual_value(self, lam):
-        """``d(lam)``: a lower bound on the optimum for every ``lam >= 0``."""
-        va, vb, g, _ = self.at(lam)
-        return self.objective(va, vb) + lam * g
+        """``d(lam) = f(V(lam)) + lam g(lam)``: a lower bound on the optimum for every ``lam >= 0``."""
+        f, g = self.objective_and_g(lam)
+        return f + lam * g
 
 
 def dual_bound(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam) -> np.ndarray:
     """The dual value ``d(lam)`` of the per-piece program: a certified lower bound on its optimum.
 
     Any ``lam`` (a solver's multiplier, say) gives a valid bound; negative or non-finite
-    multipliers are replaced by 0.
+    multipliers are replaced by 0. ``n`` must be unit normals.
     """
     prog = _Pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b)
-    lam = np.broadcast_to(np.asarray(lam, dtype=float), prog.b.shape)
+    lam = np.broadcast_to(np.asarray(lam, dtype=float), prog.shape).reshape(-1)
     lam = np.where(np.isfinite(lam) & (lam > 0), lam, 0.0)
-    return prog.dual_value(lam)
+    return prog.dual_value(lam).reshape(prog.shape)
+
+
+def _newton(prog: _Pieces, g0) -> tuple[np.ndarray, int]:
+    """The root of each program's ``g`` (all have ``g(0) > 0`` and a finite root), by safeguarded Newton."""
+    tol = ROOT_TOL * prog.scale
+    slope = prog.h[0] + prog.h[1]
+    lo = g0 / np.where(slope > 0, slope, 1.0)  # g(lo) >= 0, since |g'| <= slope
+    hi = np.full(len(lo), np.inf)  # found by the iteration: the first point with g <= 0
+    lam = lo.copy()
+    g, dg = prog.g(lam)
+    hi = np.where(g <= 0, lam, hi)
+    todo = np.abs(g) > tol
+    iterations = 0
+    while todo.any() and iterations < MAX_ITERATIONS:
+        iterations += 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = lam - g / dg
+        inside = np.isfinite(step) & (step > lo) & (step < hi)
+        # outside the bracket: bisect, or double while no upper end is known
+        fallback = np.where(np.isfinite(hi), 0.5 * (lo + hi), 2.0 * np.maximum(lam, lo) + 1e-300)
+        lam = np.where(todo, np.where(inside, step, fallback), lam)
+        g, dg = prog.g(lam)
+        lo = np.where(todo & (g > 0), lam, lo)
+        hi = np.where(todo & (g <= 0), lam, hi)
+        with np.errstate(invalid="ignore"):
+            narrow = np.isfinite(hi) & (hi - lo <= ROOT_TOL * hi)
+        todo = todo & (np.abs(g) > tol) & ~narrow
+    # end on the feasible side of the root (g <= 0): the bracket's upper end if needed
+    return np.where((g > tol) & np.isfinite(hi), hi, lam), iterations
 
 
 def solve_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b) -> PieceSolution:
     """Exact optima of the per-piece programs, vectorised over the leading axes of the data.
 
     Scalars and vectors broadcast against each other (``n`` of shape (M, 2), say, with
-    one ``c_A``); ``k_i > 0``, ``r_i >= 0``.
+    one ``c_A``); ``k_i > 0``, ``r_i >= 0``, ``|n| = 1``. Only the programs whose own optima
+    violate their half-plane are iterated.
     """
     prog = _Pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b)
-    shape = prog.b.shape
-    zero = np.zeros(shape)
-    va, vb, g0, _ = prog.at(zero)
+    m = len(prog.b)
+    g0, _ = prog.g(np.zeros(m))
     tol = ROOT_TOL * prog.scale
-    limit = -prog.r_a - prog.r_b - prog.b  # g(inf): the half-plane misses the disks' sum if > 0
+    limit = -prog.r[0] - prog.r[1] - prog.b  # g(inf): the half-plane misses the disks' sum if > 0
     feasible = limit <= tol
-    active = (g0 > tol) & feasible
-    lam = zero.copy()
-    g = g0
+    touch = feasible & (limit > -tol) & (g0 > tol)  # the half-plane only touches: one feasible point
+    active = np.flatnonzero((g0 > tol) & feasible & ~touch)
+    lam = np.zeros(m)
     iterations = 0
-    if active.any():
-        slope = prog.h_a + prog.h_b
-        lo = np.where(active, g0 / np.where(slope > 0, slope, 1.0), 0.0)  # g(lo) >= 0
-        hi = np.where(active, 2.0 * lo, 0.0)
-        _, _, ghi, _ = prog.at(hi)
-        grow = active & (ghi > 0)
-        for _ in range(1100):  # doubling: reaches every finite root
-            if not grow.any():
-                break
-            hi = np.where(grow, 2.0 * hi, hi)
-            _, _, ghi, _ = prog.at(hi)
-            grow = grow & (ghi > 0)
-        lam = lo.copy()
-        _, _, g, dg = prog.at(lam)
-        todo = active & (np.abs(g) > tol)
-        while todo.any() and iterations < MAX_ITERATIONS:
-            iterations += 1
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = lam - g / dg
-            bisect = ~np.isfinite(step) | (step <= lo) | (step >= hi)
-            new = np.where(bisect, 0.5 * (lo + hi), step)
-            lam = np.where(todo, new, lam)
-            _, _, g, dg = prog.at(lam)
-            lo = np.where(todo & (g > 0), lam, lo)
-            hi = np.where(todo & (g <= 0), lam, hi)
-            todo = todo & (np.abs(g) > tol) & (hi - lo > ROOT_TOL * hi)
-        # end on the feasible side of the root (g <= 0): the bracket's upper end if needed
-        _, _, g, _ = prog.at(lam)
-        lam = np.where(active & (g > tol), hi, lam)
-        va, vb, g, _ = prog.at(lam)
-    value = prog.objective(va, vb)
+    if active.size:
+        lam[active], iterations = _newton(prog.take(active), g0[active])
+    value, g = prog.objective_and_g(lam)
     lower = value + lam * g
-    # a half-plane that only touches the disks' sum: the single feasible point
-    touch = feasible & (limit > -tol) & active
+    va, vb = prog.velocities(lam)
     if touch.any():
-        va = np.where(touch[..., None], -prog.r_a[..., None] * prog.n, va)
-        vb = np.where(touch[..., None], prog.r_b[..., None] * prog.n, vb)
-        value = np.where(touch, prog.objective(va, vb), value)
-        lower = np.where(touch, value, lower)
-    inf = np.full(shape, np.inf)
-    nan2 = np.full(shape + (2,), np.nan)
+        va[touch] = -prog.r[0][touch, None] * prog.n[touch]
+        vb[touch] = prog.r[1][touch, None] * prog.n[touch]
+        da, db = va[touch] - prog.c[0][touch], vb[touch] - prog.c[1][touch]
+        value[touch] = prog.kk[0][touch] * np.sum(da * da, 1) + prog.kk[1][touch] * np.sum(db * db, 1)
+        lower[touch] = value[touch]
+    shape = prog.shape
+    va[~feasible], vb[~feasible] = np.nan, np.nan
+    value, lower = np.where(feasible, value, np.inf), np.where(feasible, np.minimum(lower, value), np.inf)
     return PieceSolution(
-        v_a=np.where(feasible[..., None], va, nan2),
-        v_b=np.where(feasible[..., None], vb, nan2),
-        lam=np.where(feasible, lam, np.inf),
-        value=np.where(feasible, value, inf),
-        lower=np.where(feasible, np.minimum(lower, value), inf),
-        feasible=feasible,
+        v_a=va.reshape(shape + (2,)),
+        v_b=vb.reshape(shape + (2,)),
+        lam=np.where(feasible, lam, np.inf).reshape(shape),
+        value=value.reshape(shape),
+        lower=lower.reshape(shape),
+        feasible=feasible.reshape(shape),
         iterations=iterations,
     )
 

@@ -80,24 +80,23 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     return np.where(feasible[:, None], best, np.nan), feasible
 
 
-def relaxed(c, v_max, a, beta, hard, iterations: int = 60) -> tuple[np.ndarray, float, bool]:
-    """One robot: the point nearest ``c`` among those minimising the largest violation of the soft constraints.
+def relaxed(c, v_max, a, beta, active, hard, iterations: int = 60) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per robot: the point nearest ``c`` among those minimising the largest violation of the soft constraints.
 
-    ``a`` (M, 2), ``beta`` (M,), ``hard`` (M,) bool: the hard constraints (obstacles) are
-    kept exactly if they alone have a common point with the disk, else relaxed too.
-    Returns ``(V, t, hard_kept)``: the least violation ``t >= 0`` of the relaxed ones.
+    Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
+    kept exactly where they alone have a common point with the disk, else relaxed too.
+    Bisection on the violation ``t``, every robot at once. Returns ``(V, t, hard_kept)``.
     """
-    c, a, beta, hard = np.asarray(c, float), np.asarray(a, float), np.asarray(beta, float), np.asarray(hard, bool)
-    one = lambda b, act: project(c[None], np.array([v_max]), a[None], b[None], act[None])  # noqa: E731
-    keep = bool(hard.any()) and bool(one(beta, hard)[1][0])
-    soft = ~hard if keep else np.ones(len(beta), dtype=bool)
-    active = np.ones(len(beta), dtype=bool)
-    lo, hi = 0.0, float(np.max(np.abs(beta)) + v_max) * 2 + 1.0
+    c, v_max = np.asarray(c, float), np.asarray(v_max, float)
+    a, beta = np.asarray(a, float), np.asarray(beta, float)
+    active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
+    keep = hard.any(axis=1) & project(c, v_max, a, beta, hard)[1]
+    soft = active & ~(hard & keep[:, None])
+    lo = np.zeros(len(c))
+    hi = 2.0 * (np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0) + v_max) + 1.0
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        if one(beta + mid * soft, active)[1][0]:
-            hi = mid
-        else:
-            lo = mid
-    v, ok = one(beta + hi * soft, active)
-    return v[0], hi, keep
+        ok = project(c, v_max, a, beta + mid[:, None] * soft, active)[1]
+        hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
+    v, _ = project(c, v_max, a, beta + hi[:, None] * soft, active)
+    return v, hi, keep

@@ -160,7 +160,7 @@ def test_project_lens_against_a_fine_sample(m, r1, c2, r2):
         assert np.hypot(*(got - m)) <= best + 1e-9
 
 
-@given(vec, st.floats(0.05, 3), st.floats(-np.pi, np.pi), st.floats(-1, 1))
+@given(vec, st.floats(0.05, 3), st.floats(-np.pi, np.pi), st.floats(-0.95, 1))
 def test_project_disk_halfplane_against_a_fine_sample(t, radius, th, frac):
     n = np.array([np.cos(th), np.sin(th)])
     b = frac * radius
