@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from .encounter import Encounter, paper_encounter
 from .evaluation import cost
-from .decide import Controller, Decision, decide, decide_many
+from .decision import Controller, Decision, decide, decide_many
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
 from .fleet import Fleet, Obstacle
 from .fleet_solve import FleetSolution, solve_fleet

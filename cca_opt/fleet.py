@@ -30,10 +30,12 @@ def _per_robot(name: str, value, n: int, *, low=None, strict=True, allow_nan=Fal
         arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
-    for i, x in enumerate(arr):
-        if allow_nan and math.isnan(x):
-            continue
-        _validate.real(f"{name}[{i}]", float(x), low=low, strict=strict)
+    bad = ~np.isfinite(arr) & ~(allow_nan & np.isnan(arr))
+    if low is not None:
+        bad |= np.isfinite(arr) & ((arr <= low) if strict else (arr < low))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        _validate.real(f"{name}[{i}]", float(arr[i]), low=low, strict=strict)  # raises with the message
     arr.setflags(write=False)
     return arr
 
@@ -46,11 +48,12 @@ def _points(name: str, value, n: int | None = None, allow_nan_rows=False) -> np.
     if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
         want = f"({n}, 2)" if n is not None else "(N, 2)"
         raise ProblemError(f"{name} must have shape {want}, got shape {arr.shape}")
-    for i, row in enumerate(arr):
-        if allow_nan_rows and np.isnan(row).all():
-            continue
-        if not np.isfinite(row).all():
-            raise ProblemError(f"{name}[{i}] must be finite, got {row.tolist()}")
+    finite = np.isfinite(arr).all(axis=1)
+    if allow_nan_rows:
+        finite |= np.isnan(arr).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise ProblemError(f"{name}[{i}] must be finite, got {arr[i].tolist()}")
     arr.setflags(write=False)
     return arr
 
@@ -121,20 +124,23 @@ class Fleet:
         goals = None if self.goals is None else _points("goals", self.goals, n, allow_nan_rows=True)
         setv(self, "directions", dirs)
         setv(self, "goals", goals)
-        for i in range(n):
-            has_goal = goals is not None and not np.isnan(goals[i]).any()
-            has_dir = dirs is not None and not math.isnan(dirs[i])
-            if has_goal == has_dir:
-                raise ProblemError(
-                    f"robot {i} needs exactly one objective: a finite directions[{i}] or a finite goals[{i}] "
-                    f"(the other NaN or not given)"
-                )
-            speed = float(norm(self.velocities[i]))
-            if speed > self.v_max[i] * (1.0 + PREVIOUS_SPEED_TOL):
-                raise ProblemError(
-                    f"velocities[{i}] has speed {speed:.6g}, above v_max[{i}] = {self.v_max[i]:.6g} (a previous "
-                    "velocity must lie in the robot's speed disk)"
-                )
+        has_goal = np.zeros(n, bool) if goals is None else ~np.isnan(goals).any(axis=1)
+        has_dir = np.zeros(n, bool) if dirs is None else ~np.isnan(dirs)
+        wrong = np.flatnonzero(has_goal == has_dir)
+        if wrong.size:
+            i = int(wrong[0])
+            raise ProblemError(
+                f"robot {i} needs exactly one objective: a finite directions[{i}] or a finite goals[{i}] "
+                f"(the other NaN or not given)"
+            )
+        speed = norm(self.velocities)
+        fast = np.flatnonzero(speed > self.v_max * (1.0 + PREVIOUS_SPEED_TOL))
+        if fast.size:
+            i = int(fast[0])
+            raise ProblemError(
+                f"velocities[{i}] has speed {speed[i]:.6g}, above v_max[{i}] = {self.v_max[i]:.6g} (a previous "
+                "velocity must lie in the robot's speed disk)"
+            )
 
     def __len__(self) -> int:
         return len(self.positions)

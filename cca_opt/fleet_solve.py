@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import registry
-from .decide import obstacle_pieces, pair_pieces
+from .decision import obstacle_pieces, pair_pieces
 from .exceptions import BackendNotFound, ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, fleet_cost, robot_costs
 from .geometry import PIECES, norm
@@ -364,7 +364,7 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
     """The joint NLP from the pairwise pieces' answer (the fixed-piece program's, or without a convex solver the
     decentralised decisions); the better of it and its start; certified for the assignment it ends in."""
     from .backends.ipopt_ import _OFF, fleet_nlp
-    from .decide import decide_many
+    from .decision import decide_many
 
     assign = {k: it.chosen for k, it in enumerate(items)}
     prog = _program(costs, coop_index, items, assign)

@@ -80,20 +80,24 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     return np.where(feasible[:, None], best, np.nan), feasible
 
 
-def relaxed(c, v_max, a, beta, active, hard, iterations: int = 60) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per robot: the point nearest ``c`` among those minimising the largest violation of the soft constraints.
+def relaxed(c, v_max, a, beta, active, hard, weight=None, iterations: int = 60):
+    """Per robot: the point nearest ``c`` among those minimising the largest weighted violation of the soft constraints.
 
     Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
-    kept exactly where they alone have a common point with the disk, else relaxed too.
-    Bisection on the violation ``t``, every robot at once. Returns ``(V, t, hard_kept)``.
+    kept exactly where they alone have a common point with the disk, else relaxed too;
+    ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1).
+    Bisection on ``t``, every robot at once. Returns ``(V, t, hard_kept)``.
     """
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
     a, beta = np.asarray(a, float), np.asarray(beta, float)
     active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
     keep = hard.any(axis=1) & project(c, v_max, a, beta, hard)[1]
-    soft = active & ~(hard & keep[:, None])
+    w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
+    soft = np.where(active & ~(hard & keep[:, None]), w, 0.0)
     lo = np.zeros(len(c))
-    hi = 2.0 * (np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0) + v_max) + 1.0
+    least = np.min(np.where(soft > 0, soft, np.inf), axis=1, initial=np.inf)
+    hi = (2.0 * (np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0) + v_max) + 1.0) / np.where(
+        np.isfinite(least), least, 1.0)
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         ok = project(c, v_max, a, beta + mid[:, None] * soft, active)[1]

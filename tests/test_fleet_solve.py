@@ -7,7 +7,7 @@ import pytest
 from conftest import colliding_encounters
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_decide import fleets
+from test_decision import fleets
 
 import cca_opt
 from cca_opt import BackendNotFound, Fleet, Obstacle, ProblemError, solve_fleet

@@ -84,3 +84,47 @@ class OrcaRobot:
         sim.do_step()
         vel = sim.get_agent_velocity(0)
         return np.array([vel.x, vel.y], dtype=float)
+
+
+class OrcaFleet:
+    """ORCA for a whole fleet through ``pyrvo``: one RVO2 simulator, its agents set from the fleet's state each step.
+
+    The simulator's own positions are overwritten before each step, so that every method
+    moves the robots by the same rule (``p += V dt``); obstacles go through
+    ``add_obstacle`` and ``process_obstacles``.
+    """
+
+    def __init__(self, fleet, obstacles, dt: float, neighbor_dist: float, max_neighbors: int, time_horizon: float,
+                 time_horizon_obst: float | None = None):  # fmt: skip
+        pyrvo = _pyrvo()
+        t_obst = time_horizon if time_horizon_obst is None else time_horizon_obst
+        self.sim = pyrvo.RVOSimulator(dt, neighbor_dist, max_neighbors, time_horizon, t_obst,
+                                      float(fleet.radius[0]), float(fleet.v_max[0]))  # fmt: skip
+        for i in range(len(fleet)):
+            self.sim.add_agent(tuple(map(float, fleet.positions[i])))
+            self.sim.set_agent_radius(i, float(fleet.radius[i]))
+            self.sim.set_agent_max_speed(i, float(fleet.v_max[i]))
+        for o in obstacles:
+            if o.kind == "polygon":
+                self.sim.add_obstacle([tuple(map(float, v)) for v in o.vertices])
+            else:  # a disc as a 16-gon around it (RVO2 takes polygons)
+                th = 2 * np.pi * np.arange(16) / 16
+                r = o.radius / np.cos(np.pi / 16)
+                self.sim.add_obstacle([(float(o.centre[0] + r * np.cos(t)), float(o.centre[1] + r * np.sin(t)))
+                                       for t in th])  # fmt: skip
+        if obstacles:
+            self.sim.process_obstacles()
+
+    def step(self, positions, velocities, preferred) -> np.ndarray:
+        """Every agent's new velocity (N, 2)."""
+        sim = self.sim
+        for i in range(len(positions)):
+            sim.set_agent_position(i, (float(positions[i, 0]), float(positions[i, 1])))
+            sim.set_agent_velocity(i, (float(velocities[i, 0]), float(velocities[i, 1])))
+            sim.set_agent_pref_velocity(i, (float(preferred[i, 0]), float(preferred[i, 1])))
+        sim.do_step()
+        out = np.empty((len(positions), 2))
+        for i in range(len(positions)):
+            v = sim.get_agent_velocity(i)
+            out[i] = (v.x, v.y)
+        return out

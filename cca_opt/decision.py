@@ -19,7 +19,7 @@ Robot i, with itself as A:
 For two robots this is exactly the pair's FCCA. Everything is vectorised over the
 deciding robots and their neighbours (:func:`decide_many`), so that a whole fleet's step is
 a few array operations; :func:`decide` is one robot, :class:`Controller` a robot in a
-user's own loop. Tests: ``tests/test_decide.py``.
+user's own loop. Tests: ``tests/test_decision.py``.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from .exceptions import ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, robot_costs
 from .geometry import PIECES, choose_pieces, dot, norm, pair_geometry, tie_order
 from .obstacles import obstacle_geometry
-from .options import COMMON_OPTIONS, Option, fraction, horizon
+from .options import COMMON_OPTIONS, Option, fraction, horizon, positive
 from .robot_program import project, relaxed
 from .status import OPTIMAL, RELAXED
 
@@ -69,6 +69,9 @@ OPTIONS = {
     "margin": Option(0.0, _nonneg, "added to the deciding robot's radius [m]", "a number >= 0"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
+    "time_step": Option(None, lambda name, v: None if v is None else positive(name, v),
+                        "the control period [s]: robots that overlap separate fast enough to clear it in one step",
+                        "None or a number > 0"),
 }  # fmt: skip
 
 
@@ -122,8 +125,9 @@ class Decision:
     pieces : dict
         ``j -> piece`` for each neighbour, ``("obstacle", k) -> piece`` for each obstacle.
     extras : dict
-        The half-planes ``a . V <= beta`` it kept (``constraints``), the largest gap of the
-        pair programs to their dual bounds (``pair_gap``), timings.
+        The half-planes ``a . V <= beta`` it kept (``constraints``), the neighbours whose pair's
+        own optima predicted a collision (``predicted``), the largest gap of the pair programs
+        to their dual bounds (``pair_gap``), timings.
     """
 
     velocity: np.ndarray
@@ -133,7 +137,7 @@ class Decision:
     extras: dict = field(default_factory=dict)
 
 
-def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin: float = 0.0) -> dict:
+def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciprocal: bool = True) -> dict:
     """Each pair's piece by the pair's own FCCA, exactly (arrays over the pairs ``(i_idx, j_idx)``).
 
     ``p_j`` are the positions of the j's as i perceives them. A cooperative j: the pair's
@@ -142,13 +146,15 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin: float = 0.0)
     A non-cooperative j keeps its velocity: i's program alone against it (``n . V_i <= b + n . v_j``).
     Returns the pieces' normals ``n`` and offsets ``b`` (M, 4), the chosen index ``pick``,
     the pair's optimum ``(vi_star, vj_star)``, whether the own optima were ``safe``, and
-    each chosen program's gap to its dual bound.
+    each chosen program's gap to its dual bound. ``margin`` (a scalar or one per pair) is
+    added to the combined radius; ``reciprocal=False`` treats every neighbour as
+    non-cooperative (plain velocity obstacles).
     """
     p_i = fleet.positions[i_idx]
     vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
     rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
-    geo = pair_geometry(p_j - p_i, rr, opts["horizon"], opts["separation"] * (vm_i + vm_j))
-    coop = fleet.cooperative[j_idx]
+    geo = pair_geometry(p_j - p_i, rr, opts["horizon"], separating_speed(p_j - p_i, rr, vm_i + vm_j, opts))
+    coop = fleet.cooperative[j_idx] & reciprocal
     v_j = fleet.velocities[j_idx]
     # B's part of each program: the neighbour's own if cooperative, else at rest with b shifted by n . v_j
     k_b = np.where(coop, costs.k[j_idx], 1.0)
@@ -166,6 +172,16 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin: float = 0.0)
     out["vj_star"] = np.where(out["safe"][:, None], own[j_idx], out["v_b"])
     out["coop"] = coop
     return out
+
+
+def separating_speed(p, rr, speeds, opts):
+    """The ``"apart"`` piece's separating speed: ``separation`` of the speeds' sum, and with a ``time_step`` at least
+    enough to clear the overlap within it (at most 0.9 of the speeds' sum)."""
+    base = opts["separation"] * speeds
+    if opts.get("time_step") is None:
+        return base
+    depth = np.maximum(0.0, rr - norm(p))
+    return np.minimum(np.maximum(base, depth / opts["time_step"]), 0.9 * speeds)
 
 
 def _choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
@@ -205,6 +221,10 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
     p = fleet.positions[robots]
     vm = fleet.v_max[robots]
     geo = obstacle_geometry(obstacle, p, fleet.radius[robots] + margin, opts["horizon"], opts["separation"] * vm)
+    if opts.get("time_step") is not None and np.any(geo.overlap):
+        depth = np.maximum(0.0, -(geo.distance - (fleet.radius[robots] + margin)))
+        geo = obstacle_geometry(obstacle, p, fleet.radius[robots] + margin, opts["horizon"],
+                                np.minimum(np.maximum(opts["separation"] * vm, depth / opts["time_step"]), 0.9 * vm))
     n = np.stack([geo.normals[q] for q in PIECES], axis=1)
     valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
     b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
@@ -214,22 +234,26 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
                                                    b[rows, cols]))  # fmt: skip
 
 
-def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts):
+def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts, pair_margin=None, reciprocal=True):
     """The constraint each deciding robot keeps against each neighbour (arrays over the rows)."""
     r_idx = np.concatenate([np.full(len(js), r, dtype=int) for r, js in enumerate(nbrs)]) if nbrs else np.zeros(0, int)
     j_idx = np.concatenate(nbrs).astype(int) if nbrs else np.zeros(0, int)
     if not len(j_idx):
-        return r_idx, j_idx, np.zeros((0, 2)), np.zeros(0), np.array([], dtype=object), 0.0
+        return (r_idx, j_idx, np.zeros((0, 2)), np.zeros(0), np.array([], dtype=object), 0.0, np.zeros(0, bool),
+                np.zeros(0))  # fmt: skip
     i_idx = np.asarray(robots)[r_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
-    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, opts["margin"])
+    margin = opts["margin"] + (0.0 if pair_margin is None else pair_margin[r_idx, j_idx])
+    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, reciprocal)
     rows = np.arange(len(j_idx))
     n_pick, b_pick = pp["n"][rows, pp["pick"]], pp["b"][rows, pp["pick"]]
     vi, vj = pp["vi_star"], pp["vj_star"]
     slack = b_pick - dot(n_pick, vi - vj)
     beta = np.where(pp["coop"], dot(n_pick, vi) + SHARE * np.maximum(slack, 0.0), b_pick)
     pieces = np.array(PIECES, dtype=object)[pp["pick"]]
-    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0))
+    rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
+    weight = np.clip((norm(p_j - fleet.positions[i_idx]) - rr) / rr, 0.01, 1.0)  # the nearer, the harder
+    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0)), ~pp["safe"], weight
 
 
 def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
@@ -245,7 +269,7 @@ def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
 
 
 def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neighbour_lists=None, prefer=None,
-                **options) -> list[Decision]:  # fmt: skip
+                pair_margin=None, reciprocal: bool = True, **options) -> list[Decision]:  # fmt: skip
     """The decentralised decisions of ``robots`` (default: all), each from its own view.
 
     Parameters
@@ -262,6 +286,11 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         Each decider's neighbours; default :func:`neighbours` on the (true) positions.
     prefer : list of dict, optional
         Each decider's last piece per neighbour, kept under ``hysteresis``.
+    pair_margin : array_like, shape (len(robots), N), optional
+        Added to each decider's combined radius with each robot (a noise margin, say).
+    reciprocal : bool
+        False: every neighbour is taken as non-cooperative, keeping its velocity (plain
+        velocity obstacles, the baseline that shows the reciprocal dance).
     **options
         See :data:`OPTIONS`.
     """
@@ -284,7 +313,12 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     own = costs.own_optima()
     nbrs = [np.asarray(neighbour_lists[r], dtype=int) if fleet.cooperative[robots[r]] else np.zeros(0, int)
             for r in range(len(robots))]  # fmt: skip
-    r_idx, j_idx, a_pair, b_pair, pieces, pair_gap = _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts)
+    if pair_margin is not None:
+        pair_margin = np.asarray(pair_margin, dtype=float)
+        if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
+            raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
+    r_idx, j_idx, a_pair, b_pair, pieces, pair_gap, predicted, w_pair = _pair_rows(
+        fleet, costs, own, robots, nbrs, perceived, opts, pair_margin, bool(reciprocal))
     if prefer is not None and opts["hysteresis"] > 0 and len(j_idx):
         a_pair, b_pair, pieces = _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, prefer,
                                                  a_pair, b_pair, pieces)  # fmt: skip
@@ -296,10 +330,11 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     beta = np.ones((R, m))
     active = np.zeros((R, m), dtype=bool)
     hard = np.zeros((R, m), dtype=bool)
+    weight = np.full((R, m), 0.01)  # obstacles, if they must be relaxed at all: the least
     if len(r_idx):  # each row into its robot's next slot (rows are grouped by robot, in order)
         first = np.concatenate([[0], np.cumsum(counts)[:-1]])
         slot = np.arange(len(r_idx)) - first[r_idx]
-        a[r_idx, slot], beta[r_idx, slot], active[r_idx, slot] = a_pair, b_pair, True
+        a[r_idx, slot], beta[r_idx, slot], active[r_idx, slot], weight[r_idx, slot] = a_pair, b_pair, True, w_pair
     for k, (_, n_o, b_o, _) in enumerate(obs_rows):
         col = counts + k
         rr = np.arange(R)
@@ -311,7 +346,7 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     need = np.flatnonzero(~ok & fleet.cooperative[robots])
     if need.size:  # the constraints have no common point: least largest violation, obstacles kept where possible
         rv, t, k = relaxed(costs.c[robots[need]], fleet.v_max[robots[need]], a[need], beta[need], active[need],
-                           hard[need])  # fmt: skip
+                           hard[need], weight[need])  # fmt: skip
         v[need], violation[need], kept[need] = rv, t, k
     decisions = []
     for r, i in enumerate(robots):
@@ -320,7 +355,7 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         for k, _, _, po in obs_rows:
             pcs[("obstacle", k)] = str(po[r])
         cons = {"a": a[r, active[r]], "beta": beta[r, active[r]], "hard": hard[r, active[r]]}
-        extras = {"constraints": cons, "pair_gap": pair_gap}
+        extras = {"constraints": cons, "pair_gap": pair_gap, "predicted": [int(j) for j in j_idx[mask & predicted]]}
         if not fleet.cooperative[i]:
             decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
             continue
@@ -344,7 +379,7 @@ def _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, pr
         one = {**opts, "tie_break": want if want in ("left", "right") else opts["tie_break"],
                "tie_tol": opts["hysteresis"]}  # fmt: skip
         sub_perceived = None if perceived is None else perceived[[r]]
-        _, _, a1, b1, p1, _ = _pair_rows(fleet, costs, own, robots[[r]], [np.array([j])], sub_perceived, one)
+        _, _, a1, b1, p1, _, _, _ = _pair_rows(fleet, costs, own, robots[[r]], [np.array([j])], sub_perceived, one)
         out_a[row], out_b[row], out_p[row] = a1[0], b1[0], p1[0]
     return out_a, out_b, out_p
 
@@ -354,7 +389,7 @@ def _verify(v, v_max, a, beta, status, extras, tol, i):
     if not np.isfinite(v).all():
         raise SolverError(f"robot {i}: the decision is not finite", status="infeasible")
     over = max(0.0, float(norm(v)) - v_max) / v_max
-    allow = extras.get("violation", 0.0) if status == RELAXED else 0.0
+    allow = extras.get("violation", 0.0) if status == RELAXED else 0.0  # (weights are at most 1)
     worst = float(np.max(dot(a, np.asarray(v)[None, :]) - beta - allow, initial=0.0)) / v_max
     if over > tol or worst > tol:
         raise SolverError(f"robot {i}: the decision violates its constraints (speed {over:.3g}, half-planes "

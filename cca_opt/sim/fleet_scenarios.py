@@ -1,0 +1,284 @@
+"""Fleet scenarios: the standard multi-robot benchmarks, and the paper's pairs as fleets of two.
+
+Units and parameters are those of RVO2's examples unless a scenario says otherwise:
+radius 1.5 m, maximum speed 2 m/s, preferred speed 1 m/s toward the goal (shorter
+within 1 m), ``dt`` 0.25 s, neighbour distance 15 m, at most 10 neighbours, time horizon
+10 s. ``cca-opt crowd --list`` lists them; :func:`get_fleet_scenario` builds one from
+its name (with ``n`` and ``seed``), a dict of fields, or a JSON file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import _validate
+from ..exceptions import ProblemError
+from ..fleet import Fleet, Obstacle, check_obstacles
+from .scenario import PAPER_SCENARIOS
+
+#: RVO2's example parameters.
+RVO2 = {"radius": 1.5, "v_max": 2.0, "pref_speed": 1.0, "dt": 0.25, "neighbour_dist": 15.0, "max_neighbours": 10,
+        "horizon": 10.0}  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class FleetScenario:
+    """A fleet's start and what its run is judged by.
+
+    Attributes
+    ----------
+    fleet : Fleet
+        The robots at the start (goals or desired directions, radii, speeds).
+    obstacles : tuple of Obstacle
+    dt : float
+        Sampling period [s].
+    duration : float or None
+        Simulated time [s]; None: until every robot has arrived, or the timeout
+        (``timeout_factor`` times the ideal makespan).
+    goal_tolerance : float
+        A robot has arrived within this distance of its goal [m].
+    neighbour_dist, max_neighbours, horizon : float, int, float
+        The decision's reaction radius, neighbour count and time horizon (and ORCA's).
+    noise : float
+        The default noise coefficient of the runs (the paper's pairs: 0.05).
+    name : str
+    """
+
+    fleet: Fleet
+    obstacles: tuple = ()
+    dt: float = RVO2["dt"]
+    duration: float | None = None
+    goal_tolerance: float = RVO2["radius"]
+    neighbour_dist: float = RVO2["neighbour_dist"]
+    max_neighbours: int = RVO2["max_neighbours"]
+    horizon: float = RVO2["horizon"]
+    timeout_factor: float = 4.0
+    noise: float = 0.0
+    name: str = "custom"
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.fleet, Fleet):
+            raise ProblemError(f"fleet must be a cca_opt.Fleet, got {type(self.fleet).__name__}")
+        setv = object.__setattr__
+        setv(self, "obstacles", check_obstacles(self.obstacles))
+        setv(self, "dt", _validate.real("dt", self.dt, low=0.0))
+        if self.duration is not None:
+            setv(self, "duration", _validate.real("duration", self.duration, low=0.0))
+        for name in ("goal_tolerance", "neighbour_dist", "timeout_factor"):
+            setv(self, name, _validate.real(name, getattr(self, name), low=0.0))
+        setv(self, "max_neighbours", _validate.integer("max_neighbours", self.max_neighbours, low=0))
+        if not (self.horizon == math.inf):
+            setv(self, "horizon", _validate.real("horizon", self.horizon, low=0.0))
+        setv(self, "noise", _validate.real("noise", self.noise, low=0.0, strict=False))
+
+    @property
+    def ideal_times(self) -> np.ndarray:
+        """Each goal robot's straight-line time at its preferred speed [s] (NaN for a direction robot)."""
+        f = self.fleet
+        out = np.full(len(f), np.nan)
+        g = f.has_goal
+        if g.any():
+            out[g] = np.hypot(*(f.goals[g] - f.positions[g]).T) / f.pref_speed[g]
+        return out
+
+    @property
+    def steps(self) -> int:
+        """The number of steps: ``duration / dt``, or the timeout's."""
+        if self.duration is not None:
+            return max(1, int(round(self.duration / self.dt)))
+        ideal = np.nanmax(self.ideal_times) if self.fleet.has_goal.any() else 20.0
+        return max(1, int(math.ceil(self.timeout_factor * max(ideal, self.dt) / self.dt)))
+
+    def to_dict(self) -> dict:
+        """Plain-Python view (the form :func:`get_fleet_scenario` reads back)."""
+        return {
+            "fleet": self.fleet.to_dict(),
+            "obstacles": [o.to_dict() for o in self.obstacles],
+            "dt": self.dt, "duration": self.duration, "goal_tolerance": self.goal_tolerance,
+            "neighbour_dist": self.neighbour_dist, "max_neighbours": self.max_neighbours,
+            "horizon": self.horizon if math.isfinite(self.horizon) else "inf", "timeout_factor": self.timeout_factor,
+            "noise": self.noise, "name": self.name,
+        }  # fmt: skip
+
+
+def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_speed=RVO2["pref_speed"]) -> Fleet:
+    starts = np.asarray(starts, dtype=float)
+    return Fleet(starts, np.zeros_like(starts), goals=np.asarray(goals, dtype=float), radius=radius, v_max=v_max,
+                 pref_speed=pref_speed)  # fmt: skip
+
+
+def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
+    """N robots evenly spaced on a circle of radius ``max(10, 0.8 N)`` m, each heading for its antipode.
+
+    ``jitter``: starts perturbed by a seeded Gaussian of this standard deviation [m] (0: symmetric).
+    """
+    radius = max(10.0, 0.8 * n)
+    ang = 2 * np.pi * np.arange(n) / n
+    exact = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    starts = exact + (np.random.default_rng(seed).normal(0.0, jitter, exact.shape) if jitter else 0.0)
+    name = f"circle_{n}" + (f"_jittered_{seed}" if jitter else "")
+    return FleetScenario(_goal_fleet(starts, -exact), name=name, meta={"circle_radius": radius, "jitter": jitter})
+
+
+def crossing(n: int = 32, seed: int = 0, groups: int = 2) -> FleetScenario:
+    """Two or four groups in square blocks crossing at right angles through the centre."""
+    if groups not in (2, 4):
+        raise ProblemError(f"groups must be 2 or 4, got {groups!r}")
+    per = max(1, n // groups)
+    side = int(math.ceil(math.sqrt(per)))
+    spacing = 4.0
+    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
+    block -= block.mean(axis=0)
+    starts, goals = [], []
+    dist = 20.0 + side * spacing
+    for g in range(groups):
+        th = 2 * np.pi * g / 4  # 0, 90, 180, 270 degrees
+        e = np.array([math.cos(th), math.sin(th)])
+        perp = np.array([-e[1], e[0]])
+        for off in block:
+            p = -dist * e + off[0] * e + off[1] * perp
+            starts.append(p)
+            goals.append(p + 2 * dist * e)
+    return FleetScenario(_goal_fleet(starts, goals), name=f"crossing_{groups}x{per}")
+
+
+def random_swap(n: int = 16, seed: int = 0) -> FleetScenario:
+    """CrowdNav-style random starts and goals in a square, at least 2 radii + 1 m apart."""
+    rng = np.random.default_rng(seed)
+    r = RVO2["radius"]
+    side = max(20.0, 3.0 * r * math.sqrt(n) * 2)
+
+    def sample():
+        pts = []
+        while len(pts) < n:
+            p = rng.uniform(-side / 2, side / 2, 2)
+            if all(np.hypot(*(p - q)) > 2 * r + 1.0 for q in pts):
+                pts.append(p)
+        return np.array(pts)
+
+    return FleetScenario(_goal_fleet(sample(), sample()), name=f"random_swap_{n}_{seed}")
+
+
+def doorway(n: int = 16, seed: int = 0, gap: float = 6.0) -> FleetScenario:
+    """Two groups pass each other through a gap between two polygon walls."""
+    per = max(1, n // 2)
+    side = int(math.ceil(math.sqrt(per)))
+    spacing = 4.0
+    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
+    block -= block.mean(axis=0)
+    x0 = 15.0 + side * spacing
+    starts = np.concatenate([block + [-x0, 0.0], block + [x0, 0.0]])
+    goals = np.concatenate([block + [x0, 0.0], block + [-x0, 0.0]])
+    walls = (
+        Obstacle.polygon([[-1.0, gap / 2], [1.0, gap / 2], [1.0, 40.0], [-1.0, 40.0]]),
+        Obstacle.polygon([[-1.0, -40.0], [1.0, -40.0], [1.0, -gap / 2], [-1.0, -gap / 2]]),
+    )
+    return FleetScenario(_goal_fleet(starts, goals), walls, name=f"doorway_{2 * per}", meta={"gap": gap})
+
+
+def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
+    """RVO2's Blocks example: four groups of 25 in the corners, four square obstacles, group goals opposite."""
+    starts, goals = [], []
+    for i in range(5):
+        for j in range(5):
+            for sx, sy in ((1, 1), (-1, 1), (1, -1), (-1, -1)):
+                starts.append((sx * (55.0 + 10 * i), sy * (55.0 + 10 * j)))
+                goals.append((-sx * 75.0, -sy * 75.0))
+    k = min(n, 100)
+    obstacles = tuple(
+        Obstacle.polygon([[sx * 10.0, sy * 10.0], [sx * 40.0, sy * 10.0], [sx * 40.0, sy * 40.0], [sx * 10.0, sy * 40.0]])
+        for sx, sy in ((1, 1), (-1, 1), (1, -1), (-1, -1))
+    )
+    fleet = _goal_fleet(starts[:k], goals[:k], radius=2.0, v_max=2.0)
+    return FleetScenario(fleet, obstacles, goal_tolerance=20.0, horizon=5.0, name=f"blocks_{k}")
+
+
+#: Robotarium units: GRITSbots of radius 0.085 m (safety distance 0.17 m), 0.2 m/s, dt 0.033 s.
+ROBOTARIUM = {"radius": 0.085, "v_max": 0.2, "pref_speed": 0.2, "dt": 0.033, "circle": 0.9}
+
+
+def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
+    """A swap on a circle of radius 0.9 m in Robotarium units, N up to 24, for the barrier certificates."""
+    if not 2 <= n <= 24:
+        raise ProblemError(f"the robotarium scenario takes n in 2..24, got {n}")
+    ang = 2 * np.pi * np.arange(n) / n
+    starts = ROBOTARIUM["circle"] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    fleet = _goal_fleet(starts, -starts, radius=ROBOTARIUM["radius"], v_max=ROBOTARIUM["v_max"],
+                        pref_speed=ROBOTARIUM["pref_speed"])  # fmt: skip
+    return FleetScenario(fleet, dt=ROBOTARIUM["dt"], goal_tolerance=0.02, neighbour_dist=1.0, horizon=2.0,
+                         name=f"robotarium_{n}")  # fmt: skip
+
+
+def paper(name: str) -> FleetScenario:
+    """One of the paper's pairs (``orthogonal``, ``face_to_face``, ``aslant``) as a fleet of two."""
+    from .scenario import get_scenario
+
+    sc = get_scenario(name)
+    fleet = Fleet(sc.positions, sc.velocities, directions=sc.directions, radius=sc.radius, v_max=sc.v_max,
+                  w_v=sc.w_v, w_e=sc.w_e)  # fmt: skip
+    return FleetScenario(fleet, dt=sc.dt, duration=sc.duration, neighbour_dist=sc.reaction_radius, max_neighbours=1,
+                         horizon=math.inf, noise=0.05, name=name)  # fmt: skip
+
+
+#: The fleet scenarios: name -> (builder, what it is).
+SCENARIOS = {
+    "circle": (lambda n=250, seed=0: circle(n, seed), "N on a circle of radius max(10, 0.8 N) m, each to its antipode"),
+    "circle_jittered": (lambda n=250, seed=0: circle(n, seed, jitter=0.5), "the circle, starts jittered by 0.5 m"),
+    "crossing": (lambda n=32, seed=0: crossing(n, seed, 2), "two groups crossing at right angles"),
+    "crossing4": (lambda n=32, seed=0: crossing(n, seed, 4), "four groups crossing at right angles"),
+    "random_swap": (lambda n=16, seed=0: random_swap(n, seed), "random starts and goals in a square (CrowdNav)"),
+    "doorway": (lambda n=16, seed=0: doorway(n, seed), "two groups pass through a gap between two walls"),
+    "blocks": (lambda n=100, seed=0: blocks(n, seed), "RVO2's Blocks: 100 robots, 4 square obstacles (reference)"),
+    "robotarium": (lambda n=8, seed=0: robotarium(n, seed), "a swap on a 0.9 m circle in Robotarium units, N <= 24"),
+    **{k: ((lambda name=k, **kw: paper(name)), f"the paper's {k} pair as a fleet of two") for k in PAPER_SCENARIOS},
+}  # fmt: skip
+
+
+def _from_dict(data: dict) -> FleetScenario:
+    allowed = {"fleet", "obstacles", "dt", "duration", "goal_tolerance", "neighbour_dist", "max_neighbours", "horizon",
+               "timeout_factor", "noise", "name"}  # fmt: skip
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ProblemError(f"unknown fleet scenario field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+    if not isinstance(data.get("fleet"), dict):
+        raise ProblemError("a fleet scenario needs 'fleet': a dict of Fleet fields (positions, velocities, goals, ...)")
+    fleet_fields = {k: (np.array(v, dtype=float) if k in ("positions", "velocities", "goals", "directions")
+                        and v is not None else v) for k, v in data["fleet"].items()}  # fmt: skip
+    try:
+        fleet = Fleet(**fleet_fields)
+    except TypeError as exc:
+        raise ProblemError(f"fleet: {exc}") from None
+    rest = {k: v for k, v in data.items() if k not in ("fleet", "obstacles")}
+    if rest.get("horizon") == "inf":
+        rest["horizon"] = math.inf
+    return FleetScenario(fleet, tuple(Obstacle.from_dict(o) for o in data.get("obstacles", [])), **rest)
+
+
+def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetScenario:
+    """A :class:`FleetScenario` from itself, a name of :data:`SCENARIOS`, a dict of fields or a ``.json`` file."""
+    if isinstance(scenario, FleetScenario):
+        return scenario
+    if isinstance(scenario, dict):
+        return _from_dict(scenario)
+    if isinstance(scenario, (str, Path)) and str(scenario).endswith(".json"):
+        try:
+            data = json.loads(Path(scenario).read_text())
+        except OSError as exc:
+            raise ProblemError(f"scenario file {str(scenario)!r}: {exc.strerror or exc}") from None
+        except json.JSONDecodeError as exc:
+            raise ProblemError(f"scenario file {str(scenario)!r} is not JSON ({exc.msg})") from None
+        if not isinstance(data, dict):
+            raise ProblemError(f"scenario file {str(scenario)!r} must hold a JSON object")
+        return _from_dict(data)
+    if isinstance(scenario, str) and scenario in SCENARIOS:
+        kwargs = {"seed": _validate.integer("seed", seed, low=0)}
+        if n is not None:
+            kwargs["n"] = _validate.integer("n", n, low=1)
+        return SCENARIOS[scenario][0](**kwargs)
+    raise ProblemError(f"unknown fleet scenario {scenario!r}; scenarios: {', '.join(SCENARIOS)}, a dict or a .json file")

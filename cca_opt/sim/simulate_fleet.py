@@ -1,0 +1,388 @@
+"""The fleet simulator: every robot decides alone from its own perception; all move at once.
+
+``simulate_fleet(scenario, method, backend, seed, noise, **options)`` generalises
+:func:`cca_opt.sim.simulate` to N robots (``formulations/model.md`` §6-§7):
+
+- each robot perceives the others' positions with isotropic Gaussian noise from its own
+  random stream: the paper's ``sigma = noise * l^2`` per observed robot (``l`` the true
+  distance), or a fixed ``sigma``; their velocities and objectives are known;
+- it takes the robots it perceives within the neighbour distance (at most
+  ``max_neighbours``, nearest first) and decides: ``fcca`` the decentralised CCA
+  (:func:`cca_opt.decide_many`, backend ``dual``), ``vo`` plain velocity obstacles (every
+  other robot taken as non-cooperative), ``orca`` ORCA through ``pyrvo``, ``barrier`` the
+  centralised barrier-certificate QP (``barrier.py``);
+- every robot executes its velocity clipped to its speed disk, and all move at once,
+  ``p += V dt``; a robot within the goal tolerance has arrived (its preferred velocity,
+  shorter within 1 m of the goal, is then nearly zero, and it keeps deciding);
+- contacts are found in continuous time within each step, for every pair (a k-d tree
+  restricts the pairs that can meet) and every robot-obstacle pair.
+
+For the paper's pairs (N = 2) it reproduces :func:`cca_opt.sim.simulate` step for step.
+Tests: ``tests/test_simulate_fleet.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import _validate
+from .._jsonio import jsonable
+from ..decision import check_decide_options, decide_many
+from ..exceptions import BackendNotFound, ProblemError, SolverError
+from ..fleet import Fleet
+from ..geometry import min_distance, norm, project_disk
+from .fleet_scenarios import FleetScenario, get_fleet_scenario
+
+#: The methods of the fleet simulator and the backend each runs on.
+FLEET_METHODS = {"fcca": ("dual",), "vo": ("dual",), "orca": ("pyrvo",), "barrier": ("clarabel",)}
+#: Contact deeper than this counts [m] (answers graze the CVO's edge, so a noise-free pass touches at 0).
+CONTACT_TOL = 1e-6
+#: A robot that has not arrived and moved less than one radius in this long is deadlocked [s].
+DEADLOCK_WINDOW = 10.0
+
+#: Keys of ``FleetSimResult.metrics``.
+FLEET_METRIC_KEYS = (
+    "robots", "steps", "time", "success_rate", "arrived", "collisions", "contact_steps", "max_penetration",
+    "min_separation", "obstacle_collisions", "obstacle_penetration", "makespan", "makespan_ratio",
+    "mean_time_to_goal_ratio", "path_length_ratio", "deadlocked", "smoothness", "relaxed_decisions",
+    "decision_time_median", "decision_time_p99",
+)  # fmt: skip
+
+
+@dataclass
+class FleetTrajectory:
+    """A fleet's run; index ``[k, i]`` is step k, robot i."""
+
+    t: np.ndarray  # (K+1,)
+    positions: np.ndarray  # (K+1, N, 2)
+    velocities: np.ndarray  # (K+1, N, 2); [0] the initial ones
+    arrived: np.ndarray  # (K+1, N) bool
+    status: np.ndarray  # (K, N) the decision's status ("" for ORCA and the barrier QP)
+    sides: np.ndarray  # (K, N) for a pair: the piece each robot chose when it predicted a collision, else ""
+    decision_time: np.ndarray  # (K,) seconds per agent-step of that step's decisions
+
+
+@dataclass
+class FleetSimResult:
+    """A fleet run: its metrics, its trajectory, its scenario and what produced it."""
+
+    metrics: dict
+    trajectory: FleetTrajectory
+    scenario: FleetScenario
+    config: dict = field(default_factory=dict)
+    paper_metrics: dict | None = None
+
+    def to_dict(self) -> dict:
+        """Metrics, configuration, scenario and trajectory as plain values."""
+        tr = {k: v.tolist() for k, v in self.trajectory.__dict__.items()}
+        return {"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
+                "scenario": self.scenario.to_dict(), "trajectory": tr}  # fmt: skip
+
+    def save(self, path) -> Path:
+        """Write the run as ``.npz`` (arrays, with metrics and config as JSON) or ``.json``."""
+        path = Path(path)
+        if path.suffix == ".json":
+            path.write_text(json.dumps(self.to_dict(), indent=1, default=jsonable))
+        elif path.suffix == ".npz":
+            meta = json.dumps({"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
+                               "scenario": self.scenario.to_dict()}, default=jsonable)  # fmt: skip
+            np.savez(path, meta=np.array(meta), **self.trajectory.__dict__)
+        else:
+            raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
+        return path
+
+
+def _views(rngs, pos, noise, sigma):
+    """Each robot's perceived positions of every robot (N, N, 2); its own row exact."""
+    n = len(pos)
+    out = np.broadcast_to(pos, (n, n, 2)).copy()
+    if noise == 0 and sigma == 0:
+        return out
+    for i in range(n):
+        others = np.delete(np.arange(n), i)
+        dist = norm(pos[others] - pos[i])
+        s = sigma if sigma else noise * dist**2
+        out[i, others] = pos[others] + s[..., None] * rngs[i].standard_normal((n - 1, 2)) if n > 1 else pos[others]
+    return out
+
+
+def _neighbour_lists(views, pos, reaction: float, max_n: int, cooperative):
+    """Each robot's neighbours as it perceives them: within ``reaction``, nearest first, at most ``max_n``."""
+    n = len(pos)
+    out = []
+    for i in range(n):
+        if max_n == 0 or not cooperative[i]:
+            out.append(np.zeros(0, int))
+            continue
+        d = norm(views[i] - pos[i])
+        d[i] = np.inf
+        idx = np.flatnonzero(d <= reaction)
+        out.append(idx[np.argsort(d[idx], kind="stable")][:max_n])
+    return out
+
+
+def _check(method, backend, seed, noise, sigma, margin, options, scenario):
+    if not isinstance(method, str) or method not in FLEET_METHODS:
+        raise BackendNotFound(f"unknown fleet method {method!r}; methods: {', '.join(FLEET_METHODS)}")
+    allowed = FLEET_METHODS[method]
+    if backend not in ("auto", *allowed):
+        raise BackendNotFound(f"method {method!r} runs on backend {allowed[0]!r} (or 'auto'), got {backend!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    noise = scenario.noise if noise is None else _validate.real("noise", noise, low=0.0, strict=False)
+    sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
+    margin = _validate.real("margin", margin, low=0.0, strict=False)
+    if method in ("fcca", "vo"):
+        reserved = {"reaction_radius", "max_neighbours", "margin"} & set(options)
+        if reserved:
+            raise ProblemError(f"{', '.join(sorted(reserved))} come from the scenario (neighbour_dist, max_neighbours) "
+                               "and simulate_fleet's margin")  # fmt: skip
+        opts = check_decide_options({"horizon": scenario.horizon, "time_step": scenario.dt, **options})
+    elif method == "orca":
+        unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst"})
+        if unknown:
+            raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: time_horizon, "
+                               "time_horizon_obst")  # fmt: skip
+        opts = {k: _validate.real(k, v, low=0.0) for k, v in options.items()}
+        from .orca import _pyrvo
+
+        _pyrvo()
+    else:
+        from .barrier import check_options
+
+        opts = check_options(options)
+    return int(seed), noise, sigma, margin, opts
+
+
+def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
+                   sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
+                   **options) -> FleetSimResult:  # fmt: skip
+    """Run one fleet, every robot deciding alone from its own perception.
+
+    Parameters
+    ----------
+    scenario : FleetScenario, str or dict
+        A scenario, a name of :data:`cca_opt.sim.fleet_scenarios.SCENARIOS` (with ``n``), a
+        dict of fields or a ``.json`` file.
+    method : {"fcca", "vo", "orca", "barrier"}
+    backend : str
+        ``auto``, or the method's own (``dual``, ``pyrvo``, ``clarabel``).
+    seed : int
+        Seed of the robots' perception streams (and of a random scenario, unless ``scenario_seed``).
+    noise : float, optional
+        The noise coefficient N of ``sigma = N l^2``; default the scenario's (0, or the
+        paper's 0.05 for its pairs).
+    sigma : float
+        A fixed noise standard deviation [m] instead of the paper's model.
+    margin : float
+        ``kappa``: each robot inflates the combined radius with each robot it perceives by
+        ``kappa`` times that observation's ``sigma`` (``fcca``, ``vo``).
+    n : int, optional
+        The number of robots of a named scenario.
+    **options
+        ``fcca``/``vo``: the decision's options (``horizon`` overrides the scenario's,
+        ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``;
+        ``barrier``: ``gamma``, ``safety_distance``.
+    """
+    sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
+    seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
+    f0 = sc.fleet
+    N, K, dt = len(f0), sc.steps, sc.dt
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N)]
+    pos = np.zeros((K + 1, N, 2))
+    vel = np.zeros((K + 1, N, 2))
+    arrived = np.zeros((K + 1, N), dtype=bool)
+    status = np.full((K, N), "", dtype="<U8")
+    sides = np.full((K, N), "", dtype="<U5")
+    dtime = np.full(K, np.nan)
+    pos[0], vel[0] = f0.positions, f0.velocities
+    goals = f0.goals if f0.goals is not None else np.full((N, 2), np.nan)
+    has_goal = f0.has_goal
+    arrived[0] = has_goal & (norm(np.nan_to_num(goals - pos[0])) <= sc.goal_tolerance)
+    runner = _runner(method, sc, opts)
+    k_end = K
+    for k in range(K):
+        fleet = f0.replace(positions=pos[k], velocities=vel[k])
+        views = _views(rngs, pos[k], noise, sigma)
+        start = time.perf_counter()
+        v, st, sd = runner(fleet, views, noise, sigma, margin)
+        dtime[k] = (time.perf_counter() - start) / N
+        sides[k] = sd
+        vel[k + 1] = np.where(f0.cooperative[:, None], project_disk(v, f0.v_max), vel[k])
+        status[k] = st
+        pos[k + 1] = pos[k] + vel[k + 1] * dt
+        arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
+        if sc.duration is None and has_goal.all() and arrived[k + 1].all():
+            k_end = k + 1
+            break
+    traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
+                           status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
+    config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
+              "margin": margin, "options": {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf")
+                                            for k, v in opts.items()}}  # fmt: skip
+    paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
+    return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
+
+
+def _runner(method, sc: FleetScenario, opts):
+    """A function ``(fleet, views, noise, sigma, margin) -> (velocities, statuses)`` for ``method``."""
+    if method in ("fcca", "vo"):
+
+        def run(fleet, views, noise, sigma, margin):
+            nbrs = _neighbour_lists(views, fleet.positions, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
+            pm = None
+            if margin:
+                d = norm(views - fleet.positions[:, None, :])
+                pm = margin * (np.full_like(d, sigma) if sigma else noise * d**2)
+            ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=pm,
+                             reciprocal=method == "fcca", **opts)  # fmt: skip
+            sides = [d.pieces[d.extras["predicted"][0]] if len(fleet) == 2 and d.extras["predicted"] else "" for d in ds]
+            return np.array([d.velocity for d in ds]), [d.status for d in ds], sides
+
+        return run
+    if method == "orca":
+        from .orca import OrcaFleet
+
+        t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else 10.0)
+        orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
+                         opts.get("time_horizon_obst", t_h))  # fmt: skip
+
+        def run(fleet, views, noise, sigma, margin):
+            pref = _preferred(fleet)
+            blank = [""] * len(fleet)
+            if not (noise or sigma):
+                return orca.step(fleet.positions, fleet.velocities, pref), blank, blank
+            out = np.empty((len(fleet), 2))
+            for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
+                out[i] = orca.step(views[i], fleet.velocities, pref)[i]
+            return out, blank, blank
+
+        return run
+    from .barrier import BarrierCertificates
+
+    qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"])
+
+    def run(fleet, views, noise, sigma, margin):
+        blank = [""] * len(fleet)
+        return qp.step(fleet.positions, _preferred(fleet)), blank, blank
+
+    return run
+
+
+def _preferred(fleet: Fleet) -> np.ndarray:
+    """Each robot's preferred velocity: toward its goal, or at full speed along its desired direction."""
+    pref = fleet.preferred_velocities()
+    d = ~fleet.has_goal
+    if d.any():
+        th = fleet.directions[d]
+        pref[d] = fleet.v_max[d, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+    return pref
+
+
+def _pair_contacts(pos, vel, radius, dt, obstacles):
+    """Per step: the pairs' least distances within the step (continuous in time), over combined radii."""
+    from scipy.spatial import cKDTree
+
+    K = len(pos) - 1
+    n = pos.shape[1]
+    reach = 2 * float(np.max(radius)) + 2 * float(np.max(norm(vel.reshape(-1, 2)))) * dt + 1e-9
+    ratio_min, pen_max, touching, steps_in_contact = np.inf, 0.0, set(), 0
+    for k in range(K):
+        pairs = np.array(sorted(cKDTree(pos[k]).query_pairs(reach))) if n > 1 else np.zeros((0, 2), int)
+        if not len(pairs):
+            continue
+        i, j = pairs[:, 0], pairs[:, 1]
+        d = min_distance(pos[k, i], pos[k, j], vel[k + 1, i], vel[k + 1, j], dt)
+        rr = radius[i] + radius[j]
+        ratio_min = min(ratio_min, float(np.min(d / rr)))
+        hit = d < rr - CONTACT_TOL
+        if hit.any():
+            steps_in_contact += 1
+            pen_max = max(pen_max, float(np.max((rr - d)[hit] / rr[hit])))
+            touching.update(zip(i[hit].tolist(), j[hit].tolist()))
+    obs_hits, obs_pen = set(), 0.0
+    for m, o in enumerate(obstacles):
+        for k in range(K):
+            for t in np.linspace(0.0, dt, 6):
+                x = pos[k] + vel[k + 1] * t
+                gap = np.array([np.hypot(*(o.nearest_point(p) - p)) if not o.contains(p) else -1.0 for p in x]) - radius
+                hit = gap < -CONTACT_TOL
+                if hit.any():
+                    obs_pen = max(obs_pen, float(np.max(-gap[hit] / radius[hit])))
+                    obs_hits.update((int(i), m) for i in np.flatnonzero(hit))
+    return ratio_min, pen_max, len(touching), steps_in_contact, len(obs_hits), obs_pen
+
+
+def fleet_metrics(traj: FleetTrajectory, sc: FleetScenario) -> dict:
+    """The metrics of a fleet run (keys :data:`FLEET_METRIC_KEYS`, ``formulations/fleet_metrics.md``)."""
+    f = sc.fleet
+    pos, vel, dt = traj.positions, traj.velocities, sc.dt
+    K, N = len(pos) - 1, pos.shape[1]
+    has_goal = f.has_goal
+    ideal = sc.ideal_times
+    first = np.where(traj.arrived.any(axis=0), np.argmax(traj.arrived, axis=0), -1)
+    arr_time = np.where(first >= 0, first * dt, np.nan)
+    timeout = sc.steps * dt
+    arrived_in_time = has_goal & (first >= 0) & (arr_time <= timeout)
+    ratio_min, pen_max, collisions, contact_steps, obs_hits, obs_pen = _pair_contacts(pos, vel, f.radius, dt,
+                                                                                    sc.obstacles)  # fmt: skip
+    steps = norm(np.diff(pos, axis=0))  # (K, N)
+    path = steps.sum(axis=0)
+    straight = norm(np.nan_to_num(f.goals - f.positions)) if f.goals is not None else np.zeros(N)
+    straight = np.where(has_goal, straight, 0.0)
+    window = max(1, int(round(DEADLOCK_WINDOW / dt)))
+    recent = norm(pos[-1] - pos[max(0, K - window)])
+    deadlocked = has_goal & ~arrived_in_time & (recent < f.radius) & (K * dt >= DEADLOCK_WINDOW)
+    dv = norm(np.diff(vel, axis=0))
+    makespan = float(np.nanmax(arr_time)) if arrived_in_time.all() and has_goal.all() else math.inf
+    ideal_span = float(np.nanmax(ideal)) if has_goal.any() else math.nan
+    t = traj.decision_time[np.isfinite(traj.decision_time)]
+    g = has_goal & (straight > 0)
+    return {
+        "robots": int(N),
+        "steps": int(K),
+        "time": float(K * dt),
+        "success_rate": float(arrived_in_time[has_goal].mean()) if has_goal.any() else math.nan,
+        "arrived": int(arrived_in_time.sum()),
+        "collisions": int(collisions),
+        "contact_steps": int(contact_steps),
+        "max_penetration": float(pen_max),
+        "min_separation": float(ratio_min),
+        "obstacle_collisions": int(obs_hits),
+        "obstacle_penetration": float(obs_pen),
+        "makespan": makespan,
+        "makespan_ratio": makespan / ideal_span if has_goal.any() else math.nan,
+        "mean_time_to_goal_ratio": float(np.nanmean(arr_time[arrived_in_time] / ideal[arrived_in_time]))
+        if arrived_in_time.any() else math.nan,
+        "path_length_ratio": float(np.mean(path[g] / straight[g])) if g.any() else math.nan,
+        "deadlocked": int(deadlocked.sum()),
+        "smoothness": float(dv.mean()) if dv.size else 0.0,
+        "relaxed_decisions": int((traj.status == "relaxed").sum()),
+        "decision_time_median": float(np.median(t)) if t.size else math.nan,
+        "decision_time_p99": float(np.percentile(t, 99)) if t.size else math.nan,
+    }  # fmt: skip
+
+
+def _paper_metrics(traj: FleetTrajectory, sc: FleetScenario) -> dict:
+    """The paper's metrics of a pair run (``cca_opt.sim.simulate``'s), for a fleet of two with desired directions."""
+    from .scenario import Scenario
+    from .simulate import Trajectory, metrics
+
+    f = sc.fleet
+    pair = Scenario(f.positions, f.velocities, f.directions, f.radius, f.v_max, float(f.w_v[0]), float(f.w_e[0]),
+                    sc.duration or traj.t[-1], sc.dt, sc.neighbour_dist)  # fmt: skip
+    K = len(traj.positions) - 1
+    distance = norm(traj.positions[:-1, 1] - traj.positions[:-1, 0])
+    pt = Trajectory(traj.t, traj.positions, traj.velocities, traj.positions[:-1, ::-1], distance, traj.sides,
+                    np.full((K, 2), ""), traj.status, np.repeat(traj.decision_time[:, None], 2, 1))  # fmt: skip
+    return metrics(pt, pair)
+
+
+__all__ = ["FLEET_METHODS", "FLEET_METRIC_KEYS", "FleetSimResult", "FleetTrajectory", "SolverError", "fleet_metrics",
+           "simulate_fleet"]  # fmt: skip
