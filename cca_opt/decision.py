@@ -13,8 +13,9 @@ Robot i, with itself as A:
 3. against a non-cooperative agent or an obstacle takes the whole correction: the piece
    whose program (its velocity against the other's fixed one) is cheapest, kept whole;
 4. minimises ``J_i`` over its speed disk and all these half-planes, exactly
-   (:mod:`cca_opt.robot_program`); if they have no common point, minimises their largest
-   violation, obstacles kept where possible (status ``relaxed``).
+   (:mod:`cca_opt.robot_program`); if they have no common point, anchors the same pieces at
+   the current velocities (status ``anchored``), and if those have none either, minimises
+   their largest weighted violation, obstacles kept where possible (status ``relaxed``).
 
 For two robots this is exactly the pair's FCCA. Everything is vectorised over the
 deciding robots and their neighbours (:func:`decide_many`), so that a whole fleet's step is
@@ -36,9 +37,9 @@ from .exceptions import ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, robot_costs
 from .geometry import PIECES, choose_pieces, dot, norm, pair_geometry, tie_order
 from .obstacles import obstacle_geometry
-from .options import COMMON_OPTIONS, Option, fraction, horizon, positive
+from .options import COMMON_OPTIONS, Option, boolean, fraction, horizon, positive
 from .robot_program import project, relaxed
-from .status import OPTIMAL, RELAXED
+from .status import ANCHORED, OPTIMAL, RELAXED
 
 #: The share of a safe pair's slack that each robot may use.
 SHARE = 0.5
@@ -69,6 +70,9 @@ OPTIONS = {
     "margin": Option(0.0, _nonneg, "added to the deciding robot's radius [m]", "a number >= 0"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
+    "fallback": Option(True, boolean,
+                       "anchor the pieces at the current velocities when the pinned half-planes exclude each other",
+                       "True or False"),
     "time_step": Option(None, lambda name, v: None if v is None else positive(name, v),
                         "the control period [s]: robots that overlap separate fast enough to clear it in one step",
                         "None or a number > 0"),
@@ -117,9 +121,11 @@ class Decision:
     velocity : ndarray, shape (2,)
         The velocity it executes [m/s].
     status : str
-        ``"optimal"`` (the exact optimum of its program), ``"relaxed"`` (its constraints had no
-        common point: the least largest violation, ``extras["violation"]``), or
-        ``"passive"`` (a non-cooperative robot keeps its velocity).
+        ``"optimal"`` (the exact optimum of its program, the half-planes pinned at its pairs'
+        optima), ``"anchored"`` (those had no common point; the same pieces anchored at the
+        current velocities had), ``"relaxed"`` (neither had: the least largest weighted
+        violation, ``extras["violation"]``), or ``"passive"`` (a non-cooperative robot keeps
+        its velocity).
     neighbours : ndarray of int
         The robots it took into account, nearest first.
     pieces : dict
@@ -240,7 +246,7 @@ def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts, pair_margin=Non
     j_idx = np.concatenate(nbrs).astype(int) if nbrs else np.zeros(0, int)
     if not len(j_idx):
         return (r_idx, j_idx, np.zeros((0, 2)), np.zeros(0), np.array([], dtype=object), 0.0, np.zeros(0, bool),
-                np.zeros(0))  # fmt: skip
+                np.zeros(0), np.zeros(0))  # fmt: skip
     i_idx = np.asarray(robots)[r_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
     margin = opts["margin"] + (0.0 if pair_margin is None else pair_margin[r_idx, j_idx])
@@ -253,7 +259,12 @@ def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts, pair_margin=Non
     pieces = np.array(PIECES, dtype=object)[pp["pick"]]
     rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
     weight = np.clip((norm(p_j - fleet.positions[i_idx]) - rr) / rr, 0.01, 1.0)  # the nearer, the harder
-    return r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0)), ~pp["safe"], weight
+    # the fallback of a robot whose pinned half-planes exclude each other: the same pieces, anchored at the
+    # current velocities, the current slack shared half each (formulations/decentralised.md)
+    w_now = fleet.velocities[i_idx] - np.where(pp["coop"][:, None], fleet.velocities[j_idx], fleet.velocities[j_idx])
+    anchored = np.where(pp["coop"], dot(n_pick, fleet.velocities[i_idx]) + SHARE * (b_pick - dot(n_pick, w_now)), b_pick)
+    return (r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0)), ~pp["safe"], weight,
+            anchored)  # fmt: skip
 
 
 def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
@@ -317,7 +328,7 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         pair_margin = np.asarray(pair_margin, dtype=float)
         if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
             raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
-    r_idx, j_idx, a_pair, b_pair, pieces, pair_gap, predicted, w_pair = _pair_rows(
+    r_idx, j_idx, a_pair, b_pair, pieces, pair_gap, predicted, w_pair, b_anchored = _pair_rows(
         fleet, costs, own, robots, nbrs, perceived, opts, pair_margin, bool(reciprocal))
     if prefer is not None and opts["hysteresis"] > 0 and len(j_idx):
         a_pair, b_pair, pieces = _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, prefer,
@@ -331,16 +342,25 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     active = np.zeros((R, m), dtype=bool)
     hard = np.zeros((R, m), dtype=bool)
     weight = np.full((R, m), 0.01)  # obstacles, if they must be relaxed at all: the least
+    beta2 = np.ones((R, m))
     if len(r_idx):  # each row into its robot's next slot (rows are grouped by robot, in order)
         first = np.concatenate([[0], np.cumsum(counts)[:-1]])
         slot = np.arange(len(r_idx)) - first[r_idx]
         a[r_idx, slot], beta[r_idx, slot], active[r_idx, slot], weight[r_idx, slot] = a_pair, b_pair, True, w_pair
+        beta2[r_idx, slot] = b_anchored
     for k, (_, n_o, b_o, _) in enumerate(obs_rows):
         col = counts + k
         rr = np.arange(R)
         a[rr, col], beta[rr, col], active[rr, col], hard[rr, col] = n_o, b_o, True, True
+        beta2[rr, col] = b_o
     v, ok = project(costs.c[robots], fleet.v_max[robots], a, beta, active)
     status = np.where(ok, OPTIMAL, RELAXED).astype(object)
+    retry = np.flatnonzero(~ok & fleet.cooperative[robots])
+    if retry.size and opts["fallback"]:
+        v2, ok2 = project(costs.c[robots[retry]], fleet.v_max[robots[retry]], a[retry], beta2[retry], active[retry])
+        back = retry[ok2]
+        v[back], ok[back], status[back] = v2[ok2], True, ANCHORED
+        beta[retry] = beta2[retry]  # and the robots that must relax, relax these
     violation = np.zeros(R)
     kept = np.ones(R, dtype=bool)
     need = np.flatnonzero(~ok & fleet.cooperative[robots])
@@ -379,7 +399,7 @@ def _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, pr
         one = {**opts, "tie_break": want if want in ("left", "right") else opts["tie_break"],
                "tie_tol": opts["hysteresis"]}  # fmt: skip
         sub_perceived = None if perceived is None else perceived[[r]]
-        _, _, a1, b1, p1, _, _, _ = _pair_rows(fleet, costs, own, robots[[r]], [np.array([j])], sub_perceived, one)
+        _, _, a1, b1, p1, _, _, _, _ = _pair_rows(fleet, costs, own, robots[[r]], [np.array([j])], sub_perceived, one)
         out_a[row], out_b[row], out_p[row] = a1[0], b1[0], p1[0]
     return out_a, out_b, out_p
 

@@ -9,8 +9,11 @@ INACCURATE = "inaccurate"
 #: Fleets, decentralised: the robot's constraints had no common point; the answer
 #: minimises their largest violation (obstacles kept where possible).
 RELAXED = "relaxed"
+#: Fleets, decentralised: the robot's half-planes pinned at its pairs' optima had no common
+#: point; the same pieces anchored at the current velocities (the current slack shared) had.
+ANCHORED = "anchored"
 #: Statuses a returned solution can carry; failures raise :class:`~cca_opt.SolverError`.
-STATUSES = (OPTIMAL, INACCURATE, RELAXED)
+STATUSES = (OPTIMAL, INACCURATE, RELAXED, ANCHORED)
 #: ``SolverError.status``: the solver failed (its own status is in ``extras["solver_status"]``).
 FAILED = "failed"
 #: ``SolverError.status``: the solver's point failed the feasibility check.

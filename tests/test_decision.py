@@ -46,12 +46,15 @@ def fleets(draw, n_max=8, noncooperative=False, goals=False):
 
 
 def _pairs_inside(fleet, decisions, obstacles=(), tau=np.inf):
+    """Pairs inside their CVO among those whose robots kept the same kind of contract: both pinned at the
+    pair's optimum ("optimal"), both anchored at the current velocities ("anchored"), or one of them passive."""
     v = np.array([d.velocity for d in decisions])
-    relaxed = [d.status == "relaxed" for d in decisions]
+    status = [d.status for d in decisions]
     bad = []
     for i in range(len(fleet)):
         for j in range(i + 1, len(fleet)):
-            if relaxed[i] or relaxed[j] or not (fleet.cooperative[i] or fleet.cooperative[j]):
+            kinds = {status[i], status[j]} - {"passive"}
+            if "relaxed" in kinds or len(kinds) > 1 or not (fleet.cooperative[i] or fleet.cooperative[j]):
                 continue
             g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], tau)
             if g.penetration(v[i] - v[j]) > 1e-9 * (fleet.v_max[i] + fleet.v_max[j]):
@@ -66,7 +69,7 @@ def test_identical_perception_keeps_every_pair_outside_its_cvo(fleet, tau):
     feasible program ends in its piece."""
     ds = decide_many(fleet, horizon=tau)
     assert _pairs_inside(fleet, ds, tau=tau) == []
-    assert all(d.status in ("optimal", "relaxed") for d in ds)
+    assert all(d.status in ("optimal", "anchored", "relaxed") for d in ds)
 
 
 @settings(max_examples=40)
