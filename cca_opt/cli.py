@@ -269,13 +269,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="backend options as a JSON object, e.g. '{\"resolution\": 32}'")
     p.set_defaults(func=_cmd_solve)
 
-    from .sim.cli import add_simulate_parser
-    from .validation.commands import add_bench_parser, add_report_parser, add_validate_parser
+    from .sim.cli import add_crowd_parser, add_simulate_parser
+    from .validation.commands import add_bench_parser, add_crowd_bench_parser, add_report_parser, add_validate_parser
 
     add_simulate_parser(sub)
+    add_crowd_parser(sub)
     add_report_parser(sub)
     add_validate_parser(sub)
     add_bench_parser(sub)
+    add_crowd_bench_parser(sub)
     return parser
 
 

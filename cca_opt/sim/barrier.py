@@ -26,6 +26,8 @@ from ..geometry import project_disk
 
 #: The Robotarium's barrier gain.
 GAMMA = 100.0
+#: Clarabel settings for a program solved once (its data change every step): presolve and equilibration back on.
+ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
 
 
 def check_options(options: dict) -> dict:
@@ -69,9 +71,14 @@ class BarrierCertificates:
         u_hat = project_disk(np.asarray(preferred, dtype=float), self.v_max)
         dx = x[self.i] - x[self.j]
         h = np.sum(dx * dx, axis=1) - self.d_s2
-        m = len(self.i)
+        # a row whose right side exceeds what its left side can reach within the speed limits never binds:
+        # left out (it only worsens the QP's scaling: gamma h^3 grows as the distance to the sixth power)
+        reach = 2.0 * np.hypot(dx[:, 0], dx[:, 1]) * (self.v_max[self.i] + self.v_max[self.j])
+        keep = self.gamma * h**3 <= reach
+        ii, jj, dx, h = self.i[keep], self.j[keep], dx[keep], h[keep]
+        m = len(ii)
         rows = np.repeat(np.arange(m), 4)
-        cols = np.stack([2 * self.i, 2 * self.i + 1, 2 * self.j, 2 * self.j + 1], axis=1).ravel()
+        cols = np.stack([2 * ii, 2 * ii + 1, 2 * jj, 2 * jj + 1], axis=1).ravel()
         vals = np.stack([-2 * dx[:, 0], -2 * dx[:, 1], 2 * dx[:, 0], 2 * dx[:, 1]], axis=1).ravel()
         a_bar = sparse.csc_matrix((vals, (rows, cols)), shape=(m, 2 * n))
         b_bar = self.gamma * h**3
@@ -86,7 +93,7 @@ class BarrierCertificates:
             a = sparse.vstack([a_bar, soc.tocsr()]).tocsc() if limited else a_bar
             b = np.concatenate([b_bar, b_soc]) if limited else b_bar
             cones = [clarabel.NonnegativeConeT(m)] + ([clarabel.SecondOrderConeT(3)] * n if limited else [])
-            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings({})).solve()
+            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings(ONE_SHOT)).solve()
             if STATUS_MAP.get(str(sol.status)) is not None:
                 break
             if not limited:

@@ -72,3 +72,75 @@ def run(args) -> int:
     if args.save:
         print(f"saved: {result.save(args.save)}")
     return 0
+
+
+def add_crowd_parser(sub) -> None:
+    """Register the ``crowd`` sub-command."""
+    p = sub.add_parser("crowd", help="run one fleet scenario (CCA, ORCA, barrier certificates or plain VO)")
+    p.add_argument("--list", action="store_true", help="list the fleet scenarios and exit")
+    p.add_argument("--scenario", default="circle", help="a fleet scenario (--list) or a .json file (default circle)")
+    p.add_argument("--n", type=count(1), default=None, help="the number of robots of a named scenario")
+    p.add_argument("--method", default="fcca", help="fcca, vo, orca or barrier (default fcca)")
+    p.add_argument("--backend", default="auto", help="the method's backend (dual, pyrvo, clarabel) or auto")
+    p.add_argument("--seed", type=count(0), default=0, help="seed of the perception and of a random scenario")
+    p.add_argument("--noise", type=nonnegative_float, default=None,
+                   help="noise coefficient N, sigma = N l^2 (default the scenario's)")
+    p.add_argument("--sigma", type=nonnegative_float, default=0.0, help="a fixed noise standard deviation [m]")
+    p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
+    p.add_argument("--options", type=json_object, default={}, help="the method's options as a JSON object")
+    p.add_argument("--plot", default=None, metavar="FILE.png", help="write the run's picture to this PNG")
+    p.add_argument("--animate", default=None, metavar="FILE.gif", help="write an animation of the run to this GIF")
+    p.add_argument("--save", default=None, metavar="FILE", help="write the run to this .npz or .json")
+    p.set_defaults(func=run_crowd, check=check_crowd)
+
+
+def check_crowd(args) -> None:
+    """Everything that can be checked before the run."""
+    from .fleet_scenarios import get_fleet_scenario
+    from .simulate_fleet import FLEET_METHODS
+
+    if args.list:
+        return
+    if args.method not in FLEET_METHODS:
+        raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
+    if args.plot:
+        output_file(args.plot, "--plot", (".png",))
+        require("matplotlib", what="--plot")
+    if args.animate:
+        output_file(args.animate, "--animate", (".gif",))
+        require("matplotlib", "PIL", what="--animate")
+    if args.save:
+        output_file(args.save, "--save", (".npz", ".json"))
+    if args.method == "orca":
+        require("pyrvo", what="--method orca")
+    if args.method == "barrier":
+        require("clarabel", "scipy", what="--method barrier")
+    get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
+
+
+def run_crowd(args) -> int:
+    """Run ``cca-opt crowd``."""
+    from .fleet_scenarios import SCENARIOS
+    from .simulate_fleet import simulate_fleet
+
+    if args.list:
+        for name, (_, doc) in SCENARIOS.items():
+            print(f"{name:<16} {doc}")
+        return 0
+    result = simulate_fleet(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
+                            sigma=args.sigma, margin=args.margin, n=args.n, **args.options)  # fmt: skip
+    cfg = result.config
+    print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
+          f"noise {cfg['noise']:g}")  # fmt: skip
+    print(format_metrics(result.metrics))
+    if args.plot:
+        from .animate import plot_fleet
+
+        print(f"plot: {plot_fleet(result, args.plot)}")
+    if args.animate:
+        from .animate import animate_fleet
+
+        print(f"animation: {animate_fleet(result, args.animate)}")
+    if args.save:
+        print(f"saved: {result.save(args.save)}")
+    return 0

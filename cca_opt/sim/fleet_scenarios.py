@@ -46,6 +46,9 @@ class FleetScenario:
         The decision's reaction radius, neighbour count and time horizon (and ORCA's).
     noise : float
         The default noise coefficient of the runs (the paper's pairs: 0.05).
+    clear_overlap : bool
+        Robots that overlap separate fast enough to clear it within one step (the decision's
+        ``time_step``); the paper's pairs keep the paper's rule (False).
     name : str
     """
 
@@ -59,6 +62,7 @@ class FleetScenario:
     horizon: float = RVO2["horizon"]
     timeout_factor: float = 4.0
     noise: float = 0.0
+    clear_overlap: bool = True
     name: str = "custom"
     meta: dict = field(default_factory=dict)
 
@@ -103,14 +107,15 @@ class FleetScenario:
             "dt": self.dt, "duration": self.duration, "goal_tolerance": self.goal_tolerance,
             "neighbour_dist": self.neighbour_dist, "max_neighbours": self.max_neighbours,
             "horizon": self.horizon if math.isfinite(self.horizon) else "inf", "timeout_factor": self.timeout_factor,
-            "noise": self.noise, "name": self.name,
+            "noise": self.noise, "clear_overlap": self.clear_overlap, "name": self.name,
         }  # fmt: skip
 
 
-def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_speed=RVO2["pref_speed"]) -> Fleet:
+def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_speed=RVO2["pref_speed"],
+                arrival=1.0) -> Fleet:  # fmt: skip
     starts = np.asarray(starts, dtype=float)
     return Fleet(starts, np.zeros_like(starts), goals=np.asarray(goals, dtype=float), radius=radius, v_max=v_max,
-                 pref_speed=pref_speed)  # fmt: skip
+                 pref_speed=pref_speed, arrival=arrival)  # fmt: skip
 
 
 def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
@@ -199,8 +204,9 @@ def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
     return FleetScenario(fleet, obstacles, goal_tolerance=20.0, horizon=5.0, name=f"blocks_{k}")
 
 
-#: Robotarium units: GRITSbots of radius 0.085 m (safety distance 0.17 m), 0.2 m/s, dt 0.033 s.
-ROBOTARIUM = {"radius": 0.085, "v_max": 0.2, "pref_speed": 0.2, "dt": 0.033, "circle": 0.9}
+#: Robotarium units: GRITSbots of radius 0.085 m (safety distance 0.17 m), 0.2 m/s, dt 0.033 s; the preferred
+#: speed falls within 0.06 m of the goal (RVO2's 1 m scaled by the radii, 1.5 m to 0.085 m).
+ROBOTARIUM = {"radius": 0.085, "v_max": 0.2, "pref_speed": 0.2, "dt": 0.033, "circle": 0.9, "arrival": 0.06}
 
 
 def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
@@ -210,9 +216,9 @@ def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
     ang = 2 * np.pi * np.arange(n) / n
     starts = ROBOTARIUM["circle"] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
     fleet = _goal_fleet(starts, -starts, radius=ROBOTARIUM["radius"], v_max=ROBOTARIUM["v_max"],
-                        pref_speed=ROBOTARIUM["pref_speed"])  # fmt: skip
-    return FleetScenario(fleet, dt=ROBOTARIUM["dt"], goal_tolerance=0.02, neighbour_dist=1.0, horizon=2.0,
-                         name=f"robotarium_{n}")  # fmt: skip
+                        pref_speed=ROBOTARIUM["pref_speed"], arrival=ROBOTARIUM["arrival"])  # fmt: skip
+    return FleetScenario(fleet, dt=ROBOTARIUM["dt"], goal_tolerance=ROBOTARIUM["radius"], neighbour_dist=1.0,
+                         horizon=2.0, name=f"robotarium_{n}")  # fmt: skip
 
 
 def paper(name: str) -> FleetScenario:
@@ -223,7 +229,7 @@ def paper(name: str) -> FleetScenario:
     fleet = Fleet(sc.positions, sc.velocities, directions=sc.directions, radius=sc.radius, v_max=sc.v_max,
                   w_v=sc.w_v, w_e=sc.w_e)  # fmt: skip
     return FleetScenario(fleet, dt=sc.dt, duration=sc.duration, neighbour_dist=sc.reaction_radius, max_neighbours=1,
-                         horizon=math.inf, noise=0.05, name=name)  # fmt: skip
+                         horizon=math.inf, noise=0.05, clear_overlap=False, name=name)  # fmt: skip
 
 
 #: The fleet scenarios: name -> (builder, what it is).
@@ -242,7 +248,7 @@ SCENARIOS = {
 
 def _from_dict(data: dict) -> FleetScenario:
     allowed = {"fleet", "obstacles", "dt", "duration", "goal_tolerance", "neighbour_dist", "max_neighbours", "horizon",
-               "timeout_factor", "noise", "name"}  # fmt: skip
+               "timeout_factor", "noise", "clear_overlap", "name"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ProblemError(f"unknown fleet scenario field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")

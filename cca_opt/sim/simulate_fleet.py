@@ -143,7 +143,8 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         if reserved:
             raise ProblemError(f"{', '.join(sorted(reserved))} come from the scenario (neighbour_dist, max_neighbours) "
                                "and simulate_fleet's margin")  # fmt: skip
-        opts = check_decide_options({"horizon": scenario.horizon, "time_step": scenario.dt, **options})
+        # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
+        opts = check_decide_options({"time_step": scenario.dt if scenario.clear_overlap else None, **options})
     elif method == "orca":
         unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst"})
         if unknown:
@@ -186,9 +187,9 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     n : int, optional
         The number of robots of a named scenario.
     **options
-        ``fcca``/``vo``: the decision's options (``horizon`` overrides the scenario's,
-        ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``;
-        ``barrier``: ``gamma``, ``safety_distance``.
+        ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
+        ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
+        (default the scenario's horizon); ``barrier``: ``gamma``, ``safety_distance``.
     """
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
@@ -293,6 +294,11 @@ def _pair_contacts(pos, vel, radius, dt, obstacles):
     n = pos.shape[1]
     reach = 2 * float(np.max(radius)) + 2 * float(np.max(norm(vel.reshape(-1, 2)))) * dt + 1e-9
     ratio_min, pen_max, touching, steps_in_contact = np.inf, 0.0, set(), 0
+    for k in range(K + 1):  # the nearest neighbour of every robot at every step: the least separation between steps
+        if n > 1:
+            tree = cKDTree(pos[k])
+            d, j = tree.query(pos[k], k=2)
+            ratio_min = min(ratio_min, float(np.min(d[:, 1] / (radius + radius[j[:, 1]]))))
     for k in range(K):
         pairs = np.array(sorted(cKDTree(pos[k]).query_pairs(reach))) if n > 1 else np.zeros((0, 2), int)
         if not len(pairs):
@@ -311,7 +317,8 @@ def _pair_contacts(pos, vel, radius, dt, obstacles):
         for k in range(K):
             for t in np.linspace(0.0, dt, 6):
                 x = pos[k] + vel[k + 1] * t
-                gap = np.array([np.hypot(*(o.nearest_point(p) - p)) if not o.contains(p) else -1.0 for p in x]) - radius
+                # the distance to the obstacle (0 with the centre inside: the penetration is then the whole radius)
+                gap = np.array([np.hypot(*(o.nearest_point(p) - p)) if not o.contains(p) else 0.0 for p in x]) - radius
                 hit = gap < -CONTACT_TOL
                 if hit.any():
                     obs_pen = max(obs_pen, float(np.max(-gap[hit] / radius[hit])))

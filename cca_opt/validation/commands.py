@@ -96,6 +96,42 @@ def _bench(args) -> int:
     return 0
 
 
+def _check_crowd_bench(args) -> None:
+    require("pyrvo", "clarabel", "scipy", what="cca-opt crowd-bench")
+    if args.json:
+        output_file(args.json, "--json", (".json",))
+    args.scheduler = scheduler_address(args.scheduler)
+
+
+def add_crowd_bench_parser(sub) -> None:
+    """Register ``cca-opt crowd-bench``."""
+    p = sub.add_parser("crowd-bench", help="run CCA beside ORCA, the barrier certificates and plain VO on the fleet "
+                       "scenarios and print the tables and targets")  # fmt: skip
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--quick", dest="preset", action="store_const", const="quick",
+                   help="circles of 2-64 robots, 3 jittered seeds (default)")
+    g.add_argument("--full", dest="preset", action="store_const", const="full",
+                   help="circles of 2-250 robots, 10 jittered seeds (an hour or more on 2 cores)")
+    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the fleets on")
+    p.add_argument("--json", default=None, metavar="FILE.json", help="also write every run's metrics to this file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_crowd_bench, check=_check_crowd_bench, preset="quick")
+
+
+def _crowd_bench(args) -> int:
+    from .._jsonio import jsonable
+    from .crowd import format_tables, run
+    from .executor import Executor
+
+    with Executor(workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress) as ex:
+        res = run(args.preset, ex)
+    print(format_tables(res))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1, default=jsonable))
+    return 0
+
+
 def script(command: str, *head: str) -> int:
     """Entry of the scripts in ``validation/``: ``cca-opt <command> <head...> <argv...>``."""
     return main([command, *head, *sys.argv[1:]])

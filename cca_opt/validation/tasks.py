@@ -77,3 +77,19 @@ def sim_task(args: dict) -> dict:
         **a.pop("options", {}),
     )
     return res.metrics
+
+
+def fleet_task(args: dict) -> dict:
+    """Run one fleet simulation; its metrics (and, with ``picture``, the trajectory's positions for a figure)."""
+    from ..sim.simulate_fleet import simulate_fleet
+
+    a = dict(args)
+    picture = a.pop("picture", False)
+    res = simulate_fleet(a.pop("scenario"), a.pop("method"), a.pop("backend", "auto"), seed=a.pop("seed", 0),
+                         n=a.pop("n", None), noise=a.pop("noise", 0.0), scenario_seed=a.pop("scenario_seed", None),
+                         **a.pop("options", {}))  # fmt: skip
+    out = {"metrics": res.metrics, "scenario": res.scenario.name, "steps": res.metrics["steps"],
+           "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"]}  # fmt: skip
+    if picture:
+        out["result"] = res
+    return out

@@ -1,0 +1,187 @@
+"""The fleet simulator, its scenarios, its baselines and the crowd benchmark (cca_opt.sim.simulate_fleet)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cca_opt import BackendNotFound, Fleet, Obstacle, ProblemError
+from cca_opt.sim import simulate
+from cca_opt.sim.fleet_scenarios import SCENARIOS, FleetScenario, get_fleet_scenario
+from cca_opt.sim.simulate_fleet import FLEET_METRIC_KEYS, FleetTrajectory, fleet_metrics, simulate_fleet
+
+
+@pytest.mark.parametrize("method", ["fcca", "vo", "orca", "barrier"])
+@pytest.mark.parametrize("scenario", ["circle_jittered", "crossing"])
+def test_small_fleets_end_to_end(method, scenario):
+    res = simulate_fleet(scenario, method, n=4)
+    m = res.metrics
+    assert set(m) == set(FLEET_METRIC_KEYS) and m["robots"] == 4 and res.trajectory.positions.shape[1:] == (4, 2)
+    assert 0.0 <= m["success_rate"] <= 1.0 and m["steps"] == len(res.trajectory.t) - 1
+    speeds = np.hypot(*np.moveaxis(res.trajectory.velocities[1:], -1, 0))
+    assert np.all(speeds <= res.scenario.fleet.v_max * (1 + 1e-9))
+
+
+def test_cca_gets_every_robot_of_a_small_circle_home():
+    sym = simulate_fleet("circle", "fcca", n=8).metrics  # the keep-right rule turns the jam into a roundabout
+    assert sym["success_rate"] == 1.0 and sym["collisions"] == 0 and sym["makespan_ratio"] < 1.2
+    jit = simulate_fleet("circle_jittered", "fcca", n=8).metrics
+    assert jit["success_rate"] == 1.0 and jit["deadlocked"] == 0 and jit["max_penetration"] < 0.05
+
+
+@pytest.mark.parametrize("name", ["orthogonal", "face_to_face", "aslant"])
+@pytest.mark.parametrize("seed", [0, 3])
+def test_the_papers_pairs_as_fleets_of_two_equal_simulate(name, seed):
+    pair = simulate(name, "fcca", "dual", seed=seed)
+    fleet = simulate_fleet(name, "fcca", seed=seed)
+    assert np.allclose(pair.trajectory.positions, fleet.trajectory.positions, atol=1e-9)
+    for key in ("progress", "impulse", "min_separation", "collided", "inconsistent_steps", "unilateral_steps",
+                "overlap_steps", "steps"):  # fmt: skip
+        assert fleet.paper_metrics[key] == pytest.approx(pair.metrics[key], abs=1e-9), key
+
+
+def test_seeded_noisy_runs_reproduce_exactly():
+    a = simulate_fleet("circle_jittered", "fcca", n=6, seed=4, noise=0.01)
+    b = simulate_fleet("circle_jittered", "fcca", n=6, seed=4, noise=0.01)
+    c = simulate_fleet("circle_jittered", "fcca", n=6, seed=5, noise=0.01)
+    assert np.array_equal(a.trajectory.positions, b.trajectory.positions)
+    assert not np.array_equal(a.trajectory.positions, c.trajectory.positions)
+    keys = [k for k in FLEET_METRIC_KEYS if not k.startswith("decision_time")]
+    assert {k: a.metrics[k] for k in keys} == {k: b.metrics[k] for k in keys}
+
+
+def _hand_built():
+    """Three robots: 0 and 1 meet head on and touch at t = 1 (0.5 m deep), 2 stands still far away, never arriving."""
+    fleet = Fleet([[-2.0, 0.75], [2.0, 0.0], [50.0, 50.0]], np.zeros((3, 2)), goals=[[2.0, 0.0], [-2.0, 0.0], [80, 50]],
+                  radius=1.0, v_max=2.0, pref_speed=1.0)  # fmt: skip
+    sc = FleetScenario(fleet, dt=0.5, duration=20.0, goal_tolerance=0.1)
+    K = 40
+    pos = np.zeros((K + 1, 3, 2))
+    vel = np.zeros((K + 1, 3, 2))
+    pos[:, 2] = [50.0, 50.0]
+    for k in range(K + 1):
+        t = k * 0.5
+        if t <= 4.0:  # 0 -> +x at 1 m/s for 4 s, 1 -> -x: they pass through each other's place
+            pos[k, 0], pos[k, 1] = [-2 + t, 0.75 * (t >= 0)], [2 - t, 0.0]
+        else:
+            pos[k, 0], pos[k, 1] = [2.0, 0.75], [-2.0, 0.0]
+        if k:
+            vel[k] = (pos[k] - pos[k - 1]) / 0.5
+    arrived = np.zeros((K + 1, 3), dtype=bool)
+    arrived[:, 0] = np.hypot(*(pos[:, 0] - [2.0, 0.0]).T) <= 0.1
+    arrived[:, 1] = np.hypot(*(pos[:, 1] - [-2.0, 0.0]).T) <= 0.1
+    return sc, FleetTrajectory(np.arange(K + 1) * 0.5, pos, vel, arrived, np.full((K, 3), "optimal"),
+                               np.full((K, 3), ""), np.full(K, 1e-4))  # fmt: skip
+
+
+def test_each_metric_on_a_hand_built_trajectory():
+    sc, tr = _hand_built()
+    m = fleet_metrics(tr, sc)
+    # robot 0 at y = 0.75 passes robot 1 at y = 0: closest 0.75 m against 2 m, penetration 62.5 %
+    assert m["collisions"] == 1 and m["max_penetration"] == pytest.approx(0.625)
+    assert m["min_separation"] == pytest.approx(0.375)
+    assert m["arrived"] == 1 and m["success_rate"] == pytest.approx(1 / 3)  # robot 0 ends 0.75 m off its goal
+    assert m["deadlocked"] == 2  # robots 0 and 2: not at the goal, still for the last 10 s
+    assert m["makespan"] == np.inf and m["makespan_ratio"] == np.inf
+    assert m["mean_time_to_goal_ratio"] == pytest.approx(4.0 / 4.0)  # robot 1: 4 s against 4 m at 1 m/s
+    assert m["path_length_ratio"] == pytest.approx(np.mean([4.0 / np.hypot(4.0, 0.75), 1.0, 0.0 / 30.0]))
+    assert m["decision_time_median"] == pytest.approx(1e-4) and m["relaxed_decisions"] == 0
+    assert m["contact_steps"] >= 1 and m["obstacle_collisions"] == 0
+
+
+def test_obstacle_contacts_are_counted():
+    sc = FleetScenario(Fleet([[0.0, 0.0]], [[0.0, 0.0]], goals=[[10.0, 0.0]]), (Obstacle.disc([5.0, 0.0], 1.0),),
+                       dt=0.5, duration=5.0)  # fmt: skip
+    K = 10
+    pos = np.array([[[t, 0.0]] for t in np.arange(K + 1) * 0.5 * 2])
+    vel = np.concatenate([[[[0.0, 0.0]]], np.full((K, 1, 2), [2.0, 0.0])])
+    tr = FleetTrajectory(np.arange(K + 1) * 0.5, pos, vel, np.zeros((K + 1, 1), bool), np.full((K, 1), ""),
+                         np.full((K, 1), ""), np.full(K, np.nan))  # fmt: skip
+    m = fleet_metrics(tr, sc)
+    assert m["obstacle_collisions"] == 1 and m["obstacle_penetration"] == pytest.approx(1.0)
+
+
+def test_save_npz_and_json(tmp_path):
+    res = simulate_fleet("crossing", "fcca", n=4)
+    js = json.loads(res.save(tmp_path / "r.json").read_text())
+    assert js["metrics"]["robots"] == 4 and np.array(js["trajectory"]["positions"]).shape[1:] == (4, 2)
+    data = np.load(res.save(tmp_path / "r.npz"))
+    assert np.array_equal(data["positions"], res.trajectory.positions)
+    with pytest.raises(ProblemError, match="npz"):
+        res.save(tmp_path / "r.csv")
+
+
+def test_the_animation_and_the_picture(tmp_path):
+    from cca_opt.sim.animate import animate_fleet, plot_fleet
+
+    res = simulate_fleet("doorway", "fcca", n=4)
+    gif = animate_fleet(res, tmp_path / "d.gif", max_frames=12)
+    assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a") and gif.stat().st_size > 5_000
+    png = plot_fleet(res, tmp_path / "d.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_scenarios_listed_built_and_read_back(tmp_path):
+    for name in SCENARIOS:
+        sc = get_fleet_scenario(name, n=8 if name != "blocks" else 8)
+        assert isinstance(sc, FleetScenario) and len(sc.fleet) >= 2
+    c = get_fleet_scenario("circle", n=250)
+    assert c.meta["circle_radius"] == 200.0 and np.allclose(c.fleet.goals, -c.fleet.positions)
+    j = get_fleet_scenario("circle_jittered", n=16, seed=3)
+    assert not np.allclose(j.fleet.goals, -j.fleet.positions)
+    assert len(get_fleet_scenario("blocks").obstacles) == 4 and len(get_fleet_scenario("doorway").obstacles) == 2
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(get_fleet_scenario("doorway", n=4).to_dict()))
+    back = get_fleet_scenario(str(path))
+    assert np.array_equal(back.fleet.positions, get_fleet_scenario("doorway", n=4).fleet.positions)
+    assert len(back.obstacles) == 2
+
+
+@pytest.mark.parametrize(
+    "call,error,match",
+    [(lambda: simulate_fleet("pentagon"), ProblemError, "unknown fleet scenario"),
+     (lambda: simulate_fleet("circle", "rvo"), BackendNotFound, "unknown fleet method"),
+     (lambda: simulate_fleet("circle", "orca", "dual"), BackendNotFound, "pyrvo"),
+     (lambda: simulate_fleet("circle", n=0), ProblemError, "n must be"),
+     (lambda: simulate_fleet("robotarium", n=30), ProblemError, "2..24"),
+     (lambda: simulate_fleet("circle", seed=-1), ProblemError, "seed"),
+     (lambda: simulate_fleet("circle", noise=-1), ProblemError, "noise"),
+     (lambda: simulate_fleet("circle", reaction_radius=3), ProblemError, "come from the scenario"),
+     (lambda: simulate_fleet("circle", "barrier", gamma=0), ProblemError, "gamma"),
+     (lambda: simulate_fleet("circle", "orca", tau=3), ProblemError, "unknown option"),
+     (lambda: simulate_fleet({"fleet": {"positions": [[0, 0]]}}), ProblemError, "fleet"),
+     (lambda: simulate_fleet({"flet": {}}), ProblemError, "unknown fleet scenario field")],
+)  # fmt: skip
+def test_bad_scenarios_and_parameters(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_crowd_cli(tmp_path, capsys):
+    from cca_opt.cli import main
+
+    assert main(["crowd", "--list"]) == 0 and "robotarium" in capsys.readouterr().out
+    gif, png = tmp_path / "c.gif", tmp_path / "c.png"
+    assert main(["crowd", "--scenario", "circle", "--n", "4", "--animate", str(gif), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert f"animation: {gif}" in out and "success_rate" in out and gif.stat().st_size > 5_000
+    for argv, field in ([["crowd", "--scenario", "hexagon"], "scenario"], [["crowd", "--method", "rvo"], "--method"],
+                        [["crowd", "--animate", "x.mp4"], "--animate"], [["crowd", "--n", "0"], "--n"]):  # fmt: skip
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and field in err
+
+
+def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
+    from cca_opt.validation import crowd
+    from cca_opt.validation.executor import Executor
+
+    with Executor(workers=2) as ex:
+        res = crowd.run("tiny", ex)
+    text = crowd.format_tables(res)
+    assert "Targets" in text and "robotarium" in text and "fit t ~ N^b" in text
+    assert {t["target"].split(":")[0] for t in res["targets"]} >= {"robotarium N=4", "circle N=4-250"}
+    labels = {r["label"] for r in res["rows"]}
+    assert labels == set(crowd.METHODS)
+    assert all(isinstance(t["met"], bool) for t in res["targets"])
+    json.dumps(res, default=float)
