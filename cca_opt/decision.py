@@ -368,21 +368,25 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         rv, t, k = relaxed(costs.c[robots[need]], fleet.v_max[robots[need]], a[need], beta[need], active[need],
                            hard[need], weight[need])  # fmt: skip
         v[need], violation[need], kept[need] = rv, t, k
+    coop = fleet.cooperative[robots]
+    residual = _verify(v, fleet.v_max[robots], a, beta, active, np.where(status == RELAXED, violation, 0.0), coop,
+                       opts["tol"], robots)  # fmt: skip
+    bounds = np.concatenate([[0], np.cumsum(counts)])  # rows are grouped by robot, in order
     decisions = []
     for r, i in enumerate(robots):
-        mask = r_idx == r
-        pcs = {int(j): str(p) for j, p in zip(j_idx[mask], pieces[mask])}
+        sl = slice(bounds[r], bounds[r + 1])
+        pcs = dict(zip(j_idx[sl].tolist(), pieces[sl].tolist()))
         for k, _, _, po in obs_rows:
             pcs[("obstacle", k)] = str(po[r])
-        cons = {"a": a[r, active[r]], "beta": beta[r, active[r]], "hard": hard[r, active[r]]}
-        extras = {"constraints": cons, "pair_gap": pair_gap, "predicted": [int(j) for j in j_idx[mask & predicted]]}
-        if not fleet.cooperative[i]:
+        act = active[r]
+        extras = {"constraints": {"a": a[r, act], "beta": beta[r, act], "hard": hard[r, act]}, "pair_gap": pair_gap,
+                  "predicted": j_idx[sl][predicted[sl]].tolist(), "residual": float(residual[r])}  # fmt: skip
+        if not coop[r]:
             decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
             continue
         if status[r] == RELAXED:
             extras.update(violation=float(violation[r]), obstacles_kept=bool(kept[r]))
-        _verify(v[r], fleet.v_max[i], a[r, active[r]], beta[r, active[r]], status[r], extras, opts["tol"], i)
-        decisions.append(Decision(np.asarray(v[r], dtype=float), str(status[r]), nbrs[r], pcs, extras))
+        decisions.append(Decision(v[r].copy(), str(status[r]), nbrs[r], pcs, extras))
     elapsed = time.perf_counter() - start
     for d in decisions:
         d.extras["time"] = elapsed / max(len(decisions), 1)
@@ -404,17 +408,22 @@ def _keep_preferred(fleet, costs, own, robots, r_idx, j_idx, perceived, opts, pr
     return out_a, out_b, out_p
 
 
-def _verify(v, v_max, a, beta, status, extras, tol, i):
-    """Check the decision against its own constraints (the relaxed ones by their violation)."""
-    if not np.isfinite(v).all():
-        raise SolverError(f"robot {i}: the decision is not finite", status="infeasible")
-    over = max(0.0, float(norm(v)) - v_max) / v_max
-    allow = extras.get("violation", 0.0) if status == RELAXED else 0.0  # (weights are at most 1)
-    worst = float(np.max(dot(a, np.asarray(v)[None, :]) - beta - allow, initial=0.0)) / v_max
-    if over > tol or worst > tol:
-        raise SolverError(f"robot {i}: the decision violates its constraints (speed {over:.3g}, half-planes "
-                          f"{worst:.3g}, relative; tolerance {tol:g})", status="infeasible")  # fmt: skip
-    extras["residual"] = max(over, worst)
+def _verify(v, v_max, a, beta, active, allow, coop, tol, robots) -> np.ndarray:
+    """Check every cooperative decision against its own half-planes (the relaxed ones by their violation) and speed.
+
+    Returns the relative residuals; raises :class:`SolverError` naming the first robot beyond ``tol``.
+    """
+    finite = np.isfinite(v).all(axis=1)
+    over = np.maximum(0.0, norm(v) - v_max) / v_max
+    excess = np.einsum("rk,rmk->rm", np.nan_to_num(v), a) - beta - allow[:, None]  # weights are at most 1
+    worst = np.max(np.where(active, excess, 0.0), axis=1, initial=0.0) / v_max
+    residual = np.where(finite, np.maximum(over, worst), np.inf)
+    bad = np.flatnonzero(coop & ~(residual <= tol))
+    if bad.size:
+        r = int(bad[0])
+        raise SolverError(f"robot {int(robots[r])}: the decision violates its constraints (relative residual "
+                          f"{residual[r]:.3g}, tolerance {tol:g})", status="infeasible")  # fmt: skip
+    return residual
 
 
 def decide(fleet: Fleet, i: int, obstacles=(), **options) -> Decision:

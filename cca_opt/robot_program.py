@@ -80,27 +80,84 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     return np.where(feasible[:, None], best, np.nan), feasible
 
 
-def relaxed(c, v_max, a, beta, active, hard, weight=None, iterations: int = 60):
+def least_violation(v_max, a, beta, weight, active) -> np.ndarray:
+    """Per robot: ``t* = min over |V| <= Vmax of max_m (a_m . V - beta_m) / w_m`` (the active ``m``), exactly.
+
+    ``t(V)`` is convex and piecewise linear, so its minimum over the disk is at a vertex of
+    its pieces: where three weighted violations are equal, where two are and the circle is
+    met, or where one alone is least on the circle (``V = -Vmax a_m``). Every candidate is
+    evaluated; the least value is ``t*``.
+    """
+    a, beta, w = np.asarray(a, float), np.asarray(beta, float), np.asarray(weight, float)
+    R, M = beta.shape
+    g = np.where(active[..., None], a / w[..., None], 0.0)  # t >= g_m . V - h_m
+    h = np.where(active, beta / w, -1e30)  # an inactive constraint's equal-violation loci lie far off the disk
+    cands = [-(v_max[:, None, None] * a)]  # one constraint alone: its least on the circle
+    if M > 1:
+        i, j = np.triu_indices(M, 1)
+        d = g[:, i] - g[:, j]  # equal violations: d . V = h_i - h_j
+        e = h[:, i] - h[:, j]
+        nd = np.hypot(d[..., 0], d[..., 1])
+        ok = nd > 1e-14
+        u = d / np.where(ok, nd, 1.0)[..., None]
+        off = np.where(ok, e / np.where(ok, nd, 1.0), 0.0)
+        hh = np.sqrt(np.maximum(v_max[:, None] ** 2 - off**2, 0.0))
+        tang = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+        foot = off[..., None] * u
+        bad = ~ok[..., None] | ~np.isfinite(foot)
+        cands += [np.where(bad, np.nan, foot + hh[..., None] * tang), np.where(bad, np.nan, foot - hh[..., None] * tang)]
+    if M > 2:
+        i, j, k = np.array([(x, y, z) for x in range(M) for y in range(x + 1, M) for z in range(y + 1, M)]).T
+        d1, d2 = g[:, i] - g[:, j], g[:, i] - g[:, k]
+        e1, e2 = h[:, i] - h[:, j], h[:, i] - h[:, k]
+        det = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        ok = np.abs(det) > 1e-14
+        sd = np.where(ok, det, 1.0)
+        x = (e1 * d2[..., 1] - e2 * d1[..., 1]) / sd
+        y = (d1[..., 0] * e2 - d2[..., 0] * e1) / sd
+        cands.append(np.where((ok & np.isfinite(x) & np.isfinite(y))[..., None], np.stack([x, y], -1), np.nan))
+    pts = np.concatenate(cands, axis=1)  # (R, C, 2)
+    inside = np.hypot(pts[..., 0], pts[..., 1]) <= v_max[:, None] * (1 + 1e-9)
+    viol = np.einsum("rck,rmk->rcm", np.nan_to_num(pts), g) - h[:, None, :]
+    t = np.max(np.where(active[:, None, :], viol, -np.inf), axis=2, initial=-np.inf)
+    t = np.where(inside & np.isfinite(pts).all(axis=2), t, np.inf)
+    return np.min(t, axis=1)
+
+
+def relaxed(c, v_max, a, beta, active, hard, weight=None):
     """Per robot: the point nearest ``c`` among those minimising the largest weighted violation of the soft constraints.
 
     Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
     kept exactly where they alone have a common point with the disk, else relaxed too;
-    ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1).
-    Bisection on ``t``, every robot at once. Returns ``(V, t, hard_kept)``.
+    ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1). The
+    least ``t`` comes from :func:`least_violation` over the soft constraints, the hard ones
+    kept by a bisection on ``t`` (the exact test of :func:`project` at each step) where they
+    are. Returns ``(V, t, hard_kept)``.
     """
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
     a, beta = np.asarray(a, float), np.asarray(beta, float)
     active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
     keep = hard.any(axis=1) & project(c, v_max, a, beta, hard)[1]
     w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
-    soft = np.where(active & ~(hard & keep[:, None]), w, 0.0)
-    lo = np.zeros(len(c))
-    least = np.min(np.where(soft > 0, soft, np.inf), axis=1, initial=np.inf)
-    hi = (2.0 * (np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0) + v_max) + 1.0) / np.where(
-        np.isfinite(least), least, 1.0)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        ok = project(c, v_max, a, beta + mid[:, None] * soft, active)[1]
-        hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
-    v, _ = project(c, v_max, a, beta + hi[:, None] * soft, active)
-    return v, hi, keep
+    soft_mask = active & ~(hard & keep[:, None])
+    soft = np.where(soft_mask, w, 0.0)
+    t = np.maximum(least_violation(v_max, a, beta, np.where(soft_mask, w, 1.0), soft_mask), 0.0)
+    t = np.where(np.isfinite(t), t, 0.0)
+    need = keep & hard.any(axis=1)  # hard constraints too: the least t with them kept, by bisection from t
+    if need.any():
+        lo, hi = t[need].copy(), np.maximum(2.0 * t[need], 1e-12)
+        sub = lambda tt: project(c[need], v_max[need], a[need], beta[need] + tt[:, None] * soft[need],  # noqa: E731
+                                 active[need])[1]  # fmt: skip
+        for _ in range(200):  # the upper end
+            bad = ~sub(hi)
+            if not bad.any():
+                break
+            hi = np.where(bad, 2.0 * hi, hi)
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            ok = sub(mid)
+            hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
+        t[need] = hi
+    slack = 1e-9 * (1.0 + t)
+    v, ok = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
+    return v, t + slack, keep

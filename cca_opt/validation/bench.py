@@ -18,6 +18,7 @@ import tracemalloc
 
 import numpy as np
 
+from ..geometry import project_disk
 from ..sampling import random_encounter
 from ..solve import solve, solve_many
 from .configs import BENCH, BENCH_REFERENCE, config, configs
@@ -250,6 +251,16 @@ def targets(res: dict) -> list[dict]:
             ">=",
         ),
     ]
+    f = res.get("fleets")
+    if f:
+        rows += [
+            ("one robot's decision with 10 neighbours <= 20 x one ORCA agent-step (pyrvo, same state)",
+             f["one_robot"]["ratio_to_orca"], "x", 20.0, "<="),
+            ("a 250-robot fleet step <= 20 x pyrvo's do_step for 250 agents (same state)",
+             f["fleet_step"]["ratio_to_orca"], "x", 20.0, "<="),
+            ("solve_fleet with clarabel for N = 20 faster than the barrier-certificate QP (same solver)",
+             f["joint_20"]["ratio"], "x", 1.0, "<"),
+        ]  # fmt: skip
     return [judge(*row) for row in rows]
 
 
@@ -266,6 +277,97 @@ def judge(target: str, measured: float, unit: str, limit: float, op: str) -> dic
             "met": met, "ratio_to_limit": by}  # fmt: skip
 
 
+def _median_time(fn, repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def _snapshot(n: int, t: float):
+    """RVO2's circle of ``n`` robots at time ``t`` of an ORCA run: a crowded state both methods are timed on."""
+    from ..sim.fleet_scenarios import get_fleet_scenario
+    from ..sim.orca import OrcaFleet
+    from ..sim.simulate_fleet import _preferred
+
+    sc = get_fleet_scenario("circle", n=n)
+    f = sc.fleet
+    orca = OrcaFleet(f, (), sc.dt, sc.neighbour_dist, sc.max_neighbours, sc.horizon)
+    pos, vel = f.positions.copy(), f.velocities.copy()
+    for _ in range(int(t / sc.dt)):
+        fleet = f.replace(positions=pos, velocities=vel)
+        vel = project_disk(orca.step(pos, vel, _preferred(fleet)), f.v_max)
+        pos = pos + vel * sc.dt
+    return sc, f.replace(positions=pos, velocities=vel), orca
+
+
+def fleets(repeats: int) -> dict:
+    """The fleet layer's decision times beside ORCA's and the barrier certificates', on the same states."""
+    from ..decision import decide_many, neighbours
+    from ..fleet import Fleet, robot_costs
+    from ..fleet_solve import solve_fleet
+    from ..robot_program import project
+    from ..sim.barrier import BarrierCertificates
+    from ..sim.simulate_fleet import _preferred
+
+    out = {}
+    # one robot with 10 neighbours: a crowded ring, robot 0 at its centre
+    rng = np.random.default_rng(5)
+    ang = rng.uniform(0, 2 * np.pi, 10)
+    pos = np.concatenate([[[0.0, 0.0]], (4.0 + rng.uniform(0, 6, 10))[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)])
+    th = rng.uniform(-np.pi, np.pi, 11)
+    ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
+                 v_max=2.0, pref_speed=1.0)  # fmt: skip
+    opts = {"reaction_radius": 15.0, "max_neighbours": 10}
+    one = _median_time(lambda: decide_many(ring, [0], **opts), 20 * repeats)
+    from ..sim.orca import OrcaFleet
+
+    orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
+    pref = _preferred(ring)
+    agent = _median_time(lambda: orca11.step(ring.positions, ring.velocities, pref), 20 * repeats) / 11
+    # where a decision's time goes: the neighbours, the pair programs, the robot's program
+    costs, own = robot_costs(ring), robot_costs(ring).own_optima()
+    from ..decision import _pair_rows, check_decide_options
+
+    o = check_decide_options(opts)
+    nb = neighbours(ring.positions, [0], 15.0, 10)
+    t_nb = _median_time(lambda: neighbours(ring.positions, [0], 15.0, 10), 20 * repeats)
+    t_pairs = _median_time(lambda: _pair_rows(ring, costs, own, np.array([0]), nb, None, o), 20 * repeats)
+    rows = _pair_rows(ring, costs, own, np.array([0]), nb, None, o)
+    a, b = rows[2][None], rows[3][None]
+    t_proj = _median_time(lambda: project(costs.c[:1], ring.v_max[:1], a, b, np.ones(b.shape, bool)), 20 * repeats)
+    t_costs = _median_time(lambda: robot_costs(ring), 20 * repeats)
+    out["one_robot"] = {"neighbours": int(len(nb[0])), "decision": one, "orca_agent_step": agent,
+                        "ratio_to_orca": one / agent,
+                        "parts": {"neighbours (k-d tree)": t_nb, "robot costs": t_costs,
+                                  "pair programs (exact dual, every piece)": t_pairs,
+                                  "the robot's program (exact projection)": t_proj}}  # fmt: skip
+    # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
+    sc, crowd, orca = _snapshot(250, 100.0)
+    pref = _preferred(crowd)
+    fleet_step = _median_time(lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
+                                                  time_step=sc.dt), repeats)  # fmt: skip
+    rvo_step = _median_time(lambda: orca.step(crowd.positions, crowd.velocities, pref), 5 * repeats)
+    ds = decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10, time_step=sc.dt)
+    out["fleet_step"] = {"robots": 250, "decide_many": fleet_step, "pyrvo_do_step": rvo_step,
+                         "ratio_to_orca": fleet_step / rvo_step,
+                         "statuses": {st: sum(d.status == st for d in ds) for st in ("optimal", "anchored", "relaxed")},
+                         "mean_neighbours": float(np.mean([len(d.neighbours) for d in ds]))}  # fmt: skip
+    # the joint program of 20 robots beside the barrier certificates' QP, both with Clarabel
+    sc20, f20, _ = _snapshot(20, 4.0)
+    joint = _median_time(lambda: solve_fleet(f20, backend="clarabel"), repeats)
+    qp = BarrierCertificates(f20.radius, f20.v_max)
+    barrier = _median_time(lambda: qp.step(f20.positions, _preferred(f20)), repeats)
+    sol = solve_fleet(f20, backend="clarabel")
+    out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
+                       "ratio": joint / barrier, "rows": sol.extras["items"],
+                       "solver_time": float(sum(c["time"] for c in sol.extras["solver_calls"]))}  # fmt: skip
+    return out
+
+
 def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
     """The whole benchmark."""
     rng = np.random.default_rng(seed)
@@ -276,6 +378,8 @@ def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
     res["memory"] = memory(encs[0])
     res["simulations"] = simulations(repeats)
     res["batches"] = batches(encs, repeats)
+    if _has_pyrvo() and importlib.util.find_spec("clarabel") is not None:
+        res["fleets"] = fleets(repeats)
     res["targets"] = targets(res)
     return res
 
@@ -351,6 +455,22 @@ def format_tables(res: dict) -> str:
             f"{label:<24}{r['decisions']:>10}{r['batch_per_second']:>12.0f}{r['loop_per_second']:>12.0f}"
             f"{r['speed_up']:>9.1f}x"
         )
+    f = res.get("fleets")
+    if f:
+        o, s, j = f["one_robot"], f["fleet_step"], f["joint_20"]
+        lines += [
+            "",
+            "Fleets: decision times beside ORCA (pyrvo) and the barrier certificates, on the same states",
+            f"  one robot, {o['neighbours']} neighbours: decide {_fmt_time(o['decision']).strip()}, one ORCA agent-step "
+            f"{_fmt_time(o['orca_agent_step']).strip()} ({o['ratio_to_orca']:.0f}x)",
+            "    where it goes: " + ", ".join(f"{k} {_fmt_time(v).strip()}" for k, v in o["parts"].items()),
+            f"  250 robots, one step (RVO2's circle at 100 s, {s['mean_neighbours']:.1f} neighbours each): decide_many "
+            f"{_fmt_time(s['decide_many']).strip()}, pyrvo do_step {_fmt_time(s['pyrvo_do_step']).strip()} "
+            f"({s['ratio_to_orca']:.1f}x); statuses {s['statuses']}",
+            f"  joint program, 20 robots ({j['rows']} constrained pairs): solve_fleet/clarabel "
+            f"{_fmt_time(j['solve_fleet_clarabel']).strip()} (Clarabel {_fmt_time(j['solver_time']).strip()}), "
+            f"barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
+        ]  # fmt: skip
     lines += ["", "Targets"]
     for t in res["targets"]:
         miss = "" if t["met"] or t["ratio_to_limit"] is None else f" ({t['ratio_to_limit']:.3g} x the limit)"
