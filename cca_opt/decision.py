@@ -216,7 +216,8 @@ def _choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
         hit = pick[rows] == cols  # the solved program of each unsafe row's chosen piece
         r_hit = rows[hit]
         v_a[r_hit], v_b[r_hit] = solve_rows.v_a[hit], solve_rows.v_b[hit]
-        gap[r_hit] = (solve_rows.value - solve_rows.lower)[hit]
+        feas = solve_rows.feasible[hit]
+        gap[r_hit] = np.where(feas, solve_rows.value[hit] - np.where(feas, solve_rows.lower[hit], 0.0), 0.0)  # infeasible: no gap
     return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap,
             "v_a": v_a, "v_b": v_b}  # fmt: skip
 

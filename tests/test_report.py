@@ -5,14 +5,20 @@ import json
 import numpy as np
 import pytest
 
-from cca_opt.validation import closed_loop, render, report
+from cca_opt.validation import closed_loop, fleets, render, report
 from cca_opt.validation.executor import Executor
 from cca_opt.validation.paper_figures import verdict
 from cca_opt.validation.tasks import sim_task
 
 #: Keys whose values are measured in seconds (or say when and where): everything else must repeat.
 TIME_KEYS = {"median_time", "p90_time", "seconds", "elapsed_seconds", "date", "executor", "fit", "command",
-             "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max"}  # fmt: skip
+             "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max",
+             "decision_time_p99", "step_time_mean", "seconds_per_step", "exponent", "scaling"}  # fmt: skip
+
+
+def _untimed_targets(targets):
+    """The targets whose measurements are not times (a time target's verdict depends on the machine)."""
+    return [t for t in targets if t["unit"] != "s" and "time" not in t["target"]]
 
 
 def strip_times(obj, path=()):
@@ -42,7 +48,7 @@ def built(tmp_path_factory):
 def test_report_end_to_end(built):
     out, results = built
     data = json.loads((out / "results.json").read_text())
-    assert tuple(data) == tuple(k for k in render.RESULT_KEYS if k != "fleets")
+    assert tuple(data) == render.RESULT_KEYS
     assert data["meta"]["config"]["closed_loop_seeds"] == 2 and data["meta"]["versions"]["cca_opt"]
     assert all(c["passed"] for c in data["agreement"]["checks"]), [
         c for c in data["agreement"]["checks"] if not c["passed"]
@@ -63,15 +69,37 @@ def test_report_end_to_end(built):
         "## 2. The paper's figures",
         "## 3. Accuracy against time",
         "## 4. Closed loop under noise",
+        "## 5. Fleets",
         "| exponent b of the FCCA grid fit | 3.59 |",
     ):
         assert heading in md
 
 
+def test_fleet_part_tables_what_its_runs_measured(built):
+    out, results = built
+    part = results["fleets"]
+    md = (out / "report.md").read_text()
+    cfg = results["meta"]["config"]["fleets"]
+    assert {r["label"] for r in part["rows"]} == set(fleets.crowd.METHODS)
+    assert {(r["family"], r["n"]) for r in part["rows"]} == {
+        ("circle", 2), ("circle", 4), ("circle_jittered", 2), ("circle_jittered", 4), ("robotarium", 4)}
+    assert set(part["pictures"]) == set(fleets.PICTURED) and cfg["picture"]["n"] == 4
+    for r in part["rows"]:
+        if r["family"] == "circle":  # the symmetric circles' rows, cell for cell
+            a = part["summary"]["circle"][str(r["n"])][r["label"]]
+            cells = (f"| {r['n']} | {r['label']} | 1 | {r['success_rate'] * 100:.0f} % | {r['deadlocked']} | "
+                     f"{r['collisions']} | {r['max_penetration'] * 100:.0f} % | {r['min_separation']:.3f} |")  # fmt: skip
+            assert a["runs"] == 1 and cells in md
+    cca = [r for r in part["rows"] if r["label"] == "fcca/dual" and r["family"] == "robotarium"]
+    assert cca[0]["collisions"] == 0 and cca[0]["success_rate"] == 1.0
+    for t in part["targets"]:
+        assert f"[{'met' if t['met'] else 'NOT MET'}] {t['target']}:" in md
+
+
 def test_every_figure_is_a_non_empty_png(built):
     out, results = built
     figs = results["meta"]["figures"]
-    assert set(figs) == {"fig7", "fig8", "fig9", "pareto", "closed_loop", "trajectory"}
+    assert set(figs) == {"fig7", "fig8", "fig9", "pareto", "closed_loop", "trajectory", "fleets", "fleet_scaling"}
     for name in figs.values():
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000
@@ -83,7 +111,10 @@ def test_same_seeds_same_numbers(built, tmp_path):
     again = report.build(tmp_path, "tiny", workers=1, progress=False, command="test")
     a, b = strip_times(first), strip_times(again)
     assert a["agreement"]["backends"] and a["agreement"]["backends"] == b["agreement"]["backends"]
-    assert a == b
+    for r in (a, b):
+        r["fleets"]["targets"] = _untimed_targets(r["fleets"]["targets"])
+    assert a["fleets"]["rows"]
+    assert json.dumps(a, sort_keys=True, default=str) == json.dumps(b, sort_keys=True, default=str)  # NaN == NaN
 
 
 def test_closed_loop_on_a_dask_local_cluster_equals_the_local_run():

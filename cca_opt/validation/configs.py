@@ -93,6 +93,10 @@ QUICK = {
         "margin 1 sigma + hysteresis 0.05": {"margin": 1.0, "hysteresis": 0.05},
     },
     "closed_loop_seeds": 40,
+    # part 5: fleets (the crowd benchmark's runs on smaller crowds, and one picture)
+    "fleets": {"circle": [4, 8, 16], "jitter_seeds": 2, "robotarium": [8, 16],
+               "others": {"crossing": 8, "doorway": 8, "random_swap": 8}, "largest": {},
+               "picture": {"scenario": "circle_jittered", "n": 16, "seed": 0}},
 }  # fmt: skip
 
 #: The full report: 200 seeds per scenario in closed loop, finer sweeps.
@@ -107,7 +111,10 @@ FULL = {
     "accuracy_encounters": 300,
     "accuracy_large_grid_encounters": 60,
     "closed_loop_seeds": 200,
-}
+    "fleets": {"circle": [4, 8, 16, 32], "jitter_seeds": 5, "robotarium": [4, 8, 16, 24],
+               "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": 16},
+               "largest": {"barrier/clarabel": 32}, "picture": {"scenario": "circle_jittered", "n": 16, "seed": 0}},
+}  # fmt: skip
 
 #: A tiny configuration for the end-to-end test.
 TINY = {
@@ -124,6 +131,8 @@ TINY = {
     "accuracy_encounters": 3,
     "accuracy_large_grid_encounters": 2,
     "closed_loop_seeds": 2,
+    "fleets": {"circle": [2, 4], "jitter_seeds": 1, "robotarium": [4], "others": {}, "largest": {},
+               "picture": {"scenario": "circle_jittered", "n": 4, "seed": 0}},
 }  # fmt: skip
 
 PRESETS = {"quick": QUICK, "full": FULL, "tiny": TINY}
