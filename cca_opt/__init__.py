@@ -10,17 +10,17 @@ Quick use::
 
 from __future__ import annotations
 
+from .decision import Controller, Decision, decide, decide_many
 from .encounter import Encounter, paper_encounter
 from .evaluation import cost
-from .decision import Controller, Decision, decide, decide_many
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
 from .fleet import Fleet, Obstacle
 from .fleet_solve import FleetSolution, solve_fleet
 from .geometry import PIECES, SIDES, cvo
 from .registry import AUTO_ORDER, METHODS, available_backends
 from .solution import FEASIBILITY_TOL, Solution
-from .status import STATUSES
 from .solve import solve, solve_many
+from .status import STATUSES
 
 __version__ = "0.1.0"
 

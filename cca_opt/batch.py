@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import SEPARATION, CVO, norm, pair_geometry
+from .geometry import CVO, SEPARATION, norm, pair_geometry
 
 _VECTORS = {"p_a": slice(0, 2), "p_b": slice(2, 4), "v_a": slice(4, 6), "v_b": slice(6, 8)}
 _SCALARS = ("r_a", "r_b", "radius_a", "radius_b", "v_max_a", "v_max_b", "w_v", "w_e")

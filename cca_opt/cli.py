@@ -270,7 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_solve)
 
     from .sim.cli import add_crowd_parser, add_simulate_parser
-    from .validation.commands import add_bench_parser, add_crowd_bench_parser, add_report_parser, add_validate_parser
+    from .validation.commands import (
+        add_bench_parser,
+        add_crowd_bench_parser,
+        add_report_parser,
+        add_validate_parser,
+    )
 
     add_simulate_parser(sub)
     add_crowd_parser(sub)

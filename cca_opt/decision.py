@@ -181,8 +181,10 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
 
 
 def separating_speed(p, rr, speeds, opts):
-    """The ``"apart"`` piece's separating speed: ``separation`` of the speeds' sum, and with a ``time_step`` at least
-    enough to clear the overlap within it (at most 0.9 of the speeds' sum)."""
+    """The ``"apart"`` piece's separating speed.
+
+    It is ``separation`` of the speeds' sum, and with a ``time_step`` at least enough to clear the overlap within it (at most 0.9 of the speeds' sum).
+    """
     base = opts["separation"] * speeds
     if opts.get("time_step") is None:
         return base

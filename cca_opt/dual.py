@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import dot, norm
+from .geometry import dot
 
 #: Newton iterations at most (each is a bisection when the Newton step leaves the bracket).
 MAX_ITERATIONS = 200

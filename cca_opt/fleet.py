@@ -8,7 +8,6 @@ cost to one convex quadratic, ``J_i(V) = k_i |V - c_i|^2 + J_i(c_i)``
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

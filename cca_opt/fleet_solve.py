@@ -29,9 +29,8 @@ from . import registry
 from .decision import obstacle_pieces, pair_pieces
 from .exceptions import BackendNotFound, ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, fleet_cost, robot_costs
-from .geometry import PIECES, norm
+from .geometry import PIECES, norm, pair_geometry
 from .obstacles import obstacle_geometry
-from .geometry import pair_geometry
 from .options import COMMON_OPTIONS, Option, choice, settings_dict
 from .programs import FleetProgram, fleet_program
 from .status import INACCURATE, INFEASIBLE, OPTIMAL
@@ -67,6 +66,7 @@ class Item:
 
     @property
     def key(self):
+        """The item's identity: the robot pair, or the robot and its obstacle."""
         return (self.i, self.j) if self.kind != "obstacle" else (self.i, ("obstacle", self.j))
 
 
@@ -108,8 +108,11 @@ class FleetSolution:
 
 
 def fleet_residuals(fleet: Fleet, v, obstacles, horizon: float, separation: float) -> dict:
-    """Per robot ``max(0, |V_i| - Vmax_i) / Vmax_i``; per pair the distance of ``V_i - V_j`` to its pieces over
-    ``Vmax_i + Vmax_j``; per robot and obstacle the distance of ``V_i`` to its pieces over ``Vmax_i``."""
+    """The residuals of a fleet's velocities, each relative to its speed scale.
+
+    Per robot ``max(0, |V_i| - Vmax_i) / Vmax_i``; per pair the distance of ``V_i - V_j`` to its pieces over
+    ``Vmax_i + Vmax_j``; per robot and obstacle the distance of ``V_i`` to its pieces over ``Vmax_i``.
+    """
     v = np.asarray(v, dtype=float)
     n = len(fleet)
     speed = np.maximum(0.0, norm(v) - fleet.v_max) / fleet.v_max
@@ -361,8 +364,11 @@ def _convex_backend():
 
 
 def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
-    """The joint NLP from the pairwise pieces' answer (the fixed-piece program's, or without a convex solver the
-    decentralised decisions); the better of it and its start; certified for the assignment it ends in."""
+    """The joint NLP, certified for the assignment it ends in.
+
+    It starts from the pairwise pieces' answer (the fixed-piece program's, or without a convex solver the
+    decentralised decisions) and keeps the better of it and its start; certified for the assignment it ends in.
+    """
     from .backends.ipopt_ import _OFF, fleet_nlp
     from .decision import decide_many
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .dual import solve_pieces
 from .geometry import CVO, choose_piece, dot, norm, project_disk
-from .programs import QuadraticPair, RelativeProgram, quadratic_pair, relative_program, RELATIVE_PIECES
+from .programs import RELATIVE_PIECES, QuadraticPair, RelativeProgram, quadratic_pair, relative_program
 
 
 def fcca_pieces(q: QuadraticPair, geometry: CVO, pieces=None) -> dict:

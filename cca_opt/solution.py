@@ -9,7 +9,7 @@ import numpy as np
 
 from .encounter import Encounter
 from .exceptions import SolverError
-from .geometry import SEPARATION, CVO, cvo, norm
+from .geometry import CVO, SEPARATION, cvo, norm
 from .status import INACCURATE, INFEASIBLE, OPTIMAL, RELAXED, STATUSES
 
 __all__ = ["FEASIBILITY_TOL", "INACCURATE", "OPTIMAL", "RELAXED", "STATUSES", "Solution", "residuals"]

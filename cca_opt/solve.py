@@ -24,7 +24,6 @@ from .encounter import Encounter
 from .evaluation import cost, own_optima
 from .exceptions import ProblemError, SolverError
 from .geometry import CVO, cvo
-from .programs import quadratic_pair
 from .solution import Solution
 from .status import INFEASIBLE, OPTIMAL
 

@@ -14,7 +14,7 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     d = res["decisions"]
     assert set(d) >= set(bench.CONFIGS) | {"fcca/grid-24", "orca/pyrvo query"}
     ref = d[bench.REFERENCE]["median"]
-    for label, r in d.items():  # every ratio is the two medians' quotient, measured in this run
+    for r in d.values():  # every ratio is the two medians' quotient, measured in this run
         assert r["ratio_to_reference"] == pytest.approx(r["median"] / ref)
         assert r["ratio_to_orca"] == pytest.approx(r["median"] / d["orca/pyrvo query"]["median"])
     assert d["fcca/clarabel both pieces"]["pruned"] == 0.0 and 0.0 <= d["fcca/clarabel"]["pruned"] <= 1.0

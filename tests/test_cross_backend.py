@@ -14,7 +14,6 @@ from hypothesis import strategies as st
 
 import cca_opt
 from cca_opt import Encounter, ProblemError
-from cca_opt.geometry import unit
 
 ENCS = seeded_encounters(200, seed=2004)
 GAP_TOL = 1e-7  # slack of "never above/below" comparisons (solver accuracy, far below lattice gaps)
@@ -240,7 +239,7 @@ def test_overlap_separation_is_an_option():
     fast = cca_opt.solve(e, "fcca", "clarabel", separation=0.5)
     axis = (e.p_b - e.p_a) / e.distance
     assert fast.relative_velocity @ axis == pytest.approx(-1.0) and fast.separation == 0.5
-    assert fast.is_feasible(e) and not cca_opt.solve(e, "fcca", "clarabel").is_feasible(e.replace(), tol=1e-9) is None
+    assert fast.is_feasible(e) and cca_opt.solve(e, "fcca", "clarabel").is_feasible(e.replace(), tol=1e-9) is not None
 
 
 def test_a_previous_velocity_above_the_speed_limit_is_rejected():

@@ -7,10 +7,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt.sampling import random_encounter
 from cca_opt.backends import grid
 from cca_opt.geometry import TIE_TOL, cvo
 from cca_opt.lattice import polar_lattice
+from cca_opt.sampling import random_encounter
 
 
 @pytest.mark.parametrize("a", [1, 2, 5, 8])

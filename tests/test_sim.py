@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from conftest import RUNS, run_id
 
-import cca_opt
 from cca_opt import BackendNotFound, ProblemError
 from cca_opt.sim import METRIC_KEYS, PAPER_SCENARIOS, Scenario, get_scenario, simulate
 from cca_opt.sim.simulate import CONTACT_TOL

@@ -21,6 +21,7 @@ from ..encounter import Encounter
 from ..evaluation import cost
 from ..geometry import CVO, choose_piece
 from ..programs import (
+    RELATIVE_PIECES,
     QuadraticPair,
     RelativeProgram,
     ScaledPair,
@@ -28,7 +29,6 @@ from ..programs import (
     quadratic_pair,
     relative_program,
     scaled_pair,
-    RELATIVE_PIECES,
 )
 from ..status import INACCURATE, OPTIMAL
 

@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from ..certificate import RECOVER
+from ..evaluation import RELATIVE_EVALUATIONS
 from ..exceptions import ProblemError, SolverError
 from ..options import Option, boolean, choice, settings_dict
-from ..evaluation import RELATIVE_EVALUATIONS
 from ..programs import QuadraticPair, RelativeProgram, ScaledPair, paper_direction
 from ..status import FAILED, INACCURATE, OPTIMAL
 from . import _pieces

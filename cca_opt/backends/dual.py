@@ -15,8 +15,8 @@ from .. import reference
 from ..batch import EncounterBatch, cvos
 from ..candidate import Candidate, Candidates
 from ..certificate import RECOVER, exact_certificate
-from ..evaluation import RELATIVE_EVALUATIONS, centre, cost, curvature
 from ..dual import solve_pieces
+from ..evaluation import RELATIVE_EVALUATIONS, centre, cost, curvature
 from ..geometry import choose_pieces, cvo
 from ..options import Option, choice
 from ..status import OPTIMAL

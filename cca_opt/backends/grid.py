@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _validate
 from ..candidate import Candidate
 from ..certificate import REPORT
 from ..encounter import Encounter
@@ -25,7 +26,6 @@ from ..geometry import CVO, choose_piece, cvo, unit
 from ..lattice import polar_lattice, unit_lattice
 from ..options import Option, choice
 from ..programs import RELATIVE_PIECES
-from .. import _validate
 
 #: Largest lattice resolution the grids accept: a lattice holds ``a^2 + 1`` points per
 #: robot, and the FCCA search ``(a^2 + 1)^2`` pairs (about 1 s per decision at a = 128).

@@ -10,7 +10,6 @@ decision of every round, and ratios of medians, never single times.
 from __future__ import annotations
 
 import importlib.util
-import json
 import subprocess
 import sys
 import time

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..encounter import Encounter, paper_encounter
-from ..sampling import random_encounter
 from ..exceptions import CCAError
+from ..sampling import random_encounter
 from ..sim.scenario import PAPER_SCENARIOS
 from ..solve import solve
+
 
 def paper_geometries(distances=(3.0, 5.0, 7.0), offsets=(-0.5, 0.0, 0.5)) -> list[tuple[str, Encounter]]:
     """The paper's three geometries at several distances and lateral offsets of B."""
