@@ -273,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .validation.commands import (
         add_bench_parser,
         add_crowd_bench_parser,
+        add_perception_parser,
         add_report_parser,
         add_validate_parser,
     )
@@ -283,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_validate_parser(sub)
     add_bench_parser(sub)
     add_crowd_bench_parser(sub)
+    add_perception_parser(sub)
     return parser
 
 

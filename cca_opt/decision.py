@@ -33,6 +33,7 @@ import numpy as np
 
 from . import _validate
 from .dual import solve_pieces
+from .estimation import Tracker, check_risk, safety_extra
 from .exceptions import ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, robot_costs
 from .geometry import PIECES, choose_pieces, dot, norm, pair_geometry, tie_order
@@ -472,13 +473,28 @@ class Controller:
     ----------
     radius, v_max, w_v, w_e, pref_speed, arrival : float
         This robot's parameters (and the defaults of its neighbours' radius and ``v_max``).
+    estimator : {"none", "kalman"}
+        ``kalman``: each neighbour's ``position`` is taken as an observation, fused by a
+        Kalman filter per ``id`` (:class:`cca_opt.estimation.Tracker`; its ``velocity`` as
+        the observed velocity over the last ``dt``); ``none``: positions are used as given.
+    risk : float
+        ``eps`` in ``[0, 1)``: the combined radius with each neighbour grows by
+        ``z_(1-eps)`` standard deviations of its estimate (``formulations/perception.md``).
+    noise, sigma : float
+        The observation noise model: a fixed ``sigma`` [m], or ``noise * l^2`` at distance ``l``.
+    dt : float
+        The time between calls of :meth:`step` [s] (``kalman``).
+    estimator_options : dict, optional
+        The tracker's ``process_noise`` and ``velocity_noise``.
     **options
         Options of :func:`decide` (``horizon``, ``reaction_radius``, ``max_neighbours``,
         ``margin``, ``hysteresis``, ``tie_break``, ...).
     """
 
     def __init__(self, radius: float = 1.0, v_max: float = 1.0, w_v: float = 1.0, w_e: float = 1.0,
-                 pref_speed: float | None = None, arrival: float = 1.0, **options):  # fmt: skip
+                 pref_speed: float | None = None, arrival: float = 1.0, estimator: str = "none", risk: float = 0.0,
+                 noise: float = 0.0, sigma: float = 0.0, dt: float = 0.5, estimator_options: dict | None = None,
+                 **options):  # fmt: skip
         self.params = {
             "radius": _validate.real("radius", radius, low=0.0),
             "v_max": _validate.real("v_max", v_max, low=0.0),
@@ -490,6 +506,9 @@ class Controller:
             self.params["pref_speed"] = _validate.real("pref_speed", pref_speed, low=0.0)
         self.options = check_decide_options(options)
         self.memory: dict = {}
+        self.risk = check_risk(risk)
+        self.tracker = Tracker(estimator, dt=dt, noise=noise, sigma=sigma, reaction_radius=self.options["reaction_radius"],
+                               v_scale=self.params["v_max"], options=estimator_options)  # fmt: skip
 
     def step(self, own: dict, neighbours=(), obstacles=()) -> tuple[np.ndarray, dict]:
         """This robot's next velocity, and what the decision used."""
@@ -512,17 +531,43 @@ class Controller:
         )
         ids = [s.get("id", k) for k, s in enumerate(others)]
         prefer = [{k + 1: self.memory[i] for k, i in enumerate(ids) if i in self.memory}]
-        d = decide_many(fleet, [0], obstacles, prefer=prefer, **self.options)[0]
+        perceived, pair_margin, stds = self._estimates(fleet, ids, [s.get("velocity") for s in others])
+        d = decide_many(fleet, [0], obstacles, prefer=prefer, perceived=perceived, pair_margin=pair_margin,
+                        **self.options)[0]  # fmt: skip
         for j, piece in d.pieces.items():
             if isinstance(j, int) and piece in ("left", "right"):
                 self.memory[ids[j - 1]] = piece
         info = {"status": d.status, "neighbours": [ids[j - 1] for j in d.neighbours],
                 "pieces": {ids[j - 1] if isinstance(j, int) else j: p for j, p in d.pieces.items()}, **d.extras}
+        if stds is not None:
+            info["estimates"] = {i: {"position": perceived[0, k + 1].copy(), "std": stds[k]} for k, i in enumerate(ids)
+                                 if stds[k] is not None}  # fmt: skip
         return d.velocity, info
 
+    def _estimates(self, fleet, ids, velocities):
+        """The neighbours' estimated positions, the radius added for each, their std (None: used as given)."""
+        plain = self.tracker.estimator == "none" and not self.risk and not (self.tracker.noise or self.tracker.sigma)
+        if plain or not ids:
+            return None, None, None
+        own = fleet.positions[0]
+        perceived = fleet.positions[None].copy()
+        margin = np.zeros((1, len(fleet)))
+        stds: list = []
+        for k, i in enumerate(ids):
+            est = self.tracker.observe(i, own, fleet.positions[k + 1], velocities[k])
+            if est is None:  # beyond the reaction radius: as given (decide ignores it)
+                stds.append(None)
+                continue
+            perceived[0, k + 1] = est.position
+            margin[0, k + 1] = safety_extra(est, 0.0, self.risk)
+            stds.append(est.std)
+        self.tracker.forget([i for i, s in zip(ids, stds) if s is not None])
+        return perceived, margin, stds
+
     def reset(self) -> None:
-        """Forget the pieces kept against the neighbours."""
+        """Forget the pieces kept against the neighbours, and the estimator's tracks."""
         self.memory.clear()
+        self.tracker.forget()
 
 
 __all__ = ["Controller", "Decision", "OPTIONS", "decide", "decide_many", "neighbours"]

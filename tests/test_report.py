@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from cca_opt.validation import closed_loop, fleets, render, report
+from cca_opt.validation import closed_loop, fleets, perception, render, report
 from cca_opt.validation.executor import Executor
 from cca_opt.validation.paper_figures import verdict
 from cca_opt.validation.tasks import sim_task
@@ -70,6 +70,7 @@ def test_report_end_to_end(built):
         "## 3. Accuracy against time",
         "## 4. Closed loop under noise",
         "## 5. Fleets",
+        "## 6. Perception",
         "| exponent b of the FCCA grid fit | 3.59 |",
     ):
         assert heading in md
@@ -96,10 +97,42 @@ def test_fleet_part_tables_what_its_runs_measured(built):
         assert f"[{'met' if t['met'] else 'NOT MET'}] {t['target']}:" in md
 
 
+def test_perception_part_tables_what_its_runs_measured(built):
+    out, results = built
+    part = results["perception"]
+    md = (out / "report.md").read_text()
+    cfg = results["meta"]["config"]["perception"]
+    assert set(part["results"]) == set(cfg["methods"])
+    for ml, per_e in part["results"].items():
+        assert set(per_e) == {"none", "kalman"} and all(set(v) == set(perception.SAFETY) for v in per_e.values())
+        for e, per_s in per_e.items():
+            for s, per_sc in per_s.items():
+                assert all(v["runs"] == cfg["seeds"] for v in per_sc.values())
+                k = sum(v["contacts"] for v in per_sc.values())
+                prog = " / ".join(f"{per_sc[sc]['progress']:.3f}" for sc in ("orthogonal", "face_to_face", "aslant"))
+                assert f"| {e} | {s} | {k / (3 * cfg['seeds']) * 100:.1f} % |" in md and prog in md
+    runs = part["target_runs"]["fcca/dual"]["0.01"]
+    assert all(v["runs"] == cfg["targets"]["seeds"] for v in runs.values())
+    for t in part["targets"]:
+        assert f"[{'met' if t['met'] else 'NOT MET'}] {t['target']}:" in md
+
+
+def test_the_contact_bound_is_the_exact_one_sided_bound():
+    assert perception.upper_bound(0, 3000) == pytest.approx(1 - 0.05 ** (1 / 3000))
+    assert perception.upper_bound(0, 3000) < 0.001 < perception.upper_bound(0, 2900)
+    assert perception.upper_bound(5, 5) == 1.0
+
+
+def test_the_frontier_keeps_what_nothing_beats():
+    pts = [("none", "a", 0.0, 0.90), ("none", "b", 0.1, 0.95), ("none", "c", 0.1, 0.93), ("kalman", "d", 0.0, 0.92)]
+    assert [p[1] for p in perception.frontier(pts)] == ["d", "b"]
+
+
 def test_every_figure_is_a_non_empty_png(built):
     out, results = built
     figs = results["meta"]["figures"]
-    assert set(figs) == {"fig7", "fig8", "fig9", "pareto", "closed_loop", "trajectory", "fleets", "fleet_scaling"}
+    assert set(figs) == {"fig7", "fig8", "fig9", "pareto", "closed_loop", "trajectory", "fleets", "fleet_scaling",
+                         "perception"}
     for name in figs.values():
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000

@@ -5,6 +5,18 @@ from __future__ import annotations
 from ..cli import UsageError, count, json_object, nonnegative_float, output_file, require
 
 
+def _perception_arguments(p) -> None:
+    p.add_argument("--estimator", default="none", choices=("none", "kalman"),
+                   help="none: decide from the latest sample (the paper); kalman: from a Kalman estimate per neighbour")
+    p.add_argument("--risk", type=nonnegative_float, default=0.0,
+                   help="eps in [0, 1): the chance-constrained radius inflation (default 0: off)")
+
+
+def _check_risk(args) -> None:
+    if args.risk >= 1.0:
+        raise UsageError(f"--risk must be a probability in [0, 1), got {args.risk:g}")
+
+
 def add_simulate_parser(sub) -> None:
     """Register the ``simulate`` sub-command."""
     p = sub.add_parser("simulate", help="run one closed-loop two-robot encounter and print its metrics")
@@ -19,6 +31,7 @@ def add_simulate_parser(sub) -> None:
                    help="radius inflation kappa, in sigma of the perceived distance (default 0)")
     p.add_argument("--hysteresis", type=nonnegative_float, default=0.0,
                    help="side hysteresis threshold in [0, 1) (default 0: off)")
+    _perception_arguments(p)
     p.add_argument("--options", type=json_object, default={},
                    help="solver options as a JSON object, e.g. '{\"resolution\": 16}'")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trajectory plot to this PNG")
@@ -32,6 +45,7 @@ def check(args) -> None:
 
     if args.hysteresis >= 1.0:
         raise UsageError(f"--hysteresis must be a number in [0, 1), got {args.hysteresis:g}")
+    _check_risk(args)
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -57,12 +71,13 @@ def run(args) -> int:
     from .simulate import simulate
 
     result = simulate(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                      margin=args.margin, hysteresis=args.hysteresis, **args.options)  # fmt: skip
+                      margin=args.margin, hysteresis=args.hysteresis, estimator=args.estimator, risk=args.risk,
+                      **args.options)  # fmt: skip
     cfg = result.config
     print(
         f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
         f"seed {cfg['seed']}, noise {cfg['noise']:g}, margin {cfg['margin']:g}, "
-        f"hysteresis {cfg['hysteresis']:g}"
+        f"hysteresis {cfg['hysteresis']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}"
     )
     print(format_metrics(result.metrics))
     if args.plot:
@@ -87,6 +102,7 @@ def add_crowd_parser(sub) -> None:
                    help="noise coefficient N, sigma = N l^2 (default the scenario's)")
     p.add_argument("--sigma", type=nonnegative_float, default=0.0, help="a fixed noise standard deviation [m]")
     p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
+    _perception_arguments(p)
     p.add_argument("--options", type=json_object, default={}, help="the method's options as a JSON object")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the run's picture to this PNG")
     p.add_argument("--animate", default=None, metavar="FILE.gif", help="write an animation of the run to this GIF")
@@ -101,6 +117,7 @@ def check_crowd(args) -> None:
 
     if args.list:
         return
+    _check_risk(args)
     if args.method not in FLEET_METHODS:
         raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
     if args.plot:
@@ -128,10 +145,11 @@ def run_crowd(args) -> int:
             print(f"{name:<16} {doc}")
         return 0
     result = simulate_fleet(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                            sigma=args.sigma, margin=args.margin, n=args.n, **args.options)  # fmt: skip
+                            sigma=args.sigma, margin=args.margin, n=args.n, estimator=args.estimator, risk=args.risk,
+                            **args.options)  # fmt: skip
     cfg = result.config
     print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
-          f"noise {cfg['noise']:g}")  # fmt: skip
+          f"noise {cfg['noise']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
     print(format_metrics(result.metrics))
     if args.plot:
         from .animate import plot_fleet

@@ -100,6 +100,7 @@ class OrcaFleet:
         t_obst = time_horizon if time_horizon_obst is None else time_horizon_obst
         self.sim = pyrvo.RVOSimulator(dt, neighbor_dist, max_neighbors, time_horizon, t_obst,
                                       float(fleet.radius[0]), float(fleet.v_max[0]))  # fmt: skip
+        self.radius = [float(r) for r in fleet.radius]
         for i in range(len(fleet)):
             self.sim.add_agent(tuple(map(float, fleet.positions[i])))
             self.sim.set_agent_radius(i, float(fleet.radius[i]))
@@ -115,9 +116,11 @@ class OrcaFleet:
         if obstacles:
             self.sim.process_obstacles()
 
-    def step(self, positions, velocities, preferred) -> np.ndarray:
-        """Every agent's new velocity (N, 2)."""
+    def step(self, positions, velocities, preferred, grow: dict | None = None) -> np.ndarray:
+        """Every agent's new velocity (N, 2); ``grow`` maps agents to radius inflations for this step only."""
         sim = self.sim
+        for i, extra in (grow or {}).items():
+            sim.set_agent_radius(i, self.radius[i] + extra)
         for i in range(len(positions)):
             sim.set_agent_position(i, (float(positions[i, 0]), float(positions[i, 1])))
             sim.set_agent_velocity(i, (float(velocities[i, 0]), float(velocities[i, 1])))
@@ -127,4 +130,6 @@ class OrcaFleet:
         for i in range(len(positions)):
             v = sim.get_agent_velocity(i)
             out[i] = (v.x, v.y)
+        for i in grow or {}:
+            sim.set_agent_radius(i, self.radius[i])
         return out

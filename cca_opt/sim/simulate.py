@@ -7,6 +7,11 @@ distance), drawn from its own random stream; the other's previous velocity and
 desired direction are known. Beyond the reaction radius (perceived distance) it
 takes its own optimum; otherwise it solves the encounter and executes its own half.
 Both robots then move at once, ``p_i += V_i dt``.
+
+With ``estimator="kalman"`` each robot decides from its Kalman estimate of the other
+instead of the latest sample, and ``risk=eps`` inflates the combined radius so that the
+chosen relative velocity lies in the true CVO with probability at most ``eps``
+(:mod:`cca_opt.estimation`, ``formulations/perception.md``).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import numpy as np
 from .. import _validate, registry
 from .._jsonio import jsonable
 from ..encounter import Encounter
+from ..estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
 from ..evaluation import own_optimum
 from ..exceptions import ProblemError, SolverError
 from ..geometry import SIDES, cross, cvo, min_distance, project_disk, unit
@@ -67,6 +73,9 @@ class Trajectory:
     mode: np.ndarray  # (K, 2) "far", "free", "avoid" or "failed"
     status: np.ndarray  # (K, 2) solve status ("" when no program was solved)
     solve_time: np.ndarray  # (K, 2) decision time [s] (nan when no solve)
+    estimated: np.ndarray | None = None  # (K, 2, 2) robot i's estimate of the other's position (nan: far)
+    estimate_std: np.ndarray | None = None  # (K, 2) that estimate's largest standard deviation [m] (nan: far)
+    extra: np.ndarray | None = None  # (K, 2) the radius robot i added for safety (margin and risk) [m]
 
     def to_dict(self) -> dict:
         """Lists of plain values (JSON-serialisable)."""
@@ -75,6 +84,7 @@ class Trajectory:
             if v.dtype.kind == "f" and np.isnan(v).any()
             else v.tolist()
             for k, v in self.__dict__.items()
+            if v is not None
         }
 
 
@@ -106,7 +116,7 @@ class SimResult:
                 {"metrics": self.metrics, "config": self.config, "scenario": self.scenario.to_dict()},
                 default=jsonable,
             )
-            np.savez(path, meta=np.array(meta), **self.trajectory.__dict__)
+            np.savez(path, meta=np.array(meta), **{k: v for k, v in self.trajectory.__dict__.items() if v is not None})
         else:
             raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
         return path
@@ -198,6 +208,9 @@ def simulate(
     noise: float = 0.05,
     margin: float = 0.0,
     hysteresis: float = 0.0,
+    estimator: str = "none",
+    risk: float = 0.0,
+    estimator_options: dict | None = None,
     **options,
 ) -> SimResult:
     """Run one decentralised two-robot encounter (``formulations/model.md`` §6).
@@ -221,6 +234,16 @@ def simulate(
     hysteresis : float
         Side hysteresis in ``[0, 1)``: a robot keeps the side it chose last unless the other
         side is better by more than this (relative to ``max(1, |value|)``); 0: off.
+    estimator : {"none", "kalman"}
+        ``none``: each robot decides from its latest sample (the paper); ``kalman``: from its
+        constant-velocity Kalman estimate of the other (:class:`cca_opt.estimation.Tracker`),
+        tracked from when it enters the reaction radius.
+    risk : float
+        ``eps`` in ``[0, 1)``: each robot adds ``z_(1-eps)`` standard deviations of its
+        estimate to the combined radius, so that its chosen relative velocity lies in the
+        true CVO with probability at most ``eps`` (0: off). With ``margin`` the two add up.
+    estimator_options : dict, optional
+        The tracker's ``process_noise`` and ``velocity_noise``.
     **options
         Passed to :func:`cca_opt.solve` (e.g. ``resolution``, ``relative``, ``tie_break``,
         ``horizon``), or for ORCA ``time_horizon`` and ``neighbor_dist``.
@@ -234,7 +257,11 @@ def simulate(
     """
     sc = get_scenario(scenario)
     seed, noise, margin, hysteresis = _check_arguments(seed, noise, margin, hysteresis, options)
+    estimator, risk = check_estimator(estimator), check_risk(risk)
+    tracking = check_tracker_options(estimator_options)
     backend_name, opts, orca = _controller(method, backend, options)
+    trackers = [Tracker(estimator, dt=sc.dt, noise=noise, reaction_radius=sc.reaction_radius,
+                        v_scale=float(sc.v_max[1 - i]), options=tracking) for i in (0, 1)]  # fmt: skip
 
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)]
     robots = [orca(sc, i, **opts) for i in (0, 1)] if orca else None
@@ -243,6 +270,9 @@ def simulate(
     vel = np.zeros((K + 1, 2, 2))
     pos[0], vel[0] = sc.positions, sc.velocities
     perceived = np.zeros((K, 2, 2))
+    estimated = np.full((K, 2, 2), np.nan)
+    est_std = np.full((K, 2), np.nan)
+    extras = np.zeros((K, 2))
     dist = np.zeros(K)
     sides = np.full((K, 2), "", dtype="<U5")
     mode = np.full((K, 2), "", dtype="<U6")
@@ -253,11 +283,14 @@ def simulate(
     for k in range(K):
         dist[k] = np.hypot(*(pos[k, 1] - pos[k, 0]))
         for i in (0, 1):
-            seen = perceived[k, i] = perceive(rngs[i], pos[k, i], pos[k, 1 - i], noise)
-            lhat = float(np.hypot(*(seen - pos[k, i])))
-            extra = margin * noise * lhat**2
+            raw = perceived[k, i] = perceive(rngs[i], pos[k, i], pos[k, 1 - i], noise)
+            est = trackers[i].observe(1 - i, pos[k, i], raw, vel[k, 1 - i])  # None: beyond the reaction radius
+            seen = raw if est is None else est.position
+            extra = 0.0 if est is None else safety_extra(est, margin, risk)
+            if est is not None:
+                estimated[k, i], est_std[k, i], extras[k, i] = est.position, est.std, extra
             enc = robot_encounter(sc, i, pos[k], vel[k], seen, extra)
-            if lhat > sc.reaction_radius:  # the reaction radius applies to the perceived distance
+            if est is None:  # the reaction radius applies to the perceived (or estimated) distance
                 step = _Step(own_optimum(enc, "a"), "far")
             elif orca:
                 step = orca_step(robots[i], enc, extra)
@@ -269,8 +302,9 @@ def simulate(
             mode[k, i], sides[k, i], status[k, i], times[k, i] = step.mode, step.side, step.status, step.time
         pos[k + 1] = pos[k] + vel[k + 1] * dt
 
-    traj = Trajectory(t=np.arange(K + 1) * dt, positions=pos, velocities=vel, perceived=perceived, distance=dist,
-                      sides=sides, mode=mode, status=status, solve_time=times)  # fmt: skip
+    traj = Trajectory(t=np.arange(K + 1) * dt, positions=pos, velocities=vel, perceived=perceived, estimated=estimated,
+                      estimate_std=est_std, extra=extras, distance=dist, sides=sides, mode=mode, status=status,
+                      solve_time=times)  # fmt: skip
     config = {
         "method": method,
         "backend": backend_name,
@@ -278,6 +312,9 @@ def simulate(
         "noise": noise,
         "margin": margin,
         "hysteresis": hysteresis,
+        "estimator": estimator,
+        "risk": risk,
+        "estimator_options": tracking,
         "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in opts.items()},
     }
     return SimResult(metrics(traj, sc), traj, sc, config)

@@ -34,6 +34,7 @@ import numpy as np
 from .. import _validate
 from .._jsonio import jsonable
 from ..decision import check_decide_options, decide_many
+from ..estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
 from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..fleet import Fleet
 from ..geometry import min_distance, norm, project_disk
@@ -163,6 +164,7 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
 
 def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
                    sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
+                   estimator: str = "none", risk: float = 0.0, estimator_options: dict | None = None,
                    **options) -> FleetSimResult:  # fmt: skip
     """Run one fleet, every robot deciding alone from its own perception.
 
@@ -183,9 +185,18 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         A fixed noise standard deviation [m] instead of the paper's model.
     margin : float
         ``kappa``: each robot inflates the combined radius with each robot it perceives by
-        ``kappa`` times that observation's ``sigma`` (``fcca``, ``vo``).
+        ``kappa`` times that estimate's standard deviation (``fcca``, ``vo``, ``orca``).
     n : int, optional
         The number of robots of a named scenario.
+    estimator : {"none", "kalman"}
+        Each robot's estimator of its neighbours (:class:`cca_opt.estimation.Tracker`): the
+        latest observation, or a Kalman filter per neighbour tracked within the neighbour
+        distance (``fcca``, ``vo``, ``orca``; the barrier QP is centralised and sees the truth).
+    risk : float
+        ``eps`` in ``[0, 1)``: the risk-bounded inflation of each combined radius (ORCA: of
+        its own radius, by the largest over its neighbours).
+    estimator_options : dict, optional
+        The tracker's ``process_noise`` and ``velocity_noise``.
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
@@ -193,6 +204,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     """
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
+    estimator, risk = check_estimator(estimator), check_risk(risk)
+    tracking = check_tracker_options(estimator_options)
     f0 = sc.fleet
     N, K, dt = len(f0), sc.steps, sc.dt
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N)]
@@ -207,12 +220,14 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     has_goal = f0.has_goal
     arrived[0] = has_goal & (norm(np.nan_to_num(goals - pos[0])) <= sc.goal_tolerance)
     runner = _runner(method, sc, opts)
+    perception = _Perception(sc, estimator, noise, sigma, margin, risk, tracking)
     k_end = K
     for k in range(K):
         fleet = f0.replace(positions=pos[k], velocities=vel[k])
         views = _views(rngs, pos[k], noise, sigma)
         start = time.perf_counter()
-        v, st, sd = runner(fleet, views, noise, sigma, margin)
+        views, extra = perception(views, pos[k], vel[k])
+        v, st, sd = runner(fleet, views, noise or sigma, extra)
         dtime[k] = (time.perf_counter() - start) / N
         sides[k] = sd
         vel[k + 1] = np.where(f0.cooperative[:, None], project_disk(v, f0.v_max), vel[k])
@@ -225,23 +240,60 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
                            status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
-              "margin": margin, "options": {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf")
+              "margin": margin, "estimator": estimator, "risk": risk, "estimator_options": tracking, "options": {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf")
                                             for k, v in opts.items()}}  # fmt: skip
     paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
     return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
 
 
+class _Perception:
+    """Every robot's estimates of the others from its views, and the radius each adds for safety.
+
+    ``perception(views, positions, velocities) -> (estimated views, extra)``: ``extra[i, j]``
+    is what robot i adds to its combined radius with robot j (None when nothing is added).
+    The paper's path (no estimator, no risk) computes the margin from the views directly.
+    """
+
+    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking):
+        self.plain = estimator == "none" and not risk
+        self.noise, self.sigma, self.margin, self.risk = noise, sigma, margin, risk
+        self.reach = sc.neighbour_dist
+        n = len(sc.fleet)
+        self.trackers = [Tracker(estimator, dt=sc.dt, noise=noise, sigma=sigma, reaction_radius=sc.neighbour_dist,
+                                 v_scale=float(np.max(sc.fleet.v_max)), options=tracking) for _ in range(n)]  # fmt: skip
+
+    def __call__(self, views, pos, vel):
+        if self.plain:
+            if not self.margin:
+                return views, None
+            d = norm(views - pos[:, None, :])
+            return views, self.margin * (np.full_like(d, self.sigma) if self.sigma else self.noise * d**2)
+        n = len(pos)
+        out = views.copy()
+        extra = np.zeros((n, n))
+        d = norm(views - pos[:, None, :])
+        for i in range(n):
+            tr = self.trackers[i]
+            seen = []
+            for j in np.flatnonzero(d[i] <= self.reach).tolist() + [j for j in tr.tracks if d[i, j] > self.reach]:
+                if j == i:
+                    continue
+                est = tr.observe(j, pos[i], views[i, j], vel[j])
+                if est is not None:
+                    seen.append(j)
+                    out[i, j] = est.position
+                    extra[i, j] = safety_extra(est, self.margin, self.risk)
+            tr.forget(seen)
+        return out, extra
+
+
 def _runner(method, sc: FleetScenario, opts):
-    """A function ``(fleet, views, noise, sigma, margin) -> (velocities, statuses)`` for ``method``."""
+    """A function ``(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` for ``method``."""
     if method in ("fcca", "vo"):
 
-        def run(fleet, views, noise, sigma, margin):
+        def run(fleet, views, noisy, extra):
             nbrs = _neighbour_lists(views, fleet.positions, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
-            pm = None
-            if margin:
-                d = norm(views - fleet.positions[:, None, :])
-                pm = margin * (np.full_like(d, sigma) if sigma else noise * d**2)
-            ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=pm,
+            ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
                              reciprocal=method == "fcca", **opts)  # fmt: skip
             sides = [d.pieces[d.extras["predicted"][0]] if len(fleet) == 2 and d.extras["predicted"] else "" for d in ds]
             return np.array([d.velocity for d in ds]), [d.status for d in ds], sides
@@ -254,14 +306,15 @@ def _runner(method, sc: FleetScenario, opts):
         orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
                          opts.get("time_horizon_obst", t_h))  # fmt: skip
 
-        def run(fleet, views, noise, sigma, margin):
+        def run(fleet, views, noisy, extra):
             pref = _preferred(fleet)
             blank = [""] * len(fleet)
-            if not (noise or sigma):
+            if not noisy:
                 return orca.step(fleet.positions, fleet.velocities, pref), blank, blank
             out = np.empty((len(fleet), 2))
+            grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
             for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
-                out[i] = orca.step(views[i], fleet.velocities, pref)[i]
+                out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
             return out, blank, blank
 
         return run
@@ -269,7 +322,7 @@ def _runner(method, sc: FleetScenario, opts):
 
     qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"])
 
-    def run(fleet, views, noise, sigma, margin):
+    def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)
         return qp.step(fleet.positions, _preferred(fleet)), blank, blank
 

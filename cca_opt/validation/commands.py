@@ -132,6 +132,53 @@ def _crowd_bench(args) -> int:
     return 0
 
 
+def _check_perception(args) -> None:
+    require("pyrvo", "clarabel", "scipy", "matplotlib", what="cca-opt perception")
+    if args.json:
+        output_file(args.json, "--json", (".json",))
+    if args.out:
+        output_dir(args.out, "--out")
+    args.scheduler = scheduler_address(args.scheduler)
+
+
+def add_perception_parser(sub) -> None:
+    """Register ``cca-opt perception``."""
+    p = sub.add_parser("perception", help="the perception study: estimators and safety options against contact, "
+                       "progress and impulse, and its targets")  # fmt: skip
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--quick", dest="preset", action="store_const", const="quick",
+                   help="40 seeds per configuration, the targets on 1,000 seeds per scenario (default)")
+    g.add_argument("--full", dest="preset", action="store_const", const="full",
+                   help="200 seeds per configuration, every safety option on the fleet")
+    p.add_argument("--out", default=None, metavar="DIR", help="also write DIR/perception.md, .json and .png")
+    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the runs on")
+    p.add_argument("--json", default=None, metavar="FILE.json", help="also write the study's numbers to this file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_perception, check=_check_perception, preset="quick")
+
+
+def _perception(args) -> int:
+    from .._jsonio import jsonable
+    from .executor import Executor
+    from .perception import format_targets, plot, render, run
+
+    with Executor(workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress) as ex:
+        res = run(args.preset, ex)
+    text = render(res)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        plot(res, out)
+        (out / "perception.md").write_text(text + "\n")
+        (out / "perception.json").write_text(json.dumps(res, indent=1, default=jsonable))
+    print(text.rsplit("\n\n![", 1)[0])
+    print("\nTargets\n" + format_targets(res))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1, default=jsonable))
+    return 0
+
+
 def script(command: str, *head: str) -> int:
     """Entry of the scripts in ``validation/``: ``cca-opt <command> <head...> <argv...>``."""
     return main([command, *head, *sys.argv[1:]])

@@ -97,6 +97,11 @@ QUICK = {
     "fleets": {"circle": [4, 8, 16], "jitter_seeds": 2, "robotarium": [8, 16],
                "others": {"crossing": 8, "doorway": 8, "random_swap": 8}, "largest": {},
                "picture": {"scenario": "circle_jittered", "n": 16, "seed": 0}},
+    # part 6: perception (the study of cca-opt perception, smaller)
+    "perception": {"seeds": 20, "methods": ["fcca/dual", "dcca-nearest/clarabel", "scca/analytic", "orca/pyrvo"],
+                   "fleet": {"scenario": "circle", "n": 16, "seeds": 1, "methods": ["fcca", "orca"],
+                             "safety": ["none", "risk 0.01"]},
+                   "targets": {"method": "fcca/dual", "risks": [0.01], "seeds": 100}},
 }  # fmt: skip
 
 #: The full report: 200 seeds per scenario in closed loop, finer sweeps.
@@ -114,6 +119,11 @@ FULL = {
     "fleets": {"circle": [4, 8, 16, 32], "jitter_seeds": 5, "robotarium": [4, 8, 16, 24],
                "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": 16},
                "largest": {"barrier/clarabel": 32}, "picture": {"scenario": "circle_jittered", "n": 16, "seed": 0}},
+    "perception": {"seeds": 200, "methods": ["fcca/dual", "dcca-nearest/clarabel", "scca/analytic", "orca/pyrvo"],
+                   "fleet": {"scenario": "circle", "n": 16, "seeds": 3, "methods": ["fcca", "orca"],
+                             "safety": ["none", "margin 0.5", "margin 1", "margin 2", "risk 0.1", "risk 0.01",
+                                        "risk 0.001"]},
+                   "targets": {"method": "fcca/dual", "risks": [0.1, 0.01, 0.001], "seeds": 1000}},
 }  # fmt: skip
 
 #: A tiny configuration for the end-to-end test.
@@ -133,6 +143,10 @@ TINY = {
     "closed_loop_seeds": 2,
     "fleets": {"circle": [2, 4], "jitter_seeds": 1, "robotarium": [4], "others": {}, "largest": {},
                "picture": {"scenario": "circle_jittered", "n": 4, "seed": 0}},
+    "perception": {"seeds": 2, "methods": ["fcca/dual", "orca/pyrvo"],
+                   "fleet": {"scenario": "circle", "n": 3, "seeds": 1, "methods": ["fcca", "orca"],
+                             "safety": ["none", "risk 0.01"]},
+                   "targets": {"method": "fcca/dual", "risks": [0.01], "seeds": 3}},
 }  # fmt: skip
 
 PRESETS = {"quick": QUICK, "full": FULL, "tiny": TINY}

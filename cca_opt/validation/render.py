@@ -13,7 +13,8 @@ from .accuracy import pareto_front
 from .configs import PAPER
 
 #: Top-level keys of results.json.
-RESULT_KEYS = ("meta", "agreement", "fig7", "fig8", "fig9", "accuracy_time", "closed_loop", "fleets", "example")
+RESULT_KEYS = ("meta", "agreement", "fig7", "fig8", "fig9", "accuracy_time", "closed_loop", "fleets", "perception",
+               "example")  # fmt: skip
 
 
 def agreement(part: dict) -> str:
@@ -325,6 +326,11 @@ def report(results: dict) -> str:
         from .fleets import render as render_fleets
 
         lines += ["## 5. Fleets", "", render_fleets(results["fleets"]), ""]
+    if results.get("perception"):
+        from .perception import render as render_perception
+
+        lines += ["## 6. Perception: estimates and risk-bounded margins", "", render_perception(results["perception"]),
+                  ""]  # fmt: skip
     lines += [
         "## Example run",
         "",
@@ -345,7 +351,10 @@ def report(results: dict) -> str:
         "resolution, the fits, the backends' lines and the paper's numbers. `accuracy_time`: per "
         "configuration median/p90 time, median/min/max gap, feasibility, certified share. `closed_loop`: "
         "per method, option set and scenario the collision rate and its 95 % interval, inconsistent and "
-        "unilateral steps, progress, impulse, separation.",
+        "unilateral steps, progress, impulse, separation. `fleets`: every crowd run's metrics (`rows`), their "
+        "aggregates per family, size and method (`summary`), the scaling fits and the targets. `perception`: per "
+        "method, estimator, safety option and scenario the contact count, rate and interval, progress, impulse "
+        "and inconsistent steps (`results`), the noise-free runs, the fleet runs and the targets.",
         "",
     ]
     return "\n".join(lines)

@@ -89,6 +89,10 @@ def build(
             from . import fleets
 
             part("fleets", lambda: fleets.run(cfg, ex, progress))
+        if cfg.get("perception"):
+            from . import perception
+
+            part("perception", lambda: perception.run(cfg["perception"], ex, progress))
         part("example", lambda: example(outdir))
         where = ex.describe()
     figures = {
@@ -103,6 +107,10 @@ def build(
         from . import fleets
 
         figures.update(fleets.plot(results["fleets"], outdir))
+    if "perception" in results:
+        from . import perception
+
+        figures.update(perception.plot(results["perception"], outdir))
     meta = {
         "command": command or "cca_opt.validation.report.build",
         "preset": preset,

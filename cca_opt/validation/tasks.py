@@ -75,6 +75,8 @@ def sim_task(args: dict) -> dict:
         noise=a.pop("noise", 0.05),
         margin=a.pop("margin", 0.0),
         hysteresis=a.pop("hysteresis", 0.0),
+        estimator=a.pop("estimator", "none"),
+        risk=a.pop("risk", 0.0),
         **a.pop("options", {}),
     )
     return res.metrics
@@ -88,6 +90,7 @@ def fleet_task(args: dict) -> dict:
     picture = a.pop("picture", False)
     res = simulate_fleet(a.pop("scenario"), a.pop("method"), a.pop("backend", "auto"), seed=a.pop("seed", 0),
                          n=a.pop("n", None), noise=a.pop("noise", 0.0), scenario_seed=a.pop("scenario_seed", None),
+                         margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"), risk=a.pop("risk", 0.0),
                          **a.pop("options", {}))  # fmt: skip
     out = {"metrics": res.metrics, "scenario": res.scenario.name, "steps": res.metrics["steps"],
            "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"]}  # fmt: skip

@@ -1,0 +1,224 @@
+"""Perception (cca_opt.estimation): the Kalman tracker on synthetic tracks, the risk bound by Monte Carlo, closed loop."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cca_opt import ProblemError
+from cca_opt.estimation import Tracker, quantile, risk_extra, safety_extra
+from cca_opt.sim import simulate
+from cca_opt.sim.simulate_fleet import simulate_fleet
+
+DT = 0.5
+
+
+def _track(rng, steps, sigma=0.0, noise=0.0, velocity_known=True, q=0.0, start=(6.0, 0.0), options=None):
+    """A neighbour moving with a new random velocity at every step, observed from the origin.
+
+    Returns the tracker's estimates, the raw observations and the truth at every step.
+    """
+    tr = Tracker("kalman", dt=DT, noise=noise, sigma=sigma, options=options or {"process_noise": q})
+    p, v = np.array(start, float), np.array([-0.3, 0.1])
+    est, raw, true = [], [], []
+    for k in range(steps):
+        if k:
+            if velocity_known:
+                v = rng.uniform(-0.4, 0.4, 2)
+                p = p + v * DT
+            else:  # white acceleration of density q, sampled exactly
+                cov = q * np.array([[DT**3 / 3, DT**2 / 2], [DT**2 / 2, DT]])
+                w = np.linalg.cholesky(cov) @ rng.standard_normal((2, 2))
+                p, v = p + v * DT + w[0], v + w[1]
+        s = sigma if sigma else noise * float(np.hypot(*p)) ** 2
+        z = p + s * rng.standard_normal(2)
+        est.append(tr.observe("b", np.zeros(2), z, v if velocity_known else None))
+        raw.append(z)
+        true.append(p.copy())
+    return est, np.array(raw), np.array(true)
+
+
+def _nees(e, truth):
+    err = e.position - truth
+    return float(err @ np.linalg.solve(e.cov, err))
+
+
+@pytest.mark.parametrize("velocity_known", [True, False])
+def test_the_filtered_error_is_below_the_raw_error_and_the_covariance_is_consistent(velocity_known):
+    """Over independent tracks, the last step's normalised error is chi-square with 2 degrees of freedom."""
+    rng = np.random.default_rng(11)
+    q = 0.0 if velocity_known else 0.05
+    nees, raw_sq, est_sq = [], [], []
+    for _ in range(400):
+        est, raw, true = _track(rng, 25, sigma=0.3, velocity_known=velocity_known, q=q)
+        nees.append(_nees(est[-1], true[-1]))
+        raw_sq.append(np.sum((raw[-1] - true[-1]) ** 2))
+        est_sq.append(np.sum((est[-1].position - true[-1]) ** 2))
+    # the mean of 400 chi-square(2) draws: 2 with a standard error of 0.1
+    assert abs(np.mean(nees) - 2.0) < 0.4, np.mean(nees)
+    assert np.mean(np.array(nees) > 5.991) < 0.05 + 0.035  # the 95 % quantile of chi-square(2)
+    # known velocities: the track's samples average; unknown ones: the process noise limits the gain
+    assert math.sqrt(np.mean(est_sq)) < (0.6 if velocity_known else 0.85) * math.sqrt(np.mean(raw_sq))
+
+
+def test_the_papers_distance_dependent_noise_is_tracked_consistently():
+    """sigma = 0.05 l^2 approaching from 6 m: re-weighting the track keeps the covariance honest near."""
+    rng = np.random.default_rng(3)
+    nees, raw_sq, est_sq = [], [], []
+    for _ in range(300):
+        est, raw, true = _track(rng, 14, noise=0.05, start=(6.0, 0.5), options={"process_noise": 0.0})
+        nees.append(_nees(est[-1], true[-1]))
+        raw_sq.append(np.sum((raw[-1] - true[-1]) ** 2))
+        est_sq.append(np.sum((est[-1].position - true[-1]) ** 2))
+    assert 1.4 < np.mean(nees) < 2.8, np.mean(nees)
+    assert math.sqrt(np.mean(est_sq)) < 0.85 * math.sqrt(np.mean(raw_sq))
+
+
+def test_none_passes_the_observation_through_with_its_noise():
+    tr = Tracker("none", noise=0.05, reaction_radius=7.0)
+    e = tr.observe(1, [0.0, 0.0], [3.0, 4.0], [1.0, 0.0])
+    assert np.array_equal(e.position, [3.0, 4.0]) and e.std == pytest.approx(0.05 * 25)
+    assert np.allclose(e.cov, (0.05 * 25) ** 2 * np.eye(2)) and e.measurements == 1
+    assert tr.observe(1, [0.0, 0.0], [8.0, 0.0]) is None and not tr.tracks
+
+
+def test_a_track_starts_within_the_reaction_radius_and_is_lost_outside_it():
+    tr = Tracker("kalman", sigma=0.01, reaction_radius=5.0)
+    assert tr.observe("b", [0, 0], [6.0, 0.0], [0.0, 0.0]) is None and not tr.tracks
+    e = tr.observe("b", [0, 0], [4.0, 0.0], [-1.0, 0.0])
+    assert e.measurements == 1 and "b" in tr.tracks
+    e = tr.observe("b", [0, 0], [3.5, 0.0], [-1.0, 0.0])
+    assert e.measurements == 2 and e.std < 0.01
+    assert tr.observe("b", [0, 0], [9.0, 0.0], [11.0, 0.0]) is None and "b" not in tr.tracks
+    tr.observe("c", [0, 0], [1.0, 0.0], [0.0, 0.0])
+    tr.forget(keep=[])
+    assert not tr.tracks
+
+
+@pytest.mark.parametrize(
+    "p_hat,cov,radius,eps",
+    [((3.0, 0.0), 0.05**2 * np.eye(2), 1.0, 0.01),
+     ((2.0, 0.0), 0.1**2 * np.eye(2), 1.2, 0.1),
+     ((5.0, 1.0), 0.3**2 * np.eye(2), 1.0, 0.01),
+     ((3.0, 1.0), np.array([[0.02, 0.01], [0.01, 0.05]]), 1.0, 0.05),
+     ((4.0, -2.0), np.array([[0.09, -0.02], [-0.02, 0.01]]), 0.8, 0.02)],
+)  # fmt: skip
+@pytest.mark.parametrize("horizon", [math.inf, 2.0])
+def test_the_risk_bound_against_monte_carlo(p_hat, cov, radius, eps, horizon):
+    """A relative velocity on either leg of the widened cone lies in the true (truncated) CVO w.p. <= eps.
+
+    With isotropic noise the bound is tight on the legs of the infinite cone.
+    """
+    rng = np.random.default_rng(7)
+    p_hat = np.asarray(p_hat)
+    grown = radius + risk_extra(cov, eps)
+    d = float(np.hypot(*p_hat))
+    half = math.asin(grown / d)
+    theta = math.atan2(p_hat[1], p_hat[0])
+    n = 200_000
+    se = math.sqrt(eps * (1 - eps) / n)
+    p = rng.multivariate_normal(p_hat, cov, n)
+    for sign in (1, -1):
+        speed = 1.0 if math.isinf(horizon) else (d * math.cos(half)) / horizon  # reaching the tangent at the horizon
+        w = speed * np.array([math.cos(theta + sign * half), math.sin(theta + sign * half)])
+        t = np.clip(p @ w / (w @ w), 0.0, horizon)
+        inside = np.hypot(*(p - t[:, None] * w).T) < radius
+        rate = inside.mean()
+        assert rate <= eps + 4 * se, (sign, rate)
+        if math.isinf(horizon) and np.allclose(cov, cov[0, 0] * np.eye(2)):
+            assert rate >= eps - 4 * se - 0.02 * eps, (sign, rate)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(1e-4, 1.0), st.floats(1e-4, 0.5), st.floats(0.0, 3.0))
+def test_the_inflation_is_the_quantile_times_the_worst_standard_deviation(std, eps, kappa):
+    from cca_opt.estimation import Estimate
+
+    cov = np.diag([std**2, (0.5 * std) ** 2])
+    assert risk_extra(cov, eps) == pytest.approx(quantile(eps) * std)
+    assert risk_extra(cov, 0.0) == 0.0
+    e = Estimate(np.zeros(2), None, cov, 3)
+    assert safety_extra(e, kappa, eps) == pytest.approx((kappa + quantile(eps)) * std)
+
+
+def test_closed_loop_runs_with_the_estimator_reproduce_by_seed():
+    kw = {"estimator": "kalman", "risk": 0.01}
+    a = simulate("aslant", "fcca", "dual", seed=2, **kw)
+    b = simulate("aslant", "fcca", "dual", seed=2, **kw)
+    c = simulate("aslant", "fcca", "dual", seed=3, **kw)
+    assert np.array_equal(a.trajectory.positions, b.trajectory.positions)
+    assert not np.array_equal(a.trajectory.positions, c.trajectory.positions)
+    tr = a.trajectory
+    near = np.isfinite(tr.estimate_std)
+    assert near.any() and np.all(tr.extra[near] == pytest.approx(quantile(0.01) * tr.estimate_std[near]))
+    assert a.config["estimator"] == "kalman" and a.config["risk"] == 0.01
+    f1 = simulate_fleet("circle_jittered", "fcca", n=5, seed=1, noise=0.01, **kw)
+    f2 = simulate_fleet("circle_jittered", "fcca", n=5, seed=1, noise=0.01, **kw)
+    assert np.array_equal(f1.trajectory.positions, f2.trajectory.positions)
+
+
+@pytest.mark.parametrize("name", ["orthogonal", "face_to_face"])
+@pytest.mark.parametrize("method", ["fcca", "orca"])
+def test_a_fleet_of_two_with_the_estimator_equals_the_pair_simulator(name, method):
+    kw = {"estimator": "kalman", "risk": 0.01, "seed": 4}
+    pair = simulate(name, method, "dual" if method == "fcca" else "pyrvo", **kw)
+    fleet = simulate_fleet(name, method, **kw)
+    if method == "fcca":
+        assert np.allclose(pair.trajectory.positions, fleet.trajectory.positions, atol=1e-9)
+    assert fleet.paper_metrics["collided"] == pair.metrics["collided"] or method == "orca"
+
+
+def test_the_estimate_beats_the_latest_sample_in_closed_loop():
+    """In the paper's runs, the estimate is nearer the truth than the sample it is made from, near the other robot."""
+    raw, est = [], []
+    for seed in range(6):
+        tr = simulate("face_to_face", "fcca", "dual", seed=seed, estimator="kalman", margin=1.0).trajectory
+        true = tr.positions[:-1, ::-1]
+        near = np.isfinite(tr.estimate_std) & (tr.distance[:, None] < 4.0)
+        raw.append(np.sum((tr.perceived - true) ** 2, axis=-1)[near])
+        est.append(np.sum((tr.estimated - true) ** 2, axis=-1)[near])
+    assert np.mean(np.concatenate(est)) < 0.7 * np.mean(np.concatenate(raw))
+
+
+@pytest.mark.parametrize(
+    "call,match",
+    [(lambda: simulate("aslant", risk=-0.1), "risk"),
+     (lambda: simulate("aslant", risk=1.0), "risk must be a probability"),
+     (lambda: simulate("aslant", estimator="ekf"), "unknown estimator 'ekf'; estimators: none, kalman"),
+     (lambda: simulate("aslant", estimator_options={"q": 1}), "unknown estimator option"),
+     (lambda: simulate("aslant", estimator_options={"velocity_noise": 0}), "velocity_noise"),
+     (lambda: simulate_fleet("circle", risk=2), "risk must be a probability"),
+     (lambda: simulate_fleet("circle", estimator=None), "unknown estimator"),
+     (lambda: Tracker("kalman", dt=0), "dt")],
+)  # fmt: skip
+def test_bad_perception_options(call, match):
+    with pytest.raises(ProblemError, match=match):
+        call()
+
+
+def test_the_controller_tracks_its_neighbours_by_id():
+    from cca_opt import Controller
+
+    rng = np.random.default_rng(5)
+    ctrl = Controller(radius=0.5, estimator="kalman", risk=0.01, sigma=0.3, dt=DT, reaction_radius=20.0)
+    plain = Controller(radius=0.5)
+    pb, vb = np.array([6.0, 0.3]), np.array([-0.5, 0.0])
+    stds = []
+    for _ in range(8):
+        z = pb + 0.3 * rng.standard_normal(2)
+        own = {"position": [0.0, 0.0], "velocity": [0.0, 0.0], "direction": 0.0}
+        nb = {"position": z, "velocity": vb, "direction": math.pi, "id": "b"}
+        v, info = ctrl.step(own, [nb])
+        stds.append(info["estimates"]["b"]["std"])
+        assert np.all(np.isfinite(v)) and "estimates" not in plain.step(own, [nb])[1]
+        pb = pb + vb * DT
+    assert stds[0] == pytest.approx(0.3) and stds[-1] < 0.15 and np.all(np.diff(stds) < 0)
+    assert np.hypot(*(info["estimates"]["b"]["position"] - (pb - vb * DT))) < 0.3
+    ctrl.reset()
+    assert not ctrl.tracker.tracks
+    with pytest.raises(ProblemError, match="risk"):
+        Controller(risk=1.5)
+    with pytest.raises(ProblemError, match="estimator"):
+        Controller(estimator="particle")
