@@ -160,4 +160,10 @@ def relaxed(c, v_max, a, beta, active, hard, weight=None):
         t[need] = hi
     slack = 1e-9 * (1.0 + t)
     v, ok = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
+    for grow in (10.0, 1e2, 1e3, 1e4, 1e6):  # rounding can leave the least level's set empty: widen it a little
+        if ok.all():
+            break
+        slack = np.where(ok, slack, grow * 1e-9 * (1.0 + t))
+        v2, ok2 = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
+        v, ok = np.where(ok[:, None], v, v2), ok | ok2
     return v, t + slack, keep

@@ -165,3 +165,43 @@ def test_controller_in_a_users_loop():
         ctrl.step({**own, "colour": "red"})
     ctrl.reset()
     assert ctrl.memory == {}
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 12), st.sampled_from([1e-12, 1e-10, 1e-9, 1e-8]))
+def test_the_relaxation_answers_when_the_half_planes_pinch_the_origin(seed, m, scale):
+    """Half-planes through (nearly) the origin from every side: the least level's set is a point, up to rounding."""
+    from cca_opt.robot_program import relaxed
+
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(0, 2 * np.pi, m)
+    a = np.stack([np.cos(th), np.sin(th)], axis=1)[None]
+    beta = (scale * rng.standard_normal(m))[None]
+    w = rng.uniform(0.05, 1.0, (1, m))
+    c = rng.uniform(-1, 1, (1, 2))
+    v, t, _ = relaxed(c, np.array([1.0]), a, beta, np.ones((1, m), bool), np.zeros((1, m), bool), w)
+    assert np.isfinite(v).all() and np.hypot(*v[0]) <= 1 + 1e-9
+    assert np.all(a[0] @ v[0] - beta[0] <= t[0] * w[0] + 1e-9)
+
+
+def test_the_relaxation_of_a_robot_pinched_in_a_doorway():
+    """A robot of the 16-robot doorway (walls kept hard): the least level's set is a point, which rounding emptied."""
+    from cca_opt.robot_program import relaxed
+
+    a = np.array([[0.48342727328835533, 0.8753845277596503], [-0.8130600561211614, 0.5821798219968242],
+                  [-0.9293619821405976, 0.3691697524875238], [0.23508138615945934, 0.9719756899641817],
+                  [0.32271941410348093, 0.9464946802601196], [0.24488671425382297, 0.9695516990764167],
+                  [-0.06101896271341168, 0.9981366069779123], [0.2257583504455403, -0.9741833334666061],
+                  [-0.0062463449798215425, 0.9999804913969037], [-0.33952526813355105, 0.9405969340258559],
+                  [0.07837000725386588, -0.9969243411428116], [0.0, 0.0]])
+    beta = np.array([-1.1139152763113929e-09, -1.9704747827405353e-10, -9.367838924636699e-10, -2.038775334338881e-10,
+                     1.1882975107807867e-10, -2.069848777831035e-10, 8.989836378373078e-10, 3.2409114223156022e-09,
+                     -3.4525930054493334e-10, 0.0, 0.0, 1.0])
+    w = np.array([0.147867792588159, 0.273753118088832, 0.6207868694431262, 1, 1, 1, 1, 1, 1, 0.01, 0.01, 0.01])
+    active = np.arange(12) < 11
+    hard = (np.arange(12) >= 9) & active
+    v, t, keep = relaxed(np.array([[0.4996278707049275, -0.01928705451878961]]), np.array([2.0]), a[None], beta[None],
+                         active[None], hard[None], w[None])  # fmt: skip
+    assert np.isfinite(v).all() and keep[0]
+    assert np.all((a @ v[0] - beta)[active & ~hard] <= t[0] * w[active & ~hard] + 1e-12)
+    assert np.all((a @ v[0] - beta)[hard] <= 1e-9)

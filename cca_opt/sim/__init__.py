@@ -1,13 +1,16 @@
-"""Closed-loop simulation of the paper's decentralised two-robot experiments (``formulations/model.md`` §6).
+"""Closed-loop simulation: the paper's two-robot experiments and fleets (``formulations/model.md`` §6-§7).
 
 ``simulate(scenario, method, backend, seed, noise=0.05, **options)`` runs one
-encounter; every robot decides alone from its own noisy perception.
+encounter, ``simulate_fleet(scenario, method, ...)`` one fleet scenario; every robot
+decides alone from its own perception.
 """
 
 from .scenario import PAPER_SCENARIOS, Scenario, get_scenario
 from .simulate import METRIC_KEYS, SimResult, Trajectory, simulate
+from .simulate_fleet import FleetSimResult, simulate_fleet
 
 __all__ = [
+    "FleetSimResult",
     "METRIC_KEYS",
     "PAPER_SCENARIOS",
     "Scenario",
@@ -15,4 +18,5 @@ __all__ = [
     "Trajectory",
     "get_scenario",
     "simulate",
+    "simulate_fleet",
 ]
