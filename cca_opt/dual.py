@@ -26,6 +26,7 @@ Tests: ``tests/test_dual.py``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -153,10 +154,31 @@ def dual_bound(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam) -> np.ndarray:
     Any ``lam`` (a solver's multiplier, say) gives a valid bound; negative or non-finite
     multipliers are replaced by 0. ``n`` must be unit normals.
     """
+    if np.shape(n) == (2,) and all(isinstance(x, float) for x in (k_a, k_b, r_a, r_b, b)) and np.ndim(lam) == 0:
+        return np.array([_dual_value_one(k_a, k_b, c_a, c_b, r_a, r_b, n, b, float(lam))])
     prog = _Pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b)
     lam = np.broadcast_to(np.asarray(lam, dtype=float), prog.shape).reshape(-1)
     lam = np.where(np.isfinite(lam) & (lam > 0), lam, 0.0)
     return prog.dual_value(lam).reshape(prog.shape)
+
+
+def _dual_value_one(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam) -> float:
+    """:meth:`_Pieces.dual_value` of one program in plain floats (the same formulas; a certificate's hot path)."""
+    lam = lam if math.isfinite(lam) and lam > 0 else 0.0
+    nx, ny = float(n[0]), float(n[1])
+    f, nv = 0.0, []
+    for k, c, r, sign in ((k_a, c_a, r_a, -1.0), (k_b, c_b, r_b, 1.0)):
+        moving = r > 0
+        sc = sign * (0.5 / k if moving else 0.0)
+        cx, cy = float(c[0]), float(c[1])
+        cn, cc = cx * nx + cy * ny, cx * cx + cy * cy
+        qn = cn + lam * sc
+        nq = math.sqrt(max(cc + 2.0 * lam * sc * cn + (lam * sc) ** 2, 0.0))
+        t = r / nq if nq > r and nq > 0 else 1.0
+        qc = cc + lam * sc * cn
+        f += max((k if moving else 0.0) * (t * t * nq * nq - 2.0 * t * qc + cc), 0.0)
+        nv.append(t * qn)
+    return f + lam * (nv[0] - nv[1] - b)
 
 
 def _newton(prog: _Pieces, g0) -> tuple[np.ndarray, int]:

@@ -61,6 +61,11 @@ def robot_cost(encounter, robot: str, v) -> np.ndarray:
     """
     r, v_prev, v_max = _robot(encounter, robot)
     v = np.asarray(v, dtype=float)
+    if v.shape == (2,) and isinstance(v_max, float):  # one velocity of one encounter: plain floats
+        x, y = float(v[0]), float(v[1])
+        dx, dy = x - float(v_prev[0]), y - float(v_prev[1])
+        nav = -(x * float(np.cos(r)) + y * float(np.sin(r))) / v_max
+        return encounter.w_v * nav + encounter.w_e * (dx * dx + dy * dy) / (v_max * v_max)
     if np.ndim(v_max) and v.ndim == 3:  # N encounters, M velocities each
         r, v_max = r[:, None], v_max[:, None]
         v_prev = v_prev[:, None, :]
@@ -77,6 +82,9 @@ def cost(encounter, v_a, v_b) -> np.ndarray:
 
 def direction_centre(v_prev, r, v_max, w_v, w_e) -> np.ndarray:
     """``c = v_prev + (w_v Vmax / (2 w_e)) e(r)``, the centre of the paper's cost (arrays broadcast)."""
+    if isinstance(v_max, float) and isinstance(r, float) and np.shape(v_prev) == (2,):  # the scalar hot path
+        k = w_v * v_max / (2.0 * w_e)
+        return np.array((float(v_prev[0]) + k * float(np.cos(r)), float(v_prev[1]) + k * float(np.sin(r))))
     k = np.asarray(w_v * np.asarray(v_max) / (2.0 * np.asarray(w_e)))
     return np.asarray(v_prev, dtype=float) + k[..., None] * unit(r)
 
@@ -121,6 +129,10 @@ def desired_relative_heading(encounter):
     zero, so no relative heading is preferred and the ``paper`` evaluation drops its
     heading term (reading; it keeps the evaluation role-invariant).
     """
+    if isinstance(encounter.v_max_a, float):  # one encounter
+        wx = encounter.v_max_a * float(np.cos(encounter.r_a)) - encounter.v_max_b * float(np.cos(encounter.r_b))
+        wy = encounter.v_max_a * float(np.sin(encounter.r_a)) - encounter.v_max_b * float(np.sin(encounter.r_b))
+        return math.nan if wx == 0.0 and wy == 0.0 else float(np.arctan2(wy, wx))
     w = (np.asarray(encounter.v_max_a)[..., None] * unit(encounter.r_a)
          - np.asarray(encounter.v_max_b)[..., None] * unit(encounter.r_b))  # fmt: skip
     out = np.where((w[..., 0] == 0.0) & (w[..., 1] == 0.0), np.nan, np.arctan2(w[..., 1], w[..., 0]))

@@ -70,6 +70,8 @@ def cross(a, b) -> np.ndarray:
 
 def wrap(angle):
     """Wrap angles to ``[-pi, pi)``."""
+    if isinstance(angle, float):
+        return (angle + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
@@ -83,6 +85,13 @@ def heading(v) -> np.ndarray:
 def project_disk(v, radius) -> np.ndarray:
     """Euclidean projection of ``v`` onto ``{ |V| <= radius }``, vectorised over leading axes."""
     v = np.asarray(v, dtype=float)
+    if v.shape == (2,) and isinstance(radius, (float, int)):  # the scalar hot path
+        x, y = float(v[0]), float(v[1])
+        n = float(np.hypot(x, y))
+        if n > radius and n > 0:
+            k = radius / n
+            return np.array((x * k, y * k))
+        return v.copy()
     n = norm(v)
     radius = np.asarray(radius, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -151,6 +160,16 @@ class CVO:
     def values(self, v) -> dict:
         """Per piece, ``n . v - b`` (``inf`` where the piece does not exist): ``v`` is in it iff <= 0."""
         v = np.asarray(v, dtype=float)
+        if v.shape == (2,) and isinstance(self.overlap, bool):  # one pair, one velocity: plain floats
+            x, y = float(v[0]), float(v[1])
+            out = {}
+            for p in PIECES:
+                if self.valid[p]:
+                    n = self.normals[p]
+                    out[p] = x * float(n[0]) + y * float(n[1]) - self.offsets[p]
+                else:
+                    out[p] = math.inf
+            return out
         out = {}
         for p in PIECES:
             val = dot(v, self.normals[p]) - self.offsets[p]
@@ -160,12 +179,16 @@ class CVO:
     def penetration(self, v):
         """Distance from ``v`` to the admissible set, the union of the pieces (0 outside the CVO)."""
         vals = self.values(v)
+        if isinstance(vals["left"], float):
+            return max(0.0, min(vals.values()))
         out = np.maximum(0.0, np.minimum.reduce([vals[p] for p in PIECES]))
         return float(out) if out.ndim == 0 else out
 
     def contains(self, v):
         """Whether ``v`` lies in no piece: a collision is predicted."""
         vals = self.values(v)
+        if isinstance(vals["left"], float):
+            return min(vals.values()) > 0.0
         out = np.minimum.reduce([vals[p] for p in PIECES]) > 0.0
         return bool(out) if out.ndim == 0 else out
 
@@ -241,6 +264,8 @@ def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0)
         The separating speed ``s`` of the ``"apart"`` piece on overlap [m/s].
     """
     p = np.asarray(p, dtype=float)
+    if p.shape == (2,) and isinstance(combined_radius, (float, int)) and isinstance(separation, (float, int)):
+        return _one_pair(float(p[0]), float(p[1]), float(combined_radius), horizon, float(separation))
     d = norm(p)
     rr = np.asarray(combined_radius, dtype=float)
     pos = d > 0
@@ -248,6 +273,25 @@ def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0)
     alpha = np.where(pos, np.arcsin(np.minimum(1.0, rr / safe_d)), np.pi / 2)
     phi = np.where(pos, np.arctan2(p[..., 1], p[..., 0]), 0.0)
     return cone_pieces(phi, alpha, unit(phi), d - rr, horizon, separation, distance=d, combined_radius=rr)
+
+
+def _one_pair(px: float, py: float, rr: float, horizon: float, separation: float) -> CVO:
+    """:func:`pair_geometry` of one pair in plain floats (the same formulas and NumPy's functions, so bit for bit the same; the hot path)."""
+    d = float(np.hypot(px, py))
+    if d > 0:
+        alpha, phi = float(np.arcsin(min(1.0, rr / d))), float(np.arctan2(py, px))
+    else:
+        alpha, phi = math.pi / 2, 0.0
+    gap = d - rr
+    overlap = gap <= 0
+    finite = math.isfinite(horizon)
+    axis = np.array((np.cos(phi), np.sin(phi)))
+    left, right = phi + alpha - math.pi / 2, phi - alpha + math.pi / 2
+    normals = {"left": np.array((np.cos(left), np.sin(left))), "right": np.array((np.cos(right), np.sin(right))),
+               "front": axis, "apart": axis}  # fmt: skip
+    offsets = {"left": 0.0, "right": 0.0, "front": gap / horizon if finite else math.inf, "apart": -separation}
+    valid = {"left": not overlap, "right": not overlap, "front": (not overlap) and finite, "apart": overlap}
+    return CVO(phi, alpha, d, rr, overlap, horizon, normals, offsets, valid)
 
 
 #: Default separating speed of the ``"apart"`` piece, as a fraction of ``Vmax_A + Vmax_B``.

@@ -171,3 +171,21 @@ def test_project_disk_halfplane_against_a_fine_sample(t, radius, th, frac):
     pts = pts[pts @ n <= b]
     _, best = _brute_min(pts, t)
     assert np.hypot(*(got - t)) <= best + 1e-9
+
+
+def test_the_single_program_bound_equals_the_vectorised_one():
+    """dual_bound's plain-float path (one program) and the vectorised _Pieces give the same value."""
+    import math
+
+    from cca_opt import dual
+
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        k_a, k_b, r_a, r_b = (float(x) for x in rng.uniform(0.1, 3.0, 4))
+        r_a = 0.0 if rng.random() < 0.2 else r_a  # a robot at rest
+        c_a, c_b = rng.normal(size=2), rng.normal(size=2)
+        th = rng.uniform(0, 2 * math.pi)
+        n, b, lam = np.array([math.cos(th), math.sin(th)]), float(rng.normal()), float(rng.exponential())
+        one = dual.dual_bound(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam)[0]
+        ref = dual._Pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b).dual_value(np.array([lam]))[0]
+        assert one == pytest.approx(ref, rel=1e-12, abs=1e-12)

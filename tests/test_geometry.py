@@ -203,3 +203,23 @@ def test_choose_pieces_matches_choose_piece(vals, tie_break):
     values = dict(zip(("left", "right", "front"), vals))
     want = choose_piece(values, tie_break)
     assert choose_pieces({k: [v] for k, v in values.items()}, tie_break)[0] == want
+
+
+def test_one_pair_in_plain_floats_equals_the_array_path():
+    """pair_geometry's scalar path (one pair) and its array path build the same pieces."""
+    rng = np.random.default_rng(2)
+    p = rng.normal(scale=3.0, size=(300, 2))
+    p[:5] = 0.0  # coincident centres
+    rr = rng.uniform(0.1, 3.0, 300)
+    for horizon in (np.inf, 4.0):
+        many = pair_geometry(p, rr, horizon, 0.2)
+        for k in range(len(p)):
+            one = pair_geometry(p[k], float(rr[k]), horizon, 0.2)
+            assert one.overlap == bool(many.overlap[k]) and one.phi == pytest.approx(float(many.phi[k]), abs=1e-15)
+            for piece in PIECES:
+                assert one.valid[piece] == bool(many.valid[piece][k])
+                if one.valid[piece]:
+                    assert np.allclose(one.normals[piece], many.normals[piece][k], atol=1e-15)
+                    assert one.offsets[piece] == pytest.approx(float(many.offsets[piece][k]), abs=1e-15)
+            v = rng.normal(size=2)
+            assert one.contains(v) == bool(many.contains(v[None].repeat(len(p), 0))[k])

@@ -14,12 +14,14 @@ Formulation: ``formulations/scca.md``; tests: ``tests/test_analytic.py``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..batch import EncounterBatch, cvos
 from ..candidate import Candidate, Candidates
 from ..evaluation import cost, desired_relative_heading
-from ..geometry import SIDES, choose_pieces, unit, wrap
+from ..geometry import SIDES, choose_piece, choose_pieces, unit, wrap
 
 #: Options of this backend, per method.
 OPTIONS = {"scca": {}}
@@ -30,6 +32,14 @@ CERTIFY = {}
 def candidates(E, geo) -> dict:
     """The SCCA candidate of each side: ``side -> (V_A, V_B, delta)``, for ``E`` one encounter or many."""
     theta = desired_relative_heading(E)
+    if isinstance(geo.phi, float):  # one encounter: the same formulas in plain floats
+        out = {}
+        for side in SIDES:
+            delta = float(wrap(theta - geo.edge_heading(side))) if math.isfinite(theta) else 0.0
+            a, b = E.r_a - delta, E.r_b - delta
+            out[side] = (E.v_max_a * np.array((np.cos(a), np.sin(a))), E.v_max_b * np.array((np.cos(b), np.sin(b))),
+                         delta)  # fmt: skip
+        return out
     defined = np.isfinite(theta)
     out = {}
     for side in SIDES:
@@ -43,6 +53,9 @@ def candidates(E, geo) -> dict:
 def _pick(E, geo, options):
     cands = candidates(E, geo)
     costs = {s: cost(E, c[0], c[1]) for s, c in cands.items()}
+    if isinstance(geo.phi, float):
+        side = choose_piece(costs, options["tie_break"], options["tie_tol"])
+        return (*cands[side], side, costs)
     sides = choose_pieces(costs, options["tie_break"], options["tie_tol"])
     left = sides == "left"
     v_a = np.where(left[..., None], cands["left"][0], cands["right"][0])
