@@ -232,7 +232,11 @@ def frontier(points) -> list:
 
 
 def plot(part: dict, outdir) -> dict:
-    """Contact rate against progress, a point per estimator and safety option, each method's frontier."""
+    """Contact rate against progress, a point per estimator and safety option, each method's frontier.
+
+    The progress axis starts a little below the least progress on any frontier; points
+    further left (the largest margins, that stop the robots) are counted in the title.
+    """
     from pathlib import Path
 
     from .plots import pyplot, save
@@ -240,18 +244,26 @@ def plot(part: dict, outdir) -> dict:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5))
     markers = {"none": "o", "kalman": "s"}
+    fronts = {ml: frontier(_points(part, ml)) for ml in part["results"]}
+    left = min(p[3] for fr in fronts.values() for p in fr) - 0.01
+    hidden = 0
     for c, ml in enumerate(part["results"]):
-        pts = _points(part, ml)
         colour = f"C{c}"
-        for e, _s, rate, prog in pts:
+        for e, _s, rate, prog in _points(part, ml):
+            if prog < left:
+                hidden += 1
+                continue
             ax.plot(prog, rate * 100, markers[e], color=colour, ms=5, alpha=0.7, mfc="none" if e == "none" else colour)
-        fr = frontier(pts)
-        ax.plot([p[3] for p in fr], [p[2] * 100 for p in fr], "-", color=colour, label=ml)
+        fr = fronts[ml]
+        ax.plot([p[3] for p in fr], [p[2] * 100 for p in fr], "-", color=colour, label=f"{ml} (frontier)")
     ax.plot([], [], "ko", mfc="none", label="estimator none")
     ax.plot([], [], "ks", label="estimator kalman")
+    ax.set_xlim(left=left)
     ax.set_xlabel("progress (mean over the three scenarios)")
     ax.set_ylabel("runs with contact [%]")
-    ax.set_title("Safety against progress under the paper's noise: each method's frontier")
+    title = "Safety against progress under the paper's noise: each method's frontier"
+    ax.set_title(title + (f"\n({hidden} configurations with progress below {left:.2f} not shown)" if hidden else ""),
+                 fontsize=10)  # fmt: skip
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
     return {"perception": save(fig, Path(outdir) / "perception.png")}
