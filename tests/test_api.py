@@ -174,3 +174,23 @@ def test_the_readme_example_runs_and_says_what_it_shows():
         "\n", ""
     ).replace(" ", "")
     assert run.metrics["collided"] is False and f"{run.metrics['progress']:.2f}" == "0.95"
+    safe = ns["safe"]
+    assert safe.metrics["collided"] is False and f"{safe.metrics['progress']:.3f}" == "0.977"
+
+
+def test_the_readme_fleet_example_runs_and_says_what_it_shows():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"Fleets, jointly or each robot for itself:\n\n```python\n(.*?)```", text, re.S).group(1)
+    ns: dict = {"np": np}
+    exec(compile(block, "README.md", "exec"), ns)
+    joint, best, d, info, run = ns["joint"], ns["best"], ns["d"], ns["info"], ns["run"]
+    assert (joint.status, joint.extras["certificate"]["scope"]) == ("optimal", "assignment")
+    assert (best.status, best.extras["certificate"]["scope"]) == ("optimal", "global")
+    assert f"{best.cost:.4f}" == "3.0464" and best.cost <= joint.cost + 1e-9
+    assert d.status == "optimal" and ("obstacle", 0) in d.pieces
+    assert (info["status"], info["pieces"]) == ("optimal", {"b": "right"})
+    m = run.metrics
+    assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.11")
