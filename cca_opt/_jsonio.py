@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
+
+from .exceptions import ProblemError
 
 
 def jsonable(obj):
@@ -12,3 +17,16 @@ def jsonable(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
+
+
+def read_object(path, label: str, of: str = "") -> dict:
+    """The JSON object in the file ``path``; :class:`ProblemError` starting with ``label`` says why not."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ProblemError(f"{label}: cannot read {str(path)!r} ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ProblemError(f"{label}: {str(path)!r} is not JSON ({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise ProblemError(f"{label}: {str(path)!r} must hold a JSON object{' of ' + of if of else ''}")
+    return data

@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, registry
+from ._jsonio import read_object
+from .exceptions import ProblemError
 
 #: The optional packages each kind of output needs, and the extra that installs them.
 EXTRAS = {
@@ -83,26 +85,25 @@ def vector(text: str) -> list[float]:
     return values
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0 (an argparse type)."""
+def _finite_float(text: str, strict: bool) -> float:
+    """A finite number > 0 (``strict``) or >= 0, else :class:`argparse.ArgumentTypeError`."""
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    if not (math.isfinite(value) and (value > 0 if strict else value >= 0)):
+        raise argparse.ArgumentTypeError(f"expected a number {'>' if strict else '>='} 0, got {text!r}")
     return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (an argparse type)."""
+    return _finite_float(text, True)
 
 
 def nonnegative_float(text: str) -> float:
     """A finite number >= 0 (an argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
+    return _finite_float(text, False)
 
 
 def count(low: int):
@@ -206,13 +207,9 @@ def _encounter_from(args):
                   w_v=args.w_v, w_e=args.w_e)  # fmt: skip
     if args.encounter:
         try:
-            data = json.loads(Path(args.encounter).read_text())
-        except OSError as exc:
-            raise UsageError(f"--encounter: cannot read {args.encounter!r} ({exc.strerror or exc})") from None
-        except json.JSONDecodeError as exc:
-            raise UsageError(f"--encounter: {args.encounter!r} is not JSON ({exc.msg})") from None
-        if not isinstance(data, dict):
-            raise UsageError(f"--encounter: {args.encounter!r} must hold a JSON object of Encounter fields")
+            data = read_object(args.encounter, "--encounter", "Encounter fields")
+        except ProblemError as exc:
+            raise UsageError(str(exc)) from None
         unknown = sorted(set(data) - set(fields))
         if unknown:
             raise UsageError(f"--encounter: unknown field(s) {', '.join(unknown)}; allowed: {', '.join(fields)}")

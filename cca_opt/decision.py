@@ -38,7 +38,7 @@ from .exceptions import ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, robot_costs
 from .geometry import PIECES, choose_pieces, dot, norm, pair_geometry, tie_order
 from .obstacles import obstacle_geometry
-from .options import COMMON_OPTIONS, Option, boolean, fraction, horizon, positive
+from .options import COMMON_OPTIONS, Option, boolean, check_all, fraction, horizon, positive
 from .robot_program import project, relaxed
 from .status import ANCHORED, OPTIMAL, RELAXED
 
@@ -82,11 +82,7 @@ OPTIONS = {
 
 def check_decide_options(options: dict) -> dict:
     """The options completed with defaults, or :class:`ProblemError` naming a bad one."""
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for decide; "
-                           f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
-    return {k: opt.check(k, options.get(k, opt.default)) for k, opt in OPTIONS.items()}
+    return check_all(options, OPTIONS, "decide")
 
 
 def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:

@@ -213,12 +213,12 @@ class Tracker:
         self.options = check_tracker_options(options)
         self.tracks: dict = {}
 
-    def _var(self, distance: float) -> float:
-        s = float(noise_std(distance, self.noise, self.sigma))
-        return max(s * s, 1e-24)
-
     def _vars(self, distance):
+        """The observations' variances at these distances (floored, so that exact ones stay invertible)."""
         return np.maximum(noise_std(distance, self.noise, self.sigma) ** 2, 1e-24)
+
+    def _var(self, distance: float) -> float:
+        return float(self._vars(distance))
 
     def observe(self, key, own_position, measured, velocity=None) -> Estimate | None:
         """Fuse one observation of neighbour ``key`` made from ``own_position``; its estimate, or None beyond range.
@@ -235,7 +235,7 @@ class Tracker:
             if d_obs > self.reaction_radius:
                 return None
             s = float(noise_std(d_obs, self.noise, self.sigma))
-            return Estimate(z.copy(), v, self._var(d_obs) * np.eye(2), 1, s)
+            return Estimate(z.copy(), v, max(s * s, 1e-24) * np.eye(2), 1, s)
         o = self.options
         tr = self.tracks.get(key)
         if tr is not None and (v is None) != isinstance(tr, _Track):
@@ -287,13 +287,12 @@ def risk_extra(cov, epsilon: float) -> float:
     return quantile(epsilon) * math.sqrt(max(0.0, lam))
 
 
-def _risk_of(est: Estimate, epsilon: float) -> float:
-    return quantile(epsilon) * est.sigma if est.sigma is not None and epsilon else risk_extra(est.cov, epsilon)
-
-
 def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
-    """The radius a robot adds to the pair's combined radius: ``margin * std`` plus :func:`risk_extra`."""
-    return (margin * est.std if margin else 0.0) + _risk_of(est, risk)
+    """The radius a robot adds to the pair's combined radius: ``(margin + z_(1-risk)) std`` (:func:`risk_extra`)."""
+    if not (margin or risk):
+        return 0.0
+    std = est.std
+    return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
 
 
 __all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "noise_std", "quantile", "risk_extra",

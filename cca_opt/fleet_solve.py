@@ -31,7 +31,7 @@ from .exceptions import BackendNotFound, ProblemError, SolverError
 from .fleet import Fleet, check_obstacles, fleet_cost, robot_costs
 from .geometry import PIECES, norm, pair_geometry
 from .obstacles import obstacle_geometry
-from .options import COMMON_OPTIONS, Option, choice, settings_dict
+from .options import COMMON_OPTIONS, Option, check_all, choice, settings_dict
 from .programs import FleetProgram, fleet_program
 from .status import INACCURATE, INFEASIBLE, OPTIMAL
 
@@ -272,11 +272,7 @@ def resolve_fleet_backend(method: str, backend: str) -> registry.Backend:
 
 def check_fleet_options(options: dict) -> dict:
     """The options completed with defaults, or :class:`ProblemError`."""
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for solve_fleet; "
-                           f"allowed: {', '.join(sorted(OPTIONS))}")  # fmt: skip
-    return {k: opt.check(k, options.get(k, opt.default)) for k, opt in OPTIONS.items()}
+    return check_all(options, OPTIONS, "solve_fleet")
 
 
 def solve_fleet(fleet: Fleet, method: str = "fcca", backend: str = "auto", obstacles=(), **options) -> FleetSolution:

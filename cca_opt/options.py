@@ -33,6 +33,15 @@ class Option:
         return f"default {self.default!r}; {self.allowed}: {self.doc}"
 
 
+def check_all(options: dict, table: dict, what: str) -> dict:
+    """``options`` completed with ``table``'s defaults, each checked; :class:`ProblemError` names an unknown one."""
+    unknown = sorted(set(options) - set(table))
+    if unknown:
+        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for {what}; "
+                           f"allowed: {', '.join(sorted(table))}")  # fmt: skip
+    return {k: opt.check(k, options.get(k, opt.default)) for k, opt in table.items()}
+
+
 def settings_dict(name, value):
     """None or a dict (a copy), else :class:`ProblemError`."""
     if value is None:

@@ -103,7 +103,7 @@ def test_perception_part_tables_what_its_runs_measured(built):
     md = (out / "report.md").read_text()
     cfg = results["meta"]["config"]["perception"]
     assert set(part["results"]) == set(cfg["methods"])
-    for ml, per_e in part["results"].items():
+    for per_e in part["results"].values():
         assert set(per_e) == {"none", "kalman"} and all(set(v) == set(perception.SAFETY) for v in per_e.values())
         for e, per_s in per_e.items():
             for s, per_sc in per_s.items():

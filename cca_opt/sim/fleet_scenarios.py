@@ -9,7 +9,6 @@ its name (with ``n`` and ``seed``), a dict of fields, or a JSON file.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _validate
+from .._jsonio import read_object
 from ..exceptions import ProblemError
 from ..fleet import Fleet, Obstacle, check_obstacles
 from .scenario import PAPER_SCENARIOS
@@ -273,15 +273,7 @@ def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetSc
     if isinstance(scenario, dict):
         return _from_dict(scenario)
     if isinstance(scenario, (str, Path)) and str(scenario).endswith(".json"):
-        try:
-            data = json.loads(Path(scenario).read_text())
-        except OSError as exc:
-            raise ProblemError(f"scenario file {str(scenario)!r}: {exc.strerror or exc}") from None
-        except json.JSONDecodeError as exc:
-            raise ProblemError(f"scenario file {str(scenario)!r} is not JSON ({exc.msg})") from None
-        if not isinstance(data, dict):
-            raise ProblemError(f"scenario file {str(scenario)!r} must hold a JSON object")
-        return _from_dict(data)
+        return _from_dict(read_object(scenario, "scenario file"))
     if isinstance(scenario, str) and scenario in SCENARIOS:
         kwargs = {"seed": _validate.integer("seed", seed, low=0)}
         if n is not None:

@@ -21,6 +21,7 @@ from ..geometry import project_disk
 from ..sampling import random_encounter
 from ..solve import solve, solve_many
 from .configs import BENCH, BENCH_REFERENCE, config, configs
+from .targets import judge
 
 CONFIGS = configs(BENCH["decisions"])
 REFERENCE = BENCH_REFERENCE
@@ -263,17 +264,6 @@ def targets(res: dict) -> list[dict]:
     return [judge(*row) for row in rows]
 
 
-_OPS = {"<=": np.less_equal, ">=": np.greater_equal, "<": np.less, ">": np.greater}
-
-
-def judge(target: str, measured: float, unit: str, limit: float, op: str) -> dict:
-    """One target: met when ``measured op limit``; ``by`` says how far off a missed one is."""
-    met = bool(_OPS[op](measured, limit))
-    by = None
-    if not met and limit not in (0, 0.0):
-        by = float(measured / limit)
-    return {"target": target, "measured": float(measured), "unit": unit, "limit": float(limit), "op": op,
-            "met": met, "ratio_to_limit": by}  # fmt: skip
 
 
 def _median_time(fn, repeats: int) -> float:

@@ -14,6 +14,13 @@ from .configs import FULL, QUICK
 PARTS = ("agreement", "figures", "accuracy", "closed-loop")
 
 
+def _executor_arguments(p, runs: str, bars: str = "no progress bar") -> None:
+    """``--workers``, ``--scheduler`` and ``--no-progress``: where the sub-command's ``runs`` go."""
+    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help=f"a Dask scheduler (tcp://host:port) to run the {runs} on")
+    p.add_argument("--no-progress", action="store_true", help=bars)
+
+
 def _check_report(args) -> None:
     """Everything ``report`` and ``validate`` can check before they start."""
     require("matplotlib", "scipy", "tqdm", "clarabel", "cvxpy", "casadi", what=f"cca-opt {args.command}")
@@ -31,10 +38,7 @@ def add_report_parser(sub) -> None:
     g.add_argument("--full", dest="preset", action="store_const", const="full",
                    help=f"the full report: {FULL['closed_loop_seeds']} seeds per scenario in closed loop, "
                    "finer sweeps")
-    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="a Dask scheduler (tcp://host:port) to run the sweeps on")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _executor_arguments(p, "sweeps", "no progress bars")
     p.set_defaults(func=_report, check=_check_report, preset="quick")
 
 
@@ -56,9 +60,7 @@ def add_validate_parser(sub) -> None:
     p.add_argument("--out", default="report", help="output directory, created if needed (default: report)")
     p.add_argument("--full", dest="preset", action="store_const", const="full", default="quick",
                    help="the full preset's sizes (default: the quick preset's)")
-    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the sweeps on")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _executor_arguments(p, "sweeps", "no progress bars")
     p.set_defaults(func=_validate, check=_check_report)
 
 
@@ -96,11 +98,15 @@ def _bench(args) -> int:
     return 0
 
 
-def _check_crowd_bench(args) -> None:
-    require("pyrvo", "clarabel", "scipy", what="cca-opt crowd-bench")
+def _check_json_and_scheduler(args) -> None:
     if args.json:
         output_file(args.json, "--json", (".json",))
     args.scheduler = scheduler_address(args.scheduler)
+
+
+def _check_crowd_bench(args) -> None:
+    require("pyrvo", "clarabel", "scipy", what="cca-opt crowd-bench")
+    _check_json_and_scheduler(args)
 
 
 def add_crowd_bench_parser(sub) -> None:
@@ -112,10 +118,8 @@ def add_crowd_bench_parser(sub) -> None:
                    help="circles of 2-64 robots, 3 jittered seeds (default)")
     g.add_argument("--full", dest="preset", action="store_const", const="full",
                    help="circles of 2-250 robots, 10 jittered seeds (an hour or more on 2 cores)")
-    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the fleets on")
+    _executor_arguments(p, "fleets")
     p.add_argument("--json", default=None, metavar="FILE.json", help="also write every run's metrics to this file")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_crowd_bench, check=_check_crowd_bench, preset="quick")
 
 
@@ -134,11 +138,9 @@ def _crowd_bench(args) -> int:
 
 def _check_perception(args) -> None:
     require("pyrvo", "clarabel", "scipy", "matplotlib", what="cca-opt perception")
-    if args.json:
-        output_file(args.json, "--json", (".json",))
     if args.out:
         output_dir(args.out, "--out")
-    args.scheduler = scheduler_address(args.scheduler)
+    _check_json_and_scheduler(args)
 
 
 def add_perception_parser(sub) -> None:
@@ -151,10 +153,8 @@ def add_perception_parser(sub) -> None:
     g.add_argument("--full", dest="preset", action="store_const", const="full",
                    help="200 seeds per configuration, every safety option on the fleet")
     p.add_argument("--out", default=None, metavar="DIR", help="also write DIR/perception.md, .json and .png")
-    p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run the runs on")
+    _executor_arguments(p, "runs")
     p.add_argument("--json", default=None, metavar="FILE.json", help="also write the study's numbers to this file")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_perception, check=_check_perception, preset="quick")
 
 

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from .targets import judge
 from .tasks import fleet_task
 
 #: The methods side by side: label -> (method, backend).
@@ -130,8 +131,7 @@ def scaling(rows) -> dict:
 
 
 def _judge(name, measured, limit, op, unit=""):
-    met = bool({"<=": measured <= limit, ">=": measured >= limit, "==": measured == limit}[op])
-    return {"target": name, "measured": measured, "limit": limit, "op": op, "unit": unit, "met": met}
+    return judge(name, measured, unit, limit, op)
 
 
 def targets(rows) -> list[dict]:

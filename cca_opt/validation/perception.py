@@ -17,6 +17,7 @@ import numpy as np
 from ..sim import PAPER_SCENARIOS
 from .closed_loop import wilson
 from .configs import configs
+from .targets import judge
 from .tasks import fleet_task, sim_task
 
 ESTIMATORS = ("none", "kalman")
@@ -127,8 +128,7 @@ def upper_bound(k: int, n: int, confidence: float = 0.95) -> float:
 
 
 def _judge(name, measured, limit, op):
-    met = bool({"<=": measured <= limit, ">=": measured >= limit, "==": measured == limit}[op])
-    return {"target": name, "measured": float(measured), "limit": float(limit), "op": op, "met": met}
+    return judge(name, measured, "", limit, op)
 
 
 def targets(tgt: dict, free: dict, t: dict) -> list[dict]:
