@@ -371,22 +371,26 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     coop = fleet.cooperative[robots]
     residual = _verify(v, fleet.v_max[robots], a, beta, active, np.where(status == RELAXED, violation, 0.0), coop,
                        opts["tol"], robots)  # fmt: skip
-    bounds = np.concatenate([[0], np.cumsum(counts)])  # rows are grouped by robot, in order
+    bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()  # rows are grouped by robot, in order
+    j_list, piece_list, hit = j_idx.tolist(), pieces.tolist(), predicted.tolist()
+    width = (counts + len(obs_rows)).tolist()  # each robot's active slots come first
+    obs_pieces = [[str(p) for p in po] for _, _, _, po in obs_rows]
+    res_list, status_list = residual.tolist(), status.tolist()
     decisions = []
-    for r, i in enumerate(robots):
-        sl = slice(bounds[r], bounds[r + 1])
-        pcs = dict(zip(j_idx[sl].tolist(), pieces[sl].tolist()))
-        for k, _, _, po in obs_rows:
-            pcs[("obstacle", k)] = str(po[r])
-        act = active[r]
-        extras = {"constraints": {"a": a[r, act], "beta": beta[r, act], "hard": hard[r, act]}, "pair_gap": pair_gap,
-                  "predicted": j_idx[sl][predicted[sl]].tolist(), "residual": float(residual[r])}  # fmt: skip
+    for r, i in enumerate(robots.tolist()):
+        lo, hi = bounds[r], bounds[r + 1]
+        pcs = dict(zip(j_list[lo:hi], piece_list[lo:hi]))
+        for k, po in enumerate(obs_pieces):
+            pcs[("obstacle", k)] = po[r]
+        w = width[r]
+        extras = {"constraints": {"a": a[r, :w], "beta": beta[r, :w], "hard": hard[r, :w]}, "pair_gap": pair_gap,
+                  "predicted": [j for j, h in zip(j_list[lo:hi], hit[lo:hi]) if h], "residual": res_list[r]}  # fmt: skip
         if not coop[r]:
             decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
             continue
-        if status[r] == RELAXED:
+        if status_list[r] == RELAXED:
             extras.update(violation=float(violation[r]), obstacles_kept=bool(kept[r]))
-        decisions.append(Decision(v[r].copy(), str(status[r]), nbrs[r], pcs, extras))
+        decisions.append(Decision(v[r].copy(), str(status_list[r]), nbrs[r], pcs, extras))
     elapsed = time.perf_counter() - start
     for d in decisions:
         d.extras["time"] = elapsed / max(len(decisions), 1)

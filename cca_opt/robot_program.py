@@ -54,9 +54,8 @@ def _candidates(c, v_max, a, beta):
 
 def _feasible(points, v_max, a, beta, slack):
     """(R, C): whether each candidate satisfies every constraint within ``slack``."""
-    inside = norm(points) <= v_max[:, None] * (1 + FEAS_TOL)
-    viol = dot(points[:, :, None, :], a[:, None, :, :]) - beta[:, None, :]  # (R, C, M)
-    return inside & np.all(viol <= slack[:, None, None], axis=2) & np.isfinite(points).all(axis=2)
+    inside = norm(points) <= v_max[:, None] * (1 + FEAS_TOL)  # False for NaN
+    return inside & (_max_violation(points, a, beta + slack[:, None]) <= 0.0)  # NaN (a NaN point) is not <= 0
 
 
 def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
@@ -74,9 +73,10 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     slack = FEAS_TOL * (v_max + np.max(np.abs(np.where(active, beta, 0.0)), axis=1, initial=0.0))
     ok = _feasible(pts, v_max, a, beta, slack)
     dist = np.where(ok, norm(pts - c[:, None, :]), np.inf)
-    k = np.argmin(dist, axis=1)
-    best = pts[np.arange(len(c)), k]
-    feasible = np.isfinite(dist[np.arange(len(c)), k])
+    rows = np.arange(len(c))
+    pick = np.argmin(dist, axis=1)
+    feasible = np.isfinite(dist[rows, pick])
+    best = pts[rows, pick]
     return np.where(feasible[:, None], best, np.nan), feasible
 
 
@@ -91,7 +91,7 @@ def least_violation(v_max, a, beta, weight, active) -> np.ndarray:
     a, beta, w = np.asarray(a, float), np.asarray(beta, float), np.asarray(weight, float)
     R, M = beta.shape
     g = np.where(active[..., None], a / w[..., None], 0.0)  # t >= g_m . V - h_m
-    h = np.where(active, beta / w, -1e30)  # an inactive constraint's equal-violation loci lie far off the disk
+    h = np.where(active, beta / w, 1e30)  # an inactive constraint never binds; its equal-violation loci lie far off
     cands = [-(v_max[:, None, None] * a)]  # one constraint alone: its least on the circle
     if M > 1:
         i, j = np.triu_indices(M, 1)
@@ -117,11 +117,19 @@ def least_violation(v_max, a, beta, weight, active) -> np.ndarray:
         y = (d1[..., 0] * e2 - d2[..., 0] * e1) / sd
         cands.append(np.where((ok & np.isfinite(x) & np.isfinite(y))[..., None], np.stack([x, y], -1), np.nan))
     pts = np.concatenate(cands, axis=1)  # (R, C, 2)
-    inside = np.hypot(pts[..., 0], pts[..., 1]) <= v_max[:, None] * (1 + 1e-9)
-    viol = np.einsum("rck,rmk->rcm", np.nan_to_num(pts), g) - h[:, None, :]
-    t = np.max(np.where(active[:, None, :], viol, -np.inf), axis=2, initial=-np.inf)
-    t = np.where(inside & np.isfinite(pts).all(axis=2), t, np.inf)
-    return np.min(t, axis=1)
+    inside = np.hypot(pts[..., 0], pts[..., 1]) <= v_max[:, None] * (1 + 1e-9)  # False for NaN
+    return np.min(np.where(inside, _max_violation(pts, g, h), np.inf), axis=1)
+
+
+def _max_violation(pts, g, h):
+    """(R, C): ``max_m g_m . x - h_m`` at each point ``x`` (R, C, 2) of each robot; NaN at a NaN point."""
+    px, py = pts[..., 0], pts[..., 1]
+    if not g.shape[1]:
+        return np.where(np.isnan(px), np.nan, -np.inf)
+    out = px * g[:, None, 0, 0] + py * g[:, None, 0, 1] - h[:, None, 0]
+    for m in range(1, g.shape[1]):  # one (R, C) pass per constraint: no (R, C, M) temporaries
+        np.maximum(out, px * g[:, None, m, 0] + py * g[:, None, m, 1] - h[:, None, m], out=out)
+    return out
 
 
 def relaxed(c, v_max, a, beta, active, hard, weight=None):
@@ -137,7 +145,9 @@ def relaxed(c, v_max, a, beta, active, hard, weight=None):
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
     a, beta = np.asarray(a, float), np.asarray(beta, float)
     active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
-    keep = hard.any(axis=1) & project(c, v_max, a, beta, hard)[1]
+    keep = hard.any(axis=1)
+    if keep.any():  # the hard constraints alone: can they be kept?
+        keep &= project(c, v_max, a, beta, hard)[1]
     w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
     soft_mask = active & ~(hard & keep[:, None])
     soft = np.where(soft_mask, w, 0.0)

@@ -1,0 +1,82 @@
+"""The robot's program (``cca_opt/robot_program.py``) against CVXPY's, and batched against one at a time."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cca_opt.robot_program import least_violation, project, relaxed
+
+
+def _instance(seed, robots, m):
+    """Random robots, each with up to ``m`` half-planes (the rest padding, inactive), some through the disk."""
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(0, 2 * np.pi, (robots, m))
+    a = np.stack([np.cos(th), np.sin(th)], axis=-1)
+    v_max = rng.uniform(0.5, 2.0, robots)
+    beta = rng.uniform(-0.8, 1.2, (robots, m)) * v_max[:, None]
+    active = np.arange(m)[None, :] < rng.integers(1, m + 1, robots)[:, None]
+    c = rng.uniform(-2.5, 2.5, (robots, 2))
+    return c, v_max, a, beta, active
+
+
+def _cvxpy_projection(c, v_max, a, beta):
+    v = cp.Variable(2)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(v - c)), [cp.norm(v) <= v_max, a @ v <= beta])
+    prob.solve(solver=cp.CLARABEL)
+    return prob.status, v.value
+
+
+def _cvxpy_least_violation(v_max, a, beta, w):
+    v, t = cp.Variable(2), cp.Variable()
+    prob = cp.Problem(cp.Minimize(t), [cp.norm(v) <= v_max, (a @ v - beta) / w <= t])
+    prob.solve(solver=cp.CLARABEL)
+    return prob.value
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8))
+def test_the_projection_is_cvxpys(seed, m):
+    c, v_max, a, beta, active = _instance(seed, 4, m)
+    v, ok = project(c, v_max, a, beta, active)
+    for r in range(len(c)):
+        status, ref = _cvxpy_projection(c[r], v_max[r], a[r, active[r]], beta[r, active[r]])
+        if status == "infeasible":
+            assert not ok[r] and np.isnan(v[r]).all()
+            continue
+        assert status == "optimal" and ok[r]
+        scale = 1.0 + np.hypot(*c[r])
+        # the exact projection is feasible and no farther from c than the interior-point answer
+        assert np.hypot(*v[r]) <= v_max[r] * (1 + 1e-9)
+        assert np.all(a[r, active[r]] @ v[r] <= beta[r, active[r]] + 1e-9 * scale)
+        assert np.hypot(*(v[r] - c[r])) <= np.hypot(*(ref - c[r])) + 1e-6 * scale
+        assert np.allclose(v[r], ref, atol=1e-5 * scale)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8))
+def test_the_least_violation_is_cvxpys(seed, m):
+    _, v_max, a, beta, active = _instance(seed, 4, m)
+    w = np.random.default_rng(seed + 1).uniform(0.05, 1.0, beta.shape)
+    t = least_violation(v_max, a, beta, w, active)
+    for r in range(len(v_max)):
+        ref = _cvxpy_least_violation(v_max[r], a[r, active[r]], beta[r, active[r]], w[r, active[r]])
+        assert t[r] == pytest.approx(ref, abs=1e-6 * (1 + abs(ref)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 8))
+def test_many_robots_at_once_are_each_alone(seed, m):
+    """Padding a robot's constraints to the batch's count changes nothing (projection and relaxation)."""
+    c, v_max, a, beta, active = _instance(seed, 6, m)
+    hard = np.zeros_like(active)
+    v, ok = project(c, v_max, a, beta, active)
+    rv, rt, _ = relaxed(c, v_max, a, beta, active, hard)
+    for r in range(len(c)):
+        k = int(active[r].sum())
+        v1, ok1 = project(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k], active[r : r + 1, :k])
+        assert ok1[0] == ok[r] and np.array_equal(v1[0], v[r], equal_nan=True)
+        rv1, rt1, _ = relaxed(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k],
+                              active[r : r + 1, :k], hard[r : r + 1, :k])  # fmt: skip
+        assert rt1[0] == pytest.approx(rt[r], abs=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
