@@ -81,7 +81,8 @@ def certify_fcca(encounter, geometry: CVO, candidate, options: dict, policy: str
         v_a, v_b, piece, costs, lower = reference.fcca(encounter, geometry, options["tie_break"], options["tie_tol"])
         j_new = float(cost(encounter, v_a, v_b))
         cert.update(recovered=True, solver_gap=cert["gap"], solver_piece=candidate.side, lower_bound=lower,
-                    gap=j_new - lower, tolerance=allowed_gap(j_new, lower, options), bound_from="exact dual")  # fmt: skip
+                    gap=j_new - lower, tolerance=allowed_gap(j_new, lower, options),
+                    bound_from="exact dual")  # fmt: skip
         candidate.v_a, candidate.v_b, candidate.side, candidate.status = v_a, v_b, piece, OPTIMAL
         candidate.extras["piece_costs"] = costs
     elif policy == FLAG:

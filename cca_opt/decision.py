@@ -180,7 +180,8 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
 def separating_speed(p, rr, speeds, opts):
     """The ``"apart"`` piece's separating speed.
 
-    It is ``separation`` of the speeds' sum, and with a ``time_step`` at least enough to clear the overlap within it (at most 0.9 of the speeds' sum).
+    It is ``separation`` of the speeds' sum, and with a ``time_step`` at least enough to clear the
+    overlap within it (at most 0.9 of the speeds' sum).
     """
     base = opts["separation"] * speeds
     if opts.get("time_step") is None:
@@ -216,7 +217,8 @@ def _choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
         r_hit = rows[hit]
         v_a[r_hit], v_b[r_hit] = solve_rows.v_a[hit], solve_rows.v_b[hit]
         feas = solve_rows.feasible[hit]
-        gap[r_hit] = np.where(feas, solve_rows.value[hit] - np.where(feas, solve_rows.lower[hit], 0.0), 0.0)  # infeasible: no gap
+        lower = np.where(feas, solve_rows.lower[hit], 0.0)
+        gap[r_hit] = np.where(feas, solve_rows.value[hit] - lower, 0.0)  # infeasible: no gap
     return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap,
             "v_a": v_a, "v_b": v_b}  # fmt: skip
 
@@ -262,7 +264,8 @@ def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts, pair_margin=Non
     # the fallback of a robot whose pinned half-planes exclude each other: the same pieces, anchored at the
     # current velocities, the current slack shared half each (formulations/decentralised.md)
     w_now = fleet.velocities[i_idx] - np.where(pp["coop"][:, None], fleet.velocities[j_idx], fleet.velocities[j_idx])
-    anchored = np.where(pp["coop"], dot(n_pick, fleet.velocities[i_idx]) + SHARE * (b_pick - dot(n_pick, w_now)), b_pick)
+    anchored = dot(n_pick, fleet.velocities[i_idx]) + SHARE * (b_pick - dot(n_pick, w_now))
+    anchored = np.where(pp["coop"], anchored, b_pick)
     return (r_idx, j_idx, n_pick, beta, pieces, float(np.max(pp["gap"], initial=0.0)), ~pp["safe"], weight,
             anchored)  # fmt: skip
 
@@ -275,7 +278,8 @@ def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
     rows = np.arange(len(robots))
     for k, obs in enumerate(obstacles):
         op = obstacle_pieces(fleet, costs, own, robots, obs, opts, opts["margin"])
-        out.append((k, op["n"][rows, op["pick"]], op["b"][rows, op["pick"]], np.array(PIECES, dtype=object)[op["pick"]]))
+        pick = op["pick"]
+        out.append((k, op["n"][rows, pick], op["b"][rows, pick], np.array(PIECES, dtype=object)[pick]))
     return out
 
 
@@ -384,7 +388,8 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
             pcs[("obstacle", k)] = po[r]
         w = width[r]
         extras = {"constraints": {"a": a[r, :w], "beta": beta[r, :w], "hard": hard[r, :w]}, "pair_gap": pair_gap,
-                  "predicted": [j for j, h in zip(j_list[lo:hi], hit[lo:hi]) if h], "residual": res_list[r]}  # fmt: skip
+                  "predicted": [j for j, h in zip(j_list[lo:hi], hit[lo:hi]) if h],
+                  "residual": res_list[r]}  # fmt: skip
         if not coop[r]:
             decisions.append(Decision(fleet.velocities[i].copy(), "passive", np.zeros(0, int), {}, extras))
             continue
@@ -507,7 +512,8 @@ class Controller:
         self.options = check_decide_options(options)
         self.memory: dict = {}
         self.risk = check_risk(risk)
-        self.tracker = Tracker(estimator, dt=dt, noise=noise, sigma=sigma, reaction_radius=self.options["reaction_radius"],
+        self.tracker = Tracker(estimator, dt=dt, noise=noise, sigma=sigma,
+                               reaction_radius=self.options["reaction_radius"],
                                v_scale=self.params["v_max"], options=estimator_options)  # fmt: skip
 
     def step(self, own: dict, neighbours=(), obstacles=()) -> tuple[np.ndarray, dict]:

@@ -130,7 +130,8 @@ def fleet_residuals(fleet: Fleet, v, obstacles, horizon: float, separation: floa
     coop = np.flatnonzero(fleet.cooperative)
     for k, o in enumerate(obstacles):
         if len(coop):
-            geo = obstacle_geometry(o, fleet.positions[coop], fleet.radius[coop], horizon, separation * fleet.v_max[coop])
+            geo = obstacle_geometry(o, fleet.positions[coop], fleet.radius[coop], horizon,
+                                    separation * fleet.v_max[coop])  # fmt: skip
             pen = geo.penetration(v[coop]) / fleet.v_max[coop]
             obs.update({(int(i), ("obstacle", k)): float(r) for i, r in zip(coop, np.atleast_1d(pen))})
     worst = max([float(speed.max(initial=0.0)), *pairs.values(), *obs.values()])
@@ -346,7 +347,8 @@ def solve_fleet(fleet: Fleet, method: str = "fcca", backend: str = "auto", obsta
     extras["residuals"] = res
     if not res["max"] <= opts["tol"]:
         raise SolverError(f"fcca/{spec.name} returned a fleet decision that fails the check (largest relative residual "
-                          f"{res['max']:.3g}, tolerance {opts['tol']:g})", status=INFEASIBLE, extras=extras)  # fmt: skip
+                          f"{res['max']:.3g}, tolerance {opts['tol']:g})", status=INFEASIBLE,
+                          extras=extras)  # fmt: skip
     tolerance = opts["gap_tol"] * max(1.0, abs(j), abs(lower)) if lower is not None else None
     extras["certificate"] = {"lower_bound": lower, "gap": None if lower is None else j - lower, "tolerance": tolerance,
                              "scope": scope}  # fmt: skip

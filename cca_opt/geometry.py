@@ -276,7 +276,10 @@ def pair_geometry(p, combined_radius, horizon: float = math.inf, separation=0.0)
 
 
 def _one_pair(px: float, py: float, rr: float, horizon: float, separation: float) -> CVO:
-    """:func:`pair_geometry` of one pair in plain floats (the same formulas and NumPy's functions, so bit for bit the same; the hot path)."""
+    """:func:`pair_geometry` of one pair in plain floats: the hot path.
+
+    The same formulas and NumPy's functions, so bit for bit the same.
+    """
     d = float(np.hypot(px, py))
     if d > 0:
         alpha, phi = float(np.arcsin(min(1.0, rr / d))), float(np.arctan2(py, px))

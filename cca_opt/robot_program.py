@@ -105,7 +105,8 @@ def least_violation(v_max, a, beta, weight, active) -> np.ndarray:
         tang = np.stack([-u[..., 1], u[..., 0]], axis=-1)
         foot = off[..., None] * u
         bad = ~ok[..., None] | ~np.isfinite(foot)
-        cands += [np.where(bad, np.nan, foot + hh[..., None] * tang), np.where(bad, np.nan, foot - hh[..., None] * tang)]
+        side = hh[..., None] * tang
+        cands += [np.where(bad, np.nan, foot + side), np.where(bad, np.nan, foot - side)]
     if M > 2:
         i, j, k = np.array([(x, y, z) for x in range(M) for y in range(x + 1, M) for z in range(y + 1, M)]).T
         d1, d2 = g[:, i] - g[:, j], g[:, i] - g[:, k]

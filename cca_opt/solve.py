@@ -187,7 +187,8 @@ def _batch_candidates(plan: Plan, encs: list[Encounter], E: batch.EncounterBatch
     sides, statuses = [None] * n, [OPTIMAL] * n
     own_costs = cost(E, own_a, own_b)
     extras = [
-        None if colliding[k] else {"own_optimum": True, "certificate": certificate.own_optimum_certificate(float(own_costs[k]))}
+        None if colliding[k]
+        else {"own_optimum": True, "certificate": certificate.own_optimum_certificate(float(own_costs[k]))}
         for k in range(n)
     ]  # fmt: skip
     solve_idx = np.flatnonzero(colliding & ~geo.overlap)

@@ -1,4 +1,4 @@
-"""Perception (cca_opt.estimation): the Kalman tracker on synthetic tracks, the risk bound by Monte Carlo, closed loop."""
+"""Perception (cca_opt.estimation): the Kalman tracker on synthetic tracks, the risk bound, closed loop."""
 
 import math
 

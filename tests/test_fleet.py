@@ -52,10 +52,12 @@ BAD = [
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], radius=[1, -1]), r"radius\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], v_max=[1, 0]), r"v_max\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], w_e=0), r"w_e\[0\]"),
-    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, np.nan]), "robot 1 needs exactly one"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, np.nan]),
+     "robot 1 needs exactly one"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], goals=[[1, 1], [np.nan] * 2]),
      "robot 0 needs exactly one"),
-    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], cooperative="yes"), "cooperative"),
+    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], cooperative="yes"),
+     "cooperative"),
     (dict(positions=np.zeros((0, 2)), velocities=np.zeros((0, 2)), directions=[]), "at least one robot"),
 ]  # fmt: skip
 

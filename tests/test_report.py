@@ -89,7 +89,8 @@ def test_fleet_part_tables_what_its_runs_measured(built):
         if r["family"] == "circle":  # the symmetric circles' rows, cell for cell
             a = part["summary"]["circle"][str(r["n"])][r["label"]]
             cells = (f"| {r['n']} | {r['label']} | 1 | {r['success_rate'] * 100:.0f} % | {r['deadlocked']} | "
-                     f"{r['collisions']} | {r['max_penetration'] * 100:.0f} % | {r['min_separation']:.3f} |")  # fmt: skip
+                     f"{r['collisions']} | {r['max_penetration'] * 100:.0f} % | "
+                     f"{r['min_separation']:.3f} |")  # fmt: skip
             assert a["runs"] == 1 and cells in md
     cca = [r for r in part["rows"] if r["label"] == "fcca/dual" and r["family"] == "robotarium"]
     assert cca[0]["collisions"] == 0 and cca[0]["success_rate"] == 1.0
@@ -236,7 +237,8 @@ def test_cli_validate_and_report_entry_points(tmp_path, capsys):
 
 
 def test_noise_free_sentence_comes_from_the_data():
-    part = {"a/x": {sc: {"contact": 2.0, "min_separation": 2.0 + 1e-9} for sc in ("orthogonal", "face_to_face", "aslant")},
-            "b/y": {sc: {"contact": 2.0, "min_separation": 2.3} for sc in ("orthogonal", "face_to_face", "aslant")}}
+    paper = ("orthogonal", "face_to_face", "aslant")
+    part = {"a/x": {sc: {"contact": 2.0, "min_separation": 2.0 + 1e-9} for sc in paper},
+            "b/y": {sc: {"contact": 2.0, "min_separation": 2.3} for sc in paper}}
     text = render._noise_free_sentence(part)
     assert "a/x pass within 1e-6 m of contact" in text and "b/y keeps at least 0.300 m" in text

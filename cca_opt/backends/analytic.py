@@ -1,4 +1,6 @@
-"""``analytic``: the closed-form SCCA rule (``formulations/model.md`` §4, paper §5.4), one implementation for one encounter or many.
+"""``analytic``: the closed-form SCCA rule (``formulations/model.md`` §4, paper §5.4).
+
+One implementation for one encounter or many.
 
 Both robots keep full speed and turn by the same angle ``delta``:
 ``V_A = Vmax_A e(r_A - delta)``, ``V_B = Vmax_B e(r_B - delta)``. Then ``V_A - V_B`` is

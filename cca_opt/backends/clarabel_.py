@@ -202,7 +202,10 @@ class ClarabelPrograms:
         return y * big, status, info
 
     def stage2(self, q: QuadraticPair, v_star: np.ndarray, options: dict):
-        """DCCA stage 2, scaled by ``S = Vmax_A + Vmax_B``: ``V_A`` with ``|V_A| <= Vmax_A``, ``|V_A - v*| <= Vmax_B``."""
+        """DCCA stage 2, scaled by ``S = Vmax_A + Vmax_B``.
+
+        ``V_A`` with ``|V_A| <= Vmax_A`` and ``|V_A - v*| <= Vmax_B``.
+        """
         s = q.v_max_a + q.v_max_b
         m_a, m_b = q.c_a / s, (v_star + q.c_b) / s
         big = max(q.k_a, q.k_b) * max(1.0, float(m_a @ m_a), float(m_b @ m_b))

@@ -213,7 +213,8 @@ def solve(method, encounter, geometry, options) -> Candidate:
     piece = choose_piece({p: b[0] for p, b in best.items()}, options["tie_break"], options["tie_tol"])
     c, v_a, v_b, status = best[piece]
     costs = {p: (best[p][0] if p in best else None) for p in geometry.pieces}
-    return Candidate(v_a, v_b, piece, status, extras={"piece_costs": costs, "converged": sum(r["converged"] for r in runs), **calls})
+    converged = sum(r["converged"] for r in runs)
+    return Candidate(v_a, v_b, piece, status, extras={"piece_costs": costs, "converged": converged, **calls})
 
 
 #: A term made inactive in the fleet NLP's union of pieces (scaled units).

@@ -48,7 +48,10 @@ def _title(result) -> str:
 
 
 def plot_fleet(result, path=None, ax=None):
-    """The whole run: every robot's path, its start and goal, the obstacles, the contacts; saved to ``path`` if given."""
+    """The whole run: every robot's path, its start and goal, the obstacles, the contacts.
+
+    Saved to ``path`` if given.
+    """
     plt = _pyplot()
     from matplotlib.patches import Circle
 

@@ -54,7 +54,9 @@ class BarrierCertificates:
         self.safety = safety_distance
         n = len(self.radius)
         self.i, self.j = np.triu_indices(n, 1)
-        d_s = (self.radius[self.i] + self.radius[self.j]) if safety_distance is None else np.full(len(self.i), safety_distance)
+        d_s = self.radius[self.i] + self.radius[self.j]
+        if safety_distance is not None:
+            d_s = np.full(len(self.i), safety_distance)
         self.d_s2 = d_s**2
         self.relaxed = 0
         self.solve_times: list[float] = []

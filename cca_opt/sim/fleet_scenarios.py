@@ -197,7 +197,8 @@ def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
                 goals.append((-sx * 75.0, -sy * 75.0))
     k = min(n, 100)
     obstacles = tuple(
-        Obstacle.polygon([[sx * 10.0, sy * 10.0], [sx * 40.0, sy * 10.0], [sx * 40.0, sy * 40.0], [sx * 10.0, sy * 40.0]])
+        Obstacle.polygon([[sx * 10.0, sy * 10.0], [sx * 40.0, sy * 10.0], [sx * 40.0, sy * 40.0],
+                          [sx * 10.0, sy * 40.0]])  # fmt: skip
         for sx, sy in ((1, 1), (-1, 1), (1, -1), (-1, -1))
     )
     fleet = _goal_fleet(starts[:k], goals[:k], radius=2.0, v_max=2.0)
@@ -251,7 +252,8 @@ def _from_dict(data: dict) -> FleetScenario:
                "timeout_factor", "noise", "clear_overlap", "name"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
-        raise ProblemError(f"unknown fleet scenario field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+        raise ProblemError(f"unknown fleet scenario field(s) {', '.join(unknown)}; "
+                           f"allowed: {', '.join(sorted(allowed))}")  # fmt: skip
     if not isinstance(data.get("fleet"), dict):
         raise ProblemError("a fleet scenario needs 'fleet': a dict of Fleet fields (positions, velocities, goals, ...)")
     fleet_fields = {k: (np.array(v, dtype=float) if k in ("positions", "velocities", "goals", "directions")
@@ -279,4 +281,5 @@ def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetSc
         if n is not None:
             kwargs["n"] = _validate.integer("n", n, low=1)
         return SCENARIOS[scenario][0](**kwargs)
-    raise ProblemError(f"unknown fleet scenario {scenario!r}; scenarios: {', '.join(SCENARIOS)}, a dict or a .json file")
+    raise ProblemError(f"unknown fleet scenario {scenario!r}; scenarios: {', '.join(SCENARIOS)}, "
+                       "a dict or a .json file")  # fmt: skip

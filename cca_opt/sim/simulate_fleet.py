@@ -239,9 +239,10 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
             break
     traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
                            status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
+    shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
-              "margin": margin, "estimator": estimator, "risk": risk, "estimator_options": tracking, "options": {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf")
-                                            for k, v in opts.items()}}  # fmt: skip
+              "margin": margin, "estimator": estimator, "risk": risk, "estimator_options": tracking,
+              "options": shown}  # fmt: skip
     paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
     return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
 
@@ -260,7 +261,8 @@ class _Perception:
         self.reach = sc.neighbour_dist
         n = len(sc.fleet)
         self.trackers = [Tracker(estimator, dt=sc.dt, noise=noise, sigma=sigma, reaction_radius=sc.neighbour_dist,
-                                 v_scale=float(np.max(sc.fleet.v_max)), options=tracking) for _ in range(n)]  # fmt: skip
+                                 v_scale=float(np.max(sc.fleet.v_max)), options=tracking)
+                         for _ in range(n)]  # fmt: skip
 
     def __call__(self, views, pos, vel):
         if self.plain:
@@ -295,7 +297,8 @@ def _runner(method, sc: FleetScenario, opts):
             nbrs = _neighbour_lists(views, fleet.positions, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
             ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
                              reciprocal=method == "fcca", **opts)  # fmt: skip
-            sides = [d.pieces[d.extras["predicted"][0]] if len(fleet) == 2 and d.extras["predicted"] else "" for d in ds]
+            pair = len(fleet) == 2
+            sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
             return np.array([d.velocity for d in ds]), [d.status for d in ds], sides
 
         return run

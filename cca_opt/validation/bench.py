@@ -306,7 +306,8 @@ def fleets(repeats: int) -> dict:
     # one robot with 10 neighbours: a crowded ring, robot 0 at its centre
     rng = np.random.default_rng(5)
     ang = rng.uniform(0, 2 * np.pi, 10)
-    pos = np.concatenate([[[0.0, 0.0]], (4.0 + rng.uniform(0, 6, 10))[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)])
+    ring = (4.0 + rng.uniform(0, 6, 10))[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)
+    pos = np.concatenate([[[0.0, 0.0]], ring])
     th = rng.uniform(-np.pi, np.pi, 11)
     ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
                  v_max=2.0, pref_speed=1.0)  # fmt: skip
@@ -450,7 +451,8 @@ def format_tables(res: dict) -> str:
         lines += [
             "",
             "Fleets: decision times beside ORCA (pyrvo) and the barrier certificates, on the same states",
-            f"  one robot, {o['neighbours']} neighbours: decide {_fmt_time(o['decision']).strip()}, one ORCA agent-step "
+            f"  one robot, {o['neighbours']} neighbours: decide {_fmt_time(o['decision']).strip()}, "
+            "one ORCA agent-step "
             f"{_fmt_time(o['orca_agent_step']).strip()} ({o['ratio_to_orca']:.0f}x)",
             "    where it goes: " + ", ".join(f"{k} {_fmt_time(v).strip()}" for k, v in o["parts"].items()),
             f"  250 robots, one step (RVO2's circle at 100 s, {s['mean_neighbours']:.1f} neighbours each): decide_many "

@@ -17,7 +17,8 @@ PARTS = ("agreement", "figures", "accuracy", "closed-loop")
 def _executor_arguments(p, runs: str, bars: str = "no progress bar") -> None:
     """``--workers``, ``--scheduler`` and ``--no-progress``: where the sub-command's ``runs`` go."""
     p.add_argument("--workers", type=count(1), default=None, help="local worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help=f"a Dask scheduler (tcp://host:port) to run the {runs} on")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help=f"a Dask scheduler (tcp://host:port) to run the {runs} on")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help=bars)
 
 

@@ -126,7 +126,8 @@ def scaling(rows) -> dict:
         t = np.array([np.mean(pts[k]) for k in sorted(pts)])
         big = n >= 8 if (n >= 8).sum() >= 2 else np.ones_like(n, bool)
         b, a = np.polyfit(np.log(n[big]), np.log(t[big]), 1)
-        out[label] = {"n": n.tolist(), "seconds_per_step": t.tolist(), "exponent": float(b), "fitted_from": int(n[big][0])}
+        out[label] = {"n": n.tolist(), "seconds_per_step": t.tolist(), "exponent": float(b),
+                      "fitted_from": int(n[big][0])}  # fmt: skip
     return out
 
 
@@ -137,14 +138,16 @@ def _judge(name, measured, limit, op, unit=""):
 def targets(rows) -> list[dict]:
     """The targets of the crowd benchmark, each with what was measured."""
     out = []
-    circ = [r for r in rows if r["label"] == CCA and r["family"] in ("circle", "circle_jittered") and 4 <= r["n"] <= 250]
+    circles = ("circle", "circle_jittered")
+    circ = [r for r in rows if r["label"] == CCA and r["family"] in circles and 4 <= r["n"] <= 250]
     if circ:
         out.append(_judge("circle N=4-250 (symmetric and jittered): success rate", min(r["success_rate"] for r in circ),
                           1.0, ">="))  # fmt: skip
         out.append(_judge("circle N=4-250: deadlocked robots", sum(r["deadlocked"] for r in circ), 0, "=="))
         out.append(_judge("circle N=4-250: max penetration of the combined radius",
                           max(r["max_penetration"] for r in circ), 0.01, "<="))  # fmt: skip
-        out.append(_judge("circle N=4-250: makespan over ideal", max(r["makespan_ratio"] for r in circ), 1.5, "<=", "x"))
+        worst = max(r["makespan_ratio"] for r in circ)
+        out.append(_judge("circle N=4-250: makespan over ideal", worst, 1.5, "<=", "x"))
     for n in sorted({r["n"] for r in rows if r["family"] == "robotarium"}):
         cca = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == CCA]
         bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]

@@ -31,7 +31,8 @@ def _presets() -> dict:
     from .configs import FULL, TINY
 
     quick = {**FULL["perception"], "seeds": 40,
-             "fleet": {**FULL["perception"]["fleet"], "seeds": 1, "safety": ["none", "margin 1", "risk 0.1", "risk 0.01"]}}
+             "fleet": {**FULL["perception"]["fleet"], "seeds": 1,
+                       "safety": ["none", "margin 1", "risk 0.1", "risk 0.01"]}}
     return {"quick": quick, "full": FULL["perception"], "tiny": TINY["perception"]}  # fmt: skip
 
 
@@ -47,7 +48,8 @@ def _pair_task(label, method, backend, opts, scenario, seed, estimator, safety, 
 def _summary(metrics: list[dict]) -> dict:
     k = int(sum(m["collided"] for m in metrics))
     prog = [m["progress"] for m in metrics if np.isfinite(m["progress"])]
-    return {"runs": len(metrics), "contacts": k, "contact_rate": k / len(metrics), "contact_ci95": wilson(k, len(metrics)),
+    return {"runs": len(metrics), "contacts": k, "contact_rate": k / len(metrics),
+            "contact_ci95": wilson(k, len(metrics)),
             "progress": float(np.mean(prog)) if prog else float("nan"),
             "impulse": float(np.mean([m["impulse"] for m in metrics])),
             "inconsistent_steps": float(np.mean([m["inconsistent_steps"] for m in metrics]))}  # fmt: skip
@@ -193,7 +195,8 @@ def render(part: dict) -> str:
                 prog = " / ".join(f"{per_sc[sc]['progress']:.3f}" for sc in PAPER_SCENARIOS)
                 imp = np.mean([v["impulse"] for v in per_sc.values()])
                 inc = np.mean([v["inconsistent_steps"] for v in per_sc.values()])
-                lines.append(f"| {e} | {s} | {_pct(k / runs)} | {_pct(lo)}-{_pct(hi)} | {prog} | {imp:.2f} | {inc:.2f} |")
+                ci = f"{_pct(lo)}-{_pct(hi)}"
+                lines.append(f"| {e} | {s} | {_pct(k / runs)} | {ci} | {prog} | {imp:.2f} | {inc:.2f} |")
         lines.append("")
     fl = p["fleet"]
     lines += [f"**Fleet: {fl['scenario']} N = {fl['n']}**, {fl['seeds']} seed(s), the paper's noise per observation",

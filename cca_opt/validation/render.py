@@ -103,7 +103,8 @@ def figures(f7, f8, f9) -> str:
             f"{r[s]['impulse']['mean']:.2f} ± {r[s]['impulse']['std']:.2f}"
             for s in scen
         ]
-        lines.append(f"| {lab} | " + " | ".join(cells) + f" | {sum(r[s]['collisions'] for s in scen)}/{3 * f7['runs']} |")
+        hits = sum(r[s]["collisions"] for s in scen)
+        lines.append(f"| {lab} | " + " | ".join(cells) + f" | {hits}/{3 * f7['runs']} |")
     lines += ["", "| the paper says | ours | detail |", "| --- | --- | --- |"]
     lines += [f"| {c['claim']} | {c['verdict']} | {c['detail']} |" for c in f7["claims"]]
     lines += [
@@ -126,7 +127,8 @@ def figures(f7, f8, f9) -> str:
         lines.append(f"| {lab}, one simulation | {paper} | {t:.4f} s |")
     for m in ("fcca", "dcca"):
         d = f8[m]
-        lines.append(f"| {m.upper()} grid at a = {d['resolutions'][-1]}, one simulation | - | {d['seconds'][-1]:.3f} s |")
+        a, sec = d["resolutions"][-1], d["seconds"][-1]
+        lines.append(f"| {m.upper()} grid at a = {a}, one simulation | - | {sec:.3f} s |")
     lines += [
         "",
         _fig8_discussion(f8),
@@ -227,7 +229,8 @@ def closed_loop(part) -> str:
         lines += [
             f"#### {sc}",
             "",
-            "| method | options | collisions (95 % CI) | inconsistent | unilateral | progress | impulse | min separation |",
+            "| method | options | collisions (95 % CI) | inconsistent | unilateral | progress | impulse "
+            "| min separation |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for ml, variants in part["results"].items():

@@ -1,4 +1,7 @@
-"""One target judged against what was measured: shared by the benchmark, the crowd benchmark and the perception study."""
+"""One target judged against what was measured.
+
+Shared by the benchmark, the crowd benchmark and the perception study.
+"""
 
 from __future__ import annotations
 
