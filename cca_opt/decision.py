@@ -12,10 +12,14 @@ Robot i, with itself as A:
    ``-n . V_j <= -n . V_j* + s / 2``, so the pair stays in its piece when both keep theirs;
 3. against a non-cooperative agent or an obstacle takes the whole correction: the piece
    whose program (its velocity against the other's fixed one) is cheapest, kept whole;
-4. minimises ``J_i`` over its speed disk and all these half-planes, exactly
+4. with the option ``guard=g``, also keeps each pair's guard: ORCA's reciprocal half-plane of
+   the pair's velocity obstacle truncated at ``g`` seconds, anchored at the current
+   velocities (:func:`_guard_rows`), relaxed last like an obstacle;
+5. minimises ``J_i`` over its speed disk and all these half-planes, exactly
    (:mod:`cca_opt.robot_program`); if they have no common point, anchors the same pieces at
    the current velocities (status ``anchored``), and if those have none either, minimises
-   their largest weighted violation, obstacles kept where possible (status ``relaxed``).
+   their largest weighted violation, obstacles and guards kept where possible (status
+   ``relaxed``).
 
 For two robots this is exactly the pair's FCCA. Everything is vectorised over the
 deciding robots and their neighbours (:func:`decide_many`), so that a whole fleet's step is
@@ -74,6 +78,9 @@ OPTIONS = {
     "fallback": Option(True, boolean,
                        "anchor the pieces at the current velocities when the pinned half-planes exclude each other",
                        "True or False"),
+    "guard": Option(None, lambda name, v: None if v is None else positive(name, v),
+                    "also keep ORCA's reciprocal half-plane of each pair's velocity obstacle truncated at this many "
+                    "seconds, anchored at the current velocities, relaxed last [s]", "None or a number > 0"),
     "time_step": Option(None, lambda name, v: None if v is None else positive(name, v),
                         "the control period [s]: robots that overlap separate fast enough to clear it in one step",
                         "None or a number > 0"),
@@ -270,6 +277,34 @@ def _pair_rows(fleet, costs, own, robots, nbrs, perceived, opts, pair_margin=Non
             anchored)  # fmt: skip
 
 
+def _guard_rows(fleet, robots, r_idx, j_idx, perceived, opts, pair_margin=None, reciprocal=True):
+    """Each pair's guard (``formulations/decentralised.md``): ORCA's reciprocal half-plane, truncated at ``guard``.
+
+    The piece of the pair's velocity obstacle truncated at ``guard`` seconds that holds the
+    current relative velocity with the most room (or, if none holds it, the one it violates
+    least), anchored at the current velocities with its slack shared half each: both robots
+    of a pair compute the same, and their current velocities satisfy it whenever the pair
+    does not meet within ``guard`` at them. A non-cooperative neighbour's is kept whole.
+    """
+    i_idx = np.asarray(robots)[r_idx]
+    p_i = fleet.positions[i_idx]
+    p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
+    margin = opts["margin"] + (0.0 if pair_margin is None else pair_margin[r_idx, j_idx])
+    rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
+    speeds = fleet.v_max[i_idx] + fleet.v_max[j_idx]
+    geo = pair_geometry(p_j - p_i, rr, opts["guard"], separating_speed(p_j - p_i, rr, speeds, opts))
+    n = np.stack([geo.normals[p] for p in PIECES], axis=1)
+    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
+    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    v_i, v_j = fleet.velocities[i_idx], fleet.velocities[j_idx]
+    room = np.where(valid, b - dot(n, (v_i - v_j)[:, None, :]), -np.inf)
+    k = np.argmax(room, axis=1)
+    rows = np.arange(len(k))
+    n_k, b_k, room_k = n[rows, k], b[rows, k], room[rows, k]
+    coop = fleet.cooperative[j_idx] & reciprocal
+    return n_k, np.where(coop, dot(n_k, v_i) + SHARE * room_k, b_k + dot(n_k, v_j))
+
+
 def _obstacle_rows(fleet, costs, own, robots, obstacles, opts):
     """The constraint each deciding robot keeps against each obstacle (whole correction, hard)."""
     out = []
@@ -340,7 +375,8 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     obs_rows = _obstacle_rows(fleet, costs, own, robots, obstacles, opts)
     R = len(robots)
     counts = np.bincount(r_idx, minlength=R) if len(r_idx) else np.zeros(R, int)
-    m = max(int(counts.max(initial=0)) + len(obs_rows), 1)
+    guarded = opts["guard"] is not None and len(r_idx) > 0
+    m = max(int(counts.max(initial=0)) * (2 if guarded else 1) + len(obs_rows), 1)
     a = np.zeros((R, m, 2))
     beta = np.ones((R, m))
     active = np.zeros((R, m), dtype=bool)
@@ -357,6 +393,11 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         rr = np.arange(R)
         a[rr, col], beta[rr, col], active[rr, col], hard[rr, col] = n_o, b_o, True, True
         beta2[rr, col] = b_o
+    if guarded:  # after the obstacles: relaxed only where they alone have no common point with the disk
+        n_g, b_g = _guard_rows(fleet, robots, r_idx, j_idx, perceived, opts, pair_margin, bool(reciprocal))
+        col = counts[r_idx] + len(obs_rows) + slot
+        a[r_idx, col], beta[r_idx, col], active[r_idx, col], hard[r_idx, col] = n_g, b_g, True, True
+        beta2[r_idx, col], weight[r_idx, col] = b_g, w_pair
     v, ok = project(costs.c[robots], fleet.v_max[robots], a, beta, active)
     status = np.where(ok, OPTIMAL, RELAXED).astype(object)
     retry = np.flatnonzero(~ok & fleet.cooperative[robots])
@@ -377,7 +418,7 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
                        opts["tol"], robots)  # fmt: skip
     bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()  # rows are grouped by robot, in order
     j_list, piece_list, hit = j_idx.tolist(), pieces.tolist(), predicted.tolist()
-    width = (counts + len(obs_rows)).tolist()  # each robot's active slots come first
+    width = (counts * (2 if guarded else 1) + len(obs_rows)).tolist()  # each robot's active slots come first
     obs_pieces = [[str(p) for p in po] for _, _, _, po in obs_rows]
     res_list, status_list = residual.tolist(), status.tolist()
     decisions = []

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from conftest import colliding_encounters, encounters
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import cca_opt
@@ -16,7 +16,16 @@ def test_for_two_robots_the_decision_is_the_pairs_fcca(e):
     f = Fleet.from_encounter(e)
     sol = cca_opt.solve(e, "fcca", "dual")
     a, b = decide(f, 0), decide(f, 1)
-    assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
+    same = np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
+    if not same:
+        # a degenerate optimum: a robot's half-plane tangent to its speed disk (overlapping robots at rest, say),
+        # where the feasibility tolerance (1e-10) leaves a sliver of width sqrt(2e-10) Vmax along which both exact
+        # answers may lie; then they agree to that width, and the decisions cost no more than the pair's optimum
+        scale = max(e.v_max_a, e.v_max_b)
+        assert np.allclose(a.velocity, sol.v_a, atol=2e-5 * scale)
+        assert np.allclose(b.velocity, sol.v_b, atol=2e-5 * scale)
+        assert cca_opt.cost(e, a.velocity, b.velocity) <= sol.cost + sol.extras["certificate"]["tolerance"]
+        assert a.status == b.status == "optimal" and max(a.extras["residual"], b.extras["residual"]) <= 1e-9
     if sol.side is not None:
         assert a.pieces[1] == sol.side == b.pieces[0]
 
@@ -29,17 +38,20 @@ def test_for_two_robots_with_a_horizon_too(e, tau):
 
 
 @st.composite
-def fleets(draw, n_max=8, noncooperative=False, goals=False):
-    n = draw(st.integers(3, n_max))
+def fleets(draw, n_max=8, noncooperative=False, goals=False, crowded=False):
+    n = draw(st.integers(6 if crowded else 3, n_max))
     seed = draw(st.integers(0, 2**31))
     rng = np.random.default_rng(seed)
     pos = []
+    half = 4.5 if crowded else 7.0
     while len(pos) < n:  # robots at least 2.2 m apart (radius 1): no overlap at the start
-        p = rng.uniform(-7, 7, 2)
+        p = rng.uniform(-half, half, 2)
         if all(np.hypot(*(p - q)) > 2.2 for q in pos):
             pos.append(p)
     th = rng.uniform(-np.pi, np.pi, n)
     vel = np.stack([np.cos(th), np.sin(th)], 1) * rng.uniform(0, 1, (n, 1))
+    if crowded:  # everyone heading for the middle, as in a circle swap
+        vel = -np.array(pos) / np.linalg.norm(pos, axis=1, keepdims=True) * rng.uniform(0.6, 1.0, (n, 1))
     kw = {"goals": rng.uniform(-8, 8, (n, 2))} if goals else {"directions": rng.uniform(-np.pi, np.pi, n)}
     coop = rng.uniform(size=n) > 0.3 if noncooperative else True
     return Fleet(np.array(pos), vel, cooperative=coop, **kw)
@@ -72,6 +84,53 @@ def test_identical_perception_keeps_every_pair_outside_its_cvo(fleet, tau):
     assert all(d.status in ("optimal", "anchored", "relaxed") for d in ds)
 
 
+def _kept_guards(d) -> bool:
+    return d.status in ("optimal", "anchored", "passive") or bool(d.extras.get("obstacles_kept"))
+
+
+@settings(max_examples=60)
+@given(fleets(crowded=True), st.sampled_from([0.5, 2.0]))
+def test_the_guard_keeps_every_pair_apart_within_it(fleet, guard):
+    """Every pair whose two robots kept their guards does not meet within ``guard`` seconds at the new
+    velocities, whatever kind of half-plane each kept against the other (formulations/decentralised.md):
+    checked on crowds heading for the middle, where many decisions relax their pinned half-planes."""
+    ds = decide_many(fleet, guard=guard, fallback=False)
+    v = np.array([d.velocity for d in ds])
+    checked = 0
+    for i in range(len(fleet)):
+        for j in range(i + 1, len(fleet)):
+            relaxed = "relaxed" in (ds[i].status, ds[j].status)  # else the pinned half-planes alone keep them
+            if not relaxed or not (_kept_guards(ds[i]) and _kept_guards(ds[j])):
+                continue
+            gap = min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], guard)
+            assert gap >= fleet.radius[i] + fleet.radius[j] - 1e-9 * guard * (fleet.v_max[i] + fleet.v_max[j])
+            checked += 1
+    assume(checked > 0)  # an example where no pair kept its guards checks nothing
+
+
+def test_the_current_velocities_satisfy_the_guards_of_pairs_that_do_not_meet_within_it():
+    """A pair that does not meet within the guard at its current velocities keeps room: both robots' current
+    velocities satisfy their guards, so a robot's guards and its speed disk always have a common point then."""
+    from cca_opt.decision import _guard_rows, check_decide_options
+
+    rng = np.random.default_rng(7)
+    opts = check_decide_options({"guard": 2.0})
+    for _ in range(200):
+        p = rng.uniform(-6, 6, (2, 2))
+        v = rng.uniform(-1, 1, (2, 2)) * 0.7
+        if np.hypot(*(p[1] - p[0])) <= 2.0:
+            continue
+        f = Fleet(p, v, directions=[0.0, np.pi])
+        n, beta = _guard_rows(f, np.array([0, 1]), np.array([0, 1]), np.array([1, 0]), None, opts)
+        if min_distance(p[0], p[1], v[0], v[1], 2.0) > 2.0 + 1e-6:
+            assert np.all(np.einsum("ij,ij->i", n, v) <= beta + 1e-12)
+        # both robots compute the same half-plane of the pair: any velocities keeping both guards don't meet
+        assert np.allclose(n[0], -n[1])
+        for w in rng.uniform(-2, 2, (20, 2)):
+            if n[0] @ w <= beta[0] + beta[1]:
+                assert min_distance(p[0], p[1], w, np.zeros(2), 2.0) >= 2.0 - 1e-9
+
+
 @settings(max_examples=40)
 @given(fleets(noncooperative=True))
 def test_against_non_cooperative_agents_the_robot_takes_the_whole_correction(fleet):
@@ -99,7 +158,8 @@ def test_options_and_neighbours():
     assert decide(f, 0, max_neighbours=0).pieces == {}
     for bad, match in [({"horizon": -1}, "horizon"), ({"max_neighbours": -1}, "max_neighbours"),
                        ({"reaction_radius": 0}, "reaction_radius"), ({"margin": -1}, "margin"),
-                       ({"speed": 1}, "unknown option")]:  # fmt: skip
+                       ({"speed": 1}, "unknown option"), ({"guard": 0}, "guard"),
+                       ({"guard": "1"}, "guard")]:  # fmt: skip
         with pytest.raises(ProblemError, match=match):
             decide(f, 0, **bad)
     with pytest.raises(ProblemError, match="robot index"):

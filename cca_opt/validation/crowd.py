@@ -16,10 +16,12 @@ import numpy as np
 from .targets import judge
 from .tasks import fleet_task
 
-#: The methods side by side: label -> (method, backend).
-METHODS = {"fcca/dual": ("fcca", "dual"), "orca/pyrvo": ("orca", "pyrvo"), "barrier/clarabel": ("barrier", "clarabel"),
-           "vo/dual": ("vo", "dual")}  # fmt: skip
-CCA = "fcca/dual"
+#: The methods side by side: label -> (method, backend, options).
+METHODS = {"fcca/dual": ("fcca", "dual", {}), "fcca+guard/dual": ("fcca", "dual", {"guard": 1.0}),
+           "orca/pyrvo": ("orca", "pyrvo", {}), "barrier/clarabel": ("barrier", "clarabel", {}),
+           "vo/dual": ("vo", "dual", {})}  # fmt: skip
+#: CCA as the paper defines it, and with the reciprocal guard of ``formulations/decentralised.md`` (1 s).
+CCA, CCA_GUARD = "fcca/dual", "fcca+guard/dual"
 
 #: The benchmark's presets: circle sizes, jittered seeds, Robotarium sizes, and the largest circle each baseline runs.
 PRESETS = {
@@ -37,28 +39,29 @@ PRESETS = {
 def runs(preset: dict) -> list[dict]:
     """Every run of a preset: scenario, size, seed and method."""
     out = []
-    for label, (method, backend) in METHODS.items():
+    for label, (method, backend, options) in METHODS.items():
         largest = preset["largest"].get(label, math.inf)
+        extra = {"options": options} if options else {}
         for n in preset["circle"]:
             if n > largest:
                 continue
             out.append({"label": label, "family": "circle", "scenario": "circle", "n": n, "seed": 0,
-                        "method": method, "backend": backend})  # fmt: skip
+                        "method": method, "backend": backend, **extra})  # fmt: skip
             for s in range(preset["jitter_seeds"]):
                 out.append({"label": label, "family": "circle_jittered", "scenario": "circle_jittered", "n": n,
-                            "seed": s, "method": method, "backend": backend})  # fmt: skip
+                            "seed": s, "method": method, "backend": backend, **extra})  # fmt: skip
         for n in preset["robotarium"]:
             out.append({"label": label, "family": "robotarium", "scenario": "robotarium", "n": n, "seed": 0,
-                        "method": method, "backend": backend})  # fmt: skip
+                        "method": method, "backend": backend, **extra})  # fmt: skip
         for name, n in preset["others"].items():
             if n <= largest:
                 out.append({"label": label, "family": name, "scenario": name, "n": n, "seed": 0, "method": method,
-                            "backend": backend})  # fmt: skip
+                            "backend": backend, **extra})  # fmt: skip
     return out
 
 
 def _task(run: dict) -> dict:
-    return fleet_task({k: run[k] for k in ("scenario", "n", "seed", "method", "backend")})
+    return fleet_task({k: run[k] for k in ("scenario", "n", "seed", "method", "backend", "options") if k in run})
 
 
 def run(preset: str | dict = "quick", executor=None) -> dict:
@@ -136,33 +139,41 @@ def _judge(name, measured, limit, op, unit=""):
 
 
 def targets(rows) -> list[dict]:
-    """The targets of the crowd benchmark, each with what was measured."""
+    """The targets of the crowd benchmark, each with what was measured: for CCA, and for CCA with the guard."""
+    out = []
+    for label, prefix in ((CCA, ""), (CCA_GUARD, "with the guard: ")):
+        out += _targets_of(rows, label, prefix)
+    return out
+
+
+def _targets_of(rows, label: str, prefix: str) -> list[dict]:
     out = []
     circles = ("circle", "circle_jittered")
-    circ = [r for r in rows if r["label"] == CCA and r["family"] in circles and 4 <= r["n"] <= 250]
+    circ = [r for r in rows if r["label"] == label and r["family"] in circles and 4 <= r["n"] <= 250]
     if circ:
-        out.append(_judge("circle N=4-250 (symmetric and jittered): success rate", min(r["success_rate"] for r in circ),
-                          1.0, ">="))  # fmt: skip
-        out.append(_judge("circle N=4-250: deadlocked robots", sum(r["deadlocked"] for r in circ), 0, "=="))
-        out.append(_judge("circle N=4-250: max penetration of the combined radius",
+        out.append(_judge(f"{prefix}circle N=4-250 (symmetric and jittered): success rate",
+                          min(r["success_rate"] for r in circ), 1.0, ">="))  # fmt: skip
+        out.append(_judge(f"{prefix}circle N=4-250: deadlocked robots", sum(r["deadlocked"] for r in circ), 0, "=="))
+        out.append(_judge(f"{prefix}circle N=4-250: max penetration of the combined radius",
                           max(r["max_penetration"] for r in circ), 0.01, "<="))  # fmt: skip
         worst = max(r["makespan_ratio"] for r in circ)
-        out.append(_judge("circle N=4-250: makespan over ideal", worst, 1.5, "<=", "x"))
+        out.append(_judge(f"{prefix}circle N=4-250: makespan over ideal", worst, 1.5, "<=", "x"))
     for n in sorted({r["n"] for r in rows if r["family"] == "robotarium"}):
-        cca = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == CCA]
+        cca = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == label]
         bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]
         if cca:
-            out.append(_judge(f"robotarium N={n}: contacts", cca[0]["collisions"], 0, "=="))
+            out.append(_judge(f"{prefix}robotarium N={n}: contacts", cca[0]["collisions"], 0, "=="))
         if cca and bar:
-            out.append(_judge(f"robotarium N={n}: makespan below the barrier certificates'", cca[0]["makespan_ratio"],
-                              bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
-            out.append(_judge(f"robotarium N={n}: step time below the barrier certificates'", cca[0]["step_time_mean"],
-                              bar[0]["step_time_mean"], "<=", "s"))  # fmt: skip
-    d_cca = [r["decision_time_median"] for r in rows if r["label"] == CCA]
+            out.append(_judge(f"{prefix}robotarium N={n}: makespan below the barrier certificates'",
+                              cca[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+            out.append(_judge(f"{prefix}robotarium N={n}: step time below the barrier certificates'",
+                              cca[0]["step_time_mean"], bar[0]["step_time_mean"], "<=", "s"))  # fmt: skip
+    d_cca = [r["decision_time_median"] for r in rows if r["label"] == label]
     d_orca = [r["decision_time_median"] for r in rows if r["label"] == "orca/pyrvo"]
     if d_cca and d_orca:
         ratio = float(np.median(d_cca) / np.median(d_orca))
-        out.append(_judge("decision time per agent-step over pyrvo's (medians of the runs)", ratio, 20.0, "<=", "x"))
+        out.append(_judge(f"{prefix}decision time per agent-step over pyrvo's (medians of the runs)", ratio, 20.0,
+                          "<=", "x"))  # fmt: skip
     return out
 
 
