@@ -22,6 +22,8 @@ from .geometry import dot, norm
 
 #: Relative slack of the feasibility test of a candidate (rounding at the data's scale).
 FEAS_TOL = 1e-10
+#: Bisection steps of the relaxation's least level with hard constraints kept (the bracket shrinks 2^-40).
+BISECTIONS = 40
 
 
 def _candidates(c, v_max, a, beta):
@@ -139,34 +141,40 @@ def relaxed(c, v_max, a, beta, active, hard, weight=None):
     Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
     kept exactly where they alone have a common point with the disk, else relaxed too;
     ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1). The
-    least ``t`` comes from :func:`least_violation` over the soft constraints, the hard ones
-    kept by a bisection on ``t`` (the exact test of :func:`project` at each step) where they
-    are. Returns ``(V, t, hard_kept)``.
+    least ``t`` comes from :func:`least_violation` over the soft constraints; where the hard
+    ones are kept and that level admits no point keeping them, by a bisection on ``t`` (the
+    exact test of :func:`project` at each step) between it and the level of the hard
+    constraints' own projection, which keeps them. Returns ``(V, t, hard_kept)``.
     """
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
     a, beta = np.asarray(a, float), np.asarray(beta, float)
     active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
     keep = hard.any(axis=1)
-    if keep.any():  # the hard constraints alone: can they be kept?
-        keep &= project(c, v_max, a, beta, hard)[1]
+    p_hard = np.full_like(c, np.nan)
+    if keep.any():  # the hard constraints alone: can they be kept? (and a point that keeps them)
+        p_hard, kept = project(c, v_max, a, beta, hard)
+        keep &= kept
     w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
     soft_mask = active & ~(hard & keep[:, None])
     soft = np.where(soft_mask, w, 0.0)
     t = np.maximum(least_violation(v_max, a, beta, np.where(soft_mask, w, 1.0), soft_mask), 0.0)
     t = np.where(np.isfinite(t), t, 0.0)
-    need = keep & hard.any(axis=1)  # hard constraints too: the least t with them kept, by bisection from t
-    if need.any():
-        lo, hi = t[need].copy(), np.maximum(2.0 * t[need], 1e-12)
-        sub = lambda tt: project(c[need], v_max[need], a[need], beta[need] + tt[:, None] * soft[need],  # noqa: E731
-                                 active[need])[1]  # fmt: skip
-        for _ in range(200):  # the upper end
-            bad = ~sub(hi)
-            if not bad.any():
-                break
-            hi = np.where(bad, 2.0 * hi, hi)
-        for _ in range(50):
+    need = np.flatnonzero(keep)  # hard constraints too: the least t with them kept
+    if need.size:
+
+        def feasible_at(rows, tt):
+            return project(c[rows], v_max[rows], a[rows], beta[rows] + tt[:, None] * soft[rows], active[rows])[1]
+
+        # most often the soft constraints' least level already admits a point that keeps the hard ones
+        need = need[~feasible_at(need, t[need] * (1 + 1e-12) + 1e-15)]
+    if need.size:  # else bisection on t, from the soft least level up to the level of a point keeping the hard ones
+        p = p_hard[need]
+        at_p = (np.einsum("rk,rmk->rm", p, a[need]) - beta[need]) / np.where(soft_mask[need], w[need], 1.0)
+        lo = t[need].copy()
+        hi = np.maximum(np.max(np.where(soft_mask[need], at_p, -np.inf), axis=1, initial=0.0), lo) * (1 + 1e-12) + 1e-15
+        for _ in range(BISECTIONS):
             mid = 0.5 * (lo + hi)
-            ok = sub(mid)
+            ok = feasible_at(need, mid)
             hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
         t[need] = hi
     slack = 1e-9 * (1.0 + t)
