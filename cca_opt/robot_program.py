@@ -10,8 +10,9 @@ a vertex (two lines, or a line and the circle, meeting). The feasible candidate 
 each robot's constraints padded to a common count (``active`` marks the real ones).
 
 When the constraints have no common point, :func:`relaxed` minimises their largest
-violation ``t`` (keeping the ``hard`` ones, the obstacles, exactly where they alone are
-feasible), by bisection on ``t`` with the same exact feasibility test.
+weighted violation ``t`` (keeping the ``hard`` ones, the obstacles and guards, exactly where
+they alone are feasible), exactly by the vertices of that piecewise-linear program
+(:func:`least_violation`), then projects ``c`` onto its least level.
 """
 
 from __future__ import annotations
@@ -22,8 +23,6 @@ from .geometry import dot, norm
 
 #: Relative slack of the feasibility test of a candidate (rounding at the data's scale).
 FEAS_TOL = 1e-10
-#: Bisection steps of the relaxation's least level with hard constraints kept (the bracket shrinks 2^-40).
-BISECTIONS = 40
 
 
 def _candidates(c, v_max, a, beta):
@@ -82,46 +81,86 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     return np.where(feasible[:, None], best, np.nan), feasible
 
 
-def least_violation(v_max, a, beta, weight, active) -> np.ndarray:
-    """Per robot: ``t* = min over |V| <= Vmax of max_m (a_m . V - beta_m) / w_m`` (the active ``m``), exactly.
+def _compact(mask, *arrays):
+    """Each robot's columns where ``mask`` holds moved first, cut to the largest count: (mask, *arrays)."""
+    k = max(int(mask.sum(axis=1).max(initial=0)), 0)
+    order = np.argsort(~mask, axis=1, kind="stable")[:, :k]
+    out = [np.take_along_axis(mask, order, axis=1)]
+    for x in arrays:
+        out.append(np.take_along_axis(x, order[..., None] if x.ndim == 3 else order, axis=1))
+    return out
 
-    ``t(V)`` is convex and piecewise linear, so its minimum over the disk is at a vertex of
-    its pieces: where three weighted violations are equal, where two are and the circle is
-    met, or where one alone is least on the circle (``V = -Vmax a_m``). Every candidate is
-    evaluated; the least value is ``t*``.
+
+def _pair_loci(g, h):
+    """The equal-violation lines ``d . V = e`` of every pair of constraints: (R, P, 2), (R, P)."""
+    i, j = np.triu_indices(g.shape[1], 1)
+    return g[:, i] - g[:, j], h[:, i] - h[:, j]
+
+
+def _line_points(v_max, n, b):
+    """Where lines ``n . V = b`` (R, L) meet the circle ``|V| = Vmax`` (two each) and each other; NaN if not."""
+    nn = np.hypot(n[..., 0], n[..., 1])
+    ok = nn > 1e-14
+    u = n / np.where(ok, nn, 1.0)[..., None]
+    off = np.where(ok, b / np.where(ok, nn, 1.0), np.nan)
+    hh = np.sqrt(np.maximum(v_max[:, None] ** 2 - off**2, 0.0))  # a line that misses the disk: its foot, outside
+    tang = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+    foot = off[..., None] * u
+    out = [foot + hh[..., None] * tang, foot - hh[..., None] * tang]
+    if n.shape[1] > 1:
+        i, j = np.triu_indices(n.shape[1], 1)
+        out.append(_meet(n[:, i], b[:, i], n[:, j], b[:, j]))
+    return out
+
+
+def _meet(n1, b1, n2, b2):
+    """The intersections of the lines ``n1 . V = b1`` and ``n2 . V = b2`` (NaN where parallel)."""
+    det = n1[..., 0] * n2[..., 1] - n1[..., 1] * n2[..., 0]
+    ok = np.abs(det) > 1e-14
+    sd = np.where(ok, det, 1.0)
+    x = (b1 * n2[..., 1] - b2 * n1[..., 1]) / sd
+    y = (n1[..., 0] * b2 - n2[..., 0] * b1) / sd
+    return np.where((ok & np.isfinite(x) & np.isfinite(y))[..., None], np.stack([x, y], -1), np.nan)
+
+
+def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
+    """Per robot: ``t* = min max_m (a_m . V - beta_m) / w_m`` over the active soft ``m``, exactly.
+
+    The minimum is over ``|V| <= Vmax`` and, with ``hard`` (R, M), the hard constraints
+    ``a_k . V <= beta_k`` kept exactly. ``t(V)`` is convex and piecewise linear, so its
+    minimum over that convex set is at a vertex: where three weighted violations are equal;
+    where two are and the circle or a hard line is met; where one alone is least on the
+    circle (``V = -Vmax a_m``); or a corner of the hard constraints and the circle. Every
+    candidate is evaluated; the least value is ``t*`` (``-inf`` with no soft constraint).
     """
     a, beta, w = np.asarray(a, float), np.asarray(beta, float), np.asarray(weight, float)
-    R, M = beta.shape
-    g = np.where(active[..., None], a / w[..., None], 0.0)  # t >= g_m . V - h_m
-    h = np.where(active, beta / w, 1e30)  # an inactive constraint never binds; its equal-violation loci lie far off
-    cands = [-(v_max[:, None, None] * a)]  # one constraint alone: its least on the circle
+    active = np.asarray(active, bool)
+    hard = np.zeros_like(active) if hard is None else np.asarray(hard, bool) & active
+    m_s, a_s, b_s, w_s = _compact(active & ~hard, a, beta, w)
+    R, M = b_s.shape
+    g = np.where(m_s[..., None], a_s / w_s[..., None], 0.0)  # t >= g_m . V - h_m
+    h = np.where(m_s, b_s / w_s, 1e30)  # an inactive constraint never binds; its equal-violation loci lie far off
+    cands = [-(v_max[:, None, None] * a_s)]  # one constraint alone: its least on the circle
     if M > 1:
-        i, j = np.triu_indices(M, 1)
-        d = g[:, i] - g[:, j]  # equal violations: d . V = h_i - h_j
-        e = h[:, i] - h[:, j]
-        nd = np.hypot(d[..., 0], d[..., 1])
-        ok = nd > 1e-14
-        u = d / np.where(ok, nd, 1.0)[..., None]
-        off = np.where(ok, e / np.where(ok, nd, 1.0), 0.0)
-        hh = np.sqrt(np.maximum(v_max[:, None] ** 2 - off**2, 0.0))
-        tang = np.stack([-u[..., 1], u[..., 0]], axis=-1)
-        foot = off[..., None] * u
-        bad = ~ok[..., None] | ~np.isfinite(foot)
-        side = hh[..., None] * tang
-        cands += [np.where(bad, np.nan, foot + side), np.where(bad, np.nan, foot - side)]
+        d, e = _pair_loci(g, h)  # equal violations: d . V = e
+        cands += _line_points(v_max, d, e)[:2]
     if M > 2:
         i, j, k = np.array([(x, y, z) for x in range(M) for y in range(x + 1, M) for z in range(y + 1, M)]).T
-        d1, d2 = g[:, i] - g[:, j], g[:, i] - g[:, k]
-        e1, e2 = h[:, i] - h[:, j], h[:, i] - h[:, k]
-        det = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
-        ok = np.abs(det) > 1e-14
-        sd = np.where(ok, det, 1.0)
-        x = (e1 * d2[..., 1] - e2 * d1[..., 1]) / sd
-        y = (d1[..., 0] * e2 - d2[..., 0] * e1) / sd
-        cands.append(np.where((ok & np.isfinite(x) & np.isfinite(y))[..., None], np.stack([x, y], -1), np.nan))
+        cands.append(_meet(g[:, i] - g[:, j], h[:, i] - h[:, j], g[:, i] - g[:, k], h[:, i] - h[:, k]))
+    m_h, a_h, b_h = _compact(hard, a, beta)
+    a_h, b_h = np.where(m_h[..., None], a_h, 0.0), np.where(m_h, b_h, 1.0)  # 0 . V <= 1: no line, never binds
+    if m_h.any():  # the hard lines: with the circle, each other, and the soft pairs' equal-violation lines
+        cands += _line_points(v_max, a_h, b_h)
+        if M > 1:
+            p, q = np.meshgrid(np.arange(d.shape[1]), np.arange(a_h.shape[1]), indexing="ij")
+            p, q = p.ravel(), q.ravel()
+            cands.append(_meet(d[:, p], e[:, p], a_h[:, q], b_h[:, q]))
     pts = np.concatenate(cands, axis=1)  # (R, C, 2)
-    inside = np.hypot(pts[..., 0], pts[..., 1]) <= v_max[:, None] * (1 + 1e-9)  # False for NaN
-    return np.min(np.where(inside, _max_violation(pts, g, h), np.inf), axis=1)
+    ok = np.hypot(pts[..., 0], pts[..., 1]) <= v_max[:, None] * (1 + 1e-9)  # False for NaN
+    if m_h.any():
+        slack = FEAS_TOL * (v_max + np.max(np.abs(np.where(m_h, b_h, 0.0)), axis=1, initial=0.0))
+        ok &= _max_violation(pts, a_h, b_h + slack[:, None]) <= 0.0
+    return np.min(np.where(ok, _max_violation(pts, g, h), np.inf), axis=1)
 
 
 def _max_violation(pts, g, h):
@@ -141,42 +180,21 @@ def relaxed(c, v_max, a, beta, active, hard, weight=None):
     Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
     kept exactly where they alone have a common point with the disk, else relaxed too;
     ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1). The
-    least ``t`` comes from :func:`least_violation` over the soft constraints; where the hard
-    ones are kept and that level admits no point keeping them, by a bisection on ``t`` (the
-    exact test of :func:`project` at each step) between it and the level of the hard
-    constraints' own projection, which keeps them. Returns ``(V, t, hard_kept)``.
+    least ``t`` comes from :func:`least_violation` over the soft constraints, with the hard
+    ones kept exactly where they are kept. Returns ``(V, t, hard_kept)``, ``t`` the largest
+    weighted violation that ``V`` reaches (the least level, up to rounding).
     """
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
     a, beta = np.asarray(a, float), np.asarray(beta, float)
     active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
     keep = hard.any(axis=1)
-    p_hard = np.full_like(c, np.nan)
-    if keep.any():  # the hard constraints alone: can they be kept? (and a point that keeps them)
-        p_hard, kept = project(c, v_max, a, beta, hard)
-        keep &= kept
+    if keep.any():  # the hard constraints alone: can they be kept?
+        keep &= project(c, v_max, a, beta, hard)[1]
     w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
     soft_mask = active & ~(hard & keep[:, None])
     soft = np.where(soft_mask, w, 0.0)
-    t = np.maximum(least_violation(v_max, a, beta, np.where(soft_mask, w, 1.0), soft_mask), 0.0)
-    t = np.where(np.isfinite(t), t, 0.0)
-    need = np.flatnonzero(keep)  # hard constraints too: the least t with them kept
-    if need.size:
-
-        def feasible_at(rows, tt):
-            return project(c[rows], v_max[rows], a[rows], beta[rows] + tt[:, None] * soft[rows], active[rows])[1]
-
-        # most often the soft constraints' least level already admits a point that keeps the hard ones
-        need = need[~feasible_at(need, t[need] * (1 + 1e-12) + 1e-15)]
-    if need.size:  # else bisection on t, from the soft least level up to the level of a point keeping the hard ones
-        p = p_hard[need]
-        at_p = (np.einsum("rk,rmk->rm", p, a[need]) - beta[need]) / np.where(soft_mask[need], w[need], 1.0)
-        lo = t[need].copy()
-        hi = np.maximum(np.max(np.where(soft_mask[need], at_p, -np.inf), axis=1, initial=0.0), lo) * (1 + 1e-12) + 1e-15
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            ok = feasible_at(need, mid)
-            hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
-        t[need] = hi
+    t = least_violation(v_max, a, beta, np.where(soft_mask, w, 1.0), active, hard & keep[:, None])
+    t = np.where(np.isfinite(t), np.maximum(t, 0.0), 0.0)
     slack = 1e-9 * (1.0 + t)
     v, ok = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
     for grow in (10.0, 1e2, 1e3, 1e4, 1e6):  # rounding can leave the least level's set empty: widen it a little
@@ -185,4 +203,7 @@ def relaxed(c, v_max, a, beta, active, hard, weight=None):
         slack = np.where(ok, slack, grow * 1e-9 * (1.0 + t))
         v2, ok2 = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
         v, ok = np.where(ok[:, None], v, v2), ok | ok2
-    return v, t + slack, keep
+    # the level the answer reaches: its largest weighted violation (rounding can put it a little above t)
+    reached = (np.einsum("rk,rmk->rm", np.nan_to_num(v), a) - beta) / np.where(soft_mask, w, 1.0)
+    reached = np.maximum(np.max(np.where(soft_mask, reached, -np.inf), axis=1, initial=0.0), 0.0)
+    return v, np.where(ok, reached, t + slack), keep

@@ -80,3 +80,36 @@ def test_many_robots_at_once_are_each_alone(seed, m):
         rv1, rt1, _ = relaxed(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k],
                               active[r : r + 1, :k], hard[r : r + 1, :k])  # fmt: skip
         assert rt1[0] == pytest.approx(rt[r], abs=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
+
+
+def _cvxpy_least_violation_hard(v_max, a, beta, w, a_hard, b_hard):
+    v, t = cp.Variable(2), cp.Variable()
+    cons = [cp.norm(v) <= v_max, (a @ v - beta) / w <= t]
+    if len(b_hard):
+        cons.append(a_hard @ v <= b_hard)
+    prob = cp.Problem(cp.Minimize(t), cons)
+    prob.solve(solver=cp.CLARABEL)
+    return prob.value
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.integers(1, 4))
+def test_the_least_violation_with_hard_constraints_kept_is_cvxpys(seed, m, k):
+    """Soft constraints relaxed, hard ones (through or around the origin, so the disk keeps them) exact."""
+    _, v_max, a, beta, active = _instance(seed, 4, m + k)
+    active[:, 0] = True
+    hard = np.zeros_like(active)
+    hard[:, m:] = True
+    hard &= active
+    beta = np.where(hard, np.abs(beta) * 0.5, beta)  # the origin keeps every hard constraint
+    w = np.random.default_rng(seed + 2).uniform(0.05, 1.0, beta.shape)
+    t = least_violation(v_max, a, beta, w, active, hard)
+    for r in range(len(v_max)):
+        s, h = active[r] & ~hard[r], hard[r]
+        ref = _cvxpy_least_violation_hard(v_max[r], a[r, s], beta[r, s], w[r, s], a[r, h], beta[r, h])
+        assert t[r] == pytest.approx(ref, abs=1e-6 * (1 + abs(ref)))
+    v, level, kept = relaxed(np.zeros((len(v_max), 2)), v_max, a, beta, active, hard, w)
+    assert np.array_equal(kept, hard.any(axis=1))  # kept wherever there are hard constraints (all keepable)
+    for r in range(len(v_max)):  # the answer keeps the hard ones and reaches the least level
+        assert np.all(a[r, hard[r]] @ v[r] <= beta[r, hard[r]] + 1e-9)
+        assert level[r] == pytest.approx(max(t[r], 0.0), abs=1e-7)
