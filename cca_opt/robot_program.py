@@ -97,7 +97,7 @@ def _pair_loci(g, h):
     return g[:, i] - g[:, j], h[:, i] - h[:, j]
 
 
-def _line_points(v_max, n, b):
+def _line_points(v_max, n, b, each_other: bool = True):
     """Where lines ``n . V = b`` (R, L) meet the circle ``|V| = Vmax`` (two each) and each other; NaN if not."""
     nn = np.hypot(n[..., 0], n[..., 1])
     ok = nn > 1e-14
@@ -107,7 +107,7 @@ def _line_points(v_max, n, b):
     tang = np.stack([-u[..., 1], u[..., 0]], axis=-1)
     foot = off[..., None] * u
     out = [foot + hh[..., None] * tang, foot - hh[..., None] * tang]
-    if n.shape[1] > 1:
+    if each_other and n.shape[1] > 1:
         i, j = np.triu_indices(n.shape[1], 1)
         out.append(_meet(n[:, i], b[:, i], n[:, j], b[:, j]))
     return out
@@ -143,7 +143,7 @@ def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
     cands = [-(v_max[:, None, None] * a_s)]  # one constraint alone: its least on the circle
     if M > 1:
         d, e = _pair_loci(g, h)  # equal violations: d . V = e
-        cands += _line_points(v_max, d, e)[:2]
+        cands += _line_points(v_max, d, e, each_other=False)  # (their meeting points are the triples below)
     if M > 2:
         i, j, k = np.array([(x, y, z) for x in range(M) for y in range(x + 1, M) for z in range(y + 1, M)]).T
         cands.append(_meet(g[:, i] - g[:, j], h[:, i] - h[:, j], g[:, i] - g[:, k], h[:, i] - h[:, k]))
