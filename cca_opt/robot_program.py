@@ -30,7 +30,8 @@ def _candidates(c, v_max, a, beta):
     R, M = beta.shape
     out = [c[:, None, :]]
     nc = norm(c)
-    out.append((c * (v_max / np.where(nc > 0, nc, 1.0))[:, None])[:, None, :])
+    # the radial projection (it matters only for |c| > Vmax; a c too short to scale without overflow stays put)
+    out.append((c * np.where(nc > 1e-290, v_max / np.where(nc > 1e-290, nc, 1.0), 1.0)[:, None])[:, None, :])
     # projections onto each line
     t = dot(a, c[:, None, :]) - beta  # (R, M)
     out.append(c[:, None, :] - t[..., None] * a)
