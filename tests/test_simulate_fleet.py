@@ -50,6 +50,22 @@ def test_seeded_noisy_runs_reproduce_exactly():
     assert {k: a.metrics[k] for k in keys} == {k: b.metrics[k] for k in keys}
 
 
+def test_a_fixed_sigma_perturbs_each_view_by_that_sigma():
+    from cca_opt.sim.simulate_fleet import _views
+
+    rng = [np.random.default_rng(s) for s in range(3)]
+    pos = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 20.0]])
+    views = np.array([_views(rng, pos, 0.0, 0.3) for _ in range(4000)])  # (draws, observer, observed, 2)
+    err = views - pos[None, None]
+    for i in range(3):
+        assert np.array_equal(err[:, i, i], np.zeros((4000, 2)))  # its own position exact
+        others = np.delete(err[:, i], i, axis=1).reshape(-1)
+        assert np.std(others) == pytest.approx(0.3, rel=0.05)  # the same sigma at 10 m and at 20 m
+    a = simulate_fleet("circle_jittered", "fcca", n=6, seed=4, sigma=0.05)
+    b = simulate_fleet("circle_jittered", "fcca", n=6, seed=4, sigma=0.05)
+    assert np.array_equal(a.trajectory.positions, b.trajectory.positions) and a.config["sigma"] == 0.05
+
+
 def _hand_built():
     """Three robots: 0 and 1 meet head on and touch at t = 1 (0.5 m deep), 2 stands still far away, never arriving."""
     fleet = Fleet([[-2.0, 0.75], [2.0, 0.0], [50.0, 50.0]], np.zeros((3, 2)), goals=[[2.0, 0.0], [-2.0, 0.0], [80, 50]],

@@ -108,7 +108,7 @@ def _views(rngs, pos, noise, sigma):
     for i in range(n):
         others = np.delete(np.arange(n), i)
         dist = norm(pos[others] - pos[i])
-        s = sigma if sigma else noise * dist**2
+        s = np.full_like(dist, sigma) if sigma else noise * dist**2
         out[i, others] = pos[others] + s[..., None] * rngs[i].standard_normal((n - 1, 2)) if n > 1 else pos[others]
     return out
 
