@@ -170,9 +170,7 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     k_b = np.where(coop, costs.k[j_idx], 1.0)
     c_b = np.where(coop[:, None], costs.c[j_idx], 0.0)
     r_b = np.where(coop, vm_j, 0.0)
-    n = np.stack([geo.normals[p] for p in PIECES], axis=1)  # (M, 4, 2)
-    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
-    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    n, valid, b = _stacked(geo)
     b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])
     rel_own = own[i_idx] - np.where(coop[:, None], own[j_idx], v_j)
     out = _choose(n, b, valid, rel_own, vm_i + vm_j, opts,
@@ -182,6 +180,14 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     out["vj_star"] = np.where(out["safe"][:, None], own[j_idx], out["v_b"])
     out["coop"] = coop
     return out
+
+
+def _stacked(geo):
+    """The pieces of a geometry side by side: normals (M, 4, 2), valid (M, 4) and offsets (M, 4; 0 where invalid)."""
+    n = np.stack([geo.normals[p] for p in PIECES], axis=1)
+    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
+    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    return n, valid, b
 
 
 def separating_speed(p, rr, speeds, opts):
@@ -240,9 +246,7 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
         depth = np.maximum(0.0, -(geo.distance - (fleet.radius[robots] + margin)))
         geo = obstacle_geometry(obstacle, p, fleet.radius[robots] + margin, opts["horizon"],
                                 np.minimum(np.maximum(opts["separation"] * vm, depth / opts["time_step"]), 0.9 * vm))
-    n = np.stack([geo.normals[q] for q in PIECES], axis=1)
-    valid = np.stack([geo.valid[q] for q in PIECES], axis=1)
-    b = np.stack([np.where(geo.valid[q], geo.offsets[q], 0.0) for q in PIECES], axis=1)
+    n, valid, b = _stacked(geo)
     k, c = costs.k[robots], costs.c[robots]
     return _choose(n, b, valid, own[robots], vm, opts,
                    lambda rows, cols: solve_pieces(k[rows], 1.0, c[rows], np.zeros(2), vm[rows], 0.0, n[rows, cols],
@@ -293,9 +297,7 @@ def _guard_rows(fleet, robots, r_idx, j_idx, perceived, opts, pair_margin=None, 
     rr = fleet.radius[i_idx] + margin + fleet.radius[j_idx]
     speeds = fleet.v_max[i_idx] + fleet.v_max[j_idx]
     geo = pair_geometry(p_j - p_i, rr, opts["guard"], separating_speed(p_j - p_i, rr, speeds, opts))
-    n = np.stack([geo.normals[p] for p in PIECES], axis=1)
-    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
-    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
+    n, valid, b = _stacked(geo)
     v_i, v_j = fleet.velocities[i_idx], fleet.velocities[j_idx]
     room = np.where(valid, b - dot(n, (v_i - v_j)[:, None, :]), -np.inf)
     k = np.argmax(room, axis=1)

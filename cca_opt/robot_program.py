@@ -84,7 +84,7 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
 
 def _compact(mask, *arrays):
     """Each robot's columns where ``mask`` holds moved first, cut to the largest count: (mask, *arrays)."""
-    k = max(int(mask.sum(axis=1).max(initial=0)), 0)
+    k = int(mask.sum(axis=1).max(initial=0))
     order = np.argsort(~mask, axis=1, kind="stable")[:, :k]
     out = [np.take_along_axis(mask, order, axis=1)]
     for x in arrays:
