@@ -10,16 +10,17 @@ Quick use::
 
 from __future__ import annotations
 
-from .decision import Controller, Decision, decide, decide_many
-from .encounter import Encounter, paper_encounter
-from .evaluation import cost
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
-from .fleet import Fleet, Obstacle
-from .fleet_solve import FleetSolution, solve_fleet
-from .geometry import PIECES, SIDES, cvo
-from .registry import AUTO_ORDER, METHODS, available_backends
-from .solution import FEASIBILITY_TOL, Solution
-from .solve import solve, solve_many
+from .fleet.decision import Controller, Decision, decide, decide_many
+from .fleet.joint import FleetSolution, solve_fleet
+from .fleet.obstacles import Obstacle
+from .fleet.robots import Fleet
+from .pair.encounter import Encounter, paper_encounter
+from .pair.evaluation import cost
+from .pair.geometry import PIECES, SIDES, cvo
+from .pair.registry import AUTO_ORDER, METHODS, available_backends
+from .pair.solution import FEASIBILITY_TOL, Solution
+from .pair.solve import solve, solve_many
 from .status import STATUSES
 
 __version__ = "0.1.0"

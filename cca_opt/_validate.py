@@ -71,3 +71,25 @@ def choice(name: str, value, allowed: Iterable[str]) -> str:
     if not isinstance(value, str) or value not in allowed:
         raise ProblemError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
     return value
+
+
+def points(name: str, value, n: int | None = None, allow_nan_rows=False) -> np.ndarray:
+    """``value`` as a read-only float array of 2-vectors, shape ``(n, 2)`` (any N if ``n`` is None), or raise.
+
+    ``allow_nan_rows``: a row of NaN (not given) passes.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{name} must be an array of 2-vectors (shape (N, 2)), got {value!r}") from exc
+    if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
+        want = f"({n}, 2)" if n is not None else "(N, 2)"
+        raise ProblemError(f"{name} must have shape {want}, got shape {arr.shape}")
+    finite = np.isfinite(arr).all(axis=1)
+    if allow_nan_rows:
+        finite |= np.isnan(arr).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise ProblemError(f"{name}[{i}] must be finite, got {arr[i].tolist()}")
+    arr.setflags(write=False)
+    return arr

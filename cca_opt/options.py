@@ -2,7 +2,7 @@
 
 Each backend declares its own options next to the code that reads them (an
 ``OPTIONS`` dict per method in its module); the options every backend accepts are
-:data:`COMMON_OPTIONS`. :mod:`cca_opt.registry` checks a call's options against both.
+:data:`cca_opt.pair.registry.COMMON_OPTIONS`; :mod:`cca_opt.pair.registry` checks a call's options against both.
 """
 
 from __future__ import annotations
@@ -13,10 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from . import _validate
-from .certificate import GAP_TOL
 from .exceptions import ProblemError
-from .geometry import SEPARATION, SIDES, TIE_TOL
-from .solution import FEASIBILITY_TOL
 
 
 @dataclass(frozen=True)
@@ -83,19 +80,3 @@ def choice(*allowed):
         return _validate.choice(name, value, allowed)
 
     return check
-
-
-#: Options that every method and backend accepts.
-COMMON_OPTIONS = {
-    "tie_break": Option("right", choice(*SIDES), "side taken when two pieces are equally good (keep-right)",
-                        "'left' or 'right'"),
-    "tie_tol": Option(TIE_TOL, fraction, "relative tolerance under which two pieces tie", "a number in [0, 1)"),
-    "tol": Option(FEASIBILITY_TOL, positive, "tolerance of the final feasibility check, relative to the speeds",
-                  "a number > 0"),
-    "gap_tol": Option(GAP_TOL, positive, "tolerance of the certified optimality gap, relative to the cost",
-                      "a number > 0"),
-    "horizon": Option(math.inf, horizon, "time horizon tau [s]: collisions after tau do not count",
-                      "a number > 0 or inf"),
-    "separation": Option(SEPARATION, fraction,
-                         "on overlap, the separating speed as a fraction of Vmax_A + Vmax_B", "a number in [0, 1)"),
-}  # fmt: skip

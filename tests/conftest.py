@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt.sampling import random_encounter
+from cca_opt.pair.sampling import random_encounter
 
 # Derandomised by default, so that every run of the suite (CI included) checks the same
 # examples; `pytest --hypothesis-profile=explore` searches new ones.

@@ -6,8 +6,8 @@ from conftest import colliding_encounters, encounters
 from hypothesis import given
 
 import cca_opt
-from cca_opt.backends.analytic import candidates
-from cca_opt.geometry import SIDES, cross, cvo, heading, wrap
+from cca_opt.pair.backends.analytic import candidates
+from cca_opt.pair.geometry import SIDES, cross, cvo, heading, wrap
 
 
 @given(encounters())

@@ -5,9 +5,10 @@ import pytest
 from conftest import RUNS, run_id
 
 import cca_opt
-from cca_opt import BackendNotFound, Encounter, ProblemError, registry
-from cca_opt.encounter import paper_encounter
-from cca_opt.registry import AUTO_ORDER, BACKENDS, METHODS, Backend, options_of
+from cca_opt import BackendNotFound, Encounter, ProblemError
+from cca_opt.pair import registry
+from cca_opt.pair.encounter import paper_encounter
+from cca_opt.pair.registry import AUTO_ORDER, BACKENDS, METHODS, Backend, options_of
 
 PAPER = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4}
 
@@ -34,7 +35,7 @@ def test_every_method_solves_the_paper_encounters(run, scenario):
     e = paper_encounter(PAPER[scenario], distance=5.0)
     sol = cca_opt.solve(e, method, backend, **opts)
     assert sol.method == method and sol.backend == backend
-    assert sol.side in ("left", "right") and sol.status in cca_opt.solution.STATUSES
+    assert sol.side in ("left", "right") and sol.status in cca_opt.pair.solution.STATUSES
     assert sol.is_feasible(e)
     assert sol.cost == pytest.approx(float(cca_opt.cost(e, sol.v_a, sol.v_b)))
     assert sol.solve_time > 0 and not sol.overlap
@@ -90,7 +91,7 @@ def test_backend_without_the_method():
 def test_missing_package_names_the_pip_extra(monkeypatch):
     absent = Backend(
         "clarabel",
-        "cca_opt.backends.clarabel_",
+        "cca_opt.pair.backends.clarabel_",
         ("no_such_package_xyz",),
         "clarabel",
         BACKENDS["clarabel"].methods,

@@ -1,4 +1,4 @@
-"""Batch solving (cca_opt.solve_many) and the array forms of the model (cca_opt.batch)."""
+"""Batch solving (cca_opt.solve_many) and the array forms of the model (cca_opt.pair.batch)."""
 
 import numpy as np
 import pytest
@@ -7,10 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt import ProblemError, SolverError, batch
-from cca_opt.evaluation import cost, desired_relative_heading, own_optima
-from cca_opt.geometry import cvo
-from cca_opt.solution import residuals
+from cca_opt import ProblemError, SolverError
+from cca_opt.pair import batch
+from cca_opt.pair.evaluation import cost, desired_relative_heading, own_optima
+from cca_opt.pair.geometry import cvo
+from cca_opt.pair.solution import residuals
 
 MIXED = seeded_encounters(30, seed=5) + seeded_encounters(10, seed=6, collision=False)
 
@@ -58,7 +59,7 @@ def test_solve_many_equals_solve_one_by_one(run):
 
 def test_solve_many_grid_groups_and_row_chunks(monkeypatch):
     """Several encounters per group, and one encounter split into row blocks, give the same answers."""
-    from cca_opt.backends import grid
+    from cca_opt.pair.backends import grid
 
     encs = seeded_encounters(9, seed=8)
     whole = cca_opt.solve_many(encs, "fcca", "grid", resolution=5)
@@ -83,7 +84,7 @@ def test_solve_many_edge_cases():
 
 def test_both_entry_points_check_every_answer(monkeypatch):
     """A backend that returns a point outside the speed disk fails the check in solve and solve_many."""
-    from cca_opt.backends import analytic
+    from cca_opt.pair.backends import analytic
 
     real = analytic.solve
 

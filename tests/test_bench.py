@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from cca_opt.validation import bench
+from cca_opt.studies import bench
 
 
 def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):

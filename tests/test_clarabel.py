@@ -6,10 +6,11 @@ from conftest import encounters, seeded_encounters
 from hypothesis import given
 
 import cca_opt
-from cca_opt import ProblemError, SolverError, reference
-from cca_opt.backends import _pieces, clarabel_
-from cca_opt.geometry import SIDES, cvo
-from cca_opt.programs import piece_bound, quadratic_pair, relative_program
+from cca_opt import ProblemError, SolverError
+from cca_opt.pair import reference
+from cca_opt.pair.backends import _pieces, clarabel_
+from cca_opt.pair.geometry import SIDES, cvo
+from cca_opt.pair.programs import piece_bound, quadratic_pair, relative_program
 
 ENCS = seeded_encounters(60, seed=11)
 ORTHOGONAL = cca_opt.paper_encounter(np.pi / 2, distance=5.0)

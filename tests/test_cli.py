@@ -102,8 +102,8 @@ def test_backends_lists_every_method(capsys):
 
 
 def test_backends_options_lists_every_option_with_its_default_and_values(capsys):
-    from cca_opt import registry
-    from cca_opt.sim.orca import ORCA_OPTIONS
+    from cca_opt.baselines.orca import ORCA_OPTIONS
+    from cca_opt.pair import registry
 
     assert main(["backends", "--options"]) == 0
     listed, method, backend = {}, None, None

@@ -129,7 +129,7 @@ def test_every_answer_is_feasible(run, e):
     else:  # overlap: they separate at 0.1 (Vmax_A + Vmax_B) at least
         assert v @ (p / max(d, 1e-300)) <= -0.1 * (e.v_max_a + e.v_max_b) * (1 - tol) or d == 0
     assert np.isfinite(sol.cost) and (sol.side is None) == (
-        not cca_opt.cvo(e).contains(cca_opt.evaluation.nearest_target(e))
+        not cca_opt.cvo(e).contains(cca_opt.pair.evaluation.nearest_target(e))
     )
 
 
@@ -172,7 +172,7 @@ def _desired_on_edge():
     """theta_rel exactly on the left edge: e(r_A) - e(r_B) = 2 cos(0.3) e(alpha)."""
     alpha = np.arcsin(2.0 / 5.0)
     e = Encounter([0, 0], [5, 0], [1, 0], [-1, 0], alpha + 0.3, alpha - 0.3 + np.pi)
-    assert abs(cca_opt.evaluation.desired_relative_heading(e) - alpha) < 1e-15
+    assert abs(cca_opt.pair.evaluation.desired_relative_heading(e) - alpha) < 1e-15
     return e
 
 
@@ -212,7 +212,7 @@ def test_degenerate_encounters(name, run):
 
 def test_relative_velocity_exactly_on_an_edge_predicts_no_collision():
     e = DEGENERATE["relative_velocity_on_edge"]
-    a, b = cca_opt.evaluation.own_optima(e)
+    a, b = cca_opt.pair.evaluation.own_optima(e)
     assert cca_opt.cvo(e).penetration(a - b) == pytest.approx(0.0, abs=1e-15)
 
 

@@ -6,7 +6,7 @@ from conftest import seeded_encounters
 
 import cca_opt
 from cca_opt import ProblemError, SolverError
-from cca_opt.backends import cvxpy_
+from cca_opt.pair.backends import cvxpy_
 
 ENCS = seeded_encounters(40, seed=12)
 FACE = cca_opt.paper_encounter(np.pi, distance=5.0)

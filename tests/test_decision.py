@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 import cca_opt
 from cca_opt import Controller, Fleet, Obstacle, ProblemError, decide, decide_many
-from cca_opt.geometry import min_distance, pair_geometry
+from cca_opt.pair.geometry import min_distance, pair_geometry
 
 
 @given(encounters())
@@ -111,7 +111,7 @@ def test_the_guard_keeps_every_pair_apart_within_it(fleet, guard):
 def test_the_current_velocities_satisfy_the_guards_of_pairs_that_do_not_meet_within_it():
     """A pair that does not meet within the guard at its current velocities keeps room: both robots' current
     velocities satisfy their guards, so a robot's guards and its speed disk always have a common point then."""
-    from cca_opt.decision import _guard_rows, check_decide_options
+    from cca_opt.fleet.decision import _guard_rows, check_decide_options
 
     rng = np.random.default_rng(7)
     opts = check_decide_options({"guard": 2.0})
@@ -176,7 +176,7 @@ def _run(fleet, steps, dt, obstacles=(), **options):
     for _ in range(steps):
         ds = decide_many(f, obstacles=obstacles, **options)
         v = np.array([d.velocity for d in ds])
-        v = np.where(f.cooperative[:, None], cca_opt.geometry.project_disk(v, f.v_max), f.velocities)
+        v = np.where(f.cooperative[:, None], cca_opt.pair.geometry.project_disk(v, f.v_max), f.velocities)
         p = f.positions + v * dt
         pos.append(p)
         vel.append(v)
@@ -231,7 +231,7 @@ def test_controller_in_a_users_loop():
 @given(st.integers(0, 2**32 - 1), st.integers(3, 12), st.sampled_from([1e-12, 1e-10, 1e-9, 1e-8]))
 def test_the_relaxation_answers_when_the_half_planes_pinch_the_origin(seed, m, scale):
     """Half-planes through (nearly) the origin from every side: the least level's set is a point, up to rounding."""
-    from cca_opt.robot_program import relaxed
+    from cca_opt.fleet.robot_program import relaxed
 
     rng = np.random.default_rng(seed)
     th = rng.uniform(0, 2 * np.pi, m)
@@ -246,7 +246,7 @@ def test_the_relaxation_answers_when_the_half_planes_pinch_the_origin(seed, m, s
 
 def test_the_relaxation_of_a_robot_pinched_in_a_doorway():
     """A robot of the 16-robot doorway (walls kept hard): the least level's set is a point, which rounding emptied."""
-    from cca_opt.robot_program import relaxed
+    from cca_opt.fleet.robot_program import relaxed
 
     a = np.array([[0.48342727328835533, 0.8753845277596503], [-0.8130600561211614, 0.5821798219968242],
                   [-0.9293619821405976, 0.3691697524875238], [0.23508138615945934, 0.9719756899641817],

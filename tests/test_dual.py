@@ -1,4 +1,4 @@
-"""The one-multiplier dual (cca_opt.dual), the ``dual`` backend and the closed forms of cca_opt.reference,
+"""The one-multiplier dual (cca_opt.pair.duality), the ``dual`` backend and the closed forms of cca_opt.pair.reference,
 against a small independent driver written here."""
 
 import numpy as np
@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt import dual, reference
-from cca_opt.geometry import cvo
-from cca_opt.programs import quadratic_pair
+from cca_opt.pair import duality as dual
+from cca_opt.pair import reference
+from cca_opt.pair.geometry import cvo
+from cca_opt.pair.programs import quadratic_pair
 
 
 def bisect_piece(k_a, k_b, c_a, c_b, r_a, r_b, n, b, iterations=300):
@@ -177,7 +178,7 @@ def test_the_single_program_bound_equals_the_vectorised_one():
     """dual_bound's plain-float path (one program) and the vectorised _Pieces give the same value."""
     import math
 
-    from cca_opt import dual
+    from cca_opt.pair import duality as dual
 
     rng = np.random.default_rng(1)
     for _ in range(500):

@@ -3,10 +3,10 @@ import pytest
 
 import cca_opt
 from cca_opt import Encounter, ProblemError
-from cca_opt.encounter import paper_encounter
-from cca_opt.evaluation import own_optima
-from cca_opt.geometry import cvo
-from cca_opt.sampling import random_encounter
+from cca_opt.pair.encounter import paper_encounter
+from cca_opt.pair.evaluation import own_optima
+from cca_opt.pair.geometry import cvo
+from cca_opt.pair.sampling import random_encounter
 
 GOOD = dict(p_a=[0, 0], p_b=[5, 0], v_a=[1, 0], v_b=[-1, 0], r_a=0.0, r_b=np.pi)
 

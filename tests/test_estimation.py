@@ -1,4 +1,4 @@
-"""Perception (cca_opt.estimation): the Kalman tracker on synthetic tracks, the risk bound, closed loop."""
+"""Perception (cca_opt.fleet.estimation): the Kalman tracker on synthetic tracks, the risk bound, closed loop."""
 
 import math
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cca_opt import ProblemError
-from cca_opt.estimation import Tracker, quantile, risk_extra, safety_extra
+from cca_opt.fleet.estimation import Tracker, quantile, risk_extra, safety_extra
 from cca_opt.sim import simulate
 from cca_opt.sim.simulate_fleet import simulate_fleet
 
@@ -134,7 +134,7 @@ def test_the_risk_bound_against_monte_carlo(p_hat, cov, radius, eps, horizon):
 @settings(max_examples=50, deadline=None)
 @given(st.floats(1e-4, 1.0), st.floats(1e-4, 0.5), st.floats(0.0, 3.0))
 def test_the_inflation_is_the_quantile_times_the_worst_standard_deviation(std, eps, kappa):
-    from cca_opt.estimation import Estimate
+    from cca_opt.fleet.estimation import Estimate
 
     cov = np.diag([std**2, (0.5 * std) ** 2])
     assert risk_extra(cov, eps) == pytest.approx(quantile(eps) * std)

@@ -5,7 +5,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from cca_opt import Encounter, ProblemError, cost
-from cca_opt.evaluation import (
+from cca_opt.pair.evaluation import (
     centre,
     curvature,
     desired_relative_heading,
@@ -16,7 +16,7 @@ from cca_opt.evaluation import (
     relative_evaluation,
     robot_cost,
 )
-from cca_opt.lattice import polar_lattice
+from cca_opt.pair.lattice import polar_lattice
 
 vel = st.tuples(st.floats(-3, 3), st.floats(-3, 3)).map(np.array)
 

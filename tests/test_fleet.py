@@ -1,4 +1,4 @@
-"""Fleets and obstacles as data (cca_opt.fleet, cca_opt.obstacles; formulations/model.md §7, obstacles.md, goals.md)."""
+"""Fleets and obstacles as data (cca_opt.fleet.robots, cca_opt.fleet.obstacles; model.md §7, obstacles.md, goals.md)."""
 
 import numpy as np
 import pytest
@@ -8,10 +8,10 @@ from hypothesis import strategies as st
 
 import cca_opt
 from cca_opt import Fleet, Obstacle, ProblemError
-from cca_opt.fleet import robot_costs
-from cca_opt.geometry import cvo, min_distance, unit
-from cca_opt.obstacles import obstacle_geometry
-from cca_opt.programs import quadratic_pair
+from cca_opt.fleet.obstacles import obstacle_geometry
+from cca_opt.fleet.robots import robot_costs
+from cca_opt.pair.geometry import cvo, min_distance, unit
+from cca_opt.pair.programs import quadratic_pair
 
 
 @given(encounters())

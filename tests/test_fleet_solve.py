@@ -11,8 +11,8 @@ from test_decision import fleets
 
 import cca_opt
 from cca_opt import BackendNotFound, Fleet, Obstacle, ProblemError, solve_fleet
-from cca_opt.fleet import robot_costs
-from cca_opt.fleet_solve import _items, _program, _solve_program
+from cca_opt.fleet.joint import _items, _program, _solve_program
+from cca_opt.fleet.robots import robot_costs
 
 BACKENDS = ["clarabel", "cvxpy", "ipopt"]
 
@@ -48,7 +48,7 @@ def test_every_answer_is_verified_and_certified_for_its_assignment(backend, flee
 
 def _enumerate(fleet, obstacles=(), **opts):
     """Every assignment of pieces, each solved as the fixed-piece program: the exhaustive optimum."""
-    from cca_opt.fleet_solve import check_fleet_options
+    from cca_opt.fleet.joint import check_fleet_options
 
     o = check_fleet_options(opts)
     costs = robot_costs(fleet)

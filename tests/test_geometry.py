@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cca_opt import Encounter
-from cca_opt.geometry import (
+from cca_opt.pair.geometry import (
     PIECES,
     SIDES,
     choose_piece,

@@ -7,10 +7,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import cca_opt
-from cca_opt.backends import grid
-from cca_opt.geometry import TIE_TOL, cvo
-from cca_opt.lattice import polar_lattice
-from cca_opt.sampling import random_encounter
+from cca_opt.pair.backends import grid
+from cca_opt.pair.geometry import TIE_TOL, cvo
+from cca_opt.pair.lattice import polar_lattice
+from cca_opt.pair.sampling import random_encounter
 
 
 @pytest.mark.parametrize("a", [1, 2, 5, 8])
@@ -125,6 +125,6 @@ def test_dcca_grid_stage1_is_the_best_admissible_lattice_point(e, a, relative):
     sol = cca_opt.solve(e, "dcca", "grid", resolution=a, relative=relative)
     lat = polar_lattice(a, e.v_max_a + e.v_max_b)
     ok = ~cvo(e).contains(lat)
-    vals = cca_opt.evaluation.relative_evaluation(e, lat[ok], relative)
+    vals = cca_opt.pair.evaluation.relative_evaluation(e, lat[ok], relative)
     assert sol.extras["stage1_value"] <= vals.min() + TIE_TOL * max(1, abs(vals.min()))
     assert np.allclose(sol.relative_velocity, sol.extras["relative_velocity"])

@@ -6,7 +6,7 @@ from conftest import seeded_encounters
 
 import cca_opt
 from cca_opt import ProblemError, SolverError
-from cca_opt.backends import ipopt_
+from cca_opt.pair.backends import ipopt_
 
 ORTHOGONAL = cca_opt.paper_encounter(np.pi / 2, distance=5.0)
 EXACT = cca_opt.solve(ORTHOGONAL, "fcca", "dual")

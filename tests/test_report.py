@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from cca_opt.validation import closed_loop, fleets, perception, render, report
-from cca_opt.validation.executor import Executor
-from cca_opt.validation.paper_figures import verdict
-from cca_opt.validation.tasks import sim_task
+from cca_opt.studies import closed_loop, fleets, perception, render, report
+from cca_opt.studies.executor import Executor
+from cca_opt.studies.paper_figures import verdict
+from cca_opt.studies.tasks import sim_task
 
 #: Keys whose values are measured in seconds (or say when and where): everything else must repeat.
 TIME_KEYS = {"median_time", "p90_time", "seconds", "elapsed_seconds", "date", "executor", "fit", "command",
@@ -203,7 +203,7 @@ def test_executor_rejects_bad_workers():
 
 
 def test_fit_power_recovers_a_known_exponent():
-    from cca_opt.validation.paper_figures import fit_power
+    from cca_opt.studies.paper_figures import fit_power
 
     x = np.arange(2, 40, 3.0)
     f = fit_power(x, 3e-6 * x**3.6 + 0.02)
@@ -211,8 +211,8 @@ def test_fit_power_recovers_a_known_exponent():
 
 
 def test_std_ratio_and_its_interval_decide_only_with_enough_runs():
-    from cca_opt.validation.paper_figures import std_ratio
-    from cca_opt.validation.paper_figures import verdict as _verdict
+    from cca_opt.studies.paper_figures import std_ratio
+    from cca_opt.studies.paper_figures import verdict as _verdict
 
     rng = np.random.default_rng(0)
     wide, narrow = rng.normal(0, 2.0, 200), [rng.normal(0, 1.0, 200), rng.normal(0, 0.5, 200)]

@@ -1,4 +1,4 @@
-"""The robot's program (``cca_opt/robot_program.py``) against CVXPY's, and batched against one at a time."""
+"""The robot's program (``cca_opt/fleet/robot_program.py``) against CVXPY's, and batched against one at a time."""
 
 import cvxpy as cp
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cca_opt.robot_program import least_violation, project, relaxed
+from cca_opt.fleet.robot_program import least_violation, project, relaxed
 
 
 def _instance(seed, robots, m):

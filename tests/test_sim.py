@@ -248,7 +248,7 @@ def test_robots_that_start_overlapping_are_reported_not_crashed_on(run):
 
 def test_orca_extra_radius_and_neighbour_distance():
     """A larger radius deviates more; a neighbour beyond neighbor_dist is not seen at all."""
-    from cca_opt.sim.orca import OrcaRobot
+    from cca_opt.baselines.orca import OrcaRobot
 
     sc = get_scenario("face_to_face")
     p_a, p_b, v_a, v_b = np.array([-3.0, 0.0]), np.array([3.0, 0.3]), np.array([1.0, 0.0]), np.array([-1.0, 0.0])

@@ -189,8 +189,8 @@ def test_crowd_cli(tmp_path, capsys):
 
 
 def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
-    from cca_opt.validation import crowd
-    from cca_opt.validation.executor import Executor
+    from cca_opt.studies import crowd
+    from cca_opt.studies.executor import Executor
 
     with Executor(workers=2) as ex:
         res = crowd.run("tiny", ex)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cca_opt import Encounter, Solution, SolverError
-from cca_opt.solution import FEASIBILITY_TOL, residuals
+from cca_opt.pair.solution import FEASIBILITY_TOL, residuals
 
 E = Encounter([0, 0], [5, 0], [1, 0], [-1, 0], 0.0, np.pi)
 
@@ -55,7 +55,7 @@ def test_non_finite_velocities_never_pass(bad):
     assert s.residuals(E)["max"] == np.inf and not s.is_feasible(E)
     with pytest.raises(SolverError):
         s.verify(E)
-    from cca_opt import batch
+    from cca_opt.pair import batch
 
     B = batch.EncounterBatch.of([E])
     assert batch.residuals(B, batch.cvos(B), np.array([bad]), np.zeros((1, 2)))[0] == np.inf

@@ -5,7 +5,7 @@ Usage: python validation/bench.py [--encounters N] [--repeats R] [--json PATH].
 
 import sys
 
-from cca_opt.validation.commands import script
+from cca_opt.cli import script
 
 if __name__ == "__main__":
     sys.exit(script("bench"))

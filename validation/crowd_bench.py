@@ -5,7 +5,7 @@ Usage: python validation/crowd_bench.py [--quick|--full] [--workers N] [--json P
 
 import sys
 
-from cca_opt.validation.commands import script
+from cca_opt.cli import script
 
 if __name__ == "__main__":
     sys.exit(script("crowd-bench"))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..cli import UsageError, count, json_object, nonnegative_float, output_file, require
+from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, require
 
 
 def _perception_arguments(p) -> None:

@@ -18,7 +18,8 @@ import numpy as np
 from .. import _validate
 from .._jsonio import read_object
 from ..exceptions import ProblemError
-from ..fleet import Fleet, Obstacle, check_obstacles
+from ..fleet.obstacles import Obstacle, check_obstacles
+from ..fleet.robots import Fleet
 from .scenario import PAPER_SCENARIOS
 
 #: RVO2's example parameters.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..geometry import min_distance
+from ..pair.geometry import min_distance
 
 SIDE_COLOURS = {"left": "tab:purple", "right": "tab:green"}
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _validate
-from ..encounter import TABLE1
 from ..exceptions import ProblemError
+from ..pair.encounter import TABLE1
 
 #: The paper's three geometries: crossing angle beta between the desired directions.
 PAPER_SCENARIOS = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4}

@@ -11,7 +11,7 @@ Both robots then move at once, ``p_i += V_i dt``.
 With ``estimator="kalman"`` each robot decides from its Kalman estimate of the other
 instead of the latest sample, and ``risk=eps`` inflates the combined radius so that the
 chosen relative velocity lies in the true CVO with probability at most ``eps``
-(:mod:`cca_opt.estimation`, ``formulations/perception.md``).
+(:mod:`cca_opt.fleet.estimation`, ``formulations/perception.md``).
 """
 
 from __future__ import annotations
@@ -23,14 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _validate, registry
+from .. import _validate
 from .._jsonio import jsonable
-from ..encounter import Encounter
-from ..estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
-from ..evaluation import own_optimum
 from ..exceptions import ProblemError, SolverError
-from ..geometry import SIDES, cross, cvo, min_distance, project_disk, unit
-from ..solve import solve
+from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
+from ..pair import registry
+from ..pair.encounter import Encounter
+from ..pair.evaluation import own_optimum
+from ..pair.geometry import SIDES, cross, cvo, min_distance, project_disk, unit
+from ..pair.solve import solve
 from .scenario import Scenario, get_scenario
 
 #: Keys of ``SimResult.metrics``.
@@ -125,7 +126,7 @@ class SimResult:
 def _controller(method, backend, options):
     """Validate the method's configuration up front: ``(backend name, options, ORCA robot class or None)``."""
     if method == "orca":
-        from .orca import OrcaRobot, check_options
+        from ..baselines.orca import OrcaRobot, check_options
 
         if backend not in ("auto", "pyrvo"):
             raise ProblemError(f"method 'orca' runs on backend 'pyrvo' (or 'auto'), got {backend!r}")
@@ -221,7 +222,7 @@ def simulate(
         A :class:`Scenario`, a paper name (``"orthogonal"``, ``"face_to_face"``,
         ``"aslant"``), ``"crossing:<degrees>"`` or a dict of Scenario fields.
     method : {"fcca", "dcca", "scca", "orca"}
-        A CCA method run through :func:`cca_opt.solve`, or the ORCA baseline.
+        A CCA method run through :func:`cca_opt.pair.solve`, or the ORCA baseline.
     backend : str
         Backend of ``solve`` (``"auto"`` by default); ``"pyrvo"`` for ORCA.
     seed : int
@@ -236,7 +237,7 @@ def simulate(
         side is better by more than this (relative to ``max(1, |value|)``); 0: off.
     estimator : {"none", "kalman"}
         ``none``: each robot decides from its latest sample (the paper); ``kalman``: from its
-        constant-velocity Kalman estimate of the other (:class:`cca_opt.estimation.Tracker`),
+        constant-velocity Kalman estimate of the other (:class:`cca_opt.fleet.estimation.Tracker`),
         tracked from when it enters the reaction radius.
     risk : float
         ``eps`` in ``[0, 1)``: each robot adds ``z_(1-eps)`` standard deviations of its
@@ -245,7 +246,7 @@ def simulate(
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
     **options
-        Passed to :func:`cca_opt.solve` (e.g. ``resolution``, ``relative``, ``tie_break``,
+        Passed to :func:`cca_opt.pair.solve` (e.g. ``resolution``, ``relative``, ``tie_break``,
         ``horizon``), or for ORCA ``time_horizon`` and ``neighbor_dist``.
 
     Returns

@@ -33,11 +33,11 @@ import numpy as np
 
 from .. import _validate
 from .._jsonio import jsonable
-from ..decision import check_decide_options, decide_many
-from ..estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
 from ..exceptions import BackendNotFound, ProblemError, SolverError
-from ..fleet import Fleet
-from ..geometry import min_distance, norm, project_disk
+from ..fleet.decision import check_decide_options, decide_many
+from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
+from ..fleet.robots import Fleet
+from ..pair.geometry import min_distance, norm, project_disk
 from .fleet_scenarios import FleetScenario, get_fleet_scenario
 
 #: The methods of the fleet simulator and the backend each runs on.
@@ -152,11 +152,11 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
             raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: time_horizon, "
                                "time_horizon_obst")  # fmt: skip
         opts = {k: _validate.real(k, v, low=0.0) for k, v in options.items()}
-        from .orca import _pyrvo
+        from ..baselines.orca import _pyrvo
 
         _pyrvo()
     else:
-        from .barrier import check_options
+        from ..baselines.barrier import check_options
 
         opts = check_options(options)
     return int(seed), noise, sigma, margin, opts
@@ -189,7 +189,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     n : int, optional
         The number of robots of a named scenario.
     estimator : {"none", "kalman"}
-        Each robot's estimator of its neighbours (:class:`cca_opt.estimation.Tracker`): the
+        Each robot's estimator of its neighbours (:class:`cca_opt.fleet.estimation.Tracker`): the
         latest observation, or a Kalman filter per neighbour tracked within the neighbour
         distance (``fcca``, ``vo``, ``orca``; the barrier QP is centralised and sees the truth).
     risk : float
@@ -303,7 +303,7 @@ def _runner(method, sc: FleetScenario, opts):
 
         return run
     if method == "orca":
-        from .orca import OrcaFleet
+        from ..baselines.orca import OrcaFleet
 
         t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else 10.0)
         orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
@@ -321,7 +321,7 @@ def _runner(method, sc: FleetScenario, opts):
             return out, blank, blank
 
         return run
-    from .barrier import BarrierCertificates
+    from ..baselines.barrier import BarrierCertificates
 
     qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"])
 

@@ -1,6 +1,0 @@
-"""Backends: one module per keyword of :data:`cca_opt.registry.BACKENDS`.
-
-Each exposes ``solve(method, encounter, geometry, options) -> Candidate`` for the
-methods it implements; :func:`cca_opt.solve` calls it only when the own optima
-predict a collision, and checks and costs what it returns.
-"""

@@ -1,0 +1,105 @@
+"""Safety barrier certificates (Wang, Ames & Egerstedt 2017), as the Robotarium applies them, with Clarabel.
+
+One centralised QP per step (``formulations/barrier.md``):
+
+    minimise    sum_i |u_i - u_hat_i|^2
+    subject to  -2 dx_ij . (u_i - u_j) <= gamma h_ij^3,   h_ij = |dx_ij|^2 - d_s^2,   every pair i < j,
+                |u_i| <= Vmax_i,
+
+with ``dx_ij = x_i - x_j``, ``u_hat`` each robot's preferred velocity (clipped to its speed
+limit, as the Robotarium clips it to its magnitude limit), ``d_s`` the safety distance
+(default the pair's combined radius) and ``gamma`` the barrier gain (the Robotarium's
+100). The Robotarium library has no speed limits inside the QP; here they are second-order
+cones, and if they leave no feasible point the QP is solved without them and its answer
+clipped (counted in ``relaxed``). No dependency on the Robotarium package.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import _validate
+from ..exceptions import SolverError
+from ..pair.geometry import project_disk
+
+#: The Robotarium's barrier gain.
+GAMMA = 100.0
+#: Clarabel settings for a program solved once (its data change every step): presolve and equilibration back on.
+ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
+
+
+def check_options(options: dict) -> dict:
+    """``gamma`` (> 0) and ``safety_distance`` (None: the pair's combined radius, or a number > 0)."""
+    from ..exceptions import ProblemError
+
+    unknown = sorted(set(options) - {"gamma", "safety_distance"})
+    if unknown:
+        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'barrier'; "
+                           "allowed: gamma, safety_distance")  # fmt: skip
+    out = {"gamma": _validate.real("gamma", options.get("gamma", GAMMA), low=0.0), "safety_distance": None}
+    if options.get("safety_distance") is not None:
+        out["safety_distance"] = _validate.real("safety_distance", options["safety_distance"], low=0.0)
+    return out
+
+
+class BarrierCertificates:
+    """The barrier-certificate QP of a fleet: ``step(positions, preferred) -> velocities``."""
+
+    def __init__(self, radius, v_max, gamma: float = GAMMA, safety_distance: float | None = None):
+        self.radius = np.asarray(radius, dtype=float)
+        self.v_max = np.asarray(v_max, dtype=float)
+        self.gamma = float(gamma)
+        self.safety = safety_distance
+        n = len(self.radius)
+        self.i, self.j = np.triu_indices(n, 1)
+        d_s = self.radius[self.i] + self.radius[self.j]
+        if safety_distance is not None:
+            d_s = np.full(len(self.i), safety_distance)
+        self.d_s2 = d_s**2
+        self.relaxed = 0
+        self.solve_times: list[float] = []
+
+    def step(self, positions, preferred) -> np.ndarray:
+        """The safe velocities nearest the preferred ones (N, 2)."""
+        import clarabel
+        from scipy import sparse
+
+        from ..pair.backends.clarabel_ import STATUS_MAP, _settings
+
+        x = np.asarray(positions, dtype=float)
+        n = len(x)
+        u_hat = project_disk(np.asarray(preferred, dtype=float), self.v_max)
+        dx = x[self.i] - x[self.j]
+        h = np.sum(dx * dx, axis=1) - self.d_s2
+        # a row whose right side exceeds what its left side can reach within the speed limits never binds:
+        # left out (it only worsens the QP's scaling: gamma h^3 grows as the distance to the sixth power)
+        reach = 2.0 * np.hypot(dx[:, 0], dx[:, 1]) * (self.v_max[self.i] + self.v_max[self.j])
+        keep = self.gamma * h**3 <= reach
+        ii, jj, dx, h = self.i[keep], self.j[keep], dx[keep], h[keep]
+        m = len(ii)
+        rows = np.repeat(np.arange(m), 4)
+        cols = np.stack([2 * ii, 2 * ii + 1, 2 * jj, 2 * jj + 1], axis=1).ravel()
+        vals = np.stack([-2 * dx[:, 0], -2 * dx[:, 1], 2 * dx[:, 0], 2 * dx[:, 1]], axis=1).ravel()
+        a_bar = sparse.csc_matrix((vals, (rows, cols)), shape=(m, 2 * n))
+        b_bar = self.gamma * h**3
+        p = sparse.identity(2 * n, format="csc") * 2.0
+        q = -2.0 * u_hat.ravel()
+        soc = sparse.lil_matrix((3 * n, 2 * n))
+        for k in range(n):
+            soc[3 * k + 1, 2 * k] = soc[3 * k + 2, 2 * k + 1] = -1.0
+        b_soc = np.concatenate([[self.v_max[k], 0.0, 0.0] for k in range(n)])
+        start = time.perf_counter()
+        for limited in (True, False):
+            a = sparse.vstack([a_bar, soc.tocsr()]).tocsc() if limited else a_bar
+            b = np.concatenate([b_bar, b_soc]) if limited else b_bar
+            cones = [clarabel.NonnegativeConeT(m)] + ([clarabel.SecondOrderConeT(3)] * n if limited else [])
+            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings(ONE_SHOT)).solve()
+            if STATUS_MAP.get(str(sol.status)) is not None:
+                break
+            if not limited:
+                raise SolverError(f"the barrier-certificate QP failed: {sol.status}", status="failed")
+            self.relaxed += 1
+        self.solve_times.append(time.perf_counter() - start)
+        return project_disk(np.asarray(sol.x, dtype=float).reshape(n, 2), self.v_max)

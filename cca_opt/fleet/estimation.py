@@ -1,0 +1,299 @@
+"""Perception: each robot's estimates of its neighbours, and the risk-bounded safety margin.
+
+``formulations/perception.md`` derives both; tests: ``tests/test_estimation.py``.
+
+- :class:`Tracker` is one robot's estimator of its neighbours' states from its own
+  observations. ``estimator="none"`` passes each observation through (the paper: the
+  latest noisy sample, with its noise as covariance); ``"kalman"`` runs a
+  constant-velocity Kalman filter per neighbour, whose measurement noise comes from the
+  noise model at the estimated distance, with track start and loss at the reaction radius.
+- :func:`safety_extra` turns an estimate into the radius the deciding robot adds to the
+  pair's combined radius: ``margin * std`` (the fixed margin, ``kappa``) plus the
+  risk-bounded inflation :func:`risk_extra`, ``z_(1-eps)`` standard deviations of the
+  position along its worst direction, which bounds the probability that the chosen
+  relative velocity lies in the true CVO by ``eps``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from statistics import NormalDist
+
+import numpy as np
+
+from .. import _validate
+from ..exceptions import ProblemError
+
+#: The estimators: ``"none"`` (the paper) and ``"kalman"``.
+ESTIMATORS = ("none", "kalman")
+
+#: The tracker's options, their defaults and what they may be.
+TRACKER_OPTIONS = {
+    "process_noise": (0.01, "q: the spectral density of the white acceleration [m^2/s^3], a number >= 0"),
+    "velocity_noise": (1e-3, "the standard deviation of an observed velocity [m/s], a number > 0"),
+}
+
+
+def noise_std(distance, noise: float = 0.05, sigma: float = 0.0):
+    """The observation's standard deviation: a fixed ``sigma``, or the paper's ``noise * l^2``."""
+    d = np.asarray(distance, dtype=float)
+    return np.full_like(d, sigma) if sigma else noise * d**2
+
+
+def check_risk(risk) -> float:
+    """``risk`` as a float in ``[0, 1)`` (0: off), or raise :class:`ProblemError`."""
+    r = _validate.real("risk", risk, low=0.0, strict=False)
+    if not r < 1.0:
+        raise ProblemError(f"risk must be a probability in [0, 1) (0: off), got {risk!r}")
+    return r
+
+
+def check_estimator(estimator) -> str:
+    """``estimator`` as one of :data:`ESTIMATORS`, or raise :class:`ProblemError`."""
+    if not isinstance(estimator, str) or estimator not in ESTIMATORS:
+        raise ProblemError(f"unknown estimator {estimator!r}; estimators: {', '.join(ESTIMATORS)}")
+    return estimator
+
+
+def check_tracker_options(options: dict | None) -> dict:
+    """The tracker's options with defaults filled in; unknown or bad ones raise :class:`ProblemError`."""
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(TRACKER_OPTIONS))
+    if unknown:
+        raise ProblemError(f"unknown estimator option(s) {', '.join(unknown)}; allowed: {', '.join(TRACKER_OPTIONS)}")
+    out = {k: d for k, (d, _) in TRACKER_OPTIONS.items()}
+    if "process_noise" in options:
+        out["process_noise"] = _validate.real("process_noise", options["process_noise"], low=0.0, strict=False)
+    if "velocity_noise" in options:
+        out["velocity_noise"] = _validate.real("velocity_noise", options["velocity_noise"], low=0.0)
+    return out
+
+
+@dataclass
+class Estimate:
+    """What a robot believes about one neighbour."""
+
+    position: np.ndarray  # (2,) the estimated position
+    velocity: np.ndarray | None  # (2,) the estimated velocity (None: not estimated)
+    cov: np.ndarray  # (2, 2) the position's covariance
+    measurements: int  # the observations fused into it
+    sigma: float | None = None  # the observation's own standard deviation (estimator "none")
+
+    @property
+    def std(self) -> float:
+        """The largest standard deviation of the position (the root of the covariance's largest eigenvalue)."""
+        if self.sigma is not None:
+            return self.sigma
+        return float(math.sqrt(max(0.0, np.linalg.eigvalsh(self.cov)[-1])))
+
+
+class _Track:
+    """A constant-velocity Kalman filter on one neighbour whose velocity is not observed: state ``(p, v)``, ``P``."""
+
+    def __init__(self, z, r_pos: float, v_scale: float):
+        self.x = np.concatenate([z, np.zeros(2)])
+        self.P = np.zeros((4, 4))
+        self.P[:2, :2] = r_pos * np.eye(2)
+        self.P[2:, 2:] = v_scale**2 * np.eye(2)
+        self.n = 1
+
+    def predict(self, dt: float, q: float) -> None:
+        """Move the state ``dt`` ahead under white acceleration of density ``q``."""
+        f = np.eye(4)
+        f[0, 2] = f[1, 3] = dt
+        qb = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        self.x = f @ self.x
+        self.P = f @ self.P @ f.T + np.kron(qb, np.eye(2))  # order (px, py, vx, vy)
+
+    def update(self, z, r_pos: float) -> None:
+        """Fuse a position observation with covariance ``r_pos * I`` (Joseph form)."""
+        h = np.zeros((2, 4))
+        h[0, 0] = h[1, 1] = 1.0
+        s = self.P[:2, :2] + r_pos * np.eye(2)
+        k = np.linalg.solve(s, self.P[:2, :]).T
+        self.x = self.x + k @ (z - self.x[:2])
+        a = np.eye(4) - k @ h
+        self.P = a @ self.P @ a.T + r_pos * (k @ k.T)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.n += 1
+
+    def estimate(self) -> Estimate:
+        return Estimate(self.x[:2].copy(), self.x[2:].copy(), self.P[:2, :2].copy(), self.n)
+
+
+class _KnownVelocityTrack:
+    """The constant-velocity filter when the neighbour's velocity over each interval is observed.
+
+    The position then moves by the known ``v dt`` plus a random walk of variance ``w`` per
+    step (the velocity's observation error and the process noise); with isotropic noise
+    the covariance stays ``P I``, and the filter is a scalar recursion. Because the
+    observation's variance depends on the distance at which it was made, the filter is
+    re-run over the track's observations (at most :data:`WINDOW`) with each variance
+    evaluated at the current estimate of that past position (``ITERATIONS`` passes): the
+    early, far and noisy observations are then weighted by their true worth.
+    """
+
+    WINDOW = 30
+    ITERATIONS = 3
+
+    def __init__(self, z, own, velocity):
+        self.z = [np.asarray(z, float)]
+        self.own = [np.asarray(own, float)]
+        self.step = [np.zeros(2)]  # the known displacement into each observation
+        self.velocity = np.asarray(velocity, float)
+        self.p = self.z[0].copy()
+        self.P = 0.0
+
+    def add(self, z, own, velocity, dt: float) -> None:
+        self.velocity = np.asarray(velocity, float)
+        self.z.append(np.asarray(z, float))
+        self.own.append(np.asarray(own, float))
+        self.step.append(self.velocity * dt)
+        if len(self.z) > self.WINDOW:
+            del self.z[0], self.own[0], self.step[0]
+
+    def solve(self, var, walk: float) -> None:
+        """Re-run the filter over the stored observations; ``var(distance)`` is an observation's variance."""
+        z, own, step = np.array(self.z), np.array(self.own), np.array(self.step)
+        d = np.cumsum(step, axis=0) - step[0]  # displacement from the first observation to each
+        after = d[-1] - d  # from each observation to the last
+        guess = self.p - d[-2] + d  # the previous estimate (at the one before last), moved along the track
+        for _ in range(self.ITERATIONS):
+            r = var(np.hypot(*(guess - own).T)).tolist()
+            gains = [1.0]  # the scalar recursion of the gains; the estimate is linear in the observations
+            P = r[0]
+            for rk in r[1:]:
+                P += walk
+                g = P / (P + rk)
+                gains.append(g)
+                P *= 1.0 - g
+            g = np.array(gains)
+            keep = np.concatenate([np.cumprod((1.0 - g[1:])[::-1])[::-1], [1.0]])  # prod_{m > k} (1 - g_m)
+            p = (g * keep) @ (z + after)  # every observation carried to the last one's time
+            guess = p - after
+        self.p, self.P = p, float(P)
+
+    def estimate(self) -> Estimate:
+        return Estimate(self.p.copy(), self.velocity.copy(), self.P * np.eye(2), len(self.z))
+
+
+class Tracker:
+    """One robot's estimator of its neighbours' states from its own observations.
+
+    Parameters
+    ----------
+    estimator : {"none", "kalman"}
+        ``none``: each estimate is the latest observation, with covariance ``std^2 I`` (the
+        paper); ``kalman``: a constant-velocity Kalman filter per neighbour.
+    dt : float
+        The time between observations [s] (``kalman``).
+    noise, sigma : float
+        The noise model: ``sigma`` if nonzero, else ``noise * l^2`` at the distance ``l``
+        (the robot uses the estimated distance, or the observed one for a new track).
+    reaction_radius : float
+        A track starts with an observation within this distance, and is lost when the
+        estimate leaves it (then the next observation within it starts a new one).
+    v_scale : float
+        The standard deviation of a new track's velocity when it is not observed [m/s].
+    options : dict, optional
+        :data:`TRACKER_OPTIONS`: ``process_noise`` and ``velocity_noise``.
+    """
+
+    def __init__(self, estimator: str = "none", *, dt: float = 0.5, noise: float = 0.05, sigma: float = 0.0,
+                 reaction_radius: float = math.inf, v_scale: float = 1.0, options: dict | None = None):  # fmt: skip
+        self.estimator = check_estimator(estimator)
+        self.dt = _validate.real("dt", dt, low=0.0)
+        self.noise = _validate.real("noise", noise, low=0.0, strict=False)
+        self.sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
+        self.reaction_radius = float(reaction_radius)
+        if not self.reaction_radius > 0:
+            raise ProblemError(f"reaction_radius must be > 0, got {reaction_radius!r}")
+        self.v_scale = _validate.real("v_scale", v_scale, low=0.0)
+        self.options = check_tracker_options(options)
+        self.tracks: dict = {}
+
+    def _vars(self, distance):
+        """The observations' variances at these distances (floored, so that exact ones stay invertible)."""
+        return np.maximum(noise_std(distance, self.noise, self.sigma) ** 2, 1e-24)
+
+    def _var(self, distance: float) -> float:
+        return float(self._vars(distance))
+
+    def observe(self, key, own_position, measured, velocity=None) -> Estimate | None:
+        """Fuse one observation of neighbour ``key`` made from ``own_position``; its estimate, or None beyond range.
+
+        ``velocity`` is the neighbour's observed velocity over the last interval (the
+        paper's robots know each other's previous velocity), or None.
+        """
+        own = np.asarray(own_position, dtype=float)
+        z = np.asarray(measured, dtype=float)
+        v = None if velocity is None else np.asarray(velocity, dtype=float)
+        d_obs = float(np.hypot(*(z - own)))
+        if self.estimator == "none":
+            self.tracks.pop(key, None)
+            if d_obs > self.reaction_radius:
+                return None
+            s = float(noise_std(d_obs, self.noise, self.sigma))
+            return Estimate(z.copy(), v, max(s * s, 1e-24) * np.eye(2), 1, s)
+        o = self.options
+        tr = self.tracks.get(key)
+        if tr is not None and (v is None) != isinstance(tr, _Track):
+            tr = None  # the velocity stopped (or started) being observed: a new track
+        if tr is not None:
+            if v is None:
+                tr.predict(self.dt, o["process_noise"])
+                tr.update(z, self._var(float(np.hypot(*(tr.x[:2] - own)))))
+            else:
+                tr.add(z, own, v, self.dt)
+                walk = (o["velocity_noise"] * self.dt) ** 2 + o["process_noise"] * self.dt**3 / 3
+                tr.solve(self._vars, walk)
+            if float(np.hypot(*(tr.estimate().position - own))) > self.reaction_radius:  # the track is lost
+                tr = None
+        if tr is None:
+            self.tracks.pop(key, None)
+            if d_obs > self.reaction_radius:
+                return None
+            tr = _Track(z, self._var(d_obs), self.v_scale) if v is None else _KnownVelocityTrack(z, own, v)
+            if v is not None:
+                tr.P = self._var(d_obs)
+            self.tracks[key] = tr
+        return tr.estimate()
+
+    def forget(self, keep=()) -> None:
+        """Drop every track but those of ``keep`` (the neighbours not observed this step are lost)."""
+        keep = set(keep)
+        for key in [k for k in self.tracks if k not in keep]:
+            del self.tracks[key]
+
+
+def quantile(epsilon: float) -> float:
+    """``z_(1-eps)``: the standard normal quantile of ``1 - epsilon``."""
+    return float(NormalDist().inv_cdf(1.0 - epsilon))
+
+
+def risk_extra(cov, epsilon: float) -> float:
+    """The radius to add to the combined radius so that the chosen relative velocity is in the true CVO w.p. <= eps.
+
+    ``z_(1-eps) sqrt(lambda_max(cov))``: for any relative velocity ``w`` outside the cone
+    built on the estimate ``p_hat`` with the inflated radius, a half-plane separates
+    ``p_hat`` from the set of positions ``p`` whose cone holds ``w`` (a capsule around
+    ``w``'s ray, convex), at a distance of at least the inflation; the Gaussian ``p`` crosses
+    it with probability at most ``1 - Phi(z) = eps`` (``formulations/perception.md`` §3).
+    """
+    if not epsilon:
+        return 0.0
+    lam = float(np.linalg.eigvalsh(np.asarray(cov, dtype=float))[-1])
+    return quantile(epsilon) * math.sqrt(max(0.0, lam))
+
+
+def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
+    """The radius a robot adds to the pair's combined radius: ``(margin + z_(1-risk)) std`` (:func:`risk_extra`)."""
+    if not (margin or risk):
+        return 0.0
+    std = est.std
+    return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
+
+
+__all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "noise_std", "quantile", "risk_extra",
+           "safety_extra"]  # fmt: skip

@@ -1,0 +1,239 @@
+"""N robots as arrays, and static obstacles (``formulations/model.md`` §7).
+
+A :class:`Fleet` generalises :class:`~cca_opt.Encounter`: an encounter is a fleet of two
+(:meth:`Fleet.from_encounter`, :meth:`Fleet.to_encounter`), and both reduce each robot's
+cost to one convex quadratic, ``J_i(V) = k_i |V - c_i|^2 + J_i(c_i)``
+(:func:`robot_costs`), so that one program builder serves pairs and fleets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate
+from ..exceptions import ProblemError
+from ..pair.encounter import PREVIOUS_SPEED_TOL, TABLE1, Encounter
+from ..pair.evaluation import curvature_of, direction_centre
+from ..pair.geometry import dot, norm, project_disk, unit
+
+#: The preferred speed falls linearly to 0 within this distance of the goal [m] (RVO2's
+#: examples: a unit vector toward the goal, shorter within 1 m).
+ARRIVAL = 1.0
+
+
+def _per_robot(name: str, value, n: int, *, low=None, strict=True, allow_nan=False) -> np.ndarray:
+    """A scalar or one value per robot, as a read-only array of shape (n,), checked per robot."""
+    try:
+        arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
+    bad = ~np.isfinite(arr) & ~(allow_nan & np.isnan(arr))
+    if low is not None:
+        bad |= np.isfinite(arr) & ((arr <= low) if strict else (arr < low))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        _validate.real(f"{name}[{i}]", float(arr[i]), low=low, strict=strict)  # raises with the message
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Fleet:
+    """N robots; index i is robot i.
+
+    Parameters
+    ----------
+    positions, velocities : array_like, shape (N, 2)
+        Positions [m] and previous velocities [m/s] (each within its speed limit).
+    directions : array_like, shape (N,), optional
+        The paper's desired directions ``r_i`` [rad]; NaN for a robot with a goal.
+    goals : array_like, shape (N, 2), optional
+        Goal positions [m]; a row of NaN for a robot with a desired direction. Each robot
+        needs exactly one of the two.
+    radius, v_max, w_v, w_e : float or array_like, shape (N,)
+        Radii ``R_i`` > 0, speed limits ``Vmax_i`` > 0, and the weights (``w_v >= 0``,
+        ``w_e > 0``); a scalar applies to every robot (paper Table 1: 1 m, 1 m/s, 1, 1).
+    pref_speed : float or array_like, optional
+        A goal robot's preferred speed [m/s], > 0; default its ``v_max``.
+    arrival : float or array_like
+        Within this distance of its goal a robot's preferred speed falls linearly to 0 [m].
+    cooperative : bool or array_like of bool
+        False for an agent that keeps its velocity (a person, a robot running something
+        else): the others take the whole avoidance against it.
+
+    Raises
+    ------
+    ProblemError
+        A field of the wrong shape, not finite or out of range; the message names the
+        robot index and the field.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    directions: np.ndarray | None = None
+    goals: np.ndarray | None = None
+    radius: object = TABLE1["radius"]
+    v_max: object = TABLE1["v_max"]
+    w_v: object = 1.0
+    w_e: object = 1.0
+    pref_speed: object = None
+    arrival: object = ARRIVAL
+    cooperative: object = True
+
+    def __post_init__(self):
+        setv = object.__setattr__
+        pos = _validate.points("positions", self.positions)
+        n = len(pos)
+        if n < 1:
+            raise ProblemError("positions must hold at least one robot, got shape (0, 2)")
+        setv(self, "positions", pos)
+        setv(self, "velocities", _validate.points("velocities", self.velocities, n))
+        for name, low, strict in (("radius", 0.0, True), ("v_max", 0.0, True), ("w_v", 0.0, False),
+                                  ("w_e", 0.0, True), ("arrival", 0.0, True)):  # fmt: skip
+            setv(self, name, _per_robot(name, getattr(self, name), n, low=low, strict=strict))
+        pref = self.v_max if self.pref_speed is None else self.pref_speed
+        setv(self, "pref_speed", _per_robot("pref_speed", pref, n, low=0.0))
+        coop = np.broadcast_to(np.asarray(self.cooperative), (n,))
+        if coop.dtype != bool:
+            raise ProblemError(f"cooperative must be True/False or one per robot, got {self.cooperative!r}")
+        coop = np.array(coop)
+        coop.setflags(write=False)
+        setv(self, "cooperative", coop)
+        dirs = None if self.directions is None else _per_robot("directions", self.directions, n, allow_nan=True)
+        goals = None if self.goals is None else _validate.points("goals", self.goals, n, allow_nan_rows=True)
+        setv(self, "directions", dirs)
+        setv(self, "goals", goals)
+        has_goal = np.zeros(n, bool) if goals is None else ~np.isnan(goals).any(axis=1)
+        has_dir = np.zeros(n, bool) if dirs is None else ~np.isnan(dirs)
+        wrong = np.flatnonzero(has_goal == has_dir)
+        if wrong.size:
+            i = int(wrong[0])
+            raise ProblemError(
+                f"robot {i} needs exactly one objective: a finite directions[{i}] or a finite goals[{i}] "
+                f"(the other NaN or not given)"
+            )
+        speed = norm(self.velocities)
+        fast = np.flatnonzero(speed > self.v_max * (1.0 + PREVIOUS_SPEED_TOL))
+        if fast.size:
+            i = int(fast[0])
+            raise ProblemError(
+                f"velocities[{i}] has speed {speed[i]:.6g}, above v_max[{i}] = {self.v_max[i]:.6g} (a previous "
+                "velocity must lie in the robot's speed disk)"
+            )
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    @property
+    def has_goal(self) -> np.ndarray:
+        """Per robot: whether its objective is a goal (else the paper's desired direction)."""
+        if self.goals is None:
+            return np.zeros(len(self), dtype=bool)
+        return ~np.isnan(self.goals).any(axis=1)
+
+    def preferred_velocities(self) -> np.ndarray:
+        """Each goal robot's preferred velocity: ``pref_speed (g - p) / max(|g - p|, arrival)``.
+
+        A unit vector toward the goal at the preferred speed, shorter within ``arrival``
+        of it, so that the robot stops there (RVO2's examples, with ``pref_speed = 1``,
+        ``arrival = 1``). NaN for a robot with a desired direction.
+        """
+        out = np.full((len(self), 2), np.nan)
+        g = self.has_goal
+        if g.any():
+            to_goal = self.goals[g] - self.positions[g]
+            dist = norm(to_goal)
+            out[g] = (self.pref_speed[g] / np.maximum(dist, self.arrival[g]))[:, None] * to_goal
+        return out
+
+    def replace(self, **changes) -> Fleet:
+        """A copy with some fields changed (validated like the constructor)."""
+        fields = {k: getattr(self, k) for k in _FIELDS}
+        fields.update(changes)
+        return Fleet(**fields)
+
+    def subset(self, index) -> Fleet:
+        """The robots at ``index``, in that order."""
+        index = np.asarray(index)
+        return Fleet(**{k: (None if getattr(self, k) is None else getattr(self, k)[index]) for k in _FIELDS})
+
+    @classmethod
+    def from_encounter(cls, encounter: Encounter) -> Fleet:
+        """The encounter as a fleet of two: robot 0 is A, robot 1 is B."""
+        e = encounter
+        return cls(np.array([e.p_a, e.p_b]), np.array([e.v_a, e.v_b]), directions=[e.r_a, e.r_b],
+                   radius=[e.radius_a, e.radius_b], v_max=[e.v_max_a, e.v_max_b], w_v=e.w_v, w_e=e.w_e)  # fmt: skip
+
+    def to_encounter(self, i: int = 0, j: int = 1) -> Encounter:
+        """Robots ``i`` (as A) and ``j`` (as B) as an encounter: both need desired directions and equal weights."""
+        for k in (i, j):
+            if self.has_goal[k]:
+                raise ProblemError(f"robot {k} has a goal; an Encounter holds desired directions only")
+        if self.w_v[i] != self.w_v[j] or self.w_e[i] != self.w_e[j]:
+            raise ProblemError(f"robots {i} and {j} have different weights; an Encounter holds one w_v and one w_e")
+        return Encounter(self.positions[i], self.positions[j], self.velocities[i], self.velocities[j],
+                         float(self.directions[i]), float(self.directions[j]), radius_a=float(self.radius[i]),
+                         radius_b=float(self.radius[j]), v_max_a=float(self.v_max[i]), v_max_b=float(self.v_max[j]),
+                         w_v=float(self.w_v[i]), w_e=float(self.w_e[i]))  # fmt: skip
+
+    def to_dict(self) -> dict:
+        """Plain-Python view (JSON-serialisable; NaN as None)."""
+        out = {}
+        for k in _FIELDS:
+            v = getattr(self, k)
+            if isinstance(v, np.ndarray):
+                v = np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+            out[k] = v
+        return out
+
+
+_FIELDS = ("positions", "velocities", "directions", "goals", "radius", "v_max", "w_v", "w_e", "pref_speed",
+           "arrival", "cooperative")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RobotCosts:
+    """Each robot's cost as ``J_i(V) = k_i |V - c_i|^2 + const_i``, arrays over robots."""
+
+    k: np.ndarray  # (N,)
+    c: np.ndarray  # (N, 2)
+    const: np.ndarray  # (N,)
+    v_max: np.ndarray  # (N,)
+
+    def own_optima(self) -> np.ndarray:
+        """Each robot's own optimum ``c*_i``: its centre projected onto its speed disk."""
+        return project_disk(self.c, self.v_max)
+
+    def value(self, v) -> np.ndarray:
+        """``J_i(V_i)`` of every robot."""
+        d = np.asarray(v) - self.c
+        return self.k * dot(d, d) + self.const
+
+
+def robot_costs(fleet: Fleet) -> RobotCosts:
+    """The completed-square form of every robot's cost (``formulations/goals.md``).
+
+    Desired direction (the paper's): ``J_i = w_v J_v,i + w_e J_e,i``, ``k_i = w_e / Vmax_i^2``,
+    ``c_i = v_i + (w_v Vmax_i / (2 w_e)) e(r_i)`` (as for an encounter). Goal:
+    ``J_i(V) = (w_v |V - u_i|^2 + w_e |V - v_i|^2) / Vmax_i^2`` around the preferred
+    velocity ``u_i``: ``k_i = (w_v + w_e) / Vmax_i^2``, ``c_i = (w_v u_i + w_e v_i) / (w_v + w_e)``.
+    """
+    g = fleet.has_goal
+    vm, w_v, w_e, v = fleet.v_max, fleet.w_v, fleet.w_e, fleet.velocities
+    k = np.where(g, (w_v + w_e) / (vm * vm), curvature_of(vm, w_e))
+    r = np.where(g, 0.0, np.nan_to_num(fleet.directions if fleet.directions is not None else np.zeros(len(fleet))))
+    c = direction_centre(v, r, vm, w_v, w_e)
+    const = w_v * (-dot(c, unit(r)) / vm) + w_e * dot(c - v, c - v) / (vm * vm)
+    if g.any():
+        u = fleet.preferred_velocities()[g]
+        cg = (w_v[g, None] * u + w_e[g, None] * v[g]) / (w_v[g] + w_e[g])[:, None]
+        c[g] = cg
+        const[g] = (w_v[g] * dot(cg - u, cg - u) + w_e[g] * dot(cg - v[g], cg - v[g])) / (vm[g] ** 2)
+    return RobotCosts(k, c, const, vm)
+
+
+def fleet_cost(fleet: Fleet, velocities) -> float:
+    """``sum_i J_i(V_i)`` over the cooperative robots (lower is better)."""
+    return float(robot_costs(fleet).value(velocities)[fleet.cooperative].sum())

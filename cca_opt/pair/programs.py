@@ -1,0 +1,289 @@
+"""The data of the convex programs, shared by every backend that solves them.
+
+Each FCCA/DCCA program lives on one piece ``{ v : n . v <= b }`` of the CVO's
+complement (``formulations/model.md`` §2, §4). The functions here turn an encounter into the
+numbers that define each program, and into the **scaled** data that the solver
+backends see: each velocity in units of its own speed limit, the half-plane in
+units of ``Vmax_A + Vmax_B``, the objective divided so that its largest term is
+O(1) (``formulations/scaling.md``). The backends only hand these to a solver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .duality import relaxed_bound
+from .evaluation import centre, cost, curvature, desired_relative_heading, mean_speed, nearest_target
+from .geometry import CVO, dot, norm, project_disk, unit, wrap
+
+
+@dataclass(frozen=True)
+class QuadraticPair:
+    """``J_A + J_B = k_A |V_A - c_A|^2 + k_B |V_B - c_B|^2 + const``: the FCCA cost."""
+
+    k_a: float
+    k_b: float
+    c_a: np.ndarray
+    c_b: np.ndarray
+    v_max_a: float
+    v_max_b: float
+    const: float
+
+    def value(self, v_a, v_b):
+        """``k_A |V_A - c_A|^2 + k_B |V_B - c_B|^2`` (the cost without its constant)."""
+        da, db = np.asarray(v_a) - self.c_a, np.asarray(v_b) - self.c_b
+        return self.k_a * dot(da, da) + self.k_b * dot(db, db)
+
+
+def quadratic_pair(encounter) -> QuadraticPair:
+    """The FCCA cost of ``encounter`` in completed-square form (``formulations/model.md`` §3)."""
+    c_a, c_b = centre(encounter, "a"), centre(encounter, "b")
+    return QuadraticPair(
+        curvature(encounter, "a"),
+        curvature(encounter, "b"),
+        c_a,
+        c_b,
+        encounter.v_max_a,
+        encounter.v_max_b,
+        float(cost(encounter, c_a, c_b)),
+    )
+
+
+def piece_bound(q: QuadraticPair, n: np.ndarray, b: float) -> float:
+    """Closed-form lower bound on the FCCA cost over the piece ``n . (V_A - V_B) <= b``.
+
+    The speed limits dropped (:func:`cca_opt.pair.duality.relaxed_bound`), plus the constant of the
+    completed square (``formulations/fcca_exact.md``).
+    """
+    return q.const + float(relaxed_bound(q.k_a, q.k_b, q.c_a, q.c_b, n, b))
+
+
+@dataclass(frozen=True)
+class ScaledPair:
+    """The per-piece FCCA program as a solver sees it (``formulations/scaling.md``).
+
+    Variables ``x = (x_A, x_B)``, ``V_i = Vmax_i x_i``:
+
+        minimise    w_A |x_A - t_A|^2 + w_B |x_B - t_B|^2
+        subject to  |x_A| <= 1,  |x_B| <= 1,  n . (s_A x_A - s_B x_B) <= beta,
+
+    with ``t_i = c_i / Vmax_i``, ``w_i = k_i Vmax_i^2 / W``, ``s_i = Vmax_i / S``,
+    ``beta = b / S``, ``S = Vmax_A + Vmax_B`` and ``W`` the largest of
+    ``k_i Vmax_i^2 max(1, |t_i|)^2``. The original cost is ``W`` times the scaled one
+    (plus a constant), and a multiplier ``z`` of the scaled half-plane is
+    ``lam = z W / S`` of the original.
+    """
+
+    w_a: float
+    w_b: float
+    t_a: np.ndarray
+    t_b: np.ndarray
+    s_a: float
+    s_b: float
+    n: np.ndarray
+    beta: float
+    objective_scale: float
+    speed_scale: float
+
+    def velocities(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(V_A, V_B)`` of the scaled solution ``x`` of shape (4,)."""
+        s = self.speed_scale
+        return x[:2] * (self.s_a * s), x[2:] * (self.s_b * s)
+
+    def multiplier(self, z: float) -> float:
+        """The original half-plane multiplier of the scaled multiplier ``z``."""
+        return z * self.objective_scale / self.speed_scale
+
+
+def scaled_pair(q: QuadraticPair, n: np.ndarray, b: float) -> ScaledPair:
+    """The scaled data of the FCCA program on the piece ``n . (V_A - V_B) <= b``."""
+    t_a, t_b = q.c_a / q.v_max_a, q.c_b / q.v_max_b
+    wa, wb = q.k_a * q.v_max_a**2, q.k_b * q.v_max_b**2
+    big = max(wa * max(1.0, float(norm(t_a))) ** 2, wb * max(1.0, float(norm(t_b))) ** 2)
+    s = q.v_max_a + q.v_max_b
+    return ScaledPair(wa / big, wb / big, t_a, t_b, q.v_max_a / s, q.v_max_b / s, np.asarray(n), b / s, big, s)
+
+
+def admissible_heading(theta: float, geometry: CVO, side: str) -> float:
+    """The heading of the leg ``side`` closest to ``theta`` (``formulations/model.md`` §4, ``paper`` evaluation).
+
+    ``H_left`` holds the headings ``[phi + alpha, phi + alpha + pi]`` and ``H_right``
+    those of ``[phi - alpha - pi, phi - alpha]``. With no preferred heading
+    (``theta`` NaN) every heading ties; the middle of the arc, ``angle(-n_side)``,
+    is taken (a role-invariant choice).
+    """
+    start = geometry.edge_heading("left") if side == "left" else geometry.edge_heading("right") - np.pi
+    if math.isnan(theta):
+        return start + np.pi / 2
+    off = float(wrap(theta - start))  # in [-pi, pi)
+    if 0.0 <= off <= np.pi:
+        return theta
+    # outside the arc [start, start + pi]: nearest end
+    return start if off > -np.pi / 2 else start + np.pi
+
+
+@dataclass(frozen=True)
+class RelativeProgram:
+    """Stage 1 of the DCCA on one piece: minimise over ``|v| <= radius``, ``n . v <= b``.
+
+    ``paper``: ``-e(psi) . v`` (on a leg, ``b = 0``); ``nearest``: ``|v - target|^2 * scale``.
+    """
+
+    kind: str
+    radius: float
+    n: np.ndarray
+    b: float = 0.0
+    psi: float | None = None
+    penalty: float = 0.0
+    target: np.ndarray | None = None
+    scale: float | None = None
+
+    def value(self, v: np.ndarray) -> float:
+        """The piece's value ``J_rel`` at this program's solution ``v``, for comparing pieces.
+
+        ``nearest``: the objective itself. ``paper``: ``-e(psi) . v + penalty`` with
+        ``penalty = (2 Vbar / pi) |wrap(psi - theta_rel)|``, which equals ``J_rel(v)`` at
+        the exact optimum ``v = radius e(psi)`` but, unlike ``J_rel``, is as accurate
+        as the solver's objective: ``J_rel``'s heading term has a kink at ``theta_rel``
+        and would turn the solver's error in ``v*``'s direction into an error in the
+        value of the same order.
+        """
+        if self.kind == "paper":
+            return float(-(unit(self.psi) @ v) + self.penalty)
+        d = v - self.target
+        return float(self.scale * (d @ d))
+
+    def bound(self) -> float:
+        """A lower bound on this piece's optimal :meth:`value`, in closed form.
+
+        ``paper``: ``-radius + penalty``, since ``|v| <= radius`` (it is the optimum, at
+        ``v = radius e(psi)``). ``nearest``: with the disk dropped, the scaled squared
+        distance of the target to the half-plane ``n . v <= b``,
+        ``scale * max(0, n . target - b)^2``.
+        """
+        if self.kind == "paper":
+            return -self.radius + self.penalty
+        t = max(0.0, float(self.n @ self.target) - self.b)
+        return float(self.scale * t * t)
+
+
+def relative_program(encounter, geometry: CVO, piece: str, kind: str) -> RelativeProgram:
+    """The stage-1 program of ``piece`` for the relative evaluation ``kind``."""
+    radius = encounter.v_max_a + encounter.v_max_b
+    n, b = geometry.normal(piece), float(geometry.offset(piece))
+    if kind == "paper":
+        theta = desired_relative_heading(encounter)
+        psi = admissible_heading(theta, geometry, piece)
+        k = 2.0 * mean_speed(encounter) / np.pi
+        penalty = 0.0 if math.isnan(theta) else k * abs(float(wrap(psi - theta)))
+        return RelativeProgram(kind, radius, n, b, psi=psi, penalty=penalty)
+    vbar = mean_speed(encounter)
+    return RelativeProgram(kind, radius, n, b, target=nearest_target(encounter), scale=1.0 / (vbar * vbar))
+
+
+#: The pieces on which each relative evaluation has a convex stage-1 program: the
+#: ``paper`` evaluation's optimum lies on the outer circle only on the legs, whose
+#: half-planes hold whole rays (``formulations/horizon.md``).
+RELATIVE_PIECES = {"paper": ("left", "right"), "nearest": ("left", "right", "front")}
+
+
+def paper_direction(program: RelativeProgram) -> np.ndarray:
+    """``e(psi)``, the direction the ``paper`` stage-1 program maximises."""
+    return unit(program.psi)
+
+
+@dataclass(frozen=True)
+class FleetProgram:
+    """The fleet's fixed-piece program, scaled (``formulations/fleet_fixed_piece.md``).
+
+    Variables ``x_i`` (one 2-vector per cooperative robot, ``V_i = Vmax_i x_i``):
+
+        minimise    sum_i w_i |x_i - t_i|^2
+        subject to  |x_i| <= 1                          for every cooperative robot,
+                    g_r . x_{i_r} - h_r . x_{j_r} <= beta_r   for every row r,
+
+    with ``w_i = k_i Vmax_i^2 / W``, ``t_i = c_i / Vmax_i``; a row of a pair of cooperative
+    robots on piece ``n . (V_i - V_j) <= b`` has ``g = n Vmax_i / S``, ``h = n Vmax_j / S``,
+    ``beta = b / S`` (``S = Vmax_i + Vmax_j``); a row against a non-cooperative agent or an
+    obstacle has ``j_r = -1``, ``g = n``, ``beta = (b + n . v_other) / Vmax_i``. The original
+    cost is ``W`` times the scaled one plus ``const``.
+    """
+
+    w: np.ndarray  # (Nc,)
+    t: np.ndarray  # (Nc, 2)
+    i: np.ndarray  # (Rw,) row -> variable of robot i
+    j: np.ndarray  # (Rw,) row -> variable of robot j, or -1
+    g: np.ndarray  # (Rw, 2)
+    h: np.ndarray  # (Rw, 2)
+    beta: np.ndarray  # (Rw,)
+    scale: float  # W
+    const: float
+
+    @property
+    def size(self) -> int:
+        """Number of cooperative robots (2-vector variables)."""
+        return len(self.w)
+
+    def matrix(self) -> np.ndarray:
+        """The rows as a dense (Rw, 2 Nc) matrix ``A`` of ``A x <= beta``."""
+        a = np.zeros((len(self.beta), 2 * self.size))
+        r = np.arange(len(self.beta))
+        a[r, 2 * self.i], a[r, 2 * self.i + 1] = self.g[:, 0], self.g[:, 1]
+        pair = self.j >= 0
+        a[r[pair], 2 * self.j[pair]] -= self.h[pair, 0]
+        a[r[pair], 2 * self.j[pair] + 1] -= self.h[pair, 1]
+        return a
+
+    def dual_bound(self, z) -> float:
+        """The Lagrangian dual value at row multipliers ``z`` (negatives as 0): a lower bound on the scaled optimum.
+
+        ``min_{|x_i| <= 1} sum_i w_i |x_i - t_i|^2 + z . (A x - beta)`` separates into one
+        projection per robot, in closed form.
+        """
+        z = np.where(np.isfinite(z) & (np.asarray(z) > 0), z, 0.0)
+        grad = (self.matrix().T @ z).reshape(-1, 2) if len(z) else np.zeros_like(self.t)
+        x = project_disk_rows(self.t - grad / (2 * self.w[:, None]))
+        d = x - self.t
+        return float(np.sum(self.w * dot(d, d)) + np.sum(grad * x) - z @ self.beta)
+
+    def value(self, x) -> float:
+        """The scaled objective at ``x`` (Nc, 2)."""
+        d = np.asarray(x) - self.t
+        return float(np.sum(self.w * dot(d, d)))
+
+    def violation(self, x) -> float:
+        """The largest violation of the rows and the unit disks at ``x`` (scaled units)."""
+        x = np.asarray(x)
+        rows = dot(self.g, x[self.i]) - np.where(self.j >= 0, dot(self.h, x[np.maximum(self.j, 0)]), 0.0)
+        return float(max(np.max(rows - self.beta, initial=0.0), np.max(norm(x) - 1.0, initial=0.0)))
+
+
+def project_disk_rows(x) -> np.ndarray:
+    """Each row of ``x`` projected onto the unit disk."""
+    return project_disk(x, 1.0)
+
+
+def fleet_program(k, c, const, v_max, rows) -> FleetProgram:
+    """The scaled fixed-piece program of cooperative robots with costs ``k_i |V - c_i|^2 + const_i``.
+
+    ``rows``: ``(i, j, n, b, v_other)`` in the cooperative robots' numbering; ``j = -1``
+    for a non-cooperative agent (velocity ``v_other``) or an obstacle (``v_other = 0``).
+    """
+    k, c, v_max = np.asarray(k, float), np.asarray(c, float), np.asarray(v_max, float)
+    t = c / v_max[:, None]
+    wk = k * v_max**2
+    big = float(np.max(wk * np.maximum(1.0, norm(t)) ** 2))
+    i = np.array([r[0] for r in rows], dtype=int)
+    j = np.array([r[1] for r in rows], dtype=int)
+    n = np.array([r[2] for r in rows], dtype=float).reshape(-1, 2)
+    b = np.array([r[3] for r in rows], dtype=float)
+    v_other = np.array([r[4] for r in rows], dtype=float).reshape(-1, 2)
+    pair = j >= 0
+    s = np.where(pair, v_max[i] + v_max[np.maximum(j, 0)], v_max[i]) if len(rows) else np.zeros(0)
+    g = n * (v_max[i] / s)[:, None] if len(rows) else np.zeros((0, 2))
+    h = np.where(pair[:, None], n * (v_max[np.maximum(j, 0)] / s)[:, None], 0.0) if len(rows) else np.zeros((0, 2))
+    beta = np.where(pair, b, b + dot(n, v_other)) / s if len(rows) else np.zeros(0)
+    return FleetProgram(wk / big, t, i, j, g, h, beta, big, float(np.sum(const)))

@@ -1,0 +1,469 @@
+"""``cca-opt bench``: decision times, grid memory, simulation times and batch throughput.
+
+Everything is measured side by side in one process on the same seeded encounters,
+in rounds: each round runs every configuration in turn over all the encounters (a
+block per configuration, as a robot running one method would), so that a slow
+moment of the machine affects all of them alike; the figures are medians over every
+decision of every round, and ratios of medians, never single times.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+from ..pair.geometry import project_disk
+from ..pair.sampling import random_encounter
+from ..pair.solve import solve, solve_many
+from .configs import BENCH, BENCH_REFERENCE, config, configs
+from .targets import judge
+
+CONFIGS = configs(BENCH["decisions"])
+REFERENCE = BENCH_REFERENCE
+#: Solved only on every 10th encounter (about 0.1 s a decision).
+SLOW = configs(BENCH["slow"])
+#: Simulation configurations (one 20-s paper simulation each).
+SIMS = configs(BENCH["simulations"])
+#: Memory: grid configurations whose peak allocation is measured.
+MEMORY = dict(BENCH["memory"])
+
+
+def _has_pyrvo() -> bool:
+    return importlib.util.find_spec("pyrvo") is not None
+
+
+def _orca_query_times(encounters) -> list[float]:
+    """Time of one ORCA query per robot on each encounter (robot A's view)."""
+    from ..baselines.orca import OrcaRobot
+    from ..sim.scenario import Scenario
+
+    out = []
+    for e in encounters:
+        sc = Scenario(
+            positions=[e.p_a, e.p_b],
+            velocities=[e.v_a, e.v_b],
+            directions=[e.r_a, e.r_b],
+            radius=[e.radius_a, e.radius_b],
+            v_max=[e.v_max_a, e.v_max_b],
+        )
+        robot = OrcaRobot(sc, 0, time_horizon=5.0, neighbor_dist=None)
+        robot.query(e.p_a, e.v_a, e.p_b, e.v_b)  # warm-up
+        start = time.perf_counter()
+        robot.query(e.p_a, e.v_a, e.p_b, e.v_b)
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def decisions(encounters, repeats: int = 3) -> dict:
+    """Per-decision times over ``repeats`` rounds of every configuration, and the FCCA-cost gaps."""
+    table = {**CONFIGS, **SLOW}
+    for method, backend, opts in table.values():
+        solve(encounters[0], method, backend, **opts)  # warm-up: imports, solver objects
+    times = {k: [] for k in table}
+    costs = {k: [] for k in table}
+    pruned = {k: [] for k in table}
+    for _ in range(repeats):
+        for label, (method, backend, opts) in table.items():
+            costs[label], pruned[label] = [], []
+            for e in encounters[::10] if label in SLOW else encounters:
+                start = time.perf_counter()
+                sol = solve(e, method, backend, **opts)
+                times[label].append(time.perf_counter() - start)
+                costs[label].append(sol.cost)
+                pruned[label].append(bool(sol.extras.get("pruned")) if "pruned" in sol.extras else None)
+    exact = np.array([solve(e, "fcca", "dual").cost for e in encounters])  # the solver-free reference
+    out = {}
+    for label in table:
+        t = np.array(times[label])
+        ref = np.array(times[REFERENCE])
+        gap = np.array(costs[label]) - (exact if label not in SLOW else exact[::10])  # signed
+        out[label] = {
+            "n": len(costs[label]),
+            "median": float(np.median(t)),
+            "p90": float(np.percentile(t, 90)),
+            "ratio_to_reference": float(np.median(t) / np.median(ref)),
+            "median_gap": float(np.median(gap)),
+            # share of decisions that pruned a piece (None: the backend solves every piece)
+            "pruned": None if None in pruned[label] else float(np.mean(pruned[label])),
+        }
+    if _has_pyrvo():
+        q = np.array(_orca_query_times(encounters))
+        out["orca/pyrvo query"] = {
+            "n": int(q.size),
+            "median": float(np.median(q)),
+            "p90": float(np.percentile(q, 90)),
+            "ratio_to_reference": float(np.median(q) / np.median(times[REFERENCE])),
+            "median_gap": None,
+            "pruned": None,
+        }
+        for r in out.values():
+            r["ratio_to_orca"] = r["median"] / float(np.median(q))
+    return out
+
+
+def profile(encounters) -> dict:
+    """Where the time of a decision goes: the solver itself against everything around it."""
+    out = {}
+    for label, (method, backend, opts) in configs(BENCH["profile"]).items():
+        total, call, compile_ = [], [], []
+        for e in encounters:
+            start = time.perf_counter()
+            sol = solve(e, method, backend, **opts)
+            total.append(time.perf_counter() - start)
+            call.append(sol.extras.get("solver_time", 0.0))  # dual: no solver package
+            compile_.append(sum(r.get("compile_time", 0.0) for r in sol.extras.get("solver_calls", ())))
+        t, c, k = np.median(total), np.median(call), np.median(compile_)
+        out[label] = {
+            "decision": float(t),
+            "solver_call": float(c),
+            "cvxpy_compile": float(k),
+            "ours": float(t - c),
+            "solver_share": float(c / t),
+        }
+    return out
+
+
+def memory(encounter) -> dict:
+    """Peak memory the grid searches allocate (tracemalloc), and one process's peak RSS."""
+    out = {}
+    for label, (method, a) in MEMORY.items():
+        tracemalloc.start()
+        start = time.perf_counter()
+        solve(encounter, method, "grid", resolution=a)
+        elapsed = time.perf_counter() - start
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out[label] = {"peak_bytes": int(peak), "seconds": elapsed}
+    code = (
+        "import resource, numpy as np, cca_opt;"
+        "from cca_opt.pair.sampling import random_encounter;"
+        "e = random_encounter(np.random.default_rng(0));"
+        "{}"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    rss = {}
+    for name, body in (
+        ("import only", ""),
+        ("fcca/grid-64", "cca_opt.solve(e, 'fcca', 'grid', resolution=64);"),
+    ):
+        res = subprocess.run(
+            [sys.executable, "-c", code.format(body)], capture_output=True, text=True, check=True
+        )
+        rss[name] = int(res.stdout.split()[-1]) * 1024  # ru_maxrss is in KiB on Linux
+    out["process_peak_rss_bytes"] = rss
+    return out
+
+
+def simulations(repeats: int) -> dict:
+    """Time of one 20-s paper simulation (orthogonal, seed 0, paper noise) per method, interleaved."""
+    from ..sim import simulate
+
+    sims = {k: v for k, v in SIMS.items() if v[0] != "orca" or _has_pyrvo()}
+    for method, backend, opts in sims.values():
+        simulate("orthogonal", method, backend, seed=0, **opts)  # warm-up
+    times = {k: [] for k in sims}
+    for _ in range(repeats):
+        for label, (method, backend, opts) in sims.items():
+            start = time.perf_counter()
+            simulate("orthogonal", method, backend, seed=0, **opts)
+            times[label].append(time.perf_counter() - start)
+    ref = np.median(times["fcca/grid-32"])
+    out = {
+        k: {"median": float(np.median(v)), "ratio_to_reference": float(np.median(v) / ref)}
+        for k, v in times.items()
+    }
+    if "orca/pyrvo" in times:
+        for r in out.values():
+            r["ratio_to_orca"] = r["median"] / float(np.median(times["orca/pyrvo"]))
+    return out
+
+
+def batches(encounters, repeats: int) -> dict:
+    """Throughput of ``solve_many`` against a loop of ``solve``, on the same encounters."""
+    out = {}
+    for label, copies in BENCH["batches"]:
+        method, backend, opts = config(label)
+        encs = list(encounters) * copies
+        solve_many(encs[:10], method, backend, **opts)
+        batch, loop = [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            solve_many(encs, method, backend, **opts)
+            batch.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            for e in encounters:
+                solve(e, method, backend, **opts)
+            loop.append((time.perf_counter() - start) * copies)
+        n = len(encs)
+        out[label] = {
+            "decisions": n,
+            "batch_per_second": float(n / np.median(batch)),
+            "loop_per_second": float(n / np.median(loop)),
+            "speed_up": float(np.median(loop) / np.median(batch)),
+        }
+    return out
+
+
+def targets(res: dict) -> list[dict]:
+    """The performance targets, each with its measured value and whether it is met."""
+    d, s, m, b = res["decisions"], res["simulations"], res["memory"], res["batches"]
+    grid_over_clarabel = d["fcca/grid-32"]["median"] / d["fcca/clarabel"]["median"]
+    rows = [
+        ("fcca/clarabel median per decision <= 0.4 ms", d["fcca/clarabel"]["median"] * 1e3, "ms", 0.4, "<="),
+        ("fcca/grid-32 / fcca/clarabel time ratio >= 300", grid_over_clarabel, "x", 300, ">="),
+        ("fcca/grid-32 median cost gap larger than fcca/clarabel's (both to fcca/dual)",
+         d["fcca/grid-32"]["median_gap"], "", d["fcca/clarabel"]["median_gap"], ">"),
+        ("fcca/cvxpy median per decision <= 3 ms", d["fcca/cvxpy"]["median"] * 1e3, "ms", 3.0, "<="),
+        ("fcca/ipopt median per decision <= 5 ms", d["fcca/ipopt"]["median"] * 1e3, "ms", 5.0, "<="),
+        ("scca/analytic median per decision <= 30 us", d["scca/analytic"]["median"] * 1e6, "us", 30.0, "<="),
+        ("fcca/grid-32 one decision <= 0.3 s", d["fcca/grid-32"]["median"], "s", 0.3, "<="),
+        (
+            "fcca/grid-64 process peak memory < 2 GB",
+            m["process_peak_rss_bytes"]["fcca/grid-64"] / 1e9,
+            "GB",
+            2.0,
+            "<",
+        ),
+        (
+            "one 20-s simulation with fcca/clarabel <= 60 ms",
+            s["fcca/clarabel"]["median"] * 1e3,
+            "ms",
+            60.0,
+            "<=",
+        ),
+        (
+            "solve_many fcca/clarabel >= 3000 decisions/s",
+            b["fcca/clarabel"]["batch_per_second"],
+            "/s",
+            3000,
+            ">=",
+        ),
+        (
+            "solve_many scca/analytic >= 100000 decisions/s",
+            b["scca/analytic"]["batch_per_second"],
+            "/s",
+            1e5,
+            ">=",
+        ),
+    ]
+    f = res.get("fleets")
+    if f:
+        rows += [
+            ("one robot's decision with 10 neighbours <= 20 x one ORCA agent-step (pyrvo, same state)",
+             f["one_robot"]["ratio_to_orca"], "x", 20.0, "<="),
+            ("a 250-robot fleet step <= 20 x pyrvo's do_step for 250 agents (same state)",
+             f["fleet_step"]["ratio_to_orca"], "x", 20.0, "<="),
+            ("solve_fleet with clarabel for N = 20 faster than the barrier-certificate QP (same solver)",
+             f["joint_20"]["ratio"], "x", 1.0, "<"),
+        ]  # fmt: skip
+    return [judge(*row) for row in rows]
+
+
+
+
+def _median_time(fn, repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def _snapshot(n: int, t: float):
+    """RVO2's circle of ``n`` robots at time ``t`` of an ORCA run: a crowded state both methods are timed on."""
+    from ..baselines.orca import OrcaFleet
+    from ..sim.fleet_scenarios import get_fleet_scenario
+    from ..sim.simulate_fleet import _preferred
+
+    sc = get_fleet_scenario("circle", n=n)
+    f = sc.fleet
+    orca = OrcaFleet(f, (), sc.dt, sc.neighbour_dist, sc.max_neighbours, sc.horizon)
+    pos, vel = f.positions.copy(), f.velocities.copy()
+    for _ in range(int(t / sc.dt)):
+        fleet = f.replace(positions=pos, velocities=vel)
+        vel = project_disk(orca.step(pos, vel, _preferred(fleet)), f.v_max)
+        pos = pos + vel * sc.dt
+    return sc, f.replace(positions=pos, velocities=vel), orca
+
+
+def fleets(repeats: int) -> dict:
+    """The fleet layer's decision times beside ORCA's and the barrier certificates', on the same states."""
+    from ..baselines.barrier import BarrierCertificates
+    from ..fleet.decision import decide_many, neighbours
+    from ..fleet.joint import solve_fleet
+    from ..fleet.robot_program import project
+    from ..fleet.robots import Fleet, robot_costs
+    from ..sim.simulate_fleet import _preferred
+
+    out = {}
+    # one robot with 10 neighbours: a crowded ring, robot 0 at its centre
+    rng = np.random.default_rng(5)
+    ang = rng.uniform(0, 2 * np.pi, 10)
+    ring = (4.0 + rng.uniform(0, 6, 10))[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)
+    pos = np.concatenate([[[0.0, 0.0]], ring])
+    th = rng.uniform(-np.pi, np.pi, 11)
+    ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
+                 v_max=2.0, pref_speed=1.0)  # fmt: skip
+    opts = {"reaction_radius": 15.0, "max_neighbours": 10}
+    one = _median_time(lambda: decide_many(ring, [0], **opts), 20 * repeats)
+    from ..baselines.orca import OrcaFleet
+
+    orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
+    pref = _preferred(ring)
+    agent = _median_time(lambda: orca11.step(ring.positions, ring.velocities, pref), 20 * repeats) / 11
+    # where a decision's time goes: the neighbours, the pair programs, the robot's program
+    costs, own = robot_costs(ring), robot_costs(ring).own_optima()
+    from ..fleet.decision import _pair_rows, check_decide_options
+
+    o = check_decide_options(opts)
+    nb = neighbours(ring.positions, [0], 15.0, 10)
+    t_nb = _median_time(lambda: neighbours(ring.positions, [0], 15.0, 10), 20 * repeats)
+    t_pairs = _median_time(lambda: _pair_rows(ring, costs, own, np.array([0]), nb, None, o), 20 * repeats)
+    rows = _pair_rows(ring, costs, own, np.array([0]), nb, None, o)
+    a, b = rows[2][None], rows[3][None]
+    t_proj = _median_time(lambda: project(costs.c[:1], ring.v_max[:1], a, b, np.ones(b.shape, bool)), 20 * repeats)
+    t_costs = _median_time(lambda: robot_costs(ring), 20 * repeats)
+    out["one_robot"] = {"neighbours": int(len(nb[0])), "decision": one, "orca_agent_step": agent,
+                        "ratio_to_orca": one / agent,
+                        "parts": {"neighbours (k-d tree)": t_nb, "robot costs": t_costs,
+                                  "pair programs (exact dual, every piece)": t_pairs,
+                                  "the robot's program (exact projection)": t_proj}}  # fmt: skip
+    # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
+    sc, crowd, orca = _snapshot(250, 100.0)
+    pref = _preferred(crowd)
+    fleet_step = _median_time(lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
+                                                  time_step=sc.dt), repeats)  # fmt: skip
+    rvo_step = _median_time(lambda: orca.step(crowd.positions, crowd.velocities, pref), 5 * repeats)
+    ds = decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10, time_step=sc.dt)
+    out["fleet_step"] = {"robots": 250, "decide_many": fleet_step, "pyrvo_do_step": rvo_step,
+                         "ratio_to_orca": fleet_step / rvo_step,
+                         "statuses": {st: sum(d.status == st for d in ds) for st in ("optimal", "anchored", "relaxed")},
+                         "mean_neighbours": float(np.mean([len(d.neighbours) for d in ds]))}  # fmt: skip
+    # the joint program of 20 robots beside the barrier certificates' QP, both with Clarabel
+    sc20, f20, _ = _snapshot(20, 4.0)
+    joint = _median_time(lambda: solve_fleet(f20, backend="clarabel"), repeats)
+    qp = BarrierCertificates(f20.radius, f20.v_max)
+    barrier = _median_time(lambda: qp.step(f20.positions, _preferred(f20)), repeats)
+    sol = solve_fleet(f20, backend="clarabel")
+    out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
+                       "ratio": joint / barrier, "rows": sol.extras["items"],
+                       "solver_time": float(sum(c["time"] for c in sol.extras["solver_calls"]))}  # fmt: skip
+    return out
+
+
+def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
+    """The whole benchmark."""
+    rng = np.random.default_rng(seed)
+    encs = [random_encounter(rng, collision=True) for _ in range(n_encounters)]
+    res = {"encounters": n_encounters, "seed": seed, "repeats": repeats}
+    res["decisions"] = decisions(encs, repeats=max(1, min(repeats, 3)))
+    res["profile"] = profile(encs[:100])
+    res["memory"] = memory(encs[0])
+    res["simulations"] = simulations(repeats)
+    res["batches"] = batches(encs, repeats)
+    if _has_pyrvo() and importlib.util.find_spec("clarabel") is not None:
+        res["fleets"] = fleets(repeats)
+    res["targets"] = targets(res)
+    return res
+
+
+def _fmt_time(t: float) -> str:
+    return f"{t * 1e6:8.1f} us" if t < 1e-3 else f"{t * 1e3:8.3f} ms" if t < 1 else f"{t:8.3f} s "
+
+
+def format_tables(res: dict) -> str:
+    """The benchmark's tables as plain text."""
+    orca = "orca/pyrvo query" in res["decisions"]
+    lines = [
+        f"Decision time, {res['encounters']} seeded encounters that predict a collision, in rounds "
+        f"(fcca/grid-64 on every 10th); ratios of medians to {REFERENCE}"
+        + (" and to one ORCA query" if orca else ""),
+        f"{'configuration':<26}{'n':>5}{'median':>13}{'p90':>13}{'/grid-32':>11}"
+        + ("{:>10}".format("/ORCA") if orca else "")
+        + f"{'median gap':>12}{'one side':>10}",
+    ]
+    for label, r in sorted(res["decisions"].items(), key=lambda kv: kv[1]["median"]):
+        gap = "-" if r["median_gap"] is None else f"{r['median_gap']:.2e}"
+        one = "-" if r.get("pruned") is None else f"{r['pruned'] * 100:.0f} %"
+        lines.append(
+            f"{label:<26}{r['n']:>5}{_fmt_time(r['median']):>13}{_fmt_time(r['p90']):>13}"
+            f"{r['ratio_to_reference']:>11.4f}"
+            + (f"{r['ratio_to_orca']:>10.2f}" if orca else "")
+            + f"{gap:>12}{one:>10}"
+        )
+    lines += [
+        "",
+        "Where a decision's time goes (medians over 100 encounters): the calls into the solver "
+        "package (both sides, or every start; for CVXPY, of which its compilation of the "
+        "parameters into solver data), and the rest (ours: problem data, collision check, costs, "
+        'feasibility check); "one side" above is the share of decisions whose second half-plane '
+        "program was pruned by its closed-form bound",
+        f"{'configuration':<16}{'decision':>13}{'solver calls':>14}{'cvxpy compile':>15}{'ours':>13}"
+        f"{'calls share':>13}",
+    ]
+    for label, r in res["profile"].items():
+        lines.append(
+            f"{label:<16}{_fmt_time(r['decision']):>13}{_fmt_time(r['solver_call']):>14}"
+            f"{_fmt_time(r['cvxpy_compile']):>15}{_fmt_time(r['ours']):>13}{r['solver_share'] * 100:>12.0f}%"
+        )
+    mem = res["memory"]
+    lines += [
+        "",
+        "Grid memory: peak allocated by one search (tracemalloc), and one Python process's peak RSS",
+        f"{'search':<16}{'peak':>12}{'time':>13}",
+    ]
+    for label, r in mem.items():
+        if label != "process_peak_rss_bytes":
+            lines.append(f"{label:<16}{r['peak_bytes'] / 2**20:>9.1f} MiB{_fmt_time(r['seconds']):>13}")
+    for name, v in mem["process_peak_rss_bytes"].items():
+        lines.append(f"process peak RSS, {name}: {v / 2**20:.0f} MiB")
+    lines += [
+        "",
+        f"One 20-s paper simulation (orthogonal, seed 0, paper noise), median of {res['repeats']}, "
+        "interleaved",
+        f"{'method':<16}{'median':>13}{'/grid-32':>11}" + ("{:>10}".format("/ORCA") if orca else ""),
+    ]
+    for label, r in sorted(res["simulations"].items(), key=lambda kv: kv[1]["median"]):
+        lines.append(
+            f"{label:<16}{_fmt_time(r['median']):>13}{r['ratio_to_reference']:>11.4f}"
+            + (f"{r['ratio_to_orca']:>10.2f}" if "ratio_to_orca" in r else "")
+        )
+    lines += [
+        "",
+        "Batch solving: solve_many against a loop of solve on the same encounters",
+        f"{'configuration':<24}{'decisions':>10}{'batch /s':>12}{'loop /s':>12}{'speed-up':>10}",
+    ]
+    for label, r in res["batches"].items():
+        lines.append(
+            f"{label:<24}{r['decisions']:>10}{r['batch_per_second']:>12.0f}{r['loop_per_second']:>12.0f}"
+            f"{r['speed_up']:>9.1f}x"
+        )
+    f = res.get("fleets")
+    if f:
+        o, s, j = f["one_robot"], f["fleet_step"], f["joint_20"]
+        lines += [
+            "",
+            "Fleets: decision times beside ORCA (pyrvo) and the barrier certificates, on the same states",
+            f"  one robot, {o['neighbours']} neighbours: decide {_fmt_time(o['decision']).strip()}, "
+            "one ORCA agent-step "
+            f"{_fmt_time(o['orca_agent_step']).strip()} ({o['ratio_to_orca']:.0f}x)",
+            "    where it goes: " + ", ".join(f"{k} {_fmt_time(v).strip()}" for k, v in o["parts"].items()),
+            f"  250 robots, one step (RVO2's circle at 100 s, {s['mean_neighbours']:.1f} neighbours each): decide_many "
+            f"{_fmt_time(s['decide_many']).strip()}, pyrvo do_step {_fmt_time(s['pyrvo_do_step']).strip()} "
+            f"({s['ratio_to_orca']:.1f}x); statuses {s['statuses']}",
+            f"  joint program, 20 robots ({j['rows']} constrained pairs): solve_fleet/clarabel "
+            f"{_fmt_time(j['solve_fleet_clarabel']).strip()} (Clarabel {_fmt_time(j['solver_time']).strip()}), "
+            f"barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
+        ]  # fmt: skip
+    lines += ["", "Targets"]
+    for t in res["targets"]:
+        miss = "" if t["met"] or t["ratio_to_limit"] is None else f" ({t['ratio_to_limit']:.3g} x the limit)"
+        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['measured']:.4g} {t['unit']}{miss}")
+    return "\n".join(lines)

@@ -1,0 +1,212 @@
+"""Crowds in closed loop: CCA beside ORCA, the barrier certificates and plain VO (``cca-opt crowd-bench``): pure data.
+
+Every run is one :func:`cca_opt.sim.simulate_fleet` (``tasks.fleet_task``), mapped by the
+executor; the tables, the targets and the scaling fit are computed from the runs' metrics.
+Each run times its own decisions per agent-step, so that the methods compare in one
+invocation on one machine (two processes on two cores: each run has a core).
+Rendered by :func:`format_tables` (the console) and :mod:`cca_opt.studies.render`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .targets import judge
+from .tasks import fleet_task
+
+#: The methods side by side: label -> (method, backend, options).
+METHODS = {"fcca/dual": ("fcca", "dual", {}), "fcca+guard/dual": ("fcca", "dual", {"guard": 1.0}),
+           "orca/pyrvo": ("orca", "pyrvo", {}), "barrier/clarabel": ("barrier", "clarabel", {}),
+           "vo/dual": ("vo", "dual", {})}  # fmt: skip
+#: CCA as the paper defines it, and with the reciprocal guard of ``formulations/decentralised.md`` (1 s).
+CCA, CCA_GUARD = "fcca/dual", "fcca+guard/dual"
+
+#: The benchmark's presets: circle sizes, jittered seeds, Robotarium sizes, and the largest circle each baseline runs.
+PRESETS = {
+    "quick": {"circle": [2, 4, 8, 16, 32, 64], "jitter_seeds": 3, "robotarium": [4, 8, 16, 24],
+              "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": 16},
+              "largest": {"barrier/clarabel": 32, "vo/dual": 64}},
+    "full": {"circle": [2, 4, 8, 16, 32, 64, 128, 250], "jitter_seeds": 10, "robotarium": [4, 8, 16, 24],
+             "others": {"crossing": 32, "crossing4": 32, "random_swap": 32, "doorway": 32, "blocks": 100},
+             "largest": {"barrier/clarabel": 64, "vo/dual": 128}},
+    "tiny": {"circle": [2, 4], "jitter_seeds": 1, "robotarium": [4], "others": {"crossing": 4},
+             "largest": {"barrier/clarabel": 4, "vo/dual": 4}},
+}  # fmt: skip
+
+
+def runs(preset: dict) -> list[dict]:
+    """Every run of a preset: scenario, size, seed and method."""
+    out = []
+    for label, (method, backend, options) in METHODS.items():
+        largest = preset["largest"].get(label, math.inf)
+        extra = {"options": options} if options else {}
+        for n in preset["circle"]:
+            if n > largest:
+                continue
+            out.append({"label": label, "family": "circle", "scenario": "circle", "n": n, "seed": 0,
+                        "method": method, "backend": backend, **extra})  # fmt: skip
+            for s in range(preset["jitter_seeds"]):
+                out.append({"label": label, "family": "circle_jittered", "scenario": "circle_jittered", "n": n,
+                            "seed": s, "method": method, "backend": backend, **extra})  # fmt: skip
+        for n in preset["robotarium"]:
+            out.append({"label": label, "family": "robotarium", "scenario": "robotarium", "n": n, "seed": 0,
+                        "method": method, "backend": backend, **extra})  # fmt: skip
+        for name, n in preset["others"].items():
+            if n <= largest:
+                out.append({"label": label, "family": name, "scenario": name, "n": n, "seed": 0, "method": method,
+                            "backend": backend, **extra})  # fmt: skip
+    return out
+
+
+def _task(run: dict) -> dict:
+    return fleet_task({k: run[k] for k in ("scenario", "n", "seed", "method", "backend", "options") if k in run})
+
+
+def run(preset: str | dict = "quick", executor=None) -> dict:
+    """Every run of the preset, then the tables' rows, the targets and the scaling fits."""
+    from .executor import Executor
+
+    cfg = PRESETS[preset] if isinstance(preset, str) else preset
+    todo = runs(cfg)
+    own = executor is None
+    ex = Executor(workers=None, progress=True) if own else executor
+    try:
+        done = ex.map(_task, todo, desc="crowd-bench: fleet runs")
+    finally:
+        if own:
+            ex.close()
+    rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"]} for r, d in zip(todo, done)]
+    return {"preset": cfg, "rows": rows, "summary": summary(rows), "scaling": scaling(rows), "targets": targets(rows)}
+
+
+def _agg(rows) -> dict:
+    def mean(key):
+        vals = [r[key] for r in rows if r[key] is not None and np.isfinite(r[key])]
+        return float(np.mean(vals)) if vals else math.nan
+
+    return {
+        "runs": len(rows),
+        "success_rate": float(np.mean([r["success_rate"] for r in rows])),
+        "deadlocked": int(sum(r["deadlocked"] for r in rows)),
+        "collisions": int(sum(r["collisions"] for r in rows)),
+        "max_penetration": float(max(r["max_penetration"] for r in rows)),
+        "min_separation": float(min(r["min_separation"] for r in rows)),
+        "makespan_ratio": float(max(r["makespan_ratio"] for r in rows)),
+        "mean_time_to_goal_ratio": mean("mean_time_to_goal_ratio"),
+        "path_length_ratio": mean("path_length_ratio"),
+        "smoothness": mean("smoothness"),
+        "decision_time_median": float(np.median([r["decision_time_median"] for r in rows])),
+        "decision_time_p99": float(max(r["decision_time_p99"] for r in rows)),
+        "step_time_mean": float(np.mean([r["step_time_mean"] for r in rows])),
+    }
+
+
+def summary(rows) -> dict:
+    """Per family, size and method: the runs aggregated (rates averaged, worst cases kept)."""
+    out: dict = {}
+    keys = sorted({(r["family"], r["n"]) for r in rows}, key=lambda k: (k[0], k[1]))
+    for fam, n in keys:
+        for label in METHODS:
+            sel = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == label]
+            if sel:
+                out.setdefault(fam, {}).setdefault(str(n), {})[label] = _agg(sel)
+    return out
+
+
+def scaling(rows) -> dict:
+    """Per method: the mean time of a whole step against N on the circles, and the fitted exponent of ``t ~ N^b``."""
+    out = {}
+    for label in METHODS:
+        pts = {}
+        for r in rows:
+            if r["label"] == label and r["family"] in ("circle", "circle_jittered") and r["n"] >= 2:
+                pts.setdefault(r["n"], []).append(r["step_time_mean"])
+        if len(pts) < 2:
+            continue
+        n = np.array(sorted(pts), dtype=float)
+        t = np.array([np.mean(pts[k]) for k in sorted(pts)])
+        big = n >= 8 if (n >= 8).sum() >= 2 else np.ones_like(n, bool)
+        b, a = np.polyfit(np.log(n[big]), np.log(t[big]), 1)
+        out[label] = {"n": n.tolist(), "seconds_per_step": t.tolist(), "exponent": float(b),
+                      "fitted_from": int(n[big][0])}  # fmt: skip
+    return out
+
+
+def _judge(name, measured, limit, op, unit=""):
+    return judge(name, measured, unit, limit, op)
+
+
+def targets(rows) -> list[dict]:
+    """The targets of the crowd benchmark, each with what was measured: for CCA, and for CCA with the guard."""
+    out = []
+    for label, prefix in ((CCA, ""), (CCA_GUARD, "with the guard: ")):
+        out += _targets_of(rows, label, prefix)
+    return out
+
+
+def _targets_of(rows, label: str, prefix: str) -> list[dict]:
+    out = []
+    circles = ("circle", "circle_jittered")
+    circ = [r for r in rows if r["label"] == label and r["family"] in circles and 4 <= r["n"] <= 250]
+    if circ:
+        out.append(_judge(f"{prefix}circle N=4-250 (symmetric and jittered): success rate",
+                          min(r["success_rate"] for r in circ), 1.0, ">="))  # fmt: skip
+        out.append(_judge(f"{prefix}circle N=4-250: deadlocked robots", sum(r["deadlocked"] for r in circ), 0, "=="))
+        out.append(_judge(f"{prefix}circle N=4-250: max penetration of the combined radius",
+                          max(r["max_penetration"] for r in circ), 0.01, "<="))  # fmt: skip
+        worst = max(r["makespan_ratio"] for r in circ)
+        out.append(_judge(f"{prefix}circle N=4-250: makespan over ideal", worst, 1.5, "<=", "x"))
+    for n in sorted({r["n"] for r in rows if r["family"] == "robotarium"}):
+        cca = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == label]
+        bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]
+        if cca:
+            out.append(_judge(f"{prefix}robotarium N={n}: contacts", cca[0]["collisions"], 0, "=="))
+        if cca and bar:
+            out.append(_judge(f"{prefix}robotarium N={n}: makespan below the barrier certificates'",
+                              cca[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+            out.append(_judge(f"{prefix}robotarium N={n}: step time below the barrier certificates'",
+                              cca[0]["step_time_mean"], bar[0]["step_time_mean"], "<=", "s"))  # fmt: skip
+    d_cca = [r["decision_time_median"] for r in rows if r["label"] == label]
+    d_orca = [r["decision_time_median"] for r in rows if r["label"] == "orca/pyrvo"]
+    if d_cca and d_orca:
+        ratio = float(np.median(d_cca) / np.median(d_orca))
+        out.append(_judge(f"{prefix}decision time per agent-step over pyrvo's (medians of the runs)", ratio, 20.0,
+                          "<=", "x"))  # fmt: skip
+    return out
+
+
+def _fmt(x, kind="f"):
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "-" if x is None or np.isnan(x) else "inf"
+    return f"{x * 100:.0f} %" if kind == "%" else f"{x:.2f}" if kind == "f" else f"{x * 1e6:.0f} us"
+
+
+def format_tables(res: dict) -> str:
+    """The benchmark's tables, the scaling fits and the targets as plain text."""
+    lines = []
+    for fam, sizes in res["summary"].items():
+        lines += ["", f"{fam}: per method, aggregated over the runs (success mean; contacts summed; penetration, "
+                      "separation and makespan the worst)",
+                  f"{'N':>4} {'method':<18}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
+                  f"{'min sep':>9}{'makespan':>9}{'path':>7}{'decision':>10}"]  # fmt: skip
+        for n, methods in sizes.items():
+            for label, a in methods.items():
+                lines.append(
+                    f"{n:>4} {label:<18}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
+                    f"{a['collisions']:>9}{_fmt(a['max_penetration'], '%'):>9}{_fmt(a['min_separation']):>9}"
+                    f"{_fmt(a['makespan_ratio']):>9}{_fmt(a['path_length_ratio']):>7}"
+                    f"{_fmt(a['decision_time_median'], 'us'):>10}"
+                )
+    lines += ["", "Time of a whole step against N on the circles (every robot's decision), fit t ~ N^b from N >= 8"]
+    for label, s in res["scaling"].items():
+        pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
+        lines.append(f"  {label:<18} b = {s['exponent']:.2f}   ({pts})")
+    lines += ["", "Targets"]
+    for t in res["targets"]:
+        kind = "us" if t["unit"] == "s" else "f"
+        unit = "" if t["unit"] in ("", "s") else " " + t["unit"]
+        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {_fmt(t['measured'], kind)}{unit} "
+                     f"(limit {t['op']} {_fmt(t['limit'], kind)}{unit})")  # fmt: skip
+    return "\n".join(lines)
