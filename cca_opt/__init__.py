@@ -11,7 +11,8 @@ Quick use::
 from __future__ import annotations
 
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
-from .fleet.decision import Controller, Decision, decide, decide_many
+from .fleet.controller import Controller
+from .fleet.decision import Decision, decide, decide_many
 from .fleet.joint import FleetSolution, solve_fleet
 from .fleet.obstacles import Obstacle
 from .fleet.robots import Fleet

@@ -194,4 +194,4 @@ def test_the_readme_fleet_example_runs_and_says_what_it_shows():
     assert d.status == "optimal" and ("obstacle", 0) in d.pieces
     assert (info["status"], info["pieces"]) == ("optimal", {"b": "right"})
     m = run.metrics
-    assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.11")
+    assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.16")

@@ -10,30 +10,30 @@ import cca_opt
 from cca_opt import Controller, Fleet, Obstacle, ProblemError, decide, decide_many
 from cca_opt.pair.geometry import min_distance, pair_geometry
 
+DT = (0.1, 0.5, 2.0)
 
-@given(encounters())
-def test_for_two_robots_the_decision_is_the_pairs_fcca(e):
+
+@given(encounters(overlap=False), st.sampled_from(DT))
+def test_for_two_robots_the_decision_is_the_pairs_fcca_unless_it_would_close_the_gap(e, dt):
+    """For two robots the decision is exactly the pair's FCCA whenever the optimum cannot close the gap within
+    the step (the pair farther than twice what the optimum's speeds cover in it); and always keeps them apart."""
     f = Fleet.from_encounter(e)
     sol = cca_opt.solve(e, "fcca", "dual")
-    a, b = decide(f, 0), decide(f, 1)
-    same = np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
-    if not same:
-        # a degenerate optimum: a robot's half-plane tangent to its speed disk (overlapping robots at rest, say),
-        # where the feasibility tolerance (1e-10) leaves a sliver of width sqrt(2e-10) Vmax along which both exact
-        # answers may lie; then they agree to that width, and the decisions cost no more than the pair's optimum
-        scale = max(e.v_max_a, e.v_max_b)
-        assert np.allclose(a.velocity, sol.v_a, atol=2e-5 * scale)
-        assert np.allclose(b.velocity, sol.v_b, atol=2e-5 * scale)
-        assert cca_opt.cost(e, a.velocity, b.velocity) <= sol.cost + sol.extras["certificate"]["tolerance"]
+    a, b = decide(f, 0, time_step=dt), decide(f, 1, time_step=dt)
+    gap = np.hypot(*(e.p_b - e.p_a)) - e.combined_radius
+    if gap >= 2 * (np.hypot(*sol.v_a) + np.hypot(*sol.v_b)) * dt:
+        assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
         assert a.status == b.status == "optimal" and max(a.extras["residual"], b.extras["residual"]) <= 1e-9
-    if sol.side is not None:
-        assert a.pieces[1] == sol.side == b.pieces[0]
+        if sol.side is not None:
+            assert a.pieces[1] == sol.side == b.pieces[0]
+    assert min_distance(e.p_a, e.p_b, a.velocity, b.velocity, dt) >= e.combined_radius * (1 - 1e-9)
 
 
 @given(colliding_encounters(), st.sampled_from([1.0, 4.0]))
 def test_for_two_robots_with_a_horizon_too(e, tau):
     f = Fleet.from_encounter(e)
     sol = cca_opt.solve(e, "fcca", "dual", horizon=tau)
+    assume(np.hypot(*(e.p_b - e.p_a)) - e.combined_radius >= 2 * (e.v_max_a + e.v_max_b) * 0.5)
     assert np.allclose(decide(f, 0, horizon=tau).velocity, sol.v_a, atol=1e-9)
 
 
@@ -57,16 +57,127 @@ def fleets(draw, n_max=8, noncooperative=False, goals=False, crowded=False):
     return Fleet(np.array(pos), vel, cooperative=coop, **kw)
 
 
+def dense_scene(seed):
+    """A dense random scene: 8-32 robots packed 0-0.6 m apart (mixed radii and speed limits, goals or directions),
+    a few walkers, and convex obstacles, none overlapping at the start."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(8, 33))
+    radius = rng.uniform(0.2, 1.0, n)
+    v_max = rng.uniform(0.5, 2.0, n)
+    pos = [np.zeros(2)]
+    while len(pos) < n:  # each new robot 0-0.6 m from one already placed, clear of every other
+        k = int(rng.integers(len(pos)))
+        th = rng.uniform(0, 2 * np.pi)
+        p = pos[k] + (radius[k] + radius[len(pos)] + rng.uniform(1e-3, 0.6)) * np.array([np.cos(th), np.sin(th)])
+        if all(np.hypot(*(p - q)) > radius[m] + radius[len(pos)] + 1e-3 for m, q in enumerate(pos)):
+            pos.append(p)
+    pos = np.array(pos)
+    th = rng.uniform(-np.pi, np.pi, n)
+    vel = np.stack([np.cos(th), np.sin(th)], 1) * (v_max * rng.uniform(0, 1, n))[:, None]
+    coop = rng.uniform(size=n) > 0.12
+    goals = np.where((rng.uniform(size=n) < 0.5)[:, None], pos + rng.uniform(-10, 10, (n, 2)), np.nan)
+    dirs = np.where(np.isnan(goals[:, 0]), rng.uniform(-np.pi, np.pi, n), np.nan)
+    obstacles = []
+    centre = pos.mean(axis=0)
+    for _ in range(int(rng.integers(0, 3))):  # a disc or a square beyond the crowd's edge, 0-0.6 m off it
+        th = rng.uniform(0, 2 * np.pi)
+        e = np.array([np.cos(th), np.sin(th)])
+        edge = np.max((pos - centre) @ e + radius)
+        size = rng.uniform(0.3, 2.0)
+        c = centre + (edge + size + rng.uniform(0.01, 0.6)) * e
+        obs = Obstacle.disc(c, size) if rng.uniform() < 0.5 else Obstacle.polygon(
+            c + size / np.sqrt(2) * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]))  # fmt: skip
+        if all(_obstacle_distance(obs, p, np.zeros(2), 0.0) > r for p, r in zip(pos, radius)):
+            obstacles.append(obs)
+    fleet = Fleet(pos, vel, directions=dirs, goals=goals, radius=radius, v_max=v_max, cooperative=coop)
+    return fleet, obstacles, float(rng.choice([0.1, 0.25, 0.5, 1.0]))
+
+
+def _segment_distance(a0, a1, b0, b1):
+    """Least distance between the segments [a0, a1] and [b0, b1] (0 if they cross)."""
+    def point_segment(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.dot(p - s0, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
+        return np.hypot(*(s0 + t * d - p))
+
+    da, db = a1 - a0, b1 - b0
+    den = da[0] * db[1] - da[1] * db[0]
+    if abs(den) > 1e-15:
+        s = ((b0 - a0)[0] * db[1] - (b0 - a0)[1] * db[0]) / den
+        u = ((b0 - a0)[0] * da[1] - (b0 - a0)[1] * da[0]) / den
+        if 0 <= s <= 1 and 0 <= u <= 1:
+            return 0.0
+    return min(point_segment(a0, b0, b1), point_segment(a1, b0, b1), point_segment(b0, a0, a1),
+               point_segment(b1, a0, a1))  # fmt: skip
+
+
+def _obstacle_distance(obs, p, v, dt):
+    """The least distance from the path p + v t, t in [0, dt], to the obstacle (0 if it enters it)."""
+    if obs.kind == "disc":
+        return max(0.0, float(min_distance(p, obs.centre, v, np.zeros(2), dt)) - obs.radius)
+    if obs.contains(p) or obs.contains(p + v * dt):
+        return 0.0
+    vs = obs.vertices
+    return min(_segment_distance(p, p + v * dt, vs[k], vs[(k + 1) % len(vs)]) for k in range(len(vs)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_safety_theorem_every_cooperative_pair_and_obstacle_stays_clear_over_the_step(seed):
+    """formulations/decentralised.md, the theorem: from a state where nothing overlaps, one decision step of every
+    robot (identical perception) keeps every cooperative pair at least its combined radius apart and every robot off
+    every obstacle, over the whole step (continuous time), judged from the positions alone. Walkers are counted apart:
+    a robot is only sure to keep clear of one that does not alone close the gap."""
+    fleet, obstacles, dt = dense_scene(seed)
+    ds = decide_many(fleet, None, obstacles, time_step=dt)
+    v = np.array([d.velocity for d in ds])
+    assert all(d.status in ("optimal", "relaxed", "exposed", "passive") for d in ds)
+    n = len(fleet)
+    for i in range(n):
+        assert np.hypot(*v[i]) <= fleet.v_max[i] * (1 + 1e-9)
+        for j in range(i + 1, n):
+            rr = fleet.radius[i] + fleet.radius[j]
+            sep = min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], dt)
+            if fleet.cooperative[i] and fleet.cooperative[j]:
+                assert sep >= rr * (1 - 1e-9), (i, j, sep, rr)
+            elif fleet.cooperative[i] != fleet.cooperative[j]:  # a walker: kept clear unless the robot is exposed
+                robot = i if fleet.cooperative[i] else j
+                if ds[robot].status != "exposed":
+                    assert sep >= rr * (1 - 1e-9), (i, j, sep, rr)
+        if fleet.cooperative[i]:
+            for o in obstacles:
+                assert _obstacle_distance(o, fleet.positions[i], v[i], dt) >= fleet.radius[i] * (1 - 1e-9)
+
+
+def test_the_safety_theorem_fails_on_a_broken_split(monkeypatch):
+    """The theorem's test catches a split whose shares add up to more than the pair's room."""
+    import cca_opt.fleet.constraints as constraints
+
+    good = constraints.split
+    monkeypatch.setattr(constraints, "split", lambda g, a_i, a_j: good(g, a_i, a_j) + 0.3 * np.abs(g))
+    broken = 0
+    for seed in range(40):
+        fleet, obstacles, dt = dense_scene(seed)
+        ds = decide_many(fleet, None, obstacles, time_step=dt)
+        v = np.array([d.velocity for d in ds])
+        for i in range(len(fleet)):
+            for j in range(i + 1, len(fleet)):
+                if fleet.cooperative[i] and fleet.cooperative[j]:
+                    rr = fleet.radius[i] + fleet.radius[j]
+                    broken += min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], dt) < rr * (1 - 1e-9)
+    assert broken > 0
+
+
 def _pairs_inside(fleet, decisions, obstacles=(), tau=np.inf):
-    """Pairs inside their CVO among those whose robots kept the same kind of contract: both pinned at the
-    pair's optimum ("optimal"), both anchored at the current velocities ("anchored"), or one of them passive."""
+    """Pairs inside their CVO among those whose two robots kept their intent rows exactly (both "optimal"), or
+    against a non-cooperative agent."""
     v = np.array([d.velocity for d in decisions])
     status = [d.status for d in decisions]
     bad = []
     for i in range(len(fleet)):
         for j in range(i + 1, len(fleet)):
             kinds = {status[i], status[j]} - {"passive"}
-            if "relaxed" in kinds or len(kinds) > 1 or not (fleet.cooperative[i] or fleet.cooperative[j]):
+            if kinds != {"optimal"}:
                 continue
             g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], tau)
             if g.penetration(v[i] - v[j]) > 1e-9 * (fleet.v_max[i] + fleet.v_max[j]):
@@ -76,59 +187,12 @@ def _pairs_inside(fleet, decisions, obstacles=(), tau=np.inf):
 
 @settings(max_examples=60)
 @given(fleets(), st.sampled_from([np.inf, 3.0]))
-def test_identical_perception_keeps_every_pair_outside_its_cvo(fleet, tau):
-    """The safety argument of formulations/decentralised.md: every pair whose two robots both found a
-    feasible program ends in its piece."""
+def test_identical_perception_keeps_every_pair_that_kept_its_intent_outside_its_cvo(fleet, tau):
+    """The intent's argument of formulations/decentralised.md: every pair whose two robots kept their intent rows
+    exactly ends in its piece."""
     ds = decide_many(fleet, horizon=tau)
     assert _pairs_inside(fleet, ds, tau=tau) == []
-    assert all(d.status in ("optimal", "anchored", "relaxed") for d in ds)
-
-
-def _kept_guards(d) -> bool:
-    return d.status in ("optimal", "anchored", "passive") or bool(d.extras.get("obstacles_kept"))
-
-
-@settings(max_examples=60)
-@given(fleets(crowded=True), st.sampled_from([0.5, 2.0]))
-def test_the_guard_keeps_every_pair_apart_within_it(fleet, guard):
-    """Every pair whose two robots kept their guards does not meet within ``guard`` seconds at the new
-    velocities, whatever kind of half-plane each kept against the other (formulations/decentralised.md):
-    checked on crowds heading for the middle, where many decisions relax their pinned half-planes."""
-    ds = decide_many(fleet, guard=guard, fallback=False)
-    v = np.array([d.velocity for d in ds])
-    checked = 0
-    for i in range(len(fleet)):
-        for j in range(i + 1, len(fleet)):
-            relaxed = "relaxed" in (ds[i].status, ds[j].status)  # else the pinned half-planes alone keep them
-            if not relaxed or not (_kept_guards(ds[i]) and _kept_guards(ds[j])):
-                continue
-            gap = min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], guard)
-            assert gap >= fleet.radius[i] + fleet.radius[j] - 1e-9 * guard * (fleet.v_max[i] + fleet.v_max[j])
-            checked += 1
-    assume(checked > 0)  # an example where no pair kept its guards checks nothing
-
-
-def test_the_current_velocities_satisfy_the_guards_of_pairs_that_do_not_meet_within_it():
-    """A pair that does not meet within the guard at its current velocities keeps room: both robots' current
-    velocities satisfy their guards, so a robot's guards and its speed disk always have a common point then."""
-    from cca_opt.fleet.decision import _guard_rows, check_decide_options
-
-    rng = np.random.default_rng(7)
-    opts = check_decide_options({"guard": 2.0})
-    for _ in range(200):
-        p = rng.uniform(-6, 6, (2, 2))
-        v = rng.uniform(-1, 1, (2, 2)) * 0.7
-        if np.hypot(*(p[1] - p[0])) <= 2.0:
-            continue
-        f = Fleet(p, v, directions=[0.0, np.pi])
-        n, beta = _guard_rows(f, np.array([0, 1]), np.array([0, 1]), np.array([1, 0]), None, opts)
-        if min_distance(p[0], p[1], v[0], v[1], 2.0) > 2.0 + 1e-6:
-            assert np.all(np.einsum("ij,ij->i", n, v) <= beta + 1e-12)
-        # both robots compute the same half-plane of the pair: any velocities keeping both guards don't meet
-        assert np.allclose(n[0], -n[1])
-        for w in rng.uniform(-2, 2, (20, 2)):
-            if n[0] @ w <= beta[0] + beta[1]:
-                assert min_distance(p[0], p[1], w, np.zeros(2), 2.0) >= 2.0 - 1e-9
+    assert all(d.status in ("optimal", "relaxed") for d in ds)
 
 
 @settings(max_examples=40)
@@ -158,8 +222,8 @@ def test_options_and_neighbours():
     assert decide(f, 0, max_neighbours=0).pieces == {}
     for bad, match in [({"horizon": -1}, "horizon"), ({"max_neighbours": -1}, "max_neighbours"),
                        ({"reaction_radius": 0}, "reaction_radius"), ({"margin": -1}, "margin"),
-                       ({"speed": 1}, "unknown option"), ({"guard": 0}, "guard"),
-                       ({"guard": "1"}, "guard")]:  # fmt: skip
+                       ({"speed": 1}, "unknown option"), ({"time_step": 0}, "time_step"),
+                       ({"time_step": "1"}, "time_step"), ({"guard": 1.0}, "unknown option")]:  # fmt: skip
         with pytest.raises(ProblemError, match=match):
             decide(f, 0, **bad)
     with pytest.raises(ProblemError, match="robot index"):
@@ -229,9 +293,9 @@ def test_controller_in_a_users_loop():
 
 @settings(max_examples=300, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(3, 12), st.sampled_from([1e-12, 1e-10, 1e-9, 1e-8]))
-def test_the_relaxation_answers_when_the_half_planes_pinch_the_origin(seed, m, scale):
+def test_the_tiers_answer_when_the_half_planes_pinch_the_origin(seed, m, scale):
     """Half-planes through (nearly) the origin from every side: the least level's set is a point, up to rounding."""
-    from cca_opt.fleet.robot_program import relaxed
+    from cca_opt.fleet.robot_program import solve_tiers
 
     rng = np.random.default_rng(seed)
     th = rng.uniform(0, 2 * np.pi, m)
@@ -239,14 +303,16 @@ def test_the_relaxation_answers_when_the_half_planes_pinch_the_origin(seed, m, s
     beta = (scale * rng.standard_normal(m))[None]
     w = rng.uniform(0.05, 1.0, (1, m))
     c = rng.uniform(-1, 1, (1, 2))
-    v, t, _ = relaxed(c, np.array([1.0]), a, beta, np.ones((1, m), bool), np.zeros((1, m), bool), w)
+    tier = np.full((1, m), 3)
+    v, kept, level = solve_tiers(c, np.array([1.0]), a, beta, np.ones((1, m), bool), tier, w, 4)
     assert np.isfinite(v).all() and np.hypot(*v[0]) <= 1 + 1e-9
-    assert np.all(a[0] @ v[0] - beta[0] <= t[0] * w[0] + 1e-9)
+    assert np.all(a[0] @ v[0] - beta[0] <= level[0, 3] * w[0] + 1e-9)
+    assert np.all(a[0] @ v[0] <= kept[0] + 1e-9)
 
 
-def test_the_relaxation_of_a_robot_pinched_in_a_doorway():
-    """A robot of the 16-robot doorway (walls kept hard): the least level's set is a point, which rounding emptied."""
-    from cca_opt.fleet.robot_program import relaxed
+def test_the_tiers_of_a_robot_pinched_in_a_doorway():
+    """A robot of the 16-robot doorway (walls kept first): the least level's set is a point, which rounding emptied."""
+    from cca_opt.fleet.robot_program import solve_tiers
 
     a = np.array([[0.48342727328835533, 0.8753845277596503], [-0.8130600561211614, 0.5821798219968242],
                   [-0.9293619821405976, 0.3691697524875238], [0.23508138615945934, 0.9719756899641817],
@@ -260,8 +326,9 @@ def test_the_relaxation_of_a_robot_pinched_in_a_doorway():
     w = np.array([0.147867792588159, 0.273753118088832, 0.6207868694431262, 1, 1, 1, 1, 1, 1, 0.01, 0.01, 0.01])
     active = np.arange(12) < 11
     hard = (np.arange(12) >= 9) & active
-    v, t, keep = relaxed(np.array([[0.4996278707049275, -0.01928705451878961]]), np.array([2.0]), a[None], beta[None],
-                         active[None], hard[None], w[None])  # fmt: skip
-    assert np.isfinite(v).all() and keep[0]
-    assert np.all((a @ v[0] - beta)[active & ~hard] <= t[0] * w[active & ~hard] + 1e-12)
+    tier = np.where(hard, 0, 3)
+    v, kept, level = solve_tiers(np.array([[0.4996278707049275, -0.01928705451878961]]), np.array([2.0]), a[None],
+                                 beta[None], active[None], tier[None], w[None], 4)  # fmt: skip
+    assert np.isfinite(v).all() and level[0, 0] == 0
+    assert np.all((a @ v[0] - beta)[active & ~hard] <= level[0, 3] * w[active & ~hard] + 1e-12)
     assert np.all((a @ v[0] - beta)[hard] <= 1e-9)

@@ -160,14 +160,29 @@ def test_closed_loop_runs_with_the_estimator_reproduce_by_seed():
 
 
 @pytest.mark.parametrize("name", ["orthogonal", "face_to_face"])
-@pytest.mark.parametrize("method", ["fcca", "orca"])
-def test_a_fleet_of_two_with_the_estimator_equals_the_pair_simulator(name, method):
+def test_a_fleet_of_two_with_the_estimator_equals_the_pair_simulator_until_within_reach(name):
+    """Both simulators run the same estimator: the same decisions until a robot's estimate comes within reach of a
+    step (then the fleet decision's safety rows may bind). With the risk bound, the fleet decision counts the margin
+    in its safety rows only, close up: no contact in the paper's noise."""
+    from test_simulate_fleet import steps_beyond_reach
+
+    pair = simulate(name, "fcca", "dual", estimator="kalman", seed=4)
+    fleet = simulate_fleet(name, "fcca", estimator="kalman", seed=4)
+    k = steps_beyond_reach(pair.trajectory)
+    assert k >= 1
+    assert np.allclose(pair.trajectory.positions[: k + 1], fleet.trajectory.positions[: k + 1], atol=1e-9)
+    for seed in range(4):
+        assert not simulate_fleet(name, "fcca", estimator="kalman", risk=0.01, seed=seed).paper_metrics["collided"]
+
+
+def test_orca_in_both_simulators_sees_the_same_estimates():
+    """ORCA through the fleet simulator with the estimator and the risk bound runs as in the pair simulator: the
+    same robots' paths while they are far apart (beyond ORCA's horizon of influence), and no contact in either."""
     kw = {"estimator": "kalman", "risk": 0.01, "seed": 4}
-    pair = simulate(name, method, "dual" if method == "fcca" else "pyrvo", **kw)
-    fleet = simulate_fleet(name, method, **kw)
-    if method == "fcca":
-        assert np.allclose(pair.trajectory.positions, fleet.trajectory.positions, atol=1e-9)
-    assert fleet.paper_metrics["collided"] == pair.metrics["collided"] or method == "orca"
+    pair = simulate("face_to_face", "orca", "pyrvo", **kw)
+    fleet = simulate_fleet("face_to_face", "orca", **kw)
+    assert not pair.metrics["collided"] and not fleet.paper_metrics["collided"]
+    assert np.allclose(pair.trajectory.positions[:6], fleet.trajectory.positions[:6], atol=1e-6)
 
 
 def test_the_estimate_beats_the_latest_sample_in_closed_loop():

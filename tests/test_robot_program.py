@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cca_opt.fleet.robot_program import least_violation, project, relaxed
+from cca_opt.fleet.robot_program import least_violation, project, solve_tiers
 
 
 def _instance(seed, robots, m):
@@ -72,14 +72,15 @@ def test_many_robots_at_once_are_each_alone(seed, m):
     c, v_max, a, beta, active = _instance(seed, 6, m)
     hard = np.zeros_like(active)
     v, ok = project(c, v_max, a, beta, active)
-    rv, rt, _ = relaxed(c, v_max, a, beta, active, hard)
+    tier = np.ones_like(beta, dtype=int)
+    rv, _, rt = solve_tiers(c, v_max, a, beta, active, tier, np.ones_like(beta), 2)
     for r in range(len(c)):
         k = int(active[r].sum())
         v1, ok1 = project(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k], active[r : r + 1, :k])
         assert ok1[0] == ok[r] and np.array_equal(v1[0], v[r], equal_nan=True)
-        rv1, rt1, _ = relaxed(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k],
-                              active[r : r + 1, :k], hard[r : r + 1, :k])  # fmt: skip
-        assert rt1[0] == pytest.approx(rt[r], abs=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
+        rv1, _, rt1 = solve_tiers(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k],
+                                  active[r : r + 1, :k], tier[r : r + 1, :k], np.ones((1, k)), 2)  # fmt: skip
+        assert rt1[0, 1] == pytest.approx(rt[r, 1], abs=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
 
 
 def _cvxpy_least_violation_hard(v_max, a, beta, w, a_hard, b_hard):
@@ -108,8 +109,46 @@ def test_the_least_violation_with_hard_constraints_kept_is_cvxpys(seed, m, k):
         s, h = active[r] & ~hard[r], hard[r]
         ref = _cvxpy_least_violation_hard(v_max[r], a[r, s], beta[r, s], w[r, s], a[r, h], beta[r, h])
         assert t[r] == pytest.approx(ref, abs=1e-6 * (1 + abs(ref)))
-    v, level, kept = relaxed(np.zeros((len(v_max), 2)), v_max, a, beta, active, hard, w)
-    assert np.array_equal(kept, hard.any(axis=1))  # kept wherever there are hard constraints (all keepable)
+    v, _, level = solve_tiers(np.zeros((len(v_max), 2)), v_max, a, beta, active, np.where(hard, 0, 1), w, 2)
+    assert np.all(level[:, 0] == 0)  # the hard tier kept wherever it is (all keepable)
     for r in range(len(v_max)):  # the answer keeps the hard ones and reaches the least level
         assert np.all(a[r, hard[r]] @ v[r] <= beta[r, hard[r]] + 1e-9)
-        assert level[r] == pytest.approx(max(t[r], 0.0), abs=1e-7)
+        assert level[r, 1] == pytest.approx(max(t[r], 0.0), abs=1e-7)
+
+
+def _cvxpy_tiers(c, v_max, a, beta, w, tier):
+    """The tiered program by CVXPY, tier by tier: each tier's least largest weighted violation with the tiers before
+    kept at theirs, then the projection of ``c`` onto what is left."""
+    level = {}
+    for k in sorted(set(tier.tolist())):
+        v, t = cp.Variable(2), cp.Variable()
+        cons = [cp.norm(v) <= v_max]
+        for q, lv in level.items():
+            cons.append(a[tier == q] @ v - beta[tier == q] <= lv * w[tier == q])
+        cons.append((a[tier == k] @ v - beta[tier == k]) / w[tier == k] <= t)
+        cp.Problem(cp.Minimize(t), cons).solve(solver=cp.CLARABEL)
+        level[k] = max(float(t.value), 0.0)
+    v = cp.Variable(2)
+    cons = [cp.norm(v) <= v_max] + [a[tier == q] @ v - beta[tier == q] <= lv * w[tier == q] for q, lv in level.items()]
+    cp.Problem(cp.Minimize(cp.sum_squares(v - c)), cons).solve(solver=cp.CLARABEL)
+    return v.value, level
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 7))
+def test_the_tiered_program_is_cvxpys_tier_by_tier(seed, m):
+    """solve_tiers against an independent lexicographic reference: every tier's level, and the answer."""
+    c, v_max, a, beta, active = _instance(seed, 4, m)
+    rng = np.random.default_rng(seed + 3)
+    tier = rng.integers(0, 3, beta.shape)
+    w = rng.uniform(0.05, 1.0, beta.shape)
+    v, _, level = solve_tiers(c, v_max, a, beta, active, tier, w, 3)
+    for r in range(len(c)):
+        ref_v, ref_level = _cvxpy_tiers(c[r], v_max[r], a[r, active[r]], beta[r, active[r]], w[r, active[r]],
+                                        tier[r, active[r]])  # fmt: skip
+        for k, lv in ref_level.items():
+            assert level[r, k] == pytest.approx(lv, abs=1e-6 * (1 + lv))
+        scale = (1.0 + np.hypot(*c[r])) * (1 + max(ref_level.values(), default=0.0))
+        # no farther from c than the interior-point answer, and the same point up to its accuracy
+        assert np.hypot(*(v[r] - c[r])) <= np.hypot(*(ref_v - c[r])) + 1e-6 * scale
+        assert np.allclose(v[r], ref_v, atol=1e-5 * scale)

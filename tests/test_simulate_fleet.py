@@ -29,15 +29,37 @@ def test_cca_gets_every_robot_of_a_small_circle_home():
     assert jit["success_rate"] == 1.0 and jit["deadlocked"] == 0 and jit["max_penetration"] < 0.05
 
 
+def steps_beyond_reach(tr, rr=2.0, reach=1.0):
+    """The number of leading steps of a pair run at which neither robot saw the other within reach of a step.
+
+    ``reach``: what both robots can cover in one step (the paper's pairs: 2 x 1 m/s x 0.5 s); the robots' views
+    (their estimates, when they estimate) and what they add to the radius count."""
+    seen = tr.estimated if tr.estimated is not None else tr.perceived
+    own = tr.positions[:-1]
+    gap = np.hypot(*np.moveaxis(np.nan_to_num(seen, nan=1e9) - own, -1, 0)) - rr
+    if tr.extra is not None:
+        gap = gap - np.minimum(np.nan_to_num(tr.extra), reach)  # as the decision counts it
+    near = np.flatnonzero((gap < 2 * reach).any(axis=1))
+    return int(near[0]) if near.size else len(gap)
+
+
 @pytest.mark.parametrize("name", ["orthogonal", "face_to_face", "aslant"])
 @pytest.mark.parametrize("seed", [0, 3])
-def test_the_papers_pairs_as_fleets_of_two_equal_simulate(name, seed):
+def test_the_papers_pairs_as_fleets_of_two_equal_simulate_until_they_come_within_reach(name, seed):
+    """The fleet simulator's decision of two robots is the pair's FCCA until a robot sees the other within reach of a
+    step: then its safety rows may bind (formulations/decentralised.md); noise-free, face to face, never."""
     pair = simulate(name, "fcca", "dual", seed=seed)
     fleet = simulate_fleet(name, "fcca", seed=seed)
-    assert np.allclose(pair.trajectory.positions, fleet.trajectory.positions, atol=1e-9)
-    for key in ("progress", "impulse", "min_separation", "collided", "inconsistent_steps", "unilateral_steps",
-                "overlap_steps", "steps"):  # fmt: skip
-        assert fleet.paper_metrics[key] == pytest.approx(pair.metrics[key], abs=1e-9), key
+    k = steps_beyond_reach(pair.trajectory)
+    assert k >= 1
+    assert np.allclose(pair.trajectory.positions[: k + 1], fleet.trajectory.positions[: k + 1], atol=1e-9)
+    quiet_pair, quiet_fleet = simulate(name, "fcca", "dual", noise=0.0), simulate_fleet(name, "fcca", noise=0.0)
+    assert not quiet_fleet.paper_metrics["collided"]
+    if name == "face_to_face":  # symmetric: each robot's half alone keeps clear, so the safety rows never bind
+        assert np.allclose(quiet_pair.trajectory.positions, quiet_fleet.trajectory.positions, atol=1e-9)
+        for key in ("progress", "impulse", "min_separation", "collided", "inconsistent_steps", "unilateral_steps",
+                    "overlap_steps", "steps"):  # fmt: skip
+            assert quiet_fleet.paper_metrics[key] == pytest.approx(quiet_pair.metrics[key], abs=1e-9), key
 
 
 def test_seeded_noisy_runs_reproduce_exactly():

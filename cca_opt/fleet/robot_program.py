@@ -9,10 +9,10 @@ a vertex (two lines, or a line and the circle, meeting). The feasible candidate 
 ``c`` among all of them is therefore the exact optimum. Vectorised over robots, with
 each robot's constraints padded to a common count (``active`` marks the real ones).
 
-When the constraints have no common point, :func:`relaxed` minimises their largest
-weighted violation ``t`` (keeping the ``hard`` ones, the obstacles and guards, exactly where
-they alone are feasible), exactly by the vertices of that piecewise-linear program
-(:func:`least_violation`), then projects ``c`` onto its least level.
+A robot's rows come in tiers, kept in order (:func:`solve_tiers`): when a tier's rows have no
+common point with the disk and the tiers before it, their largest weighted violation ``t`` is
+minimised, exactly, by the vertices of that piecewise-linear program (:func:`least_violation`),
+with the tiers before kept exactly, and the projection is taken onto that least level.
 """
 
 from __future__ import annotations
@@ -175,36 +175,61 @@ def _max_violation(pts, g, h):
     return out
 
 
-def relaxed(c, v_max, a, beta, active, hard, weight=None):
-    """Per robot: the point nearest ``c`` among those minimising the largest weighted violation of the soft constraints.
+def solve_tiers(c, v_max, a, beta, active, tier, weight, tiers: int):
+    """Per robot: its program with its rows kept tier by tier (``formulations/decentralised.md``).
 
-    Arrays as :func:`project`, plus ``hard`` (R, M): the hard constraints (obstacles) are
-    kept exactly where they alone have a common point with the disk, else relaxed too;
-    ``weight`` (R, M) > 0: constraint m may be violated by ``t weight_m`` (default 1). The
-    least ``t`` comes from :func:`least_violation` over the soft constraints, with the hard
-    ones kept exactly where they are kept. Returns ``(V, t, hard_kept)``, ``t`` the largest
-    weighted violation that ``V`` reaches (the least level, up to rounding).
+    ``minimise |V - c|^2`` over ``|V| <= Vmax`` and the rows ``a_m . V <= beta_m``, where the rows of
+    tier 0 are kept first, then those of tier 1, and so on: a tier whose rows have no common point
+    with the disk and the tiers before it is kept at its least largest weighted violation ``t``
+    (each row ``m`` of it may then be violated by ``t w_m``; :func:`least_violation`, with the tiers
+    before it kept exactly), and later tiers are kept within what is left. Arrays as
+    :func:`project`, plus ``tier`` (R, M) ints in ``0..tiers-1`` and ``weight`` (R, M) > 0.
+
+    Returns ``(V, beta_kept, level)``: the exact optimum of the program with the offsets
+    ``beta_kept`` (each relaxed tier's rows moved out by their least level; rounding can add up to
+    a few ``1e-9`` of it), and the level each tier's rows reach at ``V`` (R, tiers), 0 where the
+    tier was kept whole.
     """
     c, v_max = np.asarray(c, float), np.asarray(v_max, float)
-    a, beta = np.asarray(a, float), np.asarray(beta, float)
-    active, hard = np.asarray(active, bool), np.asarray(hard, bool) & np.asarray(active, bool)
-    keep = hard.any(axis=1)
-    if keep.any():  # the hard constraints alone: can they be kept?
-        keep &= project(c, v_max, a, beta, hard)[1]
-    w = np.ones_like(beta) if weight is None else np.asarray(weight, float)
-    soft_mask = active & ~(hard & keep[:, None])
-    soft = np.where(soft_mask, w, 0.0)
-    t = least_violation(v_max, a, beta, np.where(soft_mask, w, 1.0), active, hard & keep[:, None])
-    t = np.where(np.isfinite(t), np.maximum(t, 0.0), 0.0)
-    slack = 1e-9 * (1.0 + t)
-    v, ok = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
-    for grow in (10.0, 1e2, 1e3, 1e4, 1e6):  # rounding can leave the least level's set empty: widen it a little
-        if ok.all():
-            break
-        slack = np.where(ok, slack, grow * 1e-9 * (1.0 + t))
-        v2, ok2 = project(c, v_max, a, beta + (t + slack)[:, None] * soft, active)
-        v, ok = np.where(ok[:, None], v, v2), ok | ok2
-    # the level the answer reaches: its largest weighted violation (rounding can put it a little above t)
-    reached = (np.einsum("rk,rmk->rm", np.nan_to_num(v), a) - beta) / np.where(soft_mask, w, 1.0)
-    reached = np.maximum(np.max(np.where(soft_mask, reached, -np.inf), axis=1, initial=0.0), 0.0)
-    return v, np.where(ok, reached, t + slack), keep
+    a, active = np.asarray(a, float), np.asarray(active, bool)
+    beta, weight, tier = np.array(beta, float), np.asarray(weight, float), np.asarray(tier)
+    R = len(c)
+    level = np.zeros((R, tiers))
+    v, ok = project(c, v_max, a, beta, active)  # every row at once: most robots of most steps
+    todo = np.flatnonzero(~ok)
+    if not todo.size:
+        return v, beta, level
+    c_t, vm_t, a_t, act_t, tier_t, w_t = c[todo], v_max[todo], a[todo], active[todo], tier[todo], weight[todo]
+    b_t, beta_orig = beta[todo], beta.copy()
+    fixed = np.zeros_like(act_t)
+    relaxed = np.zeros((todo.size, tiers), dtype=bool)
+    for k in range(tiers):
+        cur = act_t & (tier_t == k)
+        rows = np.flatnonzero(cur.any(axis=1))
+        if rows.size:
+            trial = fixed | cur
+            bad = rows[~project(c_t[rows], vm_t[rows], a_t[rows], b_t[rows], trial[rows])[1]]
+            if bad.size:
+                w = np.where(cur[bad], w_t[bad], 1.0)
+                t = least_violation(vm_t[bad], a_t[bad], b_t[bad], w, trial[bad], fixed[bad])
+                t = np.where(np.isfinite(t), np.maximum(t, 0.0), 0.0)
+                done = np.zeros(bad.size, dtype=bool)
+                shifted = b_t[bad]
+                for grow in (1.0, 10.0, 1e2, 1e3, 1e4, 1e6):  # rounding can leave the least level's set empty
+                    trial_b = b_t[bad] + np.where(cur[bad], ((1 + 1e-9 * grow) * t + 1e-9 * grow)[:, None] * w, 0.0)
+                    ok_b = project(c_t[bad], vm_t[bad], a_t[bad], trial_b, trial[bad])[1] & ~done
+                    shifted = np.where(ok_b[:, None], trial_b, shifted)
+                    done |= ok_b
+                    if done.all():
+                        break
+                b_t[bad] = np.where(done[:, None], shifted, trial_b)
+                relaxed[bad, k] = True
+        fixed |= cur
+    v_t = project(c_t, vm_t, a_t, b_t, act_t)[0]
+    v[todo], beta[todo] = v_t, b_t
+    # each relaxed tier's level: the largest weighted violation the answer reaches (its least, up to rounding)
+    excess = (v_t[:, None, 0] * a_t[..., 0] + v_t[:, None, 1] * a_t[..., 1] - beta_orig[todo]) / w_t
+    for k in range(tiers):
+        reach = np.max(np.where(act_t & (tier_t == k), excess, -np.inf), axis=1, initial=0.0)
+        level[todo, k] = np.where(relaxed[:, k], np.maximum(reach, 0.0), 0.0)
+    return v, beta, level

@@ -140,12 +140,12 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
     sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
     margin = _validate.real("margin", margin, low=0.0, strict=False)
     if method in ("fcca", "vo"):
-        reserved = {"reaction_radius", "max_neighbours", "margin"} & set(options)
+        reserved = {"reaction_radius", "max_neighbours", "margin", "time_step"} & set(options)
         if reserved:
-            raise ProblemError(f"{', '.join(sorted(reserved))} come from the scenario (neighbour_dist, max_neighbours) "
-                               "and simulate_fleet's margin")  # fmt: skip
+            raise ProblemError(f"{', '.join(sorted(reserved))} come from the scenario (neighbour_dist, max_neighbours, "
+                               "dt) and simulate_fleet's margin")  # fmt: skip
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
-        opts = check_decide_options({"time_step": scenario.dt if scenario.clear_overlap else None, **options})
+        opts = check_decide_options({"time_step": scenario.dt, **options})
     elif method == "orca":
         unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst"})
         if unknown:

@@ -20,6 +20,7 @@ import numpy as np
 from ..pair.geometry import project_disk
 from ..pair.sampling import random_encounter
 from ..pair.solve import solve, solve_many
+from ..status import STATUSES
 from .configs import BENCH, BENCH_REFERENCE, config, configs
 from .targets import judge
 
@@ -298,7 +299,7 @@ def fleets(repeats: int) -> dict:
     from ..baselines.barrier import BarrierCertificates
     from ..fleet.decision import decide_many, neighbours
     from ..fleet.joint import solve_fleet
-    from ..fleet.robot_program import project
+    from ..fleet.robot_program import solve_tiers
     from ..fleet.robots import Fleet, robot_costs
     from ..sim.simulate_fleet import _preferred
 
@@ -318,23 +319,27 @@ def fleets(repeats: int) -> dict:
     orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
     pref = _preferred(ring)
     agent = _median_time(lambda: orca11.step(ring.positions, ring.velocities, pref), 20 * repeats) / 11
-    # where a decision's time goes: the neighbours, the pair programs, the robot's program
+    # where a decision's time goes: the neighbours, the rows (the pair programs among them), the robot's program
     costs, own = robot_costs(ring), robot_costs(ring).own_optima()
-    from ..fleet.decision import _pair_rows, check_decide_options
+    from ..fleet.decision import check_decide_options, robot_rows
+    from ..fleet.pieces import pair_pieces
 
     o = check_decide_options(opts)
     nb = neighbours(ring.positions, [0], 15.0, 10)
     t_nb = _median_time(lambda: neighbours(ring.positions, [0], 15.0, 10), 20 * repeats)
-    t_pairs = _median_time(lambda: _pair_rows(ring, costs, own, np.array([0]), nb, None, o), 20 * repeats)
-    rows = _pair_rows(ring, costs, own, np.array([0]), nb, None, o)
-    a, b = rows[2][None], rows[3][None]
-    t_proj = _median_time(lambda: project(costs.c[:1], ring.v_max[:1], a, b, np.ones(b.shape, bool)), 20 * repeats)
+    i_idx, j_idx = np.zeros(len(nb[0]), int), nb[0]
+    t_pairs = _median_time(lambda: pair_pieces(ring, costs, own, i_idx, j_idx, ring.positions[j_idx], o), 20 * repeats)
+    t_rows = _median_time(lambda: robot_rows(ring, np.array([0]), (), o, None, nb), 20 * repeats)
+    st = robot_rows(ring, np.array([0]), (), o, None, nb).rows.stack(1)
+    t_proj = _median_time(lambda: solve_tiers(costs.c[:1], ring.v_max[:1], st.a, st.beta, st.active, st.tier,
+                                              st.weight, 4), 20 * repeats)  # fmt: skip
     t_costs = _median_time(lambda: robot_costs(ring), 20 * repeats)
     out["one_robot"] = {"neighbours": int(len(nb[0])), "decision": one, "orca_agent_step": agent,
                         "ratio_to_orca": one / agent,
                         "parts": {"neighbours (k-d tree)": t_nb, "robot costs": t_costs,
                                   "pair programs (exact dual, every piece)": t_pairs,
-                                  "the robot's program (exact projection)": t_proj}}  # fmt: skip
+                                  "every row, the pair programs included": t_rows,
+                                  "the robot's program (exact projection, by tiers)": t_proj}}  # fmt: skip
     # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
     sc, crowd, orca = _snapshot(250, 100.0)
     pref = _preferred(crowd)
@@ -344,7 +349,7 @@ def fleets(repeats: int) -> dict:
     ds = decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10, time_step=sc.dt)
     out["fleet_step"] = {"robots": 250, "decide_many": fleet_step, "pyrvo_do_step": rvo_step,
                          "ratio_to_orca": fleet_step / rvo_step,
-                         "statuses": {st: sum(d.status == st for d in ds) for st in ("optimal", "anchored", "relaxed")},
+                         "statuses": {s: sum(d.status == s for d in ds) for s in STATUSES},
                          "mean_neighbours": float(np.mean([len(d.neighbours) for d in ds]))}  # fmt: skip
     # the joint program of 20 robots beside the barrier certificates' QP, both with Clarabel
     sc20, f20, _ = _snapshot(20, 4.0)

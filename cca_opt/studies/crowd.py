@@ -17,11 +17,11 @@ from .targets import judge
 from .tasks import fleet_task
 
 #: The methods side by side: label -> (method, backend, options).
-METHODS = {"fcca/dual": ("fcca", "dual", {}), "fcca+guard/dual": ("fcca", "dual", {"guard": 1.0}),
+METHODS = {"fcca/dual": ("fcca", "dual", {}),
            "orca/pyrvo": ("orca", "pyrvo", {}), "barrier/clarabel": ("barrier", "clarabel", {}),
            "vo/dual": ("vo", "dual", {})}  # fmt: skip
-#: CCA as the paper defines it, and with the reciprocal guard of ``formulations/decentralised.md`` (1 s).
-CCA, CCA_GUARD = "fcca/dual", "fcca+guard/dual"
+#: CCA: the decentralised decision of ``formulations/decentralised.md``.
+CCA = "fcca/dual"
 
 #: The benchmark's presets: circle sizes, jittered seeds, Robotarium sizes, and the largest circle each baseline runs.
 PRESETS = {
@@ -139,11 +139,8 @@ def _judge(name, measured, limit, op, unit=""):
 
 
 def targets(rows) -> list[dict]:
-    """The targets of the crowd benchmark, each with what was measured: for CCA, and for CCA with the guard."""
-    out = []
-    for label, prefix in ((CCA, ""), (CCA_GUARD, "with the guard: ")):
-        out += _targets_of(rows, label, prefix)
-    return out
+    """The targets of the crowd benchmark, each with what was measured."""
+    return _targets_of(rows, CCA, "")
 
 
 def _targets_of(rows, label: str, prefix: str) -> list[dict]:

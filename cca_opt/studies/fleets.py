@@ -91,10 +91,9 @@ def render(part: dict) -> str:
     p = part["preset"]
     lines = [
         "Closed-loop crowds with `cca-opt crowd` scenarios, noise-free, every robot deciding for itself at "
-        "every step (`cca_opt.sim.simulate_fleet`). CCA is `fcca/dual`: each robot's pairwise FCCA half-planes "
-        "(the paper's cone), falling back to the anchored half-planes and then to the weighted relaxation "
-        "(`formulations/decentralised.md`); `fcca+guard/dual` the same with the reciprocal guard of 1 s "
-        "(every pair also keeps ORCA's half-plane of its velocity obstacle truncated at 1 s, relaxed last). "
+        "every step (`cca_opt.sim.simulate_fleet`). CCA is `fcca/dual`: each robot keeps every pair's share of the "
+        "line that separates the pair over the step (the safety theorem of `formulations/decentralised.md`), "
+        "and within those the pairwise FCCA pieces (the paper's cone), relaxed when they have no common point. "
         "Beside them: ORCA (pyrvo, the RVO2 library), the barrier-certificate "
         "QP of the Robotarium (Clarabel) and plain velocity obstacles (`vo/dual`, no reciprocity). "
         f"Sizes: circles N = {', '.join(map(str, p['circle']))} (symmetric and {p['jitter_seeds']} jittered "
