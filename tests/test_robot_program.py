@@ -70,9 +70,8 @@ def test_the_least_violation_is_cvxpys(seed, m):
 def test_many_robots_at_once_are_each_alone(seed, m):
     """Padding a robot's constraints to the batch's count changes nothing (projection and relaxation)."""
     c, v_max, a, beta, active = _instance(seed, 6, m)
-    hard = np.zeros_like(active)
     v, ok = project(c, v_max, a, beta, active)
-    tier = np.ones_like(beta, dtype=int)
+    tier = np.random.default_rng(seed + 5).integers(0, 2, beta.shape)
     rv, _, rt = solve_tiers(c, v_max, a, beta, active, tier, np.ones_like(beta), 2)
     for r in range(len(c)):
         k = int(active[r].sum())
@@ -80,7 +79,7 @@ def test_many_robots_at_once_are_each_alone(seed, m):
         assert ok1[0] == ok[r] and np.array_equal(v1[0], v[r], equal_nan=True)
         rv1, _, rt1 = solve_tiers(c[r : r + 1], v_max[r : r + 1], a[r : r + 1, :k], beta[r : r + 1, :k],
                                   active[r : r + 1, :k], tier[r : r + 1, :k], np.ones((1, k)), 2)  # fmt: skip
-        assert rt1[0, 1] == pytest.approx(rt[r, 1], abs=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
+        assert np.allclose(rt1[0], rt[r], atol=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
 
 
 def _cvxpy_least_violation_hard(v_max, a, beta, w, a_hard, b_hard):
