@@ -217,8 +217,11 @@ def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
     with Executor(workers=2) as ex:
         res = crowd.run("tiny", ex)
     text = crowd.format_tables(res)
-    assert "Targets" in text and "robotarium" in text and "fit t ~ N^b" in text
-    assert {t["target"].split(":")[0] for t in res["targets"]} >= {"robotarium N=4", "circle N=4-250"}
+    assert "Targets" in text and "robotarium" in text and "fit t ~ N^b" in text and "Parameters" in text
+    assert {t["target"].split(":")[0] for t in res["targets"]} >= {"robotarium N=4", "every CCA run", "circles"}
+    contacts = next(t for t in res["targets"] if t["target"].startswith("every CCA run: contacts"))
+    assert contacts["measured"] == sum(r["collisions"] + r["obstacle_collisions"] for r in res["rows"]
+                                       if r["label"] == crowd.CCA) and contacts["met"] == (contacts["measured"] == 0)
     labels = {r["label"] for r in res["rows"]}
     assert labels == set(crowd.METHODS)
     assert all(isinstance(t["met"], bool) for t in res["targets"])

@@ -3,15 +3,22 @@
 One centralised QP per step (``formulations/barrier.md``):
 
     minimise    sum_i |u_i - u_hat_i|^2
-    subject to  -2 dx_ij . (u_i - u_j) <= gamma h_ij^3,   h_ij = |dx_ij|^2 - d_s^2,   every pair i < j,
+    subject to  -2 dx_ij . (u_i - u_j) <= gamma h_ij^p,   h_ij = |dx_ij|^2 - d_s^2,   every pair i < j,
                 |u_i| <= Vmax_i,
 
 with ``dx_ij = x_i - x_j``, ``u_hat`` each robot's preferred velocity (clipped to its speed
 limit, as the Robotarium clips it to its magnitude limit), ``d_s`` the safety distance
-(default the pair's combined radius) and ``gamma`` the barrier gain (the Robotarium's
-100). The Robotarium library has no speed limits inside the QP; here they are second-order
-cones, and if they leave no feasible point the QP is solved without them and its answer
-clipped (counted in ``relaxed``). No dependency on the Robotarium package.
+(default the pair's combined radius) and ``gamma`` the barrier gain. Two forms:
+
+- ``"discrete"`` (the default, scale-consistent): ``p = 1`` and ``gamma = 1 / dt``, the exact
+  discrete-time barrier: ``|dx + du t|^2 >= |dx|^2 + 2 t dx . du >= d_s^2`` for ``t in [0, dt]``,
+  so no pair overlaps over a step whatever the units;
+- ``"robotarium"``: ``p = 3`` and the Robotarium's ``gamma = 100``, tuned for its 0.17 m robots
+  (at other scales it binds only near contact).
+
+The Robotarium library has no speed limits inside the QP; here they are second-order cones, and
+if they leave no feasible point the QP is solved without them and its answer clipped (counted
+in ``relaxed``). No dependency on the Robotarium package.
 """
 
 from __future__ import annotations
@@ -24,21 +31,30 @@ from .. import _validate
 from ..exceptions import SolverError
 from ..pair.geometry import project_disk
 
-#: The Robotarium's barrier gain.
+#: The Robotarium's barrier gain (its cubic form).
 GAMMA = 100.0
+#: The forms of the barrier: name -> the power of ``h``.
+FORMS = {"discrete": 1, "robotarium": 3}
 #: Clarabel settings for a program solved once (its data change every step): presolve and equilibration back on.
 ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
 
 
 def check_options(options: dict) -> dict:
-    """``gamma`` (> 0) and ``safety_distance`` (None: the pair's combined radius, or a number > 0)."""
+    """The barrier's options, checked: ``form``, ``gamma`` and ``safety_distance``.
+
+    ``form`` one of :data:`FORMS`; ``gamma`` > 0 (None: the form's own); ``safety_distance`` None
+    (the pair's combined radius) or a number > 0.
+    """
     from ..exceptions import ProblemError
 
-    unknown = sorted(set(options) - {"gamma", "safety_distance"})
+    unknown = sorted(set(options) - {"form", "gamma", "safety_distance"})
     if unknown:
         raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'barrier'; "
-                           "allowed: gamma, safety_distance")  # fmt: skip
-    out = {"gamma": _validate.real("gamma", options.get("gamma", GAMMA), low=0.0), "safety_distance": None}
+                           "allowed: form, gamma, safety_distance")  # fmt: skip
+    form = _validate.choice("form", options.get("form", "discrete"), FORMS)
+    gamma = options.get("gamma")
+    out = {"form": form, "gamma": None if gamma is None else _validate.real("gamma", gamma, low=0.0),
+           "safety_distance": None}  # fmt: skip
     if options.get("safety_distance") is not None:
         out["safety_distance"] = _validate.real("safety_distance", options["safety_distance"], low=0.0)
     return out
@@ -47,10 +63,12 @@ def check_options(options: dict) -> dict:
 class BarrierCertificates:
     """The barrier-certificate QP of a fleet: ``step(positions, preferred) -> velocities``."""
 
-    def __init__(self, radius, v_max, gamma: float = GAMMA, safety_distance: float | None = None):
+    def __init__(self, radius, v_max, gamma: float | None = None, safety_distance: float | None = None,
+                 form: str = "discrete", dt: float = 0.25):  # fmt: skip
         self.radius = np.asarray(radius, dtype=float)
         self.v_max = np.asarray(v_max, dtype=float)
-        self.gamma = float(gamma)
+        self.power = FORMS[form]
+        self.gamma = float(gamma if gamma is not None else (1.0 / dt if form == "discrete" else GAMMA))
         self.safety = safety_distance
         n = len(self.radius)
         self.i, self.j = np.triu_indices(n, 1)
@@ -76,14 +94,14 @@ class BarrierCertificates:
         # a row whose right side exceeds what its left side can reach within the speed limits never binds:
         # left out (it only worsens the QP's scaling: gamma h^3 grows as the distance to the sixth power)
         reach = 2.0 * np.hypot(dx[:, 0], dx[:, 1]) * (self.v_max[self.i] + self.v_max[self.j])
-        keep = self.gamma * h**3 <= reach
+        keep = self.gamma * h**self.power <= reach
         ii, jj, dx, h = self.i[keep], self.j[keep], dx[keep], h[keep]
         m = len(ii)
         rows = np.repeat(np.arange(m), 4)
         cols = np.stack([2 * ii, 2 * ii + 1, 2 * jj, 2 * jj + 1], axis=1).ravel()
         vals = np.stack([-2 * dx[:, 0], -2 * dx[:, 1], 2 * dx[:, 0], 2 * dx[:, 1]], axis=1).ravel()
         a_bar = sparse.csc_matrix((vals, (rows, cols)), shape=(m, 2 * n))
-        b_bar = self.gamma * h**3
+        b_bar = self.gamma * h**self.power
         p = sparse.identity(2 * n, format="csc") * 2.0
         q = -2.0 * u_hat.ravel()
         soc = sparse.lil_matrix((3 * n, 2 * n))

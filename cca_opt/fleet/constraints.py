@@ -211,34 +211,34 @@ def intent_rows(pp, rows, robot, j_idx, weight_of) -> HalfPlanes:
     return HalfPlanes.of(robot[rows], n, beta, INTENT, weight_of(k), j_idx[rows])
 
 
-def safety_rows(pp, rows, robot, j_idx, rel, dt, extra=0.0) -> HalfPlanes:
+def safety_rows(pp, rows, robot, j_idx, rel, dt, rr, extra=0.0) -> HalfPlanes:
     """Each robot's share of the separating line of each cooperative pair at ``rows`` (``pp``: the pair pieces).
 
     The line and the split are computed in the pair's own orientation (its first robot as A,
     :func:`cca_opt.fleet.pieces.first_is_a`), so that both robots compute the same numbers; A keeps
-    ``n . V_A <= beta``, B keeps ``-n . V_B <= g - beta``. ``rel`` is ``p_j - p_i`` of each row;
-    ``extra`` (one per row of ``pp``, or a scalar) is added to the combined radius (a perception
-    margin): where it alone makes the pair overlap, the pair keeps room 0 (no approach).
+    ``n . V_A <= beta``, B keeps ``-n . V_B <= g - beta``. ``rel`` is ``p_j - p_i`` and ``rr`` the
+    combined radius of each row of ``pp``; ``extra`` (one per row, or a scalar) is added to it (a
+    perception margin): where it alone makes the pair overlap, the pair keeps room 0 (no approach).
     """
     k = np.arange(len(pp["pick"]))[rows]
     flip = pp["flip"][k]
     vi, vj = pp["vi_star"][k], pp["vj_star"][k]
     v_a, v_b = np.where(flip[:, None], vj, vi), np.where(flip[:, None], vi, vj)
     p = np.where(flip[:, None], -rel[rows], rel[rows])  # B relative to A
-    rr = pp["rr"][k]
+    rr = rr[k]
     n, g = separating_line(p, v_a, v_b, rr + (extra[k] if np.ndim(extra) else extra), dt, contact=rr)
     beta_a = split(g, dot(n, v_a), dot(n, v_b))
     beta = np.where(flip, g - beta_a, beta_a)
     return HalfPlanes.of(robot[rows], np.where(flip[:, None], -n, n), beta, SAFETY, 1.0, j_idx[rows])
 
 
-def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, extra=0.0) -> HalfPlanes:
+def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, rr, extra=0.0) -> HalfPlanes:
     """Each robot's row against each non-cooperative agent at ``rows``: the whole room, ``n . V_i <= g + n . v_j``.
 
-    ``extra`` as in :func:`safety_rows`.
+    ``rr`` and ``extra`` as in :func:`safety_rows`.
     """
     k = np.arange(len(pp["pick"]))[rows]
-    rr = pp["rr"][k]
+    rr = rr[k]
     n, g = separating_line(rel[rows], pp["vi_star"][k], v_j[rows], rr + (extra[k] if np.ndim(extra) else extra), dt,
                            responsible=True, contact=rr)  # fmt: skip
     return HalfPlanes.of(robot[rows], n, g + dot(n, v_j[rows]), WALKER, 1.0, j_idx[rows])

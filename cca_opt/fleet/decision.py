@@ -45,6 +45,7 @@ from .constraints import (
     safety_rows,
     walker_rows,
 )
+from .deadlock import yielding
 from .obstacles import check_obstacles
 from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
@@ -54,6 +55,8 @@ from .robots import Fleet, robot_costs
 TIME_STEP = 0.5
 #: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
 OVERLAP_TOL = 1e-9
+#: The least weight of an intent row (a neighbour at contact); a neighbour a combined radius away or more has 1.
+WEIGHT_FLOOR = 0.01
 
 
 def _count(name, value):
@@ -77,8 +80,13 @@ OPTIONS = {
                              "(every robot that could reach it within the step is kept safe from anyway)",
                              "an integer >= 0"),
     "margin": Option(0.0, _nonneg, "added to every combined radius [m]", "a number >= 0"),
+    "clearance": Option(0.0, _nonneg, "added to the combined radius of the intent's CCA pieces only: the pairs "
+                        "plan to pass this far apart, so that their safety rows seldom bind [m]", "a number >= 0"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
+    "right_of_way": Option(0.1, fraction, "two robots in conflict within a step's reach, both slower than this "
+                           "fraction of their speed limits, are stalled: the pair's first robot (by position) goes "
+                           "first, the other yields", "a number in [0, 1); 0: never"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
 }  # fmt: skip
@@ -294,6 +302,13 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`).
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
+    retreat = yielding(fleet, opts, opts["margin"])
+    give = np.flatnonzero(norm(retreat) > 0)
+    if give.size:  # the robots that yield head away from those they yield to (formulations/decentralised.md)
+        way = np.full((n, 2), np.nan) if fleet.waypoints is None else fleet.waypoints.copy()
+        away = retreat[give] / norm(retreat[give])[:, None]
+        way[give] = fleet.positions[give] + 1e3 * fleet.radius[give, None] * away
+        fleet = fleet.replace(waypoints=way)
     costs = robot_costs(fleet)
     own = costs.own_optima()
     coop = fleet.cooperative[robots]
@@ -306,8 +321,10 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     i_idx = robots[r_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
     extra = 0.0 if pair_margin is None else pair_margin[r_idx, j_idx]
-    # the perception margin counts in the safety rows only (close up, where it is small); plain VO keeps it whole
-    margin = opts["margin"] + (0.0 if reciprocal else extra)
+    # the perception margin counts in the safety rows only (close up, where it is small); plain VO keeps it whole.
+    # The intent keeps a clearance beyond the radius, so that the safety rows seldom bind
+    margin = opts["margin"] + opts["clearance"] + (0.0 if reciprocal else extra)
+    rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
     pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal))
     rel = p_j - fleet.positions[i_idx]
     intent = np.flatnonzero(is_intent)
@@ -316,11 +333,11 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, intent,
                                       bool(reciprocal))  # fmt: skip
     gap_rows = norm(rel) - pp["rr"]
-    weight = lambda k: np.clip(gap_rows[k] / pp["rr"][k], 0.01, 1.0)  # noqa: E731 - the nearer, the harder
+    weight = lambda k: np.clip(gap_rows[k] / pp["rr"][k], WEIGHT_FLOOR, 1.0)  # noqa: E731 - the nearer, the harder
     parts = [intent_rows(pp_intent, intent, r_idx, j_idx, weight),
-             safety_rows(pp, np.flatnonzero(is_reach & pp["coop"]), r_idx, j_idx, rel, dt, extra),
+             safety_rows(pp, np.flatnonzero(is_reach & pp["coop"]), r_idx, j_idx, rel, dt, rr, extra),
              walker_rows(pp, np.flatnonzero(is_reach & ~pp["coop"]), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
-                         extra)]
+                         rr, extra)]
     slots = np.flatnonzero(coop)
     obstacle_names = []
     for k, obs in enumerate(obstacles):

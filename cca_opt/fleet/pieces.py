@@ -84,6 +84,7 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     return out
 
 
+
 def choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
     """The piece of each row: the first holding the own optima, else the best program by the tie-break rule.
 

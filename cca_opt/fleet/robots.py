@@ -62,6 +62,9 @@ class Fleet:
     cooperative : bool or array_like of bool
         False for an agent that keeps its velocity (a person, a robot running something
         else): the others take the whole avoidance against it.
+    waypoints : array_like, shape (N, 2), optional
+        A goal robot's next point on its path round the obstacles (a row of NaN: straight
+        to its goal); see :class:`cca_opt.fleet.roadmap.Roadmap`.
 
     Raises
     ------
@@ -81,6 +84,7 @@ class Fleet:
     pref_speed: object = None
     arrival: object = ARRIVAL
     cooperative: object = True
+    waypoints: np.ndarray | None = None
 
     def __post_init__(self):
         setv = object.__setattr__
@@ -105,6 +109,8 @@ class Fleet:
         goals = None if self.goals is None else _validate.points("goals", self.goals, n, allow_nan_rows=True)
         setv(self, "directions", dirs)
         setv(self, "goals", goals)
+        if self.waypoints is not None:
+            setv(self, "waypoints", _validate.points("waypoints", self.waypoints, n, allow_nan_rows=True))
         has_goal = np.zeros(n, bool) if goals is None else ~np.isnan(goals).any(axis=1)
         has_dir = np.zeros(n, bool) if dirs is None else ~np.isnan(dirs)
         wrong = np.flatnonzero(has_goal == has_dir)
@@ -138,7 +144,9 @@ class Fleet:
 
         A unit vector toward the goal at the preferred speed, shorter within ``arrival``
         of it, so that the robot stops there (RVO2's examples, with ``pref_speed = 1``,
-        ``arrival = 1``). NaN for a robot with a desired direction.
+        ``arrival = 1``). A robot with a waypoint (its next point on a path round the
+        obstacles, :class:`cca_opt.fleet.roadmap.Roadmap`) heads for it at the preferred speed
+        instead. NaN for a robot with a desired direction.
         """
         out = np.full((len(self), 2), np.nan)
         g = self.has_goal
@@ -146,6 +154,11 @@ class Fleet:
             to_goal = self.goals[g] - self.positions[g]
             dist = norm(to_goal)
             out[g] = (self.pref_speed[g] / np.maximum(dist, self.arrival[g]))[:, None] * to_goal
+            if self.waypoints is not None:
+                via = g & ~np.isnan(self.waypoints).any(axis=1) & np.any(self.waypoints != self.goals, axis=1)
+                if via.any():
+                    to_w = self.waypoints[via] - self.positions[via]
+                    out[via] = (self.pref_speed[via] / np.maximum(norm(to_w), 1e-12))[:, None] * to_w
         return out
 
     def replace(self, **changes) -> Fleet:
@@ -190,7 +203,7 @@ class Fleet:
 
 
 _FIELDS = ("positions", "velocities", "directions", "goals", "radius", "v_max", "w_v", "w_e", "pref_speed",
-           "arrival", "cooperative")  # fmt: skip
+           "arrival", "cooperative", "waypoints")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -47,9 +47,9 @@ class FleetScenario:
         The decision's reaction radius, neighbour count and time horizon (and ORCA's).
     noise : float
         The default noise coefficient of the runs (the paper's pairs: 0.05).
-    clear_overlap : bool
-        Robots that overlap separate fast enough to clear it within one step (the decision's
-        ``time_step``); the paper's pairs keep the paper's rule (False).
+    roadmap : bool
+        Goal robots head for the next point of their shortest path round the obstacles
+        (:class:`cca_opt.fleet.roadmap.Roadmap`) instead of straight at their goal.
     name : str
     """
 
@@ -63,7 +63,7 @@ class FleetScenario:
     horizon: float = RVO2["horizon"]
     timeout_factor: float = 4.0
     noise: float = 0.0
-    clear_overlap: bool = True
+    roadmap: bool = False
     name: str = "custom"
     meta: dict = field(default_factory=dict)
 
@@ -108,7 +108,7 @@ class FleetScenario:
             "dt": self.dt, "duration": self.duration, "goal_tolerance": self.goal_tolerance,
             "neighbour_dist": self.neighbour_dist, "max_neighbours": self.max_neighbours,
             "horizon": self.horizon if math.isfinite(self.horizon) else "inf", "timeout_factor": self.timeout_factor,
-            "noise": self.noise, "clear_overlap": self.clear_overlap, "name": self.name,
+            "noise": self.noise, "roadmap": self.roadmap, "name": self.name,
         }  # fmt: skip
 
 
@@ -185,7 +185,7 @@ def doorway(n: int = 16, seed: int = 0, gap: float = 6.0) -> FleetScenario:
         Obstacle.polygon([[-1.0, gap / 2], [1.0, gap / 2], [1.0, 40.0], [-1.0, 40.0]]),
         Obstacle.polygon([[-1.0, -40.0], [1.0, -40.0], [1.0, -gap / 2], [-1.0, -gap / 2]]),
     )
-    return FleetScenario(_goal_fleet(starts, goals), walls, name=f"doorway_{2 * per}", meta={"gap": gap})
+    return FleetScenario(_goal_fleet(starts, goals), walls, roadmap=True, name=f"doorway_{2 * per}", meta={"gap": gap})
 
 
 def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
@@ -203,7 +203,8 @@ def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
         for sx, sy in ((1, 1), (-1, 1), (1, -1), (-1, -1))
     )
     fleet = _goal_fleet(starts[:k], goals[:k], radius=2.0, v_max=2.0)
-    return FleetScenario(fleet, obstacles, goal_tolerance=20.0, horizon=5.0, name=f"blocks_{k}")
+    return FleetScenario(fleet, obstacles, goal_tolerance=20.0, horizon=5.0, roadmap=True, name=f"blocks_{k}",
+                         meta={"perturbation": 1e-4})  # fmt: skip
 
 
 #: Robotarium units: GRITSbots of radius 0.085 m (safety distance 0.17 m), 0.2 m/s, dt 0.033 s; the preferred
@@ -231,7 +232,7 @@ def paper(name: str) -> FleetScenario:
     fleet = Fleet(sc.positions, sc.velocities, directions=sc.directions, radius=sc.radius, v_max=sc.v_max,
                   w_v=sc.w_v, w_e=sc.w_e)  # fmt: skip
     return FleetScenario(fleet, dt=sc.dt, duration=sc.duration, neighbour_dist=sc.reaction_radius, max_neighbours=1,
-                         horizon=math.inf, noise=0.05, clear_overlap=False, name=name)  # fmt: skip
+                         horizon=math.inf, noise=0.05, name=name)  # fmt: skip
 
 
 #: The fleet scenarios: name -> (builder, what it is).
@@ -250,7 +251,7 @@ SCENARIOS = {
 
 def _from_dict(data: dict) -> FleetScenario:
     allowed = {"fleet", "obstacles", "dt", "duration", "goal_tolerance", "neighbour_dist", "max_neighbours", "horizon",
-               "timeout_factor", "noise", "clear_overlap", "name"}  # fmt: skip
+               "timeout_factor", "noise", "roadmap", "name"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ProblemError(f"unknown fleet scenario field(s) {', '.join(unknown)}; "

@@ -147,11 +147,11 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
         opts = check_decide_options({"time_step": scenario.dt, **options})
     elif method == "orca":
-        unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst"})
+        unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst", "perturbation"})
         if unknown:
-            raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: time_horizon, "
-                               "time_horizon_obst")  # fmt: skip
-        opts = {k: _validate.real(k, v, low=0.0) for k, v in options.items()}
+            raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: perturbation, "
+                               "time_horizon, time_horizon_obst")  # fmt: skip
+        opts = {k: _validate.real(k, v, low=0.0, strict=k != "perturbation") for k, v in options.items()}
         from ..baselines.orca import _pyrvo
 
         _pyrvo()
@@ -200,7 +200,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
-        (default the scenario's horizon); ``barrier``: ``gamma``, ``safety_distance``.
+        (default the scenario's horizon), ``perturbation`` (RVO2's Blocks: 1e-4 on each preferred
+        velocity; default the scenario's); ``barrier``: ``form``, ``gamma``, ``safety_distance``.
     """
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
@@ -222,8 +223,9 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     runner = _runner(method, sc, opts)
     perception = _Perception(sc, estimator, noise, sigma, margin, risk, tracking)
     k_end = K
+    guide = _guidance(sc)
     for k in range(K):
-        fleet = f0.replace(positions=pos[k], velocities=vel[k])
+        fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(pos[k]) if guide else None)
         views = _views(rngs, pos[k], noise, sigma)
         start = time.perf_counter()
         views, extra = perception(views, pos[k], vel[k])
@@ -245,6 +247,28 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
               "options": shown}  # fmt: skip
     paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
     return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
+
+
+def _guidance(sc: FleetScenario):
+    """``positions -> waypoints`` when the scenario guides its goal robots round its obstacles, else None.
+
+    One roadmap per radius of the goal robots.
+    """
+    f = sc.fleet
+    if not sc.roadmap or not sc.obstacles or not f.has_goal.any():
+        return None
+    from ..fleet.roadmap import Roadmap
+
+    groups = [(np.flatnonzero(f.has_goal & (f.radius == r)), r) for r in np.unique(f.radius[f.has_goal])]
+    maps = [(idx, Roadmap(sc.obstacles, float(r), f.goals[idx])) for idx, r in groups]
+
+    def waypoints(positions):
+        out = np.full((len(f), 2), np.nan)
+        for idx, rm in maps:
+            out[idx] = rm.waypoints(positions[idx], f.goals[idx])
+        return out
+
+    return waypoints
 
 
 class _Perception:
@@ -309,8 +333,16 @@ def _runner(method, sc: FleetScenario, opts):
         orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
                          opts.get("time_horizon_obst", t_h))  # fmt: skip
 
+        # RVO2's Blocks example perturbs each preferred velocity by up to 1e-4 "to avoid deadlocks due to perfect
+        # symmetry" (a random angle and magnitude); its Circle example does not
+        shake = opts.get("perturbation", sc.meta.get("perturbation", 0.0))
+        rng = np.random.default_rng(0)
+
         def run(fleet, views, noisy, extra):
             pref = _preferred(fleet)
+            if shake:
+                ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
+                pref = pref + mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
             blank = [""] * len(fleet)
             if not noisy:
                 return orca.step(fleet.positions, fleet.velocities, pref), blank, blank
@@ -323,7 +355,8 @@ def _runner(method, sc: FleetScenario, opts):
         return run
     from ..baselines.barrier import BarrierCertificates
 
-    qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"])
+    qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"], opts["form"],
+                             sc.dt)  # fmt: skip
 
     def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)

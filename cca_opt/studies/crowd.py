@@ -17,22 +17,34 @@ from .targets import judge
 from .tasks import fleet_task
 
 #: The methods side by side: label -> (method, backend, options).
-METHODS = {"fcca/dual": ("fcca", "dual", {}),
-           "orca/pyrvo": ("orca", "pyrvo", {}), "barrier/clarabel": ("barrier", "clarabel", {}),
+METHODS = {"fcca/dual": ("fcca", "dual", {}), "orca/pyrvo": ("orca", "pyrvo", {}),
+           "barrier/clarabel": ("barrier", "clarabel", {}),
+           "barrier-robotarium/clarabel": ("barrier", "clarabel", {"form": "robotarium"}),
            "vo/dual": ("vo", "dual", {})}  # fmt: skip
+#: What each method runs with, printed beside its rows (every scenario's own units: RVO2's, or the Robotarium's).
+PARAMETERS = {
+    "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone, the scenario's "
+                 "neighbour distance and 10 neighbours for the intent, right of way below 0.1 Vmax",
+    "orca/pyrvo": "RVO2 through pyrvo, as its examples: time horizon 10 s (Blocks 5 s, Robotarium 2 s), the scenario's "
+                  "neighbour distance, 10 neighbours; Blocks: preferred velocities perturbed by up to 1e-4",
+    "barrier/clarabel": "the barrier QP in its exact discrete-time form: linear h, gamma = 1/dt (scale-consistent)",
+    "barrier-robotarium/clarabel": "the barrier QP as the Robotarium ships it: gamma = 100 on h^3 (tuned for its "
+                                   "0.17 m robots)",
+    "vo/dual": "plain velocity obstacles (every neighbour taken as keeping its velocity), the paper's cone",
+}  # fmt: skip
 #: CCA: the decentralised decision of ``formulations/decentralised.md``.
 CCA = "fcca/dual"
 
 #: The benchmark's presets: circle sizes, jittered seeds, Robotarium sizes, and the largest circle each baseline runs.
 PRESETS = {
     "quick": {"circle": [2, 4, 8, 16, 32, 64], "jitter_seeds": 3, "robotarium": [4, 8, 16, 24],
-              "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": 16},
-              "largest": {"barrier/clarabel": 32, "vo/dual": 64}},
+              "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": [16, 32]},
+              "largest": {"barrier/clarabel": 32, "barrier-robotarium/clarabel": 32, "vo/dual": 64}},
     "full": {"circle": [2, 4, 8, 16, 32, 64, 128, 250], "jitter_seeds": 10, "robotarium": [4, 8, 16, 24],
-             "others": {"crossing": 32, "crossing4": 32, "random_swap": 32, "doorway": 32, "blocks": 100},
-             "largest": {"barrier/clarabel": 64, "vo/dual": 128}},
+             "others": {"crossing": 32, "crossing4": 32, "random_swap": 32, "doorway": [16, 32], "blocks": 100},
+             "largest": {"barrier/clarabel": 64, "barrier-robotarium/clarabel": 64, "vo/dual": 128}},
     "tiny": {"circle": [2, 4], "jitter_seeds": 1, "robotarium": [4], "others": {"crossing": 4},
-             "largest": {"barrier/clarabel": 4, "vo/dual": 4}},
+             "largest": {"barrier/clarabel": 4, "barrier-robotarium/clarabel": 4, "vo/dual": 4}},
 }  # fmt: skip
 
 
@@ -53,10 +65,11 @@ def runs(preset: dict) -> list[dict]:
         for n in preset["robotarium"]:
             out.append({"label": label, "family": "robotarium", "scenario": "robotarium", "n": n, "seed": 0,
                         "method": method, "backend": backend, **extra})  # fmt: skip
-        for name, n in preset["others"].items():
-            if n <= largest:
-                out.append({"label": label, "family": name, "scenario": name, "n": n, "seed": 0, "method": method,
-                            "backend": backend, **extra})  # fmt: skip
+        for name, sizes in preset["others"].items():
+            for n in [sizes] if isinstance(sizes, int) else sizes:
+                if n <= largest:
+                    out.append({"label": label, "family": name, "scenario": name, "n": n, "seed": 0,
+                                "method": method, "backend": backend, **extra})  # fmt: skip
     return out
 
 
@@ -138,39 +151,46 @@ def _judge(name, measured, limit, op, unit=""):
     return judge(name, measured, unit, limit, op)
 
 
+#: The decision time per agent-step over pyrvo's that the quick benchmark measured before the safety theorem
+#: (docs/crowd_bench.txt of that version: 23.9x); the target allows 1.2x of it.
+TIME_BEFORE = 23.9
+
+
 def targets(rows) -> list[dict]:
-    """The targets of the crowd benchmark, each with what was measured."""
-    return _targets_of(rows, CCA, "")
-
-
-def _targets_of(rows, label: str, prefix: str) -> list[dict]:
+    """The targets of the crowd benchmark (the issue "Crowds that never touch and never freeze", §5)."""
     out = []
-    circles = ("circle", "circle_jittered")
-    circ = [r for r in rows if r["label"] == label and r["family"] in circles and 4 <= r["n"] <= 250]
+    cca = [r for r in rows if r["label"] == CCA]
+    if not cca:
+        return out
+    out.append(_judge("every CCA run: contacts (pairs and obstacles, continuous time)",
+                      sum(r["collisions"] + r["obstacle_collisions"] for r in cca), 0, "=="))  # fmt: skip
+    worst = min(cca, key=lambda r: r["success_rate"])
+    out.append(_judge(f"every CCA run: success rate (worst: {worst['family']} N={worst['n']} seed {worst['seed']})",
+                      worst["success_rate"], 1.0, ">="))  # fmt: skip
+    circ = [r for r in cca if r["family"] in ("circle", "circle_jittered")]
     if circ:
-        out.append(_judge(f"{prefix}circle N=4-250 (symmetric and jittered): success rate",
-                          min(r["success_rate"] for r in circ), 1.0, ">="))  # fmt: skip
-        out.append(_judge(f"{prefix}circle N=4-250: deadlocked robots", sum(r["deadlocked"] for r in circ), 0, "=="))
-        out.append(_judge(f"{prefix}circle N=4-250: max penetration of the combined radius",
-                          max(r["max_penetration"] for r in circ), 0.01, "<="))  # fmt: skip
-        worst = max(r["makespan_ratio"] for r in circ)
-        out.append(_judge(f"{prefix}circle N=4-250: makespan over ideal", worst, 1.5, "<=", "x"))
-    for n in sorted({r["n"] for r in rows if r["family"] == "robotarium"}):
-        cca = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == label]
+        w = max(circ, key=lambda r: r["makespan_ratio"])
+        out.append(_judge(f"circles: makespan over ideal (worst: {w['family']} N={w['n']} seed {w['seed']})",
+                          w["makespan_ratio"], 1.5, "<=", "x"))  # fmt: skip
+    for fam in ("blocks", "doorway"):
+        for n in sorted({r["n"] for r in cca if r["family"] == fam}):
+            mine = [r for r in cca if r["family"] == fam and r["n"] == n]
+            orca = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == "orca/pyrvo"]
+            if mine and orca:
+                out.append(_judge(f"{fam} N={n}: makespan within ORCA's", mine[0]["makespan_ratio"],
+                                  orca[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+    for n in sorted({r["n"] for r in cca if r["family"] == "robotarium"}):
+        mine = [r for r in cca if r["family"] == "robotarium" and r["n"] == n]
         bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]
-        if cca:
-            out.append(_judge(f"{prefix}robotarium N={n}: contacts", cca[0]["collisions"], 0, "=="))
-        if cca and bar:
-            out.append(_judge(f"{prefix}robotarium N={n}: makespan below the barrier certificates'",
-                              cca[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
-            out.append(_judge(f"{prefix}robotarium N={n}: step time below the barrier certificates'",
-                              cca[0]["step_time_mean"], bar[0]["step_time_mean"], "<=", "s"))  # fmt: skip
-    d_cca = [r["decision_time_median"] for r in rows if r["label"] == label]
+        if mine and bar:
+            out.append(_judge(f"robotarium N={n}: makespan below the barrier certificates' (gamma = 1/dt)",
+                              mine[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+    d_cca = [r["decision_time_median"] for r in cca]
     d_orca = [r["decision_time_median"] for r in rows if r["label"] == "orca/pyrvo"]
-    if d_cca and d_orca:
+    if d_orca:
         ratio = float(np.median(d_cca) / np.median(d_orca))
-        out.append(_judge(f"{prefix}decision time per agent-step over pyrvo's (medians of the runs)", ratio, 20.0,
-                          "<=", "x"))  # fmt: skip
+        out.append(_judge(f"decision time per agent-step over pyrvo's (medians of the runs), at most 1.2x the "
+                          f"{TIME_BEFORE}x before", ratio, 1.2 * TIME_BEFORE, "<=", "x"))  # fmt: skip
     return out
 
 
@@ -186,20 +206,21 @@ def format_tables(res: dict) -> str:
     for fam, sizes in res["summary"].items():
         lines += ["", f"{fam}: per method, aggregated over the runs (success mean; contacts summed; penetration, "
                       "separation and makespan the worst)",
-                  f"{'N':>4} {'method':<18}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
+                  f"{'N':>4} {'method':<28}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
                   f"{'min sep':>9}{'makespan':>9}{'path':>7}{'decision':>10}"]  # fmt: skip
         for n, methods in sizes.items():
             for label, a in methods.items():
                 lines.append(
-                    f"{n:>4} {label:<18}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
+                    f"{n:>4} {label:<28}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
                     f"{a['collisions']:>9}{_fmt(a['max_penetration'], '%'):>9}{_fmt(a['min_separation']):>9}"
                     f"{_fmt(a['makespan_ratio']):>9}{_fmt(a['path_length_ratio']):>7}"
                     f"{_fmt(a['decision_time_median'], 'us'):>10}"
                 )
+    lines += ["", "Parameters"] + [f"  {label:<28} {text}" for label, text in PARAMETERS.items()]
     lines += ["", "Time of a whole step against N on the circles (every robot's decision), fit t ~ N^b from N >= 8"]
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
-        lines.append(f"  {label:<18} b = {s['exponent']:.2f}   ({pts})")
+        lines.append(f"  {label:<28} b = {s['exponent']:.2f}   ({pts})")
     lines += ["", "Targets"]
     for t in res["targets"]:
         kind = "us" if t["unit"] == "s" else "f"

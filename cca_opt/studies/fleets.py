@@ -98,7 +98,7 @@ def render(part: dict) -> str:
         "QP of the Robotarium (Clarabel) and plain velocity obstacles (`vo/dual`, no reciprocity). "
         f"Sizes: circles N = {', '.join(map(str, p['circle']))} (symmetric and {p['jitter_seeds']} jittered "
         f"seeds), the Robotarium arena N = {', '.join(map(str, p['robotarium']))}, and "
-        + ", ".join(f"{k} N = {v}" for k, v in p["others"].items())
+        + ", ".join(f"{k} N = {v if isinstance(v, int) else ', '.join(map(str, v))}" for k, v in p["others"].items())
         + ". The metric definitions are in `formulations/fleet_metrics.md`; `cca-opt crowd-bench` runs the "
         "larger benchmark.",
         "",

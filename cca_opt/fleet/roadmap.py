@@ -1,0 +1,151 @@
+"""Goal guidance around static obstacles: the shortest path on a visibility graph (``formulations/roadmap.md``).
+
+A robot's preferred velocity points at its goal; with obstacles in the way that pushes it into
+a wall. As RVO2's roadmap example does, each robot instead heads for the next point of its
+shortest path to the goal among the obstacles inflated by its radius: the path runs through
+the corners of the inflated obstacles (a disc: points on a circle around it), between any two
+that see each other. The distances from every corner to every goal are computed once
+(Dijkstra on the visibility graph); at each step a robot takes, among the corners it sees and
+its goal if it sees it, the one that minimises the distance to it plus the distance from it
+to the goal.
+
+Vectorised over robots and corners. Tests: ``tests/test_roadmap.py``.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+
+from ..pair.geometry import norm
+from .obstacles import check_obstacles
+
+#: A disc obstacle's corners: this many points on a circle around it.
+DISC_CORNERS = 8
+#: Corners stand this fraction of the radius beyond the inflated obstacle, so that a robot at one sees its neighbours.
+CLEARANCE = 0.2
+
+
+def _corners(obstacle, offset: float) -> np.ndarray:
+    """Points around ``obstacle`` at least ``offset`` from it: its inflated corners (a disc: a circle of points)."""
+    if obstacle.kind == "disc":
+        k = DISC_CORNERS
+        ang = 2 * np.pi * (np.arange(k) + 0.5) / k
+        r = (obstacle.radius + offset) / np.cos(np.pi / k)  # the polygon's edges clear the inflated disc
+        return obstacle.centre + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    v = obstacle.vertices  # counter-clockwise
+    e_in = v - np.roll(v, 1, axis=0)
+    e_out = np.roll(v, -1, axis=0) - v
+    n_in = np.stack([e_in[:, 1], -e_in[:, 0]], axis=1) / norm(e_in)[:, None]  # outward normals
+    n_out = np.stack([e_out[:, 1], -e_out[:, 0]], axis=1) / norm(e_out)[:, None]
+    bis = n_in + n_out
+    bis /= norm(bis)[:, None]
+    cos_half = np.sum(bis * n_out, axis=1)
+    return v + (offset / cos_half)[:, None] * bis
+
+
+def _blocked(a, b, obstacles, radius) -> np.ndarray:
+    """Whether each segment ``[a, b]`` (..., 2) passes within ``radius`` of an obstacle (touching counts)."""
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    out = np.zeros(a.shape[:-1], dtype=bool)
+    d = b - a
+    dd = np.maximum(np.sum(d * d, axis=-1), 1e-300)
+    for o in obstacles:
+        if o.kind == "disc":
+            t = np.clip(np.sum((o.centre - a) * d, axis=-1) / dd, 0.0, 1.0)
+            out |= norm(a + t[..., None] * d - o.centre) < o.radius + radius
+            continue
+        v = o.vertices
+        for k in range(len(v)):  # the segment's distance to each edge, and whether it crosses the polygon
+            p0, p1 = v[k], v[(k + 1) % len(v)]
+            out |= _segment_distance(a, b, p0, p1) < radius
+        inside = np.ones(a.shape[:-1], dtype=bool)
+        for k in range(len(v)):
+            e = v[(k + 1) % len(v)] - v[k]
+            inside &= e[0] * (a[..., 1] - v[k][1]) - e[1] * (a[..., 0] - v[k][0]) >= 0
+        out |= inside
+    return out
+
+
+def _segment_distance(a, b, p0, p1):
+    """Least distance between the segments ``[a, b]`` (arrays) and ``[p0, p1]`` (one), 0 where they cross."""
+    def point_seg(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
+        return norm(s0 + t[..., None] * d - p)
+
+    p0, p1 = np.broadcast_to(p0, a.shape), np.broadcast_to(p1, a.shape)
+    da, dp = b - a, p1 - p0
+    den = da[..., 0] * dp[..., 1] - da[..., 1] * dp[..., 0]
+    w = p0 - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (w[..., 0] * dp[..., 1] - w[..., 1] * dp[..., 0]) / den
+        u = (w[..., 0] * da[..., 1] - w[..., 1] * da[..., 0]) / den
+    cross = (np.abs(den) > 1e-15) & (s >= 0) & (s <= 1) & (u >= 0) & (u <= 1)
+    dist = np.minimum(np.minimum(point_seg(a, p0, p1), point_seg(b, p0, p1)),
+                      np.minimum(point_seg(p0, a, b), point_seg(p1, a, b)))  # fmt: skip
+    return np.where(cross, 0.0, dist)
+
+
+class Roadmap:
+    """Shortest paths round static obstacles for robots of one radius, toward a set of goals.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    radius : float
+        The robots' radius [m] (the obstacles are inflated by it).
+    goals : array_like, shape (G, 2)
+        The goals the robots head for.
+    """
+
+    def __init__(self, obstacles, radius: float, goals):
+        self.obstacles = check_obstacles(obstacles)
+        self.radius = float(radius)
+        self.goals = np.unique(np.asarray(goals, dtype=float).reshape(-1, 2), axis=0)
+        off = self.radius * (1 + CLEARANCE)
+        nodes = [_corners(o, off) for o in self.obstacles]
+        self.nodes = np.concatenate(nodes) if nodes else np.zeros((0, 2))
+        # keep the corners that no other obstacle covers
+        if len(self.nodes):
+            free = ~_blocked(self.nodes, self.nodes, self.obstacles, self.radius)
+            self.nodes = self.nodes[free]
+        pts = np.concatenate([self.nodes, self.goals])
+        m = len(pts)
+        sees = ~_blocked(pts[:, None, :], pts[None, :, :], self.obstacles, self.radius)
+        length = norm(pts[:, None, :] - pts[None, :, :])
+        self.to_goal = np.full((len(self.goals), len(self.nodes)), np.inf)  # corner -> goal distance
+        for g in range(len(self.goals)):
+            dist = np.full(m, np.inf)
+            src = len(self.nodes) + g
+            dist[src] = 0.0
+            heap = [(0.0, src)]
+            while heap:
+                d0, k = heapq.heappop(heap)
+                if d0 > dist[k]:
+                    continue
+                for j in np.flatnonzero(sees[k]):
+                    if j == k or j >= len(self.nodes) and j != src:
+                        continue
+                    nd = d0 + length[k, j]
+                    if nd < dist[j]:
+                        dist[j] = nd
+                        heapq.heappush(heap, (nd, int(j)))
+            self.to_goal[g] = dist[: len(self.nodes)]
+
+    def waypoints(self, positions, goals) -> np.ndarray:
+        """Each robot's next point on its path to its goal (the goal itself if it sees it or sees no corner)."""
+        p = np.asarray(positions, dtype=float)
+        goal = np.asarray(goals, dtype=float)
+        out = goal.copy()
+        if not len(self.nodes) or not len(p):
+            return out
+        g_idx = np.array([int(np.argmin(norm(self.goals - q))) for q in goal])
+        direct = ~_blocked(p, goal, self.obstacles, self.radius)
+        sees = ~_blocked(p[:, None, :], self.nodes[None, :, :], self.obstacles, self.radius)
+        total = np.where(sees, norm(p[:, None, :] - self.nodes[None, :, :]) + self.to_goal[g_idx], np.inf)
+        best = np.argmin(total, axis=1)
+        ok = np.isfinite(total[np.arange(len(p)), best]) & ~direct
+        out[ok] = self.nodes[best[ok]]
+        return out
