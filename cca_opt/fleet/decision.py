@@ -55,6 +55,7 @@ from .robots import Fleet, robot_costs
 TIME_STEP = 0.5
 #: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
 OVERLAP_TOL = 1e-9
+SAFE_ONLY_PREDICTED = False
 #: The least weight of an intent row (a neighbour at contact); a neighbour a combined radius away or more has 1.
 WEIGHT_FLOOR = 0.01
 
@@ -327,7 +328,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
     pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal))
     rel = p_j - fleet.positions[i_idx]
-    intent = np.flatnonzero(is_intent)
+    intent = np.flatnonzero(is_intent & (~pp["safe"] | ~SAFE_ONLY_PREDICTED))
     pp_intent = pp
     if prefer is not None and opts["hysteresis"] > 0 and intent.size:
         pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, intent,

@@ -176,9 +176,10 @@ def targets(rows) -> list[dict]:
         for n in sorted({r["n"] for r in cca if r["family"] == fam}):
             mine = [r for r in cca if r["family"] == fam and r["n"] == n]
             orca = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == "orca/pyrvo"]
-            if mine and orca:
-                out.append(_judge(f"{fam} N={n}: makespan within ORCA's", mine[0]["makespan_ratio"],
-                                  orca[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+            if mine and orca:  # a run that does not finish is within nobody's
+                t = _judge(f"{fam} N={n}: makespan within ORCA's", mine[0]["makespan_ratio"],
+                           orca[0]["makespan_ratio"], "<=", "x")
+                out.append({**t, "met": bool(t["met"] and np.isfinite(mine[0]["makespan_ratio"]))})
     for n in sorted({r["n"] for r in cca if r["family"] == "robotarium"}):
         mine = [r for r in cca if r["family"] == "robotarium" and r["n"] == n]
         bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]
