@@ -332,3 +332,44 @@ def test_the_tiers_of_a_robot_pinched_in_a_doorway():
     assert np.isfinite(v).all() and level[0, 0] == 0
     assert np.all((a @ v[0] - beta)[active & ~hard] <= level[0, 3] * w[active & ~hard] + 1e-12)
     assert np.all((a @ v[0] - beta)[hard] <= 1e-9)
+
+
+def test_the_symmetric_circle_of_32_arrives_and_its_deadlock_rule_is_what_frees_it():
+    """The symmetric circle of 32 (which froze before the safety theorem) arrives with no contact. Two rules break
+    its symmetry, both computed alike by the two robots of a pair: every head-on pair picks a side of its cone (the
+    same one, keep-right), and a stalled pair gives the right of way to its first robot. Offered the front piece (a
+    horizon), head-on pairs stop instead of choosing a side: the right of way still gets every robot home, and
+    without it the circle freezes."""
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    m = simulate_fleet("circle", "fcca", n=32).metrics
+    assert m["success_rate"] == 1.0 and m["collisions"] == 0 and m["makespan_ratio"] < 2.0
+    stops = simulate_fleet("circle", "fcca", n=32, horizon=10.0).metrics
+    assert stops["success_rate"] == 1.0 and stops["collisions"] == 0
+    frozen = simulate_fleet("circle", "fcca", n=32, horizon=10.0, right_of_way=0.0).metrics
+    assert frozen["success_rate"] == 0.0 and frozen["collisions"] == 0
+
+
+def test_the_right_of_way_is_the_pairs_own_and_unjams_the_doorway():
+    """Two goal robots at rest nose to nose: the pair's first robot (by position) keeps its way and the other heads
+    away, whichever order the fleet lists them in; a robot at home makes way for one that is not. In the doorway,
+    where the two groups jam in the gap, the rule gets most robots through; without it none."""
+    from cca_opt.fleet.deadlock import give_way
+    from cca_opt.fleet.decision import check_decide_options
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    opts = check_decide_options({"time_step": 0.25})
+    f = Fleet([[-1.05, 0.0], [1.05, 0.0]], np.zeros((2, 2)), goals=[[8.0, 0.0], [-8.0, 0.0]], radius=1.0, v_max=1.0)
+    guided = give_way(f, opts)
+    assert np.isnan(guided.waypoints[0]).all() and guided.waypoints[1][0] > f.positions[1][0]  # robot 1 backs off
+    mirrored = give_way(f.subset([1, 0]), opts)
+    assert np.isnan(mirrored.waypoints[1]).all() and np.allclose(mirrored.waypoints[0], guided.waypoints[1])
+    home = f.replace(goals=[[8.0, 0.0], [1.05, 0.0]])  # robot 1 is home: it makes way although it comes second...
+    assert np.isnan(give_way(home, opts).waypoints[0]).all()
+    home = f.replace(goals=[[-1.05, 0.0], [-8.0, 0.0]])  # ... and robot 0, home, makes way though it comes first
+    assert give_way(home, opts).waypoints[0][0] < -1.05
+    assert give_way(f, {**opts, "right_of_way": 0.0}) is f
+    with_rule = simulate_fleet("doorway", "fcca", n=16).metrics
+    without = simulate_fleet("doorway", "fcca", n=16, right_of_way=0.0).metrics
+    assert with_rule["collisions"] == without["collisions"] == 0 and with_rule["obstacle_collisions"] == 0
+    assert without["success_rate"] == 0.0 and with_rule["success_rate"] >= 0.5

@@ -4,7 +4,7 @@ A pair of goal robots is stalled when both are nearly at rest, neither is home, 
 step's reach of each other, and their own optima conflict (lie in no piece of the pair's CVO
 complement). Everything in that test is the pair's own data, which both robots perceive alike.
 The pair's first robot (by position, as in :func:`cca_opt.fleet.pieces.first_is_a`) has the right
-of way; the other yields: this step it heads away from every robot it yields to, at its
+of way, unless it is home and the other is not (a robot at its goal makes way); the other yields: this step it heads away from every robot it yields to, at its
 preferred speed, instead of toward its goal. Because the order is total, yielding never
 cycles within a jam. Tests: ``tests/test_decision.py``.
 """
@@ -17,40 +17,60 @@ from ..pair.geometry import dot, norm, pair_geometry
 from .pieces import first_is_a, stacked
 from .robots import robot_costs
 
+#: Rounds of the right of way: a robot that yields can make the robots in its way yield in turn.
+ROUNDS = 4
 
-def yielding(fleet, opts, radius_margin: float = 0.0):
-    """Each robot's retreat direction (N, 2) where it yields (zero elsewhere), from the fleet's own data."""
+
+def give_way(fleet, opts, radius_margin: float = 0.0):
+    """The fleet with every yielding robot heading away from those it yields to (its waypoint), from its own data.
+
+    The rule is applied in rounds: a robot that yields heads away, which can put it in conflict
+    with the robots behind it, which then yield to it if it is stuck; at most :data:`ROUNDS`.
+    """
     n = len(fleet)
-    out = np.zeros((n, 2))
     theta = opts["right_of_way"]
     if not theta or n < 2:
-        return out
+        return fleet
     speed = norm(fleet.velocities)
     pref = norm(np.nan_to_num(fleet.preferred_velocities()))
-    slow = fleet.cooperative & fleet.has_goal & (speed <= theta * fleet.v_max) & (pref > theta * fleet.v_max)
+    home = pref <= theta * fleet.v_max
+    slow = fleet.cooperative & fleet.has_goal & (speed <= theta * fleet.v_max) & ~home
     idx = np.flatnonzero(fleet.cooperative & fleet.has_goal)
     if not slow.any() or idx.size < 2:
-        return out
+        return fleet
     from scipy.spatial import cKDTree
 
     dt = opts["time_step"]
     reach = 2 * float(fleet.radius.max()) + radius_margin + 2 * float(fleet.v_max.max()) * dt
     pairs = np.array(sorted(cKDTree(fleet.positions[idx]).query_pairs(reach)), dtype=int).reshape(-1, 2)
     if not len(pairs):
-        return out
+        return fleet
     i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
     p = fleet.positions[j] - fleet.positions[i]
     rr = fleet.radius[i] + fleet.radius[j] + radius_margin
-    near = norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt
-    own = robot_costs(fleet).own_optima()
-    geo = pair_geometry(p, rr, opts["horizon"])
-    nn, valid, b = stacked(geo)
-    rel = own[i] - own[j]
-    conflict = ~(valid & (dot(nn, rel[:, None, :]) <= b)).any(axis=1)
-    i_first = first_is_a(fleet.positions[i], fleet.positions[j])
-    stalled = near & conflict & np.where(i_first, slow[i], slow[j])  # the robot with the right of way is stuck
-    i, j, p, i_first = i[stalled], j[stalled], p[stalled], i_first[stalled]
+    # the pair's first robot has the right of way, unless it is home and the other is not
+    i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
+    # the robot with the right of way is stuck, and the two are within a step's reach
+    keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & np.where(i_first, slow[i], slow[j])
+    i, j, p, rr, i_first = i[keep], j[keep], p[keep], rr[keep], i_first[keep]
+    if not len(i):
+        return fleet
+    nn, valid, b = stacked(pair_geometry(p, rr, opts["horizon"]))
     giver = np.where(i_first, j, i)  # the second robot yields to the first
     away = np.where(i_first[:, None], p, -p)  # from the first robot to the second
-    np.add.at(out, giver, away / np.maximum(norm(away), 1e-12)[:, None])
+    away = away / np.maximum(norm(away), 1e-12)[:, None]
+    out, gives = fleet, np.zeros(len(i), dtype=bool)
+    for _ in range(ROUNDS):
+        own = robot_costs(out).own_optima()
+        rel = own[i] - own[j]
+        conflict = ~(valid & (dot(nn, rel[:, None, :]) <= b)).any(axis=1)
+        if np.array_equal(conflict | gives, gives):
+            break
+        gives |= conflict
+        retreat = np.zeros((n, 2))
+        np.add.at(retreat, giver[gives], away[gives])
+        back = np.flatnonzero(norm(retreat) > 0)
+        way = np.full((n, 2), np.nan) if fleet.waypoints is None else fleet.waypoints.copy()
+        way[back] = fleet.positions[back] + 1e3 * (fleet.radius[back] / norm(retreat[back]))[:, None] * retreat[back]
+        out = fleet.replace(waypoints=way)
     return out

@@ -45,7 +45,7 @@ from .constraints import (
     safety_rows,
     walker_rows,
 )
-from .deadlock import yielding
+from .deadlock import give_way
 from .obstacles import check_obstacles
 from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
@@ -55,7 +55,6 @@ from .robots import Fleet, robot_costs
 TIME_STEP = 0.5
 #: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
 OVERLAP_TOL = 1e-9
-SAFE_ONLY_PREDICTED = False
 #: The least weight of an intent row (a neighbour at contact); a neighbour a combined radius away or more has 1.
 WEIGHT_FLOOR = 0.01
 
@@ -303,13 +302,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`).
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
-    retreat = yielding(fleet, opts, opts["margin"])
-    give = np.flatnonzero(norm(retreat) > 0)
-    if give.size:  # the robots that yield head away from those they yield to (formulations/decentralised.md)
-        way = np.full((n, 2), np.nan) if fleet.waypoints is None else fleet.waypoints.copy()
-        away = retreat[give] / norm(retreat[give])[:, None]
-        way[give] = fleet.positions[give] + 1e3 * fleet.radius[give, None] * away
-        fleet = fleet.replace(waypoints=way)
+    fleet = give_way(fleet, opts, opts["margin"])  # the right of way (formulations/decentralised.md)
     costs = robot_costs(fleet)
     own = costs.own_optima()
     coop = fleet.cooperative[robots]
@@ -328,7 +321,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
     pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal))
     rel = p_j - fleet.positions[i_idx]
-    intent = np.flatnonzero(is_intent & (~pp["safe"] | ~SAFE_ONLY_PREDICTED))
+    intent = np.flatnonzero(is_intent)
     pp_intent = pp
     if prefer is not None and opts["hysteresis"] > 0 and intent.size:
         pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, intent,
