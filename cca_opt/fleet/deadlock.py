@@ -1,12 +1,14 @@
 """The right of way: stalled pairs resolved by a rule both robots compute alike (``formulations/decentralised.md``).
 
-A pair of goal robots is stalled when both are nearly at rest, neither is home, they are within a
-step's reach of each other, and their own optima conflict (lie in no piece of the pair's CVO
-complement). Everything in that test is the pair's own data, which both robots perceive alike.
-The pair's first robot (by position, as in :func:`cca_opt.fleet.pieces.first_is_a`) has the right
-of way, unless it is home and the other is not (a robot at its goal makes way); the other yields: this step it heads away from every robot it yields to, at its
-preferred speed, instead of toward its goal. Because the order is total, yielding never
-cycles within a jam. Tests: ``tests/test_decision.py``.
+A pair of goal robots within a step's reach of each other is stalled when their own optima
+conflict (lie in no piece of the pair's CVO complement) and the robot with the right of way is
+nearly at rest short of its goal. Everything in that test is the pair's own data, which both
+robots perceive alike. The pair's first robot (by position, as in
+:func:`cca_opt.fleet.pieces.first_is_a`) has the right of way, unless it is home and the other is
+not (a robot at its goal makes way). The other yields: this step it heads away from every robot
+it yields to, at its preferred speed, instead of toward its goal; in rounds, so that a robot
+that yields can make the robots in its way yield in turn. The order is total, so yielding does
+not cycle within a jam. Tests: ``tests/test_decision.py``.
 """
 
 from __future__ import annotations
