@@ -114,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .studies.commands import (
         add_bench_parser,
         add_crowd_bench_parser,
+        add_pages_parser,
         add_perception_parser,
         add_report_parser,
         add_validate_parser,
@@ -126,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_parser(sub)
     add_crowd_bench_parser(sub)
     add_perception_parser(sub)
+    add_pages_parser(sub)
     return parser
 
 

@@ -23,6 +23,7 @@ Tests: ``tests/test_simulate_fleet.py``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -165,7 +166,7 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
 def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
                    sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
                    estimator: str = "none", risk: float = 0.0, estimator_options: dict | None = None,
-                   **options) -> FleetSimResult:  # fmt: skip
+                   roadmap: bool | None = None, **options) -> FleetSimResult:  # fmt: skip
     """Run one fleet, every robot deciding alone from its own perception.
 
     Parameters
@@ -197,6 +198,9 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         its own radius, by the largest over its neighbours).
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
+    roadmap : bool, optional
+        Guide the goal robots round the obstacles (:class:`cca_opt.fleet.roadmap.Roadmap`); default the
+        scenario's (on in the doorway and Blocks).
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
@@ -204,6 +208,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         velocity; default the scenario's); ``barrier``: ``form``, ``gamma``, ``safety_distance``.
     """
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
+    if roadmap is not None:
+        sc = dataclasses.replace(sc, roadmap=_validate.boolean("roadmap", roadmap))
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
@@ -243,8 +249,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
                            status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
     shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
-              "margin": margin, "estimator": estimator, "risk": risk, "estimator_options": tracking,
-              "options": shown}  # fmt: skip
+              "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
+              "estimator_options": tracking, "options": shown}  # fmt: skip
     paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
     return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
 

@@ -6,7 +6,7 @@ import json
 import time
 from pathlib import Path
 
-from ..cli_args import count, output_dir, output_file, require, scheduler_address
+from ..cli_args import UsageError, count, output_dir, output_file, require, scheduler_address
 from .configs import FULL, QUICK
 
 #: The parts that ``cca-opt validate`` runs one at a time.
@@ -133,6 +133,34 @@ def _crowd_bench(args) -> int:
     print(format_tables(res))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1, default=jsonable))
+    return 0
+
+
+def add_pages_parser(sub) -> None:
+    """Register ``cca-opt pages``."""
+    p = sub.add_parser("pages", help="render docs/crowds.md, docs/performance.md and the README's result blocks from "
+                       "the committed JSON (--check: fail where they differ)")  # fmt: skip
+    p.add_argument("--check", dest="dry", action="store_true", help="write nothing; exit 1 if a page differs from its "
+                   "JSON")  # fmt: skip
+    p.add_argument("--root", default=".", metavar="DIR", help="the repository's folder (default: the current one)")
+    p.set_defaults(func=_pages, check=_check_pages)
+
+
+def _check_pages(args) -> None:
+    if not (Path(args.root) / "README.md").exists():
+        raise UsageError(f"--root: no README.md in {args.root!r} (run it in the repository's folder)")
+
+
+def _pages(args) -> int:
+    from .pages import stale, write
+
+    if args.dry:
+        bad = stale(args.root)
+        for p in bad:
+            print(f"stale: {p} (run cca-opt pages)")
+        return 1 if bad else 0
+    for p in write(args.root):
+        print(f"wrote {p}")
     return 0
 
 

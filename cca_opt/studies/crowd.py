@@ -17,7 +17,7 @@ from .targets import judge
 from .tasks import fleet_task
 
 #: The methods side by side: label -> (method, backend, options).
-METHODS = {"fcca/dual": ("fcca", "dual", {}), "orca/pyrvo": ("orca", "pyrvo", {}),
+METHODS = {"fcca/dual": ("fcca", "dual", {}), "orca/pyrvo": ("orca", "pyrvo", {"roadmap": False}),
            "barrier/clarabel": ("barrier", "clarabel", {}),
            "barrier-robotarium/clarabel": ("barrier", "clarabel", {"form": "robotarium"}),
            "vo/dual": ("vo", "dual", {})}  # fmt: skip
@@ -26,7 +26,8 @@ PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone, the scenario's "
                  "neighbour distance and 10 neighbours for the intent, right of way below 0.1 Vmax",
     "orca/pyrvo": "RVO2 through pyrvo, as its examples: time horizon 10 s (Blocks 5 s, Robotarium 2 s), the scenario's "
-                  "neighbour distance, 10 neighbours; Blocks: preferred velocities perturbed by up to 1e-4",
+                  "neighbour distance, 10 neighbours, straight to the goal (as RVO2's Blocks; better than the roadmap "
+                  "in the doorway: 75 % against 0 % of 16); Blocks: preferred velocities perturbed by up to 1e-4",
     "barrier/clarabel": "the barrier QP in its exact discrete-time form: linear h, gamma = 1/dt (scale-consistent)",
     "barrier-robotarium/clarabel": "the barrier QP as the Robotarium ships it: gamma = 100 on h^3 (tuned for its "
                                    "0.17 m robots)",
@@ -91,7 +92,8 @@ def run(preset: str | dict = "quick", executor=None) -> dict:
         if own:
             ex.close()
     rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"]} for r, d in zip(todo, done)]
-    return {"preset": cfg, "rows": rows, "summary": summary(rows), "scaling": scaling(rows), "targets": targets(rows)}
+    return {"preset": cfg, "parameters": dict(PARAMETERS), "rows": rows, "summary": summary(rows),
+            "scaling": scaling(rows), "targets": targets(rows)}
 
 
 def _agg(rows) -> dict:
@@ -217,7 +219,7 @@ def format_tables(res: dict) -> str:
                     f"{_fmt(a['makespan_ratio']):>9}{_fmt(a['path_length_ratio']):>7}"
                     f"{_fmt(a['decision_time_median'], 'us'):>10}"
                 )
-    lines += ["", "Parameters"] + [f"  {label:<28} {text}" for label, text in PARAMETERS.items()]
+    lines += ["", "Parameters"] + [f"  {label:<28} {text}" for label, text in res.get("parameters", {}).items()]
     lines += ["", "Time of a whole step against N on the circles (every robot's decision), fit t ~ N^b from N >= 8"]
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))

@@ -1,0 +1,153 @@
+"""The docs pages and the README's summaries, rendered from the committed results (``cca-opt pages``).
+
+Every number in ``docs/crowds.md``, ``docs/performance.md`` and the README's rendered blocks
+comes from a JSON file that a command of the project wrote (``cca-opt crowd-bench --json``,
+``cca-opt bench --json``); ``cca-opt pages`` writes them again from those files, and
+``cca-opt pages --check`` (and ``tests/test_pages.py``) fails where a page and its JSON differ.
+A README block stands between ``<!-- name -->`` and ``<!-- /name -->``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+#: The crowd benchmark's results, its page, and what each method is called on the page.
+CROWD_JSON, CROWD_PAGE = "docs/crowd_bench.json", "docs/crowds.md"
+BENCH_JSON, BENCH_PAGE = "docs/bench.json", "docs/performance.md"
+
+
+def _load(root: Path, name: str):
+    path = root / name
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _pct(x) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x * 100:.0f} %"
+
+
+def _num(x, digits=2) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return "never" if isinstance(x, float) and math.isinf(x) else f"{x:.{digits}f}"
+
+
+def _us(x) -> str:
+    return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x * 1e6:.0f} us"
+
+
+def _target_lines(targets) -> list[str]:
+    out = ["| target | measured | limit | met |", "| --- | ---: | ---: | --- |"]
+    for t in targets:
+        unit = {"s": "", "": ""}.get(t["unit"], " " + t["unit"])
+        out.append(f"| {t['target']} | {_num(t['measured'])}{unit} | {t['op']} {_num(t['limit'])}{unit} | "
+                   f"{'yes' if t['met'] else '**no**'} |")  # fmt: skip
+    return out
+
+
+def crowds_page(res: dict) -> str:
+    """``docs/crowds.md`` from the crowd benchmark's results."""
+    lines = ["# Crowds: CCA beside ORCA, the barrier certificates and plain velocity obstacles", "",
+             "Rendered by `cca-opt pages` from `docs/crowd_bench.json`, which `cca-opt crowd-bench --json "
+             "docs/crowd_bench.json` wrote (the quick preset; `--full` adds larger crowds). Noise-free runs; "
+             "contacts are judged in continuous time for every pair and every obstacle; success is the share "
+             "of robots home before the timeout (4x the ideal makespan); the makespan is over the ideal "
+             "straight-line time at the preferred speed (`never`: not every robot arrived); decision: the "
+             "median time per agent-step. Several runs (jittered seeds): success averaged, contacts summed, "
+             "the worst penetration, separation and makespan.", "", "## Targets", ""]  # fmt: skip
+    lines += _target_lines(res["targets"])
+    lines += ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |"]
+    lines += [f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items()]
+    for fam, sizes in res["summary"].items():
+        lines += ["", f"## {fam}", "", "| N | method | runs | success | deadlocked | contacts | max penetration "
+                  "| min separation | makespan / ideal | decision |",
+                  "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+        for n, methods in sizes.items():
+            for label, a in methods.items():
+                lines.append(f"| {n} | `{label}` | {a['runs']} | {_pct(a['success_rate'])} | {a['deadlocked']} | "
+                             f"{a['collisions']} | {_pct(a['max_penetration'])} | {_num(a['min_separation'])} | "
+                             f"{_num(a['makespan_ratio'])} | {_us(a['decision_time_median'])} |")  # fmt: skip
+    lines += ["", "## A whole step's time against N (the circles)", "", "| method | exponent b of t ~ N^b | "
+              "time per step at each N |", "| --- | ---: | --- |"]  # fmt: skip
+    for label, s in res["scaling"].items():
+        pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
+        lines.append(f"| `{label}` | {s['exponent']:.2f} | {pts} |")
+    return "\n".join(lines) + "\n"
+
+
+def performance_page(res: dict) -> str:
+    """``docs/performance.md`` from the benchmark's results."""
+    from .bench import format_tables
+
+    lines = ["# Performance", "", "Rendered by `cca-opt pages` from `docs/bench.json`, which `cca-opt bench --json "
+             "docs/bench.json` wrote on this project's 2-core machine; rerun it for yours. Every figure is "
+             "measured in one process beside its reference.", "", "## Targets", ""]  # fmt: skip
+    lines += _target_lines(res["targets"])
+    lines += ["", "## Tables", "", "```text", format_tables(res).split("\nTargets")[0].rstrip(), "```"]
+    return "\n".join(lines) + "\n"
+
+
+def crowd_summary(res: dict) -> str:
+    """The README's crowd summary: per family, CCA beside the baselines (worst success, contacts, worst makespan)."""
+    labels = [k for k in ("fcca/dual", "orca/pyrvo", "barrier/clarabel") if any(k in m for s in res["summary"].values()
+                                                                                 for m in s.values())]  # fmt: skip
+    head = "| scenario | N | " + " | ".join(f"`{k}`" for k in labels) + " |"
+    lines = [head, "| --- | --- |" + " --- |" * len(labels)]
+    for fam, sizes in res["summary"].items():
+        ns = [int(n) for n in sizes]
+        cells = []
+        for k in labels:
+            aggs = [m[k] for m in sizes.values() if k in m]
+            if not aggs:
+                cells.append("-")
+                continue
+            succ = min(a["success_rate"] for a in aggs)
+            cells.append(f"{_pct(succ)}, {sum(a['collisions'] for a in aggs)}, "
+                         f"{_num(max(a['makespan_ratio'] for a in aggs))}")  # fmt: skip
+        span = f"{min(ns)}-{max(ns)}" if len(ns) > 1 else str(ns[0])
+        lines.append(f"| {fam} | {span} | " + " | ".join(cells) + " |")
+    met = sum(t["met"] for t in res["targets"])
+    lines += ["", f"Targets met: {met} of {len(res['targets'])}; each, met or not: [docs/crowds.md](docs/crowds.md)."]
+    return "\n".join(lines)
+
+
+#: README blocks: marker -> (the JSON they come from, the renderer).
+README_BLOCKS = {"crowd-summary": (CROWD_JSON, crowd_summary)}
+#: Pages: path -> (the JSON they come from, the renderer).
+PAGES = {CROWD_PAGE: (CROWD_JSON, crowds_page), BENCH_PAGE: (BENCH_JSON, performance_page)}
+
+
+def render(root) -> dict:
+    """Every page and the README, as rendered from the committed JSON: ``path -> text``."""
+    root = Path(root)
+    out = {}
+    for path, (src, fn) in PAGES.items():
+        data = _load(root, src)
+        if data is not None:
+            out[path] = fn(data)
+    readme = (root / "README.md").read_text()
+    for name, (src, fn) in README_BLOCKS.items():
+        data = _load(root, src)
+        pattern = re.compile(rf"(<!-- {name} -->\n)(.*?)(<!-- /{name} -->)", re.S)
+        if data is not None and pattern.search(readme):
+            readme = pattern.sub(lambda m, d=data, f=fn: m.group(1) + f(d) + "\n" + m.group(3), readme)
+    out["README.md"] = readme
+    return out
+
+
+def stale(root) -> list[str]:
+    """The pages (and the README) that differ from what their JSON renders."""
+    root = Path(root)
+    return [p for p, text in render(root).items() if not (root / p).exists() or (root / p).read_text() != text]
+
+
+def write(root) -> list[str]:
+    """Write every page that differs; return their paths."""
+    root = Path(root)
+    changed = stale(root)
+    for p, text in render(root).items():
+        if p in changed:
+            (root / p).write_text(text)
+    return changed
