@@ -35,6 +35,11 @@ def _cmd_backends(args) -> int:
         print(f"{method}:")
         print("\n".join(rows))
     if args.options:
+        from .fleet.decision import OPTIONS
+
+        print("decide, decide_many, Controller (cca-opt crowd --method fcca --options ...):")
+        for name, opt in OPTIONS.items():
+            print(f"      {name:<15} {opt.describe()}")
         from .baselines.orca import ORCA_OPTIONS
 
         print("orca (cca-opt simulate --method orca, pyrvo):")

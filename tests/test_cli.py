@@ -146,3 +146,40 @@ def test_plot_prints_the_path_it_wrote(tmp_path, capsys):
     png = tmp_path / "y.png"
     assert main(["simulate", "--scenario", "aslant", "--method", "scca", "--plot", str(png)]) == 0
     assert f"plot: {png}" in capsys.readouterr().out and png.stat().st_size > 5000
+
+
+@pytest.mark.parametrize("argv,field", [
+    (["crowd", "--n", "100000", "--scenario", "circle"], "of memory"),
+    (["crowd", "--scenario", "orthogonal", "--n", "5"], "n must be 2"),
+    (["crowd", "--scenario", "crossing", "--n", "3"], "multiple of 2"),
+    (["crowd", "--scenario", "doorway", "--n", "1"], "multiple of 2"),
+    (["crowd", "--scenario", "blocks", "--n", "5"], "multiple of 4"),
+    (["crowd", "--scenario", "blocks", "--n", "104"], "at most 100"),
+    (["crowd", "--options", '{"time_step": 1e9}'], "--dt"),
+    (["crowd", "--options", '{"max_neighbours": 3}'], "--max-neighbours"),
+    (["crowd", "--dt", "0"], "--dt"),
+    (["crowd", "--max-neighbours", "-1"], "--max-neighbours"),
+    (["simulate", "--scenario", "crossing:720"], "(0, 180]"),
+    (["simulate", "--scenario", "crossing:0"], "(0, 180]"),
+])  # fmt: skip
+def test_bad_crowd_and_simulate_arguments_end_in_one_line_before_any_work(argv, field, capsys):
+    import time
+
+    from cca_opt.cli import main
+
+    start = time.perf_counter()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cca-opt: error:") and field in err
+    assert time.perf_counter() - start < 5.0  # refused before the run, not after it
+
+
+def test_the_decisions_options_are_listed(capsys):
+    from cca_opt.cli import build_parser, main
+
+    assert main(["backends", "--options"]) == 0
+    out = capsys.readouterr().out
+    for name in ("right_of_way", "time_step", "max_neighbours", "clearance", "reaction_radius"):
+        assert name in out
+    helptext = build_parser()._subparsers._group_actions[0].choices["crowd"].format_help()
+    assert "right_of_way" in helptext and "clearance" in helptext

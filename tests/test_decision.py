@@ -373,3 +373,32 @@ def test_the_right_of_way_is_the_pairs_own_and_unjams_the_doorway():
     without = simulate_fleet("doorway", "fcca", n=16, right_of_way=0.0).metrics
     assert with_rule["collisions"] == without["collisions"] == 0 and with_rule["obstacle_collisions"] == 0
     assert without["success_rate"] == 0.0 and with_rule["success_rate"] >= 0.5
+
+
+def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
+    f = Fleet([[0, 0], [5, 0], [9, 1]], [[0, 0], [0, 0], [-1, 0]], goals=[[8, 3], None, None],
+              directions=[None, 0.5, None], cooperative=[True, True, False])  # fmt: skip
+    padded = Fleet([[0, 0], [5, 0], [9, 1]], [[0, 0], [0, 0], [-1, 0]], goals=[[8, 3], [np.nan] * 2, [np.nan] * 2],
+                   directions=[np.nan, 0.5, np.pi], cooperative=[True, True, False])  # fmt: skip
+    assert np.allclose(decide(f, 0).velocity, decide(padded, 0).velocity)
+    assert f.directions[2] == pytest.approx(np.pi)  # the walker's heading
+    with pytest.raises(ProblemError, match="robot 1 needs exactly one objective"):
+        Fleet([[0, 0], [5, 0]], np.zeros((2, 2)), goals=[[8, 3], None])
+    ctrl = Controller(radius=0.5, v_max=1.0, dt=0.1)
+    _, info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
+                        [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
+    assert info["status"] == "optimal"
+    with pytest.raises(ProblemError, match="same id 'a'"):
+        ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
+                  [{"position": [3, 0.2], "velocity": [-1, 0], "id": "a", "direction": 0.0},
+                   {"position": [4, 0.2], "velocity": [-1, 0], "id": "a", "direction": 0.0}])  # fmt: skip
+
+
+def test_identical_positions_and_a_robot_inside_an_obstacle_are_flagged_overlap():
+    f = Fleet([[0, 0], [0, 0]], np.zeros((2, 2)), goals=[[5, 0], [-5, 0]])
+    d = decide(f, 0)
+    assert d.status == "overlap" and np.hypot(*d.velocity) > 0  # it moves out, and says why
+    inside = decide(Fleet([[0, 0]], [[0, 0]], goals=[[5, 0]]), 0, [Obstacle.disc([0.3, 0.0], 1.0)])
+    assert inside.status == "overlap" and inside.velocity[0] < 0  # away from the disc's centre
+    clear = decide(Fleet([[0, 0]], [[0, 0]], goals=[[5, 0]]), 0, [Obstacle.disc([0.0, 5.0], 1.0)])
+    assert clear.status == "optimal"

@@ -127,3 +127,18 @@ def test_a_disc_obstacle_is_the_pair_cone():
 
 def test_min_distance_agrees_for_a_walker():
     assert min_distance(np.zeros(2), np.array([5.0, 0]), np.zeros(2), np.array([-1.0, 0]), 10.0) == 0.0
+
+
+def test_a_paths_distance_to_an_obstacle_is_exact():
+    """Obstacle.path_distance against dense sampling of the path: never above it, and within the sampling's step."""
+    rng = np.random.default_rng(11)
+    shapes = [Obstacle.disc([0.5, -0.2], 1.3), Obstacle.polygon([[-1, -1], [2, -0.5], [1.5, 2], [-0.5, 1.5]])]
+    for o in shapes:
+        a = rng.uniform(-4, 4, (60, 2))
+        b = a + rng.uniform(-3, 3, (60, 2))
+        exact = o.path_distance(a, b)
+        for k in range(60):
+            pts = a[k] + np.linspace(0, 1, 601)[:, None] * (b[k] - a[k])
+            sampled = min(0.0 if o.contains(x) else np.hypot(*(o.nearest_point(x) - x)) for x in pts)
+            step = np.hypot(*(b[k] - a[k])) / 600
+            assert exact[k] <= sampled + 1e-12 and sampled <= exact[k] + step

@@ -160,9 +160,15 @@ def test_the_animation_and_the_picture(tmp_path):
 
 
 def test_scenarios_listed_built_and_read_back(tmp_path):
-    for name in SCENARIOS:
-        sc = get_fleet_scenario(name, n=8 if name != "blocks" else 8)
-        assert isinstance(sc, FleetScenario) and len(sc.fleet) >= 2
+    from cca_opt.sim import PAPER_SCENARIOS
+
+    for name in SCENARIOS:  # a named scenario runs exactly the robots asked for, or refuses
+        pair = name in PAPER_SCENARIOS
+        sc = get_fleet_scenario(name, n=None if pair else 8)
+        assert isinstance(sc, FleetScenario) and len(sc.fleet) == (2 if pair else 8)
+        if pair:
+            with pytest.raises(ProblemError, match="n must be 2"):
+                get_fleet_scenario(name, n=8)
     c = get_fleet_scenario("circle", n=250)
     assert c.meta["circle_radius"] == 200.0 and np.allclose(c.fleet.goals, -c.fleet.positions)
     j = get_fleet_scenario("circle_jittered", n=16, seed=3)
@@ -184,7 +190,7 @@ def test_scenarios_listed_built_and_read_back(tmp_path):
      (lambda: simulate_fleet("robotarium", n=30), ProblemError, "2..24"),
      (lambda: simulate_fleet("circle", seed=-1), ProblemError, "seed"),
      (lambda: simulate_fleet("circle", noise=-1), ProblemError, "noise"),
-     (lambda: simulate_fleet("circle", reaction_radius=3), ProblemError, "come from the scenario"),
+     (lambda: simulate_fleet("circle", reaction_radius=3), ProblemError, "set by the scenario"),
      (lambda: simulate_fleet("circle", "barrier", gamma=0), ProblemError, "gamma"),
      (lambda: simulate_fleet("circle", "orca", tau=3), ProblemError, "unknown option"),
      (lambda: simulate_fleet({"fleet": {"positions": [[0, 0]]}}), ProblemError, "fleet"),

@@ -29,8 +29,10 @@ def _state(name: str, data, defaults: dict) -> dict:
         if key not in data:
             raise ProblemError(f"{name} needs {key!r}")
     out = {**defaults, **data}
-    if ("goal" in out) == ("direction" in out):
-        raise ProblemError(f"{name} needs exactly one of 'goal' and 'direction'")
+    walker = out.get("cooperative", True) is False and "goal" not in out and "direction" not in out
+    if ("goal" in out) == ("direction" in out) and not walker:  # a walker keeps its velocity: it needs neither
+        raise ProblemError(f"{name} needs exactly one of 'goal' and 'direction' (a non-cooperative one may have "
+                           "neither)")  # fmt: skip
     return out
 
 

@@ -84,9 +84,9 @@ OPTIONS = {
                         "plan to pass this far apart, so that their safety rows seldom bind [m]", "a number >= 0"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
-    "right_of_way": Option(0.1, fraction, "two robots in conflict within a step's reach, both slower than this "
-                           "fraction of their speed limits, are stalled: the pair's first robot (by position) goes "
-                           "first, the other yields", "a number in [0, 1); 0: never"),
+    "right_of_way": Option(0.1, fraction, "a pair in conflict within a step's reach is stalled when its robot with the "
+                           "right of way (its first by position, unless home) is slower than this fraction of its "
+                           "speed limit; the other then yields", "a number in [0, 1); 0: never"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
 }  # fmt: skip

@@ -87,6 +87,26 @@ class Obstacle:
         e = np.roll(v, -1, axis=0) - v
         return bool(np.all(e[:, 0] * (p[1] - v[:, 1]) - e[:, 1] * (p[0] - v[:, 0]) >= 0))
 
+    def path_distance(self, start, end) -> np.ndarray:
+        """The least distance from each segment ``[start, end]`` (arrays (M, 2)) to the obstacle; 0 where it enters.
+
+        Exact: a disc's is the segment's least distance to the centre less the radius; a polygon's
+        the least over its edges of the segment-to-edge distance, 0 where the segment crosses an
+        edge or starts inside.
+        """
+        a = np.atleast_2d(np.asarray(start, dtype=float))
+        b = np.atleast_2d(np.asarray(end, dtype=float))
+        if self.kind == "disc":
+            return np.maximum(_point_segment(self.centre[None, :], a, b) - self.radius, 0.0)
+        v = self.vertices
+        out = np.full(len(a), np.inf)
+        for k in range(len(v)):
+            out = np.minimum(out, _segment_segment(a, b, v[k], v[(k + 1) % len(v)]))
+        e = np.roll(v, -1, axis=0) - v
+        rel = a[:, None, :] - v[None, :, :]
+        inside = np.all(e[None, :, 0] * rel[..., 1] - e[None, :, 1] * rel[..., 0] >= 0, axis=1)
+        return np.where(inside, 0.0, out)
+
     def to_dict(self) -> dict:
         """Plain-Python view."""
         if self.kind == "disc":
@@ -101,6 +121,29 @@ class Obstacle:
         if data["kind"] == "disc":
             return cls.disc(data.get("centre"), data.get("radius"))
         return cls.polygon(data.get("vertices"))
+
+
+def _point_segment(p, a, b):
+    """The distance from points ``p`` to the segments ``[a, b]`` (broadcast over leading axes)."""
+    d = b - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum((p - a) * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return norm(a + t[..., None] * d - p)
+
+
+def _segment_segment(a, b, p0, p1):
+    """The least distance between the segments ``[a, b]`` (arrays) and ``[p0, p1]`` (one); 0 where they cross."""
+    p0, p1 = np.broadcast_to(p0, a.shape), np.broadcast_to(p1, a.shape)
+    da, dp = b - a, p1 - p0
+    den = da[..., 0] * dp[..., 1] - da[..., 1] * dp[..., 0]
+    w = p0 - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (w[..., 0] * dp[..., 1] - w[..., 1] * dp[..., 0]) / den
+        u = (w[..., 0] * da[..., 1] - w[..., 1] * da[..., 0]) / den
+    cross = (np.abs(den) > 1e-15) & (s >= 0) & (s <= 1) & (u >= 0) & (u <= 1)
+    dist = np.minimum(np.minimum(_point_segment(a, p0, p1), _point_segment(b, p0, p1)),
+                      np.minimum(_point_segment(p0, a, b), _point_segment(p1, a, b)))  # fmt: skip
+    return np.where(cross, 0.0, dist)
 
 
 def check_obstacles(obstacles) -> tuple[Obstacle, ...]:

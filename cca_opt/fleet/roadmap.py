@@ -19,7 +19,7 @@ import heapq
 import numpy as np
 
 from ..pair.geometry import norm
-from .obstacles import check_obstacles
+from .obstacles import _segment_segment, check_obstacles
 
 #: A disc obstacle's corners: this many points on a circle around it.
 DISC_CORNERS = 8
@@ -59,33 +59,13 @@ def _blocked(a, b, obstacles, radius) -> np.ndarray:
         v = o.vertices
         for k in range(len(v)):  # the segment's distance to each edge, and whether it crosses the polygon
             p0, p1 = v[k], v[(k + 1) % len(v)]
-            out |= _segment_distance(a, b, p0, p1) < radius
+            out |= _segment_segment(a, b, p0, p1) < radius
         inside = np.ones(a.shape[:-1], dtype=bool)
         for k in range(len(v)):
             e = v[(k + 1) % len(v)] - v[k]
             inside &= e[0] * (a[..., 1] - v[k][1]) - e[1] * (a[..., 0] - v[k][0]) >= 0
         out |= inside
     return out
-
-
-def _segment_distance(a, b, p0, p1):
-    """Least distance between the segments ``[a, b]`` (arrays) and ``[p0, p1]`` (one), 0 where they cross."""
-    def point_seg(p, s0, s1):
-        d = s1 - s0
-        t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-300), 0.0, 1.0)
-        return norm(s0 + t[..., None] * d - p)
-
-    p0, p1 = np.broadcast_to(p0, a.shape), np.broadcast_to(p1, a.shape)
-    da, dp = b - a, p1 - p0
-    den = da[..., 0] * dp[..., 1] - da[..., 1] * dp[..., 0]
-    w = p0 - a
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (w[..., 0] * dp[..., 1] - w[..., 1] * dp[..., 0]) / den
-        u = (w[..., 0] * da[..., 1] - w[..., 1] * da[..., 0]) / den
-    cross = (np.abs(den) > 1e-15) & (s >= 0) & (s <= 1) & (u >= 0) & (u <= 1)
-    dist = np.minimum(np.minimum(point_seg(a, p0, p1), point_seg(b, p0, p1)),
-                      np.minimum(point_seg(p0, a, b), point_seg(p1, a, b)))  # fmt: skip
-    return np.where(cross, 0.0, dist)
 
 
 class Roadmap:

@@ -39,6 +39,13 @@ def _per_robot(name: str, value, n: int, *, low=None, strict=True, allow_nan=Fal
     return arr
 
 
+def _fill(value, blank):
+    """A list of per-robot entries with ``None`` (no such objective) as ``blank``."""
+    if isinstance(value, (list, tuple)) and any(v is None for v in value):
+        return [blank if v is None else v for v in value]
+    return value
+
+
 @dataclass(frozen=True, eq=False)
 class Fleet:
     """N robots; index i is robot i.
@@ -48,10 +55,11 @@ class Fleet:
     positions, velocities : array_like, shape (N, 2)
         Positions [m] and previous velocities [m/s] (each within its speed limit).
     directions : array_like, shape (N,), optional
-        The paper's desired directions ``r_i`` [rad]; NaN for a robot with a goal.
+        The paper's desired directions ``r_i`` [rad]; NaN or None for a robot with a goal.
     goals : array_like, shape (N, 2), optional
-        Goal positions [m]; a row of NaN for a robot with a desired direction. Each robot
-        needs exactly one of the two.
+        Goal positions [m]; a row of NaN, or None, for a robot with a desired direction. Each
+        cooperative robot needs exactly one of the two; a non-cooperative one may have neither
+        (it keeps its velocity; its heading stands for its direction).
     radius, v_max, w_v, w_e : float or array_like, shape (N,)
         Radii ``R_i`` > 0, speed limits ``Vmax_i`` > 0, and the weights (``w_v >= 0``,
         ``w_e > 0``); a scalar applies to every robot (paper Table 1: 1 m, 1 m/s, 1, 1).
@@ -105,14 +113,23 @@ class Fleet:
         coop = np.array(coop)
         coop.setflags(write=False)
         setv(self, "cooperative", coop)
-        dirs = None if self.directions is None else _per_robot("directions", self.directions, n, allow_nan=True)
-        goals = None if self.goals is None else _validate.points("goals", self.goals, n, allow_nan_rows=True)
+        dirs = None if self.directions is None else _per_robot("directions", _fill(self.directions, np.nan), n,
+                                                               allow_nan=True)  # fmt: skip
+        goals = None if self.goals is None else _validate.points("goals", _fill(self.goals, [np.nan, np.nan]), n,
+                                                                 allow_nan_rows=True)  # fmt: skip
         setv(self, "directions", dirs)
         setv(self, "goals", goals)
         if self.waypoints is not None:
             setv(self, "waypoints", _validate.points("waypoints", self.waypoints, n, allow_nan_rows=True))
         has_goal = np.zeros(n, bool) if goals is None else ~np.isnan(goals).any(axis=1)
         has_dir = np.zeros(n, bool) if dirs is None else ~np.isnan(dirs)
+        keeps = ~coop & ~has_goal & ~has_dir  # a non-cooperative agent needs no objective: its heading stands for one
+        if keeps.any():
+            dirs = np.full(n, np.nan) if dirs is None else np.array(dirs)
+            dirs[keeps] = np.arctan2(self.velocities[keeps, 1], self.velocities[keeps, 0])
+            dirs.setflags(write=False)
+            setv(self, "directions", dirs)
+            has_dir = ~np.isnan(dirs)
         wrong = np.flatnonzero(has_goal == has_dir)
         if wrong.size:
             i = int(wrong[0])

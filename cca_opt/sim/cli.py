@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, require
+import argparse
+
+from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, positive_float, require
 
 
 def _perception_arguments(p) -> None:
@@ -103,11 +105,29 @@ def add_crowd_parser(sub) -> None:
     p.add_argument("--sigma", type=nonnegative_float, default=0.0, help="a fixed noise standard deviation [m]")
     p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
     _perception_arguments(p)
-    p.add_argument("--options", type=json_object, default={}, help="the method's options as a JSON object")
+    p.add_argument("--dt", type=positive_float, default=None, help="the control period [s] (default the scenario's)")
+    p.add_argument("--neighbour-dist", type=positive_float, default=None,
+                   help="the neighbour distance [m] (default the scenario's)")
+    p.add_argument("--max-neighbours", type=count(0), default=None,
+                   help="the neighbours of each robot's intent (default the scenario's)")
+    p.add_argument("--options", type=json_object, default={},
+                   help="the method's options as a JSON object (fcca, vo: the decision's, below)")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the run's picture to this PNG")
     p.add_argument("--animate", default=None, metavar="FILE.gif", help="write an animation of the run to this GIF")
     p.add_argument("--save", default=None, metavar="FILE", help="write the run to this .npz or .json")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on a long run")
     p.set_defaults(func=run_crowd, check=check_crowd)
+    p.epilog = decision_options_text()
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+
+
+def decision_options_text() -> str:
+    """The decision's options (``--options`` of fcca and vo), one a line."""
+    from ..fleet.decision import OPTIONS
+
+    rows = [f"  {k:<16} {o.describe()}" for k, o in OPTIONS.items()
+            if k not in ("reaction_radius", "max_neighbours", "margin", "time_step")]  # fmt: skip
+    return "the decision's options (fcca, vo; --options '{\"right_of_way\": 0.05}'):\n" + "\n".join(rows)
 
 
 def check_crowd(args) -> None:
@@ -118,6 +138,11 @@ def check_crowd(args) -> None:
     if args.list:
         return
     _check_risk(args)
+    flags = {"time_step": "--dt", "dt": "--dt", "reaction_radius": "--neighbour-dist", "neighbour_dist":
+             "--neighbour-dist", "max_neighbours": "--max-neighbours", "margin": "--margin", "seed": "--seed"}
+    taken = sorted(set(args.options) & set(flags))
+    if taken:
+        raise UsageError(f"--options: {taken[0]} is set by {flags[taken[0]]}, not by an option")
     if args.method not in FLEET_METHODS:
         raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
     if args.plot:
@@ -132,7 +157,10 @@ def check_crowd(args) -> None:
         require("pyrvo", what="--method orca")
     if args.method == "barrier":
         require("clarabel", "scipy", what="--method barrier")
-    get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
+    from .simulate_fleet import check_memory
+
+    sc = get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
+    check_memory(len(sc.fleet), sc.steps if args.dt is None else int(sc.steps * sc.dt / args.dt), sc.name)
 
 
 def run_crowd(args) -> int:
@@ -146,7 +174,8 @@ def run_crowd(args) -> int:
         return 0
     result = simulate_fleet(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
                             sigma=args.sigma, margin=args.margin, n=args.n, estimator=args.estimator, risk=args.risk,
-                            **args.options)  # fmt: skip
+                            dt=args.dt, neighbour_dist=args.neighbour_dist, max_neighbours=args.max_neighbours,
+                            progress=not args.no_progress, **args.options)  # fmt: skip
     cfg = result.config
     print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
           f"noise {cfg['noise']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip

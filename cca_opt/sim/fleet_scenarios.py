@@ -132,11 +132,19 @@ def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
     return FleetScenario(_goal_fleet(starts, -exact), name=name, meta={"circle_radius": radius, "jitter": jitter})
 
 
+def _groups_of(name: str, n: int, groups: int) -> int:
+    """``n`` robots in ``groups`` equal groups, or :class:`ProblemError` naming the sizes allowed."""
+    if n < groups or n % groups:
+        raise ProblemError(f"the {name} scenario has {groups} equal groups: n must be a multiple of {groups} "
+                           f"(at least {groups}), got {n}")  # fmt: skip
+    return n // groups
+
+
 def crossing(n: int = 32, seed: int = 0, groups: int = 2) -> FleetScenario:
     """Two or four groups in square blocks crossing at right angles through the centre."""
     if groups not in (2, 4):
         raise ProblemError(f"groups must be 2 or 4, got {groups!r}")
-    per = max(1, n // groups)
+    per = _groups_of("crossing" if groups == 2 else "crossing4", n, groups)
     side = int(math.ceil(math.sqrt(per)))
     spacing = 4.0
     block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
@@ -173,7 +181,7 @@ def random_swap(n: int = 16, seed: int = 0) -> FleetScenario:
 
 def doorway(n: int = 16, seed: int = 0, gap: float = 6.0) -> FleetScenario:
     """Two groups pass each other through a gap between two polygon walls."""
-    per = max(1, n // 2)
+    per = _groups_of("doorway", n, 2)
     side = int(math.ceil(math.sqrt(per)))
     spacing = 4.0
     block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
@@ -189,7 +197,13 @@ def doorway(n: int = 16, seed: int = 0, gap: float = 6.0) -> FleetScenario:
 
 
 def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
-    """RVO2's Blocks example: four groups of 25 in the corners, four square obstacles, group goals opposite."""
+    """RVO2's Blocks example: four groups of 25 in the corners, four square obstacles, group goals opposite.
+
+    ``n`` below 100 keeps the first ``n / 4`` robots of each group (a multiple of 4).
+    """
+    _groups_of("blocks", n, 4)
+    if n > 100:
+        raise ProblemError(f"the blocks scenario has at most 100 robots (RVO2's), got {n}")
     starts, goals = [], []
     for i in range(5):
         for j in range(5):
@@ -224,6 +238,12 @@ def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
                          horizon=2.0, name=f"robotarium_{n}")  # fmt: skip
 
 
+def _pair(name: str, n: int) -> FleetScenario:
+    if n != 2:
+        raise ProblemError(f"the paper's {name} scenario is a pair: n must be 2 (or left out), got {n}")
+    return paper(name)
+
+
 def paper(name: str) -> FleetScenario:
     """One of the paper's pairs (``orthogonal``, ``face_to_face``, ``aslant``) as a fleet of two."""
     from .scenario import get_scenario
@@ -245,7 +265,8 @@ SCENARIOS = {
     "doorway": (lambda n=16, seed=0: doorway(n, seed), "two groups pass through a gap between two walls"),
     "blocks": (lambda n=100, seed=0: blocks(n, seed), "RVO2's Blocks: 100 robots, 4 square obstacles (reference)"),
     "robotarium": (lambda n=8, seed=0: robotarium(n, seed), "a swap on a 0.9 m circle in Robotarium units, N <= 24"),
-    **{k: ((lambda name=k, **kw: paper(name)), f"the paper's {k} pair as a fleet of two") for k in PAPER_SCENARIOS},
+    **{k: ((lambda name=k, n=2, seed=0: _pair(name, n)), f"the paper's {k} pair as a fleet of two")
+       for k in PAPER_SCENARIOS},
 }  # fmt: skip
 
 

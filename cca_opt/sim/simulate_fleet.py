@@ -143,8 +143,9 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
     if method in ("fcca", "vo"):
         reserved = {"reaction_radius", "max_neighbours", "margin", "time_step"} & set(options)
         if reserved:
-            raise ProblemError(f"{', '.join(sorted(reserved))} come from the scenario (neighbour_dist, max_neighbours, "
-                               "dt) and simulate_fleet's margin")  # fmt: skip
+            raise ProblemError(f"{', '.join(sorted(reserved))}: set by the scenario; give simulate_fleet(..., "
+                               "neighbour_dist=, max_neighbours=, dt=, margin=) (cca-opt crowd --neighbour-dist, "
+                               "--max-neighbours, --dt, --margin) instead of an option")  # fmt: skip
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
         opts = check_decide_options({"time_step": scenario.dt, **options})
     elif method == "orca":
@@ -166,7 +167,8 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
 def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
                    sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
                    estimator: str = "none", risk: float = 0.0, estimator_options: dict | None = None,
-                   roadmap: bool | None = None, **options) -> FleetSimResult:  # fmt: skip
+                   roadmap: bool | None = None, dt: float | None = None, neighbour_dist: float | None = None,
+                   max_neighbours: int | None = None, progress: bool = False, **options) -> FleetSimResult:  # fmt: skip
     """Run one fleet, every robot deciding alone from its own perception.
 
     Parameters
@@ -201,6 +203,11 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     roadmap : bool, optional
         Guide the goal robots round the obstacles (:class:`cca_opt.fleet.roadmap.Roadmap`); default the
         scenario's (on in the doorway and Blocks).
+    dt, neighbour_dist, max_neighbours : optional
+        The scenario's control period [s] (the decision's ``time_step``), the neighbour distance [m]
+        (the decision's ``reaction_radius``) and neighbour count, instead of its own.
+    progress : bool
+        Show a progress bar (``tqdm``, the ``report`` extra) on stderr.
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
@@ -208,8 +215,11 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         velocity; default the scenario's); ``barrier``: ``form``, ``gamma``, ``safety_distance``.
     """
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
-    if roadmap is not None:
-        sc = dataclasses.replace(sc, roadmap=_validate.boolean("roadmap", roadmap))
+    changes = {k: v for k, v in (("roadmap", roadmap), ("dt", dt), ("neighbour_dist", neighbour_dist),
+                                 ("max_neighbours", max_neighbours)) if v is not None}  # fmt: skip
+    if changes:
+        sc = dataclasses.replace(sc, **changes)  # checked by the scenario
+    check_memory(len(sc.fleet), sc.steps, sc.name)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
@@ -230,7 +240,10 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     perception = _Perception(sc, estimator, noise, sigma, margin, risk, tracking)
     k_end = K
     guide = _guidance(sc)
+    bar = _progress(K, sc.name) if progress else None
     for k in range(K):
+        if bar is not None:
+            bar.update(1)
         fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(pos[k]) if guide else None)
         views = _views(rngs, pos[k], noise, sigma)
         start = time.perf_counter()
@@ -245,6 +258,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         if sc.duration is None and has_goal.all() and arrived[k + 1].all():
             k_end = k + 1
             break
+    if bar is not None:
+        bar.close()
     traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
                            status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
     shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
@@ -275,6 +290,46 @@ def _guidance(sc: FleetScenario):
         return out
 
     return waypoints
+
+
+def memory_needed(robots: int, steps: int) -> int:
+    """The bytes a run of ``robots`` over ``steps`` steps holds at once, roughly.
+
+    The trajectory (positions and velocities, 16 bytes a coordinate pair each), every robot's view
+    of every robot at a step, and the decision's arrays over them.
+    """
+    return int(steps * robots * 40 + 3 * robots * robots * 16)
+
+
+def check_memory(robots: int, steps: int, name: str = "the scenario") -> None:
+    """:class:`ProblemError` before any work when a run would need more memory than this machine has."""
+    import os
+
+    need = memory_needed(robots, steps)
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not Linux
+        return
+    if need > 0.8 * have:
+        raise ProblemError(f"{name} with {robots} robots over {steps} steps needs about {_size(need)} of memory; "
+                           f"this machine has {_size(have)} (use fewer robots)")  # fmt: skip
+
+
+def _size(b: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if b < 1024 or unit == "PiB":
+            return f"{b:.3g} {unit}"
+        b /= 1024
+    return f"{b:.3g} PiB"  # pragma: no cover
+
+
+def _progress(steps: int, name: str):
+    """A progress bar on stderr (tqdm), or None without it."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - the report extra
+        return None
+    return tqdm(total=steps, desc=name, unit="step", leave=False)
 
 
 class _Perception:
@@ -408,16 +463,14 @@ def _pair_contacts(pos, vel, radius, dt, obstacles):
             pen_max = max(pen_max, float(np.max((rr - d)[hit] / rr[hit])))
             touching.update(zip(i[hit].tolist(), j[hit].tolist()))
     obs_hits, obs_pen = set(), 0.0
-    for m, o in enumerate(obstacles):
-        for k in range(K):
-            for t in np.linspace(0.0, dt, 6):
-                x = pos[k] + vel[k + 1] * t
-                # the distance to the obstacle (0 with the centre inside: the penetration is then the whole radius)
-                gap = np.array([np.hypot(*(o.nearest_point(p) - p)) if not o.contains(p) else 0.0 for p in x]) - radius
-                hit = gap < -CONTACT_TOL
-                if hit.any():
-                    obs_pen = max(obs_pen, float(np.max(-gap[hit] / radius[hit])))
-                    obs_hits.update((int(i), m) for i in np.flatnonzero(hit))
+    for m, o in enumerate(obstacles):  # exact: each robot's path segment of each step against the obstacle
+        start = pos[:-1].reshape(-1, 2)
+        gap = o.path_distance(start, start + (vel[1:] * dt).reshape(-1, 2)).reshape(K, n) - radius[None, :]
+        hit = gap < -CONTACT_TOL
+        if hit.any():
+            # the penetration of a path that enters the obstacle is the whole radius (its centre went in)
+            obs_pen = max(obs_pen, float(np.max(-gap[hit] / np.broadcast_to(radius, gap.shape)[hit])))
+            obs_hits.update((int(i), m) for i in np.flatnonzero(hit.any(axis=0)))
     return ratio_min, pen_max, len(touching), steps_in_contact, len(obs_hits), obs_pen
 
 

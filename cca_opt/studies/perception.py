@@ -5,7 +5,9 @@ Every combination of estimator (``none``, ``kalman``) and safety option (none, `
 scenarios under the paper's noise and on the fleet circle; then the targets of the
 estimator with the risk bound on many seeds. The runs are :func:`cca_opt.sim.simulate`
 and :func:`cca_opt.sim.simulate_fleet` (``tasks.sim_task``, ``tasks.fleet_task``) on the
-executor. ``formulations/perception.md`` derives what is run.
+executor; CCA's (``fcca/dual``) is the decentralised decision of ``formulations/decentralised.md``,
+a pair as a fleet of two, its safety rows from each robot's estimates.
+``formulations/perception.md`` derives what is run.
 """
 
 from __future__ import annotations
@@ -40,9 +42,14 @@ def _methods(labels) -> dict:
     return {k: v for k, v in configs(labels).items() if v[0] != "orca" or importlib.util.find_spec("pyrvo")}
 
 
+#: The label whose pair runs are the decentralised decision (its safety rows from each robot's estimates).
+DECISION = "fcca/dual"
+
+
 def _pair_task(label, method, backend, opts, scenario, seed, estimator, safety, noise=NOISE) -> dict:
+    simulator = {"simulator": "decision"} if label == DECISION else {}
     return {"scenario": scenario, "method": method, "backend": backend, "options": opts, "seed": seed, "noise": noise,
-            "estimator": estimator, **SAFETY[safety]}  # fmt: skip
+            "estimator": estimator, **SAFETY[safety], **simulator}  # fmt: skip
 
 
 def _summary(metrics: list[dict]) -> dict:

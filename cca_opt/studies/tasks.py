@@ -63,10 +63,21 @@ def _certified(cert) -> bool:
 
 
 def sim_task(args: dict) -> dict:
-    """Run one closed-loop simulation; its metrics."""
+    """Run one closed-loop simulation of a pair; its paper metrics.
+
+    ``simulator="decision"``: the pair as a fleet of two, each robot running the decentralised
+    decision (its safety rows included; :func:`cca_opt.sim.simulate_fleet`, method ``fcca``).
+    """
     from ..sim import simulate
 
     a = dict(args)
+    if a.pop("simulator", "pair") == "decision":
+        from ..sim.simulate_fleet import simulate_fleet
+
+        a.pop("method"), a.pop("backend"), a.pop("hysteresis", None)
+        return simulate_fleet(a.pop("scenario"), "fcca", seed=a.pop("seed"), noise=a.pop("noise", 0.05),
+                              margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"),
+                              risk=a.pop("risk", 0.0), **a.pop("options", {})).paper_metrics  # fmt: skip
     res = simulate(
         a.pop("scenario"),
         a.pop("method"),
