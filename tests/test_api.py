@@ -168,7 +168,10 @@ def test_the_readme_example_runs_and_says_what_it_shows():
     exec(compile(block, "README.md", "exec"), ns)
     sol, enc, swp, run = ns["sol"], ns["enc"], ns["swp"], ns["run"]
     assert sol.side == "right" and sol.status == "optimal"  # as the comments say
-    assert round(sol.cost, 2) == -1.88 and sol.extras["certificate"]["gap"] < 1e-9
+    # both turn right by the CVO's half-angle at full speed: J_i = 2 - 3 cos(asin(2 / 10)) each (hand-derived:
+    # at full speed s = 1 < 1.5 cos(alpha), the cost s^2 - 3 s cos(alpha) + 1 along the edge is least)
+    assert sol.cost == pytest.approx(2 * (2 - 3 * np.cos(np.arcsin(0.2))), abs=1e-9) and round(sol.cost, 2) == -1.88
+    assert sol.extras["certificate"]["gap"] < 1e-9
     assert sol.residuals(enc) == {"speed_a": 0.0, "speed_b": 0.0, "cvo": 0.0, "max": 0.0}
     assert np.allclose(swp.v_a, sol.v_b) and np.allclose(swp.v_b, sol.v_a)
     assert str(cca_opt.available_backends()).replace(" ", "") in block.replace("#", "").replace(

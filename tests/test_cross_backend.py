@@ -239,7 +239,7 @@ def test_overlap_separation_is_an_option():
     fast = cca_opt.solve(e, "fcca", "clarabel", separation=0.5)
     axis = (e.p_b - e.p_a) / e.distance
     assert fast.relative_velocity @ axis == pytest.approx(-1.0) and fast.separation == 0.5
-    assert fast.is_feasible(e) and cca_opt.solve(e, "fcca", "clarabel").is_feasible(e.replace(), tol=1e-9) is not None
+    assert fast.is_feasible(e) and cca_opt.solve(e, "fcca", "clarabel").is_feasible(e.replace(), tol=1e-9) is True
 
 
 def test_a_previous_velocity_above_the_speed_limit_is_rejected():
@@ -265,7 +265,11 @@ EXACT_BACKENDS = ("clarabel", "cvxpy", "dual")
 @pytest.mark.parametrize("backend", [*EXACT_BACKENDS, "ipopt"])
 def test_near_static_robot_gets_the_certified_optimum(e, backend):
     sol = cca_opt.solve(e, "fcca", backend)
-    assert sol.cost == pytest.approx(-1.0456898797, abs=2e-5)  # the dual's optimum, ~ -1.0457
+    # as B's speed limit vanishes, A alone turns to the CVO's nearer edge at full speed, J_A = 2 - 3 cos(edge), and B
+    # takes its own optimum, half its speed limit forward, J_B = -1/4 (formulations/model.md §3)
+    p = e.p_b - e.p_a
+    edge = np.arctan2(p[1], p[0]) + np.arcsin(e.combined_radius / np.hypot(*p))
+    assert sol.cost == pytest.approx(2 - 3 * np.cos(edge) - 0.25, abs=10 * e.v_max_b + 1e-9)
     assert sol.cost == pytest.approx(ref(e).cost, abs=1e-6)
     cert = sol.extras["certificate"]
     assert sol.status == "optimal" and 0 <= cert["gap"] <= cert["tolerance"]

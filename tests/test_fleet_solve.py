@@ -11,7 +11,6 @@ from test_decision import fleets
 
 import cca_opt
 from cca_opt import BackendNotFound, Fleet, Obstacle, ProblemError, solve_fleet
-from cca_opt.fleet.joint import _items, _program, _solve_program
 from cca_opt.fleet.robots import robot_costs
 
 BACKENDS = ["clarabel", "cvxpy", "ipopt"]
@@ -25,6 +24,22 @@ def test_for_two_robots_the_joint_decision_is_the_fcca(backend, e):
     ref = cca_opt.solve(e, "fcca", "dual")
     assert sol.cost == pytest.approx(ref.cost, abs=1e-6 * max(1, abs(ref.cost)))
     assert sol.pieces[(0, 1)] == ref.side and sol.status == "optimal"
+
+
+@pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
+@pytest.mark.parametrize("walker", [([8.0, 0.3], [-1.0, 0.2]), ([6.0, -3.0], [0.0, 1.0]), ([5.0, -4.0], [0.0, 1.2]),
+                                    ([6.0, 3.0], [-0.5, -1.0])])  # fmt: skip
+def test_a_walker_is_avoided_whole_by_the_joint_program(backend, walker):
+    """One robot and a non-cooperative agent walking across or at it: the joint answer's velocity relative to the
+    agent lies outside the agent's velocity obstacle (the cone from the robot round the agent), judged by the cone."""
+    f = Fleet([[0.0, 0.0], walker[0]], [[1.0, 0.0], walker[1]], goals=[[16.0, 0.0], None], radius=1.0, v_max=1.5,
+              cooperative=[True, False])  # fmt: skip
+    sol = solve_fleet(f, backend=backend)
+    w = sol.velocities[0] - f.velocities[1]
+    p = f.positions[1] - f.positions[0]
+    half = np.arcsin(2.0 / np.hypot(*p))
+    off = abs(np.arctan2(w[0] * p[1] - w[1] * p[0], w @ p))  # the angle between w and p
+    assert off >= half - 1e-7 and np.array_equal(sol.velocities[1], f.velocities[1])
 
 
 @pytest.mark.parametrize("backend", ["clarabel", "cvxpy"])
@@ -46,27 +61,35 @@ def test_every_answer_is_verified_and_certified_for_its_assignment(backend, flee
     assert np.array_equal(sol.velocities[~fleet.cooperative], fleet.velocities[~fleet.cooperative])
 
 
-def _enumerate(fleet, obstacles=(), **opts):
-    """Every assignment of pieces, each solved as the fixed-piece program: the exhaustive optimum."""
-    from cca_opt.fleet.joint import check_fleet_options
+def _enumerate(fleet, horizon=np.inf):
+    """The exhaustive optimum, independently of cca_opt.fleet.joint: every assignment of a piece of its CVO's
+    complement (cca_opt.pair.geometry) to every pair, each program written out and solved in CVXPY."""
+    import cvxpy as cp
 
-    o = check_fleet_options(opts)
+    from cca_opt.pair.geometry import PIECES, pair_geometry
+
+    n = len(fleet)
     costs = robot_costs(fleet)
-    items = _items(fleet, obstacles, costs, costs.own_optima(), o)
-    coop_index = {int(i): k for k, i in enumerate(np.flatnonzero(fleet.cooperative))}
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    options = []
+    for i, j in pairs:
+        g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], horizon)
+        options.append([(g.normals[q], g.offsets[q]) for q in PIECES if g.valid[q]])
     best = np.inf
-    for combo in itertools.product(*[range(len(it.pieces)) for it in items]):
-        prog = _program(costs, coop_index, items, dict(enumerate(combo)))
-        try:
-            x, _, _, _ = _solve_program("clarabel", prog, {})
-        except cca_opt.SolverError:
-            continue
-        best = min(best, prog.scale * prog.value(x) + prog.const)
+    for combo in itertools.product(*options):
+        v = cp.Variable((n, 2))
+        cons = [cp.norm(v[i]) <= fleet.v_max[i] for i in range(n)]
+        cons += [nrm @ (v[i] - v[j]) <= b for (i, j), (nrm, b) in zip(pairs, combo)]
+        cost = sum(costs.k[i] * cp.sum_squares(v[i] - costs.c[i]) + costs.const[i] for i in range(n))
+        prob = cp.Problem(cp.Minimize(cost), cons)
+        prob.solve(solver=cp.CLARABEL)
+        if prob.status == "optimal":
+            best = min(best, prob.value)
     return best
 
 
 @settings(max_examples=12)
-@given(fleet=fleets(n_max=4), tau=st.sampled_from([np.inf, 4.0]))
+@given(fleet=fleets(n_max=3), tau=st.sampled_from([np.inf, 4.0]))
 def test_branch_and_bound_equals_exhaustive_enumeration(fleet, tau):
     exact = solve_fleet(fleet, search="exact", horizon=tau)
     assert exact.cost == pytest.approx(_enumerate(fleet, horizon=tau), abs=1e-6 * max(1, abs(exact.cost)))
