@@ -129,20 +129,24 @@ def test_the_safety_theorem_every_cooperative_pair_and_obstacle_stays_clear_over
     every obstacle, over the whole step (continuous time), judged from the positions alone. Walkers are counted apart:
     a robot is only sure to keep clear of one that does not alone close the gap."""
     fleet, obstacles, dt = dense_scene(seed)
-    ds = decide_many(fleet, None, obstacles, time_step=dt)
+    gaps = [np.hypot(*(fleet.positions[j] - fleet.positions[i])) - fleet.radius[i] - fleet.radius[j]
+            for i in range(len(fleet)) for j in range(i + 1, len(fleet))]  # fmt: skip
+    margin = 0.5 * min(gaps) if seed % 3 == 2 else 0.0  # the option margin (no pair starts within it): the pairs
+    # then stay that much farther apart
+    ds = decide_many(fleet, None, obstacles, time_step=dt, margin=margin)
     v = np.array([d.velocity for d in ds])
     assert all(d.status in ("optimal", "relaxed", "exposed", "passive") for d in ds)
     n = len(fleet)
     for i in range(n):
         assert np.hypot(*v[i]) <= fleet.v_max[i] * (1 + 1e-9)
         for j in range(i + 1, n):
-            rr = fleet.radius[i] + fleet.radius[j]
+            rr = fleet.radius[i] + fleet.radius[j] + margin
             sep = min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], dt)
             if fleet.cooperative[i] and fleet.cooperative[j]:
                 assert sep >= rr * (1 - 1e-9), (i, j, sep, rr)
-            elif fleet.cooperative[i] != fleet.cooperative[j]:  # a walker: kept clear unless the robot is exposed
+            elif fleet.cooperative[i] != fleet.cooperative[j]:  # a walker: kept clear unless the robot could not
                 robot = i if fleet.cooperative[i] else j
-                if ds[robot].status != "exposed":
+                if ds[robot].extras["levels"]["walker"] == 0:
                     assert sep >= rr * (1 - 1e-9), (i, j, sep, rr)
         if fleet.cooperative[i]:
             for o in obstacles:
@@ -402,3 +406,42 @@ def test_identical_positions_and_a_robot_inside_an_obstacle_are_flagged_overlap(
     assert inside.status == "overlap" and inside.velocity[0] < 0  # away from the disc's centre
     clear = decide(Fleet([[0, 0]], [[0, 0]], goals=[[5, 0]]), 0, [Obstacle.disc([0.0, 5.0], 1.0)])
     assert clear.status == "optimal"
+
+
+def test_rotated_symmetric_head_on_pairs_take_the_pairs_side():
+    """300 exactly symmetric head-on encounters, rotated: each robot's decision takes the side solve() takes (the
+    keep-right tie of two equal pieces, within tie_tol), and the two robots agree."""
+    rng = np.random.default_rng(3)
+    agree = 0
+    for th in rng.uniform(-np.pi, np.pi, 300):
+        u = np.array([np.cos(th), np.sin(th)])
+        e = cca_opt.Encounter(-5 * u, 5 * u, u, -u, th, th + np.pi)
+        sol = cca_opt.solve(e, "fcca", "dual")
+        f = Fleet.from_encounter(e)
+        a, b = decide(f, 0), decide(f, 1)
+        agree += a.pieces[1] == b.pieces[0] == sol.side == "right"
+        assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
+    assert agree == 300
+
+
+@settings(max_examples=60)
+@given(fleets(), st.sampled_from([np.inf, 3.0]))
+def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
+    """Robot i keeps n . V_i <= beta_i and robot j keeps -n . V_j <= beta_j against each other: together exactly
+    the pair's piece n . (V_i - V_j) <= b (the slack shared, no more), b from the pair's CVO geometry alone."""
+    ds = decide_many(fleet, horizon=tau)
+    rows = {}
+    for i, d in enumerate(ds):
+        c = d.extras["constraints"]
+        for a, beta, tier, src in zip(c["a"], c["beta"], c["tier"], c["source"]):
+            if tier == 3 and isinstance(src, (int, np.integer)):
+                rows[(i, int(src))] = (a, beta)
+    checked = 0
+    for (i, j), (a, beta) in rows.items():
+        if i < j and (j, i) in rows:
+            a2, beta2 = rows[(j, i)]
+            g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], tau)
+            b = g.offsets[ds[i].pieces[j]]
+            assert np.allclose(a, -a2, atol=1e-12) and beta + beta2 == pytest.approx(b, abs=1e-9)
+            checked += 1
+    assume(checked > 0)
