@@ -72,7 +72,9 @@ def test_the_papers_distance_dependent_noise_is_tracked_consistently():
         nees.append(_nees(est[-1], true[-1]))
         raw_sq.append(np.sum((raw[-1] - true[-1]) ** 2))
         est_sq.append(np.sum((est[-1].position - true[-1]) ** 2))
-    assert 1.4 < np.mean(nees) < 2.8, np.mean(nees)
+    # a consistent 2-D estimate has NEES ~ chi^2(2), mean 2: within three standard errors of the sample's mean
+    se = np.std(nees) / math.sqrt(len(nees))
+    assert abs(np.mean(nees) - 2.0) < 3 * se, (np.mean(nees), se)
     assert math.sqrt(np.mean(est_sq)) < 0.85 * math.sqrt(np.mean(raw_sq))
 
 

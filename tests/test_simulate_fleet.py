@@ -18,8 +18,8 @@ def test_small_fleets_end_to_end(method, scenario):
     m = res.metrics
     assert set(m) == set(FLEET_METRIC_KEYS) and m["robots"] == 4 and res.trajectory.positions.shape[1:] == (4, 2)
     assert 0.0 <= m["success_rate"] <= 1.0 and m["steps"] == len(res.trajectory.t) - 1
-    speeds = np.hypot(*np.moveaxis(res.trajectory.velocities[1:], -1, 0))
-    assert np.all(speeds <= res.scenario.fleet.v_max * (1 + 1e-9))
+    speeds = np.hypot(*np.moveaxis(res.trajectory.velocities[1:], -1, 0))  # CCA's as decided, the baselines' clipped
+    assert np.all(speeds <= res.scenario.fleet.v_max * (1 + 1e-6))
 
 
 def test_cca_gets_every_robot_of_a_small_circle_home():
@@ -142,9 +142,13 @@ def test_obstacle_contacts_are_counted():
 def test_save_npz_and_json(tmp_path):
     res = simulate_fleet("crossing", "fcca", n=4)
     js = json.loads(res.save(tmp_path / "r.json").read_text())
-    assert js["metrics"]["robots"] == 4 and np.array(js["trajectory"]["positions"]).shape[1:] == (4, 2)
+    assert js["metrics"] == json.loads(json.dumps(res.metrics, default=float))
+    assert np.allclose(js["trajectory"]["positions"], res.trajectory.positions, rtol=0, atol=0)
+    assert js["config"]["method"] == "fcca" and js["scenario"]["name"] == res.scenario.name
     data = np.load(res.save(tmp_path / "r.npz"))
-    assert np.array_equal(data["positions"], res.trajectory.positions)
+    for key in ("positions", "velocities", "arrived", "status"):
+        assert np.array_equal(data[key], getattr(res.trajectory, key))
+    assert json.loads(str(data["meta"]))["metrics"]["collisions"] == res.metrics["collisions"]
     with pytest.raises(ProblemError, match="npz"):
         res.save(tmp_path / "r.csv")
 

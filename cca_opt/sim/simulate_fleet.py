@@ -11,7 +11,7 @@
   (:func:`cca_opt.decide_many`, backend ``dual``), ``vo`` plain velocity obstacles (every
   other robot taken as non-cooperative), ``orca`` ORCA through ``pyrvo``, ``barrier`` the
   centralised barrier-certificate QP (``barrier.py``);
-- every robot executes its velocity clipped to its speed disk, and all move at once,
+- every robot executes its velocity (a baseline's clipped to its speed disk), and all move at once,
   ``p += V dt``; a robot within the goal tolerance has arrived (its preferred velocity,
   shorter within 1 m of the goal, is then nearly zero, and it keeps deciding);
 - contacts are found in continuous time within each step, for every pair (a k-d tree
@@ -251,7 +251,9 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         v, st, sd = runner(fleet, views, noise or sigma, extra)
         dtime[k] = (time.perf_counter() - start) / N
         sides[k] = sd
-        vel[k + 1] = np.where(f0.cooperative[:, None], project_disk(v, f0.v_max), vel[k])
+        # the decisions are checked within their speed limits; the baselines' answers are clipped to them
+        v = v if method in ("fcca", "vo") else project_disk(v, f0.v_max)
+        vel[k + 1] = np.where(f0.cooperative[:, None], v, vel[k])
         status[k] = st
         pos[k + 1] = pos[k] + vel[k + 1] * dt
         arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
