@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from cca_opt.studies import bench
@@ -39,26 +40,47 @@ def test_judge_meets_and_misses(measured, limit, op, met, ratio):
     assert t["met"] is met and t["ratio_to_limit"] == ratio
 
 
-def test_targets_on_made_up_measurements():
-    """Fast made-up numbers meet every target; slow ones miss them, each by the ratio it is off."""
+def _made_up(t_pair, t_orca, gap_grid, fleet_ratio):
+    """A bench result with every decision taking ``t_pair`` and one ORCA query ``t_orca``."""
+    decisions = {k: {"median": t_pair, "median_gap": 0.0, "ratio_to_orca": t_pair / t_orca} for k in bench.CONFIGS}
+    decisions["fcca/grid-32"] = {"median": 100 * t_pair, "median_gap": gap_grid, "ratio_to_orca": 100 * t_pair / t_orca}
+    decisions["orca/pyrvo query"] = {"median": t_orca, "median_gap": None, "ratio_to_orca": 1.0}
+    return {
+        "decisions": decisions,
+        "simulations": {"fcca/clarabel": {"median": 100 * t_pair, "ratio_to_orca": t_pair / t_orca}},
+        "memory": {"process_peak_rss_bytes": {"fcca/grid-64": 1e8}},
+        "batches": {"fcca/clarabel": {"speed_up": 1.5}, "scca/analytic": {"speed_up": 10.0}},
+        "fleets": {"one_robot": {"ratio_to_orca": 5 * fleet_ratio}, "fleet_step": {"ratio_to_orca": fleet_ratio},
+                   "joint_20": {"ratio": fleet_ratio / 3}},
+    }  # fmt: skip
 
-    def made_up(t_clarabel, t_grid, gap_grid):
-        decisions = {k: {"median": t_clarabel, "median_gap": 0.0} for k in bench.CONFIGS}
-        decisions["fcca/grid-32"] = {"median": t_grid, "median_gap": gap_grid}
-        return {
-            "decisions": decisions,
-            "simulations": {"fcca/clarabel": {"median": 100 * t_clarabel}},
-            "memory": {"process_peak_rss_bytes": {"fcca/grid-64": 1e8}},
-            "batches": {"fcca/clarabel": {"batch_per_second": 1 / t_clarabel},
-                        "scca/analytic": {"batch_per_second": 1 / t_clarabel}},
-        }  # fmt: skip
 
-    fast = bench.targets(made_up(5e-6, 0.01, 1e-2))
+def test_targets_are_ratios_to_references_of_the_same_run():
+    """Every speed target is a ratio to a reference measured in the same run: scaling every time by 3 (a slower
+    machine) changes none of them; fast made-up numbers meet every target, slow ones miss each by its ratio."""
+    fast = bench.targets(_made_up(5e-6, 4e-6, 1e-2, 1.0))
     assert all(t["met"] for t in fast), [t for t in fast if not t["met"]]
-    slow = {t["target"]: t for t in bench.targets(made_up(1e-3, 0.01, 0.0))}
-    miss = slow["fcca/clarabel median per decision <= 0.4 ms"]
-    assert not miss["met"] and miss["ratio_to_limit"] == pytest.approx(2.5)
+    slower = bench.targets(_made_up(15e-6, 12e-6, 1e-2, 1.0))  # the machine's speed cancels
+    assert [(t["target"], t["met"]) for t in slower] == [(t["target"], t["met"]) for t in fast]
+    assert np.allclose([t["measured"] for t in slower], [t["measured"] for t in fast])
+    slow = {t["target"]: t for t in bench.targets(_made_up(1e-3, 4e-6, 0.0, 6.0))}
+    miss = slow["fcca/clarabel / ORCA query <= 10"]
+    assert not miss["met"] and miss["ratio_to_limit"] == pytest.approx(25.0)
+    assert not slow["250-robot step / pyrvo do_step <= 3"]["met"]
     assert not slow["fcca/grid-32 median cost gap larger than fcca/clarabel's (both to fcca/dual)"]["met"]
+
+
+def test_compare_flags_only_the_ratios_that_worsened():
+    before = _made_up(5e-6, 4e-6, 1e-2, 1.0)
+    after = _made_up(5e-6, 4e-6, 1e-2, 1.0)
+    after["fleets"]["fleet_step"]["ratio_to_orca"] = 1.3  # 30 % worse
+    after["fleets"]["joint_20"]["ratio"] = 1.1 / 3  # 10 % worse: within the allowance
+    rows = {r["figure"]: r for r in bench.compare(after, before)}
+    assert rows["250-robot step / pyrvo do_step"]["worse"] and not rows["solve_fleet N=20 / barrier QP"]["worse"]
+    assert [r["figure"] for r in rows.values() if r["worse"]] == ["250-robot step / pyrvo do_step"]
+    after["decisions"]["fcca/grid-32"]["median"] *= 0.5  # the grid's advantage halved: worse the other way
+    assert {r["figure"] for r in bench.compare(after, before) if r["worse"]} >= {"fcca/grid-32 / fcca/clarabel"}
+    assert "WORSE" in bench.format_compare(bench.compare(after, before))
 
 
 def test_bench_cli_parser():

@@ -12,7 +12,7 @@ FEAS_TOL = 1e-10
 PARALLEL = 1e-14
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _holds(x, y, vm, a, beta, rows, n):
     """Whether the point (x, y) lies in the disk and satisfies rows ``rows[:n]`` (within the slack)."""
     if not (x * x + y * y <= (vm * (1.0 + FEAS_TOL)) ** 2):  # False for NaN
@@ -24,7 +24,7 @@ def _holds(x, y, vm, a, beta, rows, n):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _try(x, y, cx, cy, vm, a, beta, rows, n, best):
     """``best`` (x, y, squared distance) updated with the candidate (x, y) if it is nearer c and feasible."""
     d = (x - cx) ** 2 + (y - cy) ** 2
@@ -42,7 +42,7 @@ def _project_one(cx, cy, vm, a, beta, rows, n, best):
     nc = np.sqrt(cx * cx + cy * cy)
     if nc > 1e-290:  # the radial projection (a c too short to scale without overflow stays put)
         _try(cx * vm / nc, cy * vm / nc, cx, cy, vm, a, beta, rows, n, best)
-    for q in range(n):
+    for q in range(n):  # first every face's own candidates, so that a near feasible one prunes the vertices
         m = rows[q]
         ax, ay, b = a[m, 0], a[m, 1], beta[m]
         t = ax * cx + ay * cy - b
@@ -50,7 +50,10 @@ def _project_one(cx, cy, vm, a, beta, rows, n, best):
         h = np.sqrt(max(vm * vm - b * b, 0.0))  # the line's two points on the circle
         _try(b * ax - h * ay, b * ay + h * ax, cx, cy, vm, a, beta, rows, n, best)
         _try(b * ax + h * ay, b * ay - h * ax, cx, cy, vm, a, beta, rows, n, best)
-        for p in range(q + 1, n):  # where two lines meet
+    for q in range(n):  # where two lines meet
+        m = rows[q]
+        ax, ay, b = a[m, 0], a[m, 1], beta[m]
+        for p in range(q + 1, n):
             k = rows[p]
             det = ax * a[k, 1] - ay * a[k, 0]
             if abs(det) > PARALLEL:
@@ -80,7 +83,7 @@ def _project_all(c, v_max, a, beta, active):
 
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _level(x, y, g, h, soft, ns):
     """``max_m g_m . (x, y) - h_m`` over the rows ``soft[:ns]``."""
     t = -np.inf
@@ -90,16 +93,15 @@ def _level(x, y, g, h, soft, ns):
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _consider(x, y, vm, a, beta, g, h, soft, ns, hard, nh, best):
     if np.isfinite(x) and np.isfinite(y) and x * x + y * y <= (vm * (1.0 + 1e-9)) ** 2:
-        if _holds(x, y, vm, a, beta, hard, nh):
-            t = _level(x, y, g, h, soft, ns)
-            if t < best[0]:
-                best[0] = t
+        t = _level(x, y, g, h, soft, ns)
+        if t < best[0] and _holds(x, y, vm, a, beta, hard, nh):  # the level first: most candidates stop there
+            best[0] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _line_circle(nx, ny, e, vm, a, beta, g, h, soft, ns, hard, nh, best):
     """The points where the line ``n . V = e`` meets the circle (none if it misses the disk)."""
     nn = np.sqrt(nx * nx + ny * ny)
@@ -114,7 +116,7 @@ def _line_circle(nx, ny, e, vm, a, beta, g, h, soft, ns, hard, nh, best):
     _consider(off * ux + hh * uy, off * uy - hh * ux, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _meet(n1x, n1y, e1, n2x, n2y, e2, vm, a, beta, g, h, soft, ns, hard, nh, best):
     det = n1x * n2y - n1y * n2x
     if abs(det) > PARALLEL:

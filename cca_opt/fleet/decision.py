@@ -378,13 +378,17 @@ def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, 
     for r, j in zip(built.reach_r.tolist(), built.reach_j.tolist()):
         reach.setdefault(r, []).append(j)
     pair_gap = float(np.max(pp["gap"], initial=0.0))
-    status_list, res_list = status.tolist(), residual.tolist()
+    status_list, res_list, levels, counts = status.tolist(), residual.tolist(), level.tolist(), st.counts.tolist()
+    # (R, m); the padding's entries are cut off below
+    sources = rows.source[np.maximum(st.row, 0)] if len(rows) else np.empty(st.row.shape, dtype=object)
+    worst = level.max(axis=1, initial=0.0).tolist()
+    v_out = v.copy()
     out = []
     for r, i in enumerate(robots.tolist()):
-        w = int(st.counts[r])
-        src = rows.source[st.row[r, :w]]
-        extras = {"constraints": {"a": st.a[r, :w], "beta": st.beta[r, :w], "tier": st.tier[r, :w], "source": src},
-                  "levels": dict(zip(TIERS, level[r].tolist())), "pair_gap": pair_gap,
+        w = counts[r]
+        extras = {"constraints": {"a": st.a[r, :w], "beta": st.beta[r, :w], "tier": st.tier[r, :w],
+                                  "source": sources[r, :w]},
+                  "levels": dict(zip(TIERS, levels[r])), "pair_gap": pair_gap,
                   "predicted": [j for j, _, hit in by_robot.get(r, ()) if hit], "within_reach": reach.get(r, []),
                   "residual": res_list[r]}  # fmt: skip
         if not coop[r]:
@@ -394,9 +398,9 @@ def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, 
         for k, names_k in enumerate(built.obstacle_pieces):
             pcs[("obstacle", k)] = names_k[r]
         if status_list[r] != OPTIMAL:
-            extras["violation"] = float(level[r].max())
+            extras["violation"] = worst[r]
             extras["kept_beta"] = beta_kept[r, :w]
-        out.append(Decision(v[r].copy(), str(status_list[r]), nbrs[r], pcs, extras))
+        out.append(Decision(v_out[r], status_list[r], nbrs[r], pcs, extras))
     elapsed = time.perf_counter() - start
     for d in out:
         d.extras["time"] = elapsed / max(len(out), 1)

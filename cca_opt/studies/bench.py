@@ -210,61 +210,74 @@ def batches(encounters, repeats: int) -> dict:
     return out
 
 
-def targets(res: dict) -> list[dict]:
-    """The performance targets, each with its measured value and whether it is met."""
-    d, s, m, b = res["decisions"], res["simulations"], res["memory"], res["batches"]
-    grid_over_clarabel = d["fcca/grid-32"]["median"] / d["fcca/clarabel"]["median"]
-    rows = [
-        ("fcca/clarabel median per decision <= 0.4 ms", d["fcca/clarabel"]["median"] * 1e3, "ms", 0.4, "<="),
-        ("fcca/grid-32 / fcca/clarabel time ratio >= 300", grid_over_clarabel, "x", 300, ">="),
-        ("fcca/grid-32 median cost gap larger than fcca/clarabel's (both to fcca/dual)",
-         d["fcca/grid-32"]["median_gap"], "", d["fcca/clarabel"]["median_gap"], ">"),
-        ("fcca/cvxpy median per decision <= 3 ms", d["fcca/cvxpy"]["median"] * 1e3, "ms", 3.0, "<="),
-        ("fcca/ipopt median per decision <= 5 ms", d["fcca/ipopt"]["median"] * 1e3, "ms", 5.0, "<="),
-        ("scca/analytic median per decision <= 30 us", d["scca/analytic"]["median"] * 1e6, "us", 30.0, "<="),
-        ("fcca/grid-32 one decision <= 0.3 s", d["fcca/grid-32"]["median"], "s", 0.3, "<="),
-        (
-            "fcca/grid-64 process peak memory < 2 GB",
-            m["process_peak_rss_bytes"]["fcca/grid-64"] / 1e9,
-            "GB",
-            2.0,
-            "<",
-        ),
-        (
-            "one 20-s simulation with fcca/clarabel <= 60 ms",
-            s["fcca/clarabel"]["median"] * 1e3,
-            "ms",
-            60.0,
-            "<=",
-        ),
-        (
-            "solve_many fcca/clarabel >= 3000 decisions/s",
-            b["fcca/clarabel"]["batch_per_second"],
-            "/s",
-            3000,
-            ">=",
-        ),
-        (
-            "solve_many scca/analytic >= 100000 decisions/s",
-            b["scca/analytic"]["batch_per_second"],
-            "/s",
-            1e5,
-            ">=",
-        ),
-    ]
+def ratios(res: dict) -> dict:
+    """Every figure of the benchmark as a ratio to a reference measured in the same run.
+
+    ``name -> (value, lower is better)``: a pair's decision over one ORCA query (pyrvo), a robot's
+    over one ORCA agent-step, a crowd step over pyrvo's ``do_step``, the joint program over the
+    barrier QP (both Clarabel), the grids over ``fcca/clarabel``.
+    """
+    d, out = res["decisions"], {}
+    if "orca/pyrvo query" in d:
+        for label, r in d.items():
+            if label != "orca/pyrvo query":
+                out[f"{label} / ORCA query"] = (r["ratio_to_orca"], True)
+    out["fcca/grid-32 / fcca/clarabel"] = (d["fcca/grid-32"]["median"] / d["fcca/clarabel"]["median"], False)
+    for label, r in res["simulations"].items():
+        if "ratio_to_orca" in r and label != "orca/pyrvo":
+            out[f"20-s simulation {label} / ORCA's"] = (r["ratio_to_orca"], True)
+    for label, r in res["batches"].items():
+        out[f"solve_many {label} / its loop"] = (1.0 / r["speed_up"], True)
     f = res.get("fleets")
     if f:
-        rows += [
-            ("one robot's decision with 10 neighbours <= 20 x one ORCA agent-step (pyrvo, same state)",
-             f["one_robot"]["ratio_to_orca"], "x", 20.0, "<="),
-            ("a 250-robot fleet step <= 20 x pyrvo's do_step for 250 agents (same state)",
-             f["fleet_step"]["ratio_to_orca"], "x", 20.0, "<="),
-            ("solve_fleet with clarabel for N = 20 faster than the barrier-certificate QP (same solver)",
-             f["joint_20"]["ratio"], "x", 1.0, "<"),
-        ]  # fmt: skip
+        out["decide, 10 neighbours / ORCA agent-step"] = (f["one_robot"]["ratio_to_orca"], True)
+        out["250-robot step / pyrvo do_step"] = (f["fleet_step"]["ratio_to_orca"], True)
+        out["solve_fleet N=20 / barrier QP"] = (f["joint_20"]["ratio"], True)
+    return out
+
+
+def targets(res: dict) -> list[dict]:
+    """The performance targets, each a ratio to a reference measured in the same run (and the grids' accuracy)."""
+    d, m, r = res["decisions"], res["memory"], ratios(res)
+    rows = [("fcca/grid-32 median cost gap larger than fcca/clarabel's (both to fcca/dual)",
+             d["fcca/grid-32"]["median_gap"], "", d["fcca/clarabel"]["median_gap"], ">"),
+            ("fcca/grid-64 process peak memory < 2 GB", m["process_peak_rss_bytes"]["fcca/grid-64"] / 1e9, "GB", 2.0,
+             "<")]  # fmt: skip
+    for name, limit in (("fcca/clarabel / ORCA query", 10.0), ("fcca/dual / ORCA query", 10.0),
+                        ("scca/analytic / ORCA query", 2.0), ("decide, 10 neighbours / ORCA agent-step", 20.0),
+                        ("250-robot step / pyrvo do_step", 3.0), ("solve_fleet N=20 / barrier QP", 1.0)):  # fmt: skip
+        if name in r:
+            rows.append((f"{name} <= {limit:g}", r[name][0], "x", limit, "<="))
     return [judge(*row) for row in rows]
 
 
+#: A ratio that grows by more than this against the committed bench is flagged.
+WORSE = 1.25
+
+
+def compare(res: dict, before: dict) -> list[dict]:
+    """Each ratio beside the committed run's: ``worse`` when it moved the wrong way by more than :data:`WORSE`."""
+    now, old = ratios(res), ratios(before)
+    out = []
+    for name, (value, lower) in now.items():
+        if name not in old:
+            continue
+        was = old[name][0]
+        change = value / was if was else float("inf")
+        worse = change > WORSE if lower else change < 1 / WORSE
+        out.append({"figure": name, "now": value, "committed": was, "change": change, "worse": bool(worse)})
+    return out
+
+
+def format_compare(rows) -> str:
+    """The comparison as plain text."""
+    lines = [f"{'figure':<48}{'now':>11}{'committed':>11}{'change':>9}"]
+    for r in rows:
+        flag = "  WORSE" if r["worse"] else ""
+        lines.append(f"{r['figure']:<48}{r['now']:>11.3g}{r['committed']:>11.3g}{r['change']:>8.2f}x{flag}")
+    bad = sum(r["worse"] for r in rows)
+    lines.append(f"{bad} of {len(rows)} ratios worse than the committed bench by more than {WORSE:g}x")
+    return "\n".join(lines)
 
 
 def _median_time(fn, repeats: int) -> float:

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..cli_args import UsageError, count, output_dir, output_file, require, scheduler_address
+from ..exceptions import ProblemError
 from .configs import FULL, QUICK
 
 #: The parts that ``cca-opt validate`` runs one at a time.
@@ -75,6 +76,16 @@ def _check_bench(args) -> None:
     require("clarabel", "cvxpy", "casadi", what="cca-opt bench")
     if args.json:
         output_file(args.json, "--json", (".json",))
+    args.before = None
+    if args.compare:  # read before any work: a bad file ends in one line
+        from .._jsonio import read_object
+
+        try:
+            args.before = read_object(args.compare, "--compare", "a cca-opt bench --json file")
+        except ProblemError as exc:
+            raise UsageError(str(exc)) from None
+        if "decisions" not in args.before:
+            raise UsageError(f"--compare: {args.compare!r} is not a cca-opt bench --json file (no 'decisions')")
 
 
 def add_bench_parser(sub) -> None:
@@ -84,14 +95,19 @@ def add_bench_parser(sub) -> None:
     p.add_argument("--repeats", type=count(1), default=5, help="rounds of every configuration (default 5)")
     p.add_argument("--seed", type=count(0), default=2004, help="seed of the encounters (default 2004)")
     p.add_argument("--json", default=None, metavar="FILE.json", help="also write the raw numbers to this file")
+    p.add_argument("--compare", default=None, metavar="FILE.json",
+                   help="print every ratio beside this committed run's (docs/bench.json) and flag those worse by more "
+                   "than 25 %%")  # fmt: skip
     p.set_defaults(func=_bench, check=_check_bench)
 
 
 def _bench(args) -> int:
-    from .bench import format_tables, run
+    from .bench import compare, format_compare, format_tables, run
 
     res = run(args.encounters, args.repeats, args.seed)
     print(format_tables(res))
+    if args.before is not None:
+        print(f"\nAgainst {args.compare}\n" + format_compare(compare(res, args.before)))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=1)
