@@ -4,6 +4,8 @@ import json
 import shutil
 from pathlib import Path
 
+import pytest
+
 from cca_opt.studies.pages import CROWD_JSON, render, stale
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,3 +32,19 @@ def test_a_changed_result_makes_its_page_stale(tmp_path):
 
 def test_the_readme_is_short():
     assert len((ROOT / "README.md").read_bytes()) < 10_000
+
+
+def test_the_committed_crowd_results_are_what_the_code_produces():
+    """A few committed runs of docs/crowd_bench.json, rerun: the same metrics (a change that moves the trajectories
+    must regenerate the results, cca-opt crowd-bench --json docs/crowd_bench.json, then cca-opt pages)."""
+    from cca_opt.studies.crowd import _task
+
+    res = json.loads((ROOT / CROWD_JSON).read_text())
+    wanted = [("circle", 8, "fcca/dual"), ("robotarium", 4, "fcca/dual"), ("circle_jittered", 4, "orca/pyrvo"),
+              ("random_swap", 16, "barrier/clarabel")]  # fmt: skip
+    rows = [r for r in res["rows"] if (r["family"], r["n"], r["label"]) in wanted and r["seed"] == 0]
+    assert len(rows) == len(wanted)
+    for row in rows:
+        m = _task(row)["metrics"]
+        for key in ("success_rate", "collisions", "max_penetration", "min_separation", "makespan_ratio", "steps"):
+            assert m[key] == pytest.approx(row[key], rel=1e-9, abs=1e-12), (row["family"], row["label"], key)
