@@ -281,10 +281,11 @@ def report(results: dict) -> str:
     acc = results["accuracy_time"]["results"]
     front = pareto_front(acc)
     ex = results["example"]["metrics"]
+    default = ", the default" if meta["preset"] == "quick" else ""
     lines = [
         "# cca_opt validation report",
         "",
-        f"Produced by `{meta['command']}` ({meta['preset']} preset) on {meta['date']}, "
+        f"Produced by `{meta['command']}` ({meta['preset']} preset{default}) on {meta['date']}, "
         f"{meta['executor']}, {meta['machine']['platform']} with {meta['machine']['cpus']} CPUs, "
         f"in {sum(meta['elapsed_seconds'].values()):.0f} s.",
         "",
