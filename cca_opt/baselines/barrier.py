@@ -84,7 +84,7 @@ class BarrierCertificates:
         import clarabel
         from scipy import sparse
 
-        from ..pair.backends.clarabel_ import STATUS_MAP, _settings
+        from ..pair.backends.clarabel_ import STATUS_MAP, solver_settings
 
         x = np.asarray(positions, dtype=float)
         n = len(x)
@@ -113,7 +113,7 @@ class BarrierCertificates:
             a = sparse.vstack([a_bar, soc.tocsr()]).tocsc() if limited else a_bar
             b = np.concatenate([b_bar, b_soc]) if limited else b_bar
             cones = [clarabel.NonnegativeConeT(m)] + ([clarabel.SecondOrderConeT(3)] * n if limited else [])
-            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings(ONE_SHOT)).solve()
+            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, solver_settings(ONE_SHOT)).solve()
             if STATUS_MAP.get(str(sol.status)) is not None:
                 break
             if not limited:

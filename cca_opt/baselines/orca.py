@@ -39,7 +39,8 @@ def check_options(options: dict) -> dict:
     return {name: opt.check(name, options.get(name, opt.default)) for name, opt in ORCA_OPTIONS.items()}
 
 
-def _pyrvo():
+def load_pyrvo():
+    """The ``pyrvo`` module (RVO2), or :class:`BackendNotFound` with the install line."""
     try:
         import pyrvo
     except ImportError as exc:
@@ -51,7 +52,7 @@ class OrcaRobot:
     """The ORCA controller of one robot."""
 
     def __init__(self, scenario, index: int, time_horizon: float, neighbor_dist: float | None):
-        pyrvo = _pyrvo()
+        pyrvo = load_pyrvo()
         nd = scenario.reaction_radius if neighbor_dist is None else neighbor_dist
         self.i, self.j = index, 1 - index
         self.radius = float(scenario.radius[index])
@@ -96,7 +97,7 @@ class OrcaFleet:
 
     def __init__(self, fleet, obstacles, dt: float, neighbor_dist: float, max_neighbors: int, time_horizon: float,
                  time_horizon_obst: float | None = None):  # fmt: skip
-        pyrvo = _pyrvo()
+        pyrvo = load_pyrvo()
         t_obst = time_horizon if time_horizon_obst is None else time_horizon_obst
         self.sim = pyrvo.RVOSimulator(dt, neighbor_dist, max_neighbors, time_horizon, t_obst,
                                       float(fleet.radius[0]), float(fleet.v_max[0]))  # fmt: skip

@@ -368,7 +368,7 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
     It starts from the pairwise pieces' answer (the fixed-piece program's, or without a convex solver the
     decentralised decisions) and keeps the better of it and its start; certified for the assignment it ends in.
     """
-    from ..pair.backends.ipopt_ import _OFF, fleet_nlp
+    from ..pair.backends.ipopt_ import QUIET, fleet_nlp
     from .decision import decide_many
 
     assign = {k: it.chosen for k, it in enumerate(items)}
@@ -394,13 +394,13 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
         q[2:4] = it.v_other / s
         geo = _item_cone(fleet, it, obstacles, opts)
         q[4:6], q[6] = np.array([math.cos(geo[0]), math.sin(geo[0])]), math.cos(geo[1])
-        q[7] = 0.0 if legs else _OFF
+        q[7] = 0.0 if legs else QUIET
         other = [(p, n, b) for p, n, b in it.pieces if p in ("front", "apart")]
         if other:
             _, n, b = other[0]
             q[8:10], q[10] = n, b / s
         else:
-            q[8:10], q[10] = 0.0, -_OFF
+            q[8:10], q[10] = 0.0, -QUIET
         struct.append((i, j))
         params.append(q)
     x, status, info = fleet_nlp(prog, struct, np.array(params), x0, opts["settings"])

@@ -101,7 +101,7 @@ class Obstacle:
         v = self.vertices
         out = np.full(len(a), np.inf)
         for k in range(len(v)):
-            out = np.minimum(out, _segment_segment(a, b, v[k], v[(k + 1) % len(v)]))
+            out = np.minimum(out, segment_distance(a, b, v[k], v[(k + 1) % len(v)]))
         e = np.roll(v, -1, axis=0) - v
         rel = a[:, None, :] - v[None, :, :]
         inside = np.all(e[None, :, 0] * rel[..., 1] - e[None, :, 1] * rel[..., 0] >= 0, axis=1)
@@ -131,7 +131,7 @@ def _point_segment(p, a, b):
     return norm(a + t[..., None] * d - p)
 
 
-def _segment_segment(a, b, p0, p1):
+def segment_distance(a, b, p0, p1):
     """The least distance between the segments ``[a, b]`` (arrays) and ``[p0, p1]`` (one); 0 where they cross."""
     p0, p1 = np.broadcast_to(p0, a.shape), np.broadcast_to(p1, a.shape)
     da, dp = b - a, p1 - p0

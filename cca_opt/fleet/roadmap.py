@@ -19,7 +19,7 @@ import heapq
 import numpy as np
 
 from ..pair.geometry import norm
-from .obstacles import _segment_segment, check_obstacles
+from .obstacles import check_obstacles, segment_distance
 
 #: A disc obstacle's corners: this many points on a circle around it.
 DISC_CORNERS = 8
@@ -59,7 +59,7 @@ def _blocked(a, b, obstacles, radius) -> np.ndarray:
         v = o.vertices
         for k in range(len(v)):  # the segment's distance to each edge, and whether it crosses the polygon
             p0, p1 = v[k], v[(k + 1) % len(v)]
-            out |= _segment_segment(a, b, p0, p1) < radius
+            out |= segment_distance(a, b, p0, p1) < radius
         inside = np.ones(a.shape[:-1], dtype=bool)
         for k in range(len(v)):
             e = v[(k + 1) % len(v)] - v[k]

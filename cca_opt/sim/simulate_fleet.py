@@ -154,9 +154,9 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
             raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: perturbation, "
                                "time_horizon, time_horizon_obst")  # fmt: skip
         opts = {k: _validate.real(k, v, low=0.0, strict=k != "perturbation") for k, v in options.items()}
-        from ..baselines.orca import _pyrvo
+        from ..baselines.orca import load_pyrvo
 
-        _pyrvo()
+        load_pyrvo()
     else:
         from ..baselines.barrier import check_options
 
@@ -402,7 +402,7 @@ def _runner(method, sc: FleetScenario, opts):
         rng = np.random.default_rng(0)
 
         def run(fleet, views, noisy, extra):
-            pref = _preferred(fleet)
+            pref = preferred_velocities(fleet)
             if shake:
                 ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
                 pref = pref + mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
@@ -423,12 +423,12 @@ def _runner(method, sc: FleetScenario, opts):
 
     def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)
-        return qp.step(fleet.positions, _preferred(fleet)), blank, blank
+        return qp.step(fleet.positions, preferred_velocities(fleet)), blank, blank
 
     return run
 
 
-def _preferred(fleet: Fleet) -> np.ndarray:
+def preferred_velocities(fleet: Fleet) -> np.ndarray:
     """Each robot's preferred velocity: toward its goal, or at full speed along its desired direction."""
     pref = fleet.preferred_velocities()
     d = ~fleet.has_goal

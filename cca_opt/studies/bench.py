@@ -294,7 +294,7 @@ def _snapshot(n: int, t: float):
     """RVO2's circle of ``n`` robots at time ``t`` of an ORCA run: a crowded state both methods are timed on."""
     from ..baselines.orca import OrcaFleet
     from ..sim.fleet_scenarios import get_fleet_scenario
-    from ..sim.simulate_fleet import _preferred
+    from ..sim.simulate_fleet import preferred_velocities
 
     sc = get_fleet_scenario("circle", n=n)
     f = sc.fleet
@@ -302,7 +302,7 @@ def _snapshot(n: int, t: float):
     pos, vel = f.positions.copy(), f.velocities.copy()
     for _ in range(int(t / sc.dt)):
         fleet = f.replace(positions=pos, velocities=vel)
-        vel = project_disk(orca.step(pos, vel, _preferred(fleet)), f.v_max)
+        vel = project_disk(orca.step(pos, vel, preferred_velocities(fleet)), f.v_max)
         pos = pos + vel * sc.dt
     return sc, f.replace(positions=pos, velocities=vel), orca
 
@@ -314,7 +314,7 @@ def fleets(repeats: int) -> dict:
     from ..fleet.joint import solve_fleet
     from ..fleet.robot_program import solve_tiers
     from ..fleet.robots import Fleet, robot_costs
-    from ..sim.simulate_fleet import _preferred
+    from ..sim.simulate_fleet import preferred_velocities
 
     out = {}
     # one robot with 10 neighbours: a crowded ring, robot 0 at its centre
@@ -330,7 +330,7 @@ def fleets(repeats: int) -> dict:
     from ..baselines.orca import OrcaFleet
 
     orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
-    pref = _preferred(ring)
+    pref = preferred_velocities(ring)
     agent = _median_time(lambda: orca11.step(ring.positions, ring.velocities, pref), 20 * repeats) / 11
     # where a decision's time goes: the neighbours, the rows (the pair programs among them), the robot's program
     costs, own = robot_costs(ring), robot_costs(ring).own_optima()
@@ -355,7 +355,7 @@ def fleets(repeats: int) -> dict:
                                   "the robot's program (exact projection, by tiers)": t_proj}}  # fmt: skip
     # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
     sc, crowd, orca = _snapshot(250, 100.0)
-    pref = _preferred(crowd)
+    pref = preferred_velocities(crowd)
     fleet_step = _median_time(lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
                                                   time_step=sc.dt), repeats)  # fmt: skip
     rvo_step = _median_time(lambda: orca.step(crowd.positions, crowd.velocities, pref), 5 * repeats)
@@ -368,7 +368,7 @@ def fleets(repeats: int) -> dict:
     sc20, f20, _ = _snapshot(20, 4.0)
     joint = _median_time(lambda: solve_fleet(f20, backend="clarabel"), repeats)
     qp = BarrierCertificates(f20.radius, f20.v_max)
-    barrier = _median_time(lambda: qp.step(f20.positions, _preferred(f20)), repeats)
+    barrier = _median_time(lambda: qp.step(f20.positions, preferred_velocities(f20)), repeats)
     sol = solve_fleet(f20, backend="clarabel")
     out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
                        "ratio": joint / barrier, "rows": sol.extras["items"],

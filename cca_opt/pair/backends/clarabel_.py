@@ -26,12 +26,12 @@ from . import _pieces
 
 _SETTINGS = {"settings": Option(None, settings_dict, "Clarabel settings overriding the package's",
                                 "a dict of clarabel.DefaultSettings fields")}  # fmt: skip
-_PRUNE = {"prune": Option(True, boolean, "skip a piece whose closed-form lower bound shows it cannot win",
+PRUNE_OPTION = {"prune": Option(True, boolean, "skip a piece whose closed-form lower bound shows it cannot win",
                           "True or False")}  # fmt: skip
-_RELATIVE = {"relative": Option("paper", choice(*RELATIVE_EVALUATIONS), "stage-1 relative evaluation",
+RELATIVE_OPTION = {"relative": Option("paper", choice(*RELATIVE_EVALUATIONS), "stage-1 relative evaluation",
                                 "'paper' or 'nearest'")}  # fmt: skip
 #: Options of this backend, per method.
-OPTIONS = {"fcca": {**_SETTINGS, **_PRUNE}, "dcca": {**_RELATIVE, **_SETTINGS, **_PRUNE}}
+OPTIONS = {"fcca": {**_SETTINGS, **PRUNE_OPTION}, "dcca": {**RELATIVE_OPTION, **_SETTINGS, **PRUNE_OPTION}}
 #: A convex program's poor point is a numerical failure: recover it from the exact dual.
 CERTIFY = {"fcca": RECOVER, "dcca": RECOVER}
 
@@ -108,7 +108,7 @@ class _Structure:
                 sparse.csc_matrix((a_vals, self.A.indices, self.A.indptr), shape=self.A.shape),
                 np.asarray(b, float),
                 self.cones,
-                _settings(settings),
+                solver_settings(settings),
             )
             self._key = key
         else:
@@ -131,7 +131,8 @@ class _Structure:
         return np.array(sol.x, dtype=float), status, info
 
 
-def _settings(overrides: dict):
+def solver_settings(overrides: dict):
+    """Clarabel's settings: the project's defaults (:data:`SETTINGS`) with ``overrides``; an unknown one named."""
     st = _clarabel().DefaultSettings()
     for name, value in {**SETTINGS, **overrides}.items():
         if not hasattr(st, name):
@@ -255,7 +256,7 @@ def fleet_program(prog, settings: dict):
     a = sparse.vstack([sparse.csr_matrix(prog.matrix()), soc.tocsr()]).tocsc() if rw else soc.tocsc()
     b = np.concatenate([prog.beta, np.tile([1.0, 0.0, 0.0], nc)])
     cones = ([cl.NonnegativeConeT(rw)] if rw else []) + [cl.SecondOrderConeT(3)] * nc
-    solver = cl.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, _settings(settings))
+    solver = cl.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, solver_settings(settings))
     start = time.perf_counter()
     try:
         sol = solver.solve()

@@ -20,13 +20,13 @@ from ...status import FAILED, INACCURATE, OPTIMAL
 from ..certificate import RECOVER
 from ..programs import QuadraticPair, RelativeProgram, ScaledPair, paper_direction
 from . import _pieces
-from .clarabel_ import _PRUNE, _RELATIVE
+from .clarabel_ import PRUNE_OPTION, RELATIVE_OPTION
 from .clarabel_ import SETTINGS as CLARABEL_SETTINGS
 
 _SETTINGS = {"settings": Option(None, settings_dict, "keyword arguments of cvxpy.Problem.solve",
                                 "a dict of keyword arguments")}  # fmt: skip
 #: Options of this backend, per method.
-OPTIONS = {"fcca": {**_SETTINGS, **_PRUNE}, "dcca": {**_RELATIVE, **_SETTINGS, **_PRUNE}}
+OPTIONS = {"fcca": {**_SETTINGS, **PRUNE_OPTION}, "dcca": {**RELATIVE_OPTION, **_SETTINGS, **PRUNE_OPTION}}
 #: A convex program's poor point is a numerical failure: recover it from the exact dual.
 CERTIFY = {"fcca": RECOVER, "dcca": RECOVER}
 
@@ -49,7 +49,7 @@ class _Problem:
             raise RuntimeError(f"{name} is not DPP")
         self.problem, self.params, self.variables, self.name = problem, params, variables, name
         self.halfplane = halfplane  # the constraint whose multiplier the certificate uses
-        self._settings = None  # the user settings of the previous solve
+        self.solver_settings = None  # the user settings of the previous solve
 
     def solve(self, values: dict, kwargs: dict):
         import cvxpy as cp
@@ -62,8 +62,8 @@ class _Problem:
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
                 # CVXPY reuses its cached Clarabel solver and keeps that solver's old settings
                 # where none are passed: settings that changed since the last solve need a fresh one
-                fresh = kwargs != self._settings
-                self._settings = dict(kwargs)
+                fresh = kwargs != self.solver_settings
+                self.solver_settings = dict(kwargs)
                 start = time.perf_counter()
                 self.problem.solve(**{**SOLVE_KWARGS, "warm_start": not fresh, **kwargs})
                 call = time.perf_counter() - start

@@ -217,8 +217,8 @@ def solve(method, encounter, geometry, options) -> Candidate:
     return Candidate(v_a, v_b, piece, status, extras={"piece_costs": costs, "converged": converged, **calls})
 
 
-#: A term made inactive in the fleet NLP's union of pieces (scaled units).
-_OFF = 1e6
+#: The offset that makes a piece inactive in the fleet NLP's union of pieces (scaled units).
+QUIET = 1e6
 
 
 def _build_fleet(ipopt_options: dict, nc: int, items: tuple):
