@@ -37,6 +37,12 @@ def test_every_method_solves_the_paper_encounters(run, scenario):
     assert sol.method == method and sol.backend == backend
     assert sol.side in ("left", "right") and sol.status in cca_opt.pair.solution.STATUSES
     assert sol.is_feasible(e)
+    best = cca_opt.solve(e, "fcca", "dual").cost  # the exact FCCA optimum: no method may beat it
+    assert sol.cost >= best - 1e-7 * max(1.0, abs(best))
+    if method == "fcca" and backend in ("clarabel", "cvxpy", "ipopt"):  # the exact (and the local) FCCA reach it
+        assert sol.status == "optimal" and sol.cost == pytest.approx(best, abs=1e-6)
+    if scenario == "face_to_face":  # symmetric: the keep-right tie-break
+        assert sol.side == "right"
     assert sol.cost == pytest.approx(float(cca_opt.cost(e, sol.v_a, sol.v_b)))
     assert sol.solve_time > 0 and not sol.overlap
 
