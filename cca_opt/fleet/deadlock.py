@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..pair.core import stacked
 from ..pair.geometry import dot, norm, pair_geometry
-from .pieces import first_is_a, stacked
+from .pieces import first_is_a
 from .robots import robot_costs
 
 #: Rounds of the right of way: a robot that yields can make the robots in its way yield in turn.

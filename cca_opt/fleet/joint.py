@@ -32,8 +32,8 @@ from ..pair.geometry import PIECES, norm, pair_geometry
 from ..pair.programs import FleetProgram, fleet_program
 from ..pair.registry import COMMON_OPTIONS
 from ..status import INACCURATE, INFEASIBLE, OPTIMAL
-from .decision import obstacle_pieces, pair_pieces
 from .obstacles import check_obstacles, obstacle_geometry
+from .pieces import obstacle_pieces, pair_pieces
 from .robots import Fleet, fleet_cost, robot_costs
 
 #: Backends of ``solve_fleet``, in the order ``backend="auto"`` tries them.

@@ -16,21 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..pair.duality import solve_pieces
-from ..pair.geometry import PIECES, choose_pieces, dot, pair_geometry, tie_order
+from ..pair.core import fcca_pieces, stacked
+from ..pair.geometry import dot, pair_geometry
 from .obstacles import obstacle_geometry
 
 #: A gap below 0 by less than this fraction of the combined radius is contact up to rounding, not overlap:
 #: what the steps before leave (the robot's program keeps its rows to 1e-10 of the speeds).
 CONTACT_SLACK = 1e-9
-
-
-def stacked(geo):
-    """The pieces of a geometry side by side: normals (M, 4, 2), valid (M, 4) and offsets (M, 4; 0 where invalid)."""
-    n = np.stack([geo.normals[p] for p in PIECES], axis=1)
-    valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
-    b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
-    return n, valid, b
 
 
 def first_is_a(p_i, p_j) -> np.ndarray:
@@ -72,9 +64,8 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])
     own_j = np.where(coop[:, None], own[j_idx], v_j)
     rel_own = sel(flip, own_j - own[i_idx], own[i_idx] - own_j)
-    out = choose(n, b, valid, rel_own, vm_i + vm_j, opts,
-                 lambda rows, cols: solve_pieces(k_a[rows], k_b[rows], c_a[rows], c_b[rows], r_a[rows], r_b[rows],
-                                                 n[rows, cols], b[rows, cols]))  # fmt: skip
+    const = costs.const[i_idx] + np.where(coop, costs.const[j_idx], 0.0)  # the pair's cost J_A + J_B, as solve()
+    out = fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, vm_i + vm_j, opts, const)
     own_a, own_b = sel(flip, own_j, own[i_idx]), sel(flip, own[i_idx], own_j)
     va = np.where(out["safe"][:, None], own_a, out["v_a"])
     vb = np.where(out["safe"][:, None], own_b, out["v_b"])
@@ -83,39 +74,6 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     out["coop"], out["rr"], out["flip"] = coop, rr, flip
     return out
 
-
-
-def choose(n, b, valid, rel_own, scale, opts, solve) -> dict:
-    """The piece of each row: the first holding the own optima, else the best program by the tie-break rule.
-
-    ``solve(rows, cols)`` solves the programs of the rows whose own optima hold no piece, on
-    their valid pieces only (flattened: ``rows`` and ``cols`` index the (row, piece) pairs).
-    """
-    m = len(b)
-    holds = valid & (dot(n, rel_own[:, None, :]) <= b + 1e-12 * np.asarray(scale)[:, None])
-    order = [PIECES.index(p) for p in tie_order(opts["tie_break"])]
-    safe = holds.any(axis=1)
-    pick = np.array(order)[np.argmax(holds[:, order], axis=1)]
-    values = np.full((m, len(PIECES)), np.inf)
-    v_a, v_b, gap = np.zeros((m, 2)), np.zeros((m, 2)), np.zeros(m)
-    rows, cols = np.nonzero(valid & ~safe[:, None])
-    if rows.size:
-        solve_rows = solve(rows, cols)
-        values[rows, cols] = np.where(solve_rows.feasible, solve_rows.value, np.inf)
-        unsafe = np.flatnonzero(~safe)
-        chosen = choose_pieces({p: values[unsafe, k] for k, p in enumerate(PIECES)}, opts["tie_break"],
-                               opts["tie_tol"])  # fmt: skip
-        pick[unsafe] = [PIECES.index(p) for p in chosen]
-        none = unsafe[~np.isfinite(values[unsafe]).any(axis=1)]  # no piece has a feasible point: its first
-        pick[none] = np.argmax(valid[none], axis=1)
-        hit = pick[rows] == cols  # the solved program of each unsafe row's chosen piece
-        r_hit = rows[hit]
-        v_a[r_hit], v_b[r_hit] = solve_rows.v_a[hit], solve_rows.v_b[hit]
-        feas = solve_rows.feasible[hit]
-        lower = np.where(feas, solve_rows.lower[hit], 0.0)
-        gap[r_hit] = np.where(feas, solve_rows.value[hit] - lower, 0.0)  # infeasible: no gap
-    return {"n": n, "b": b, "valid": valid, "values": values, "pick": pick, "safe": safe, "gap": gap,
-            "v_a": v_a, "v_b": v_b}  # fmt: skip
 
 
 def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0.0) -> dict:
@@ -130,10 +88,8 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
     r = fleet.radius[robots] + margin
     geo = obstacle_geometry(obstacle, p, r, opts["horizon"], opts["separation"] * vm)
     n, valid, b = stacked(geo)
-    k, c = costs.k[robots], costs.c[robots]
-    out = choose(n, b, valid, own[robots], vm, opts,
-                 lambda rows, cols: solve_pieces(k[rows], 1.0, c[rows], np.zeros(2), vm[rows], 0.0, n[rows, cols],
-                                                 b[rows, cols]))  # fmt: skip
+    out = fcca_pieces(costs.k[robots], 1.0, costs.c[robots], np.zeros(2), vm, 0.0, n, b, valid, own[robots], vm, opts,
+                      costs.const[robots])  # fmt: skip
     gap = geo.distance - geo.combined_radius  # to the surface
     gap = np.where(geo.overlap & (gap > 0), -(geo.distance + r), gap)  # a centre inside a polygon: as deep as can be
     gap = np.where((gap <= 0) & (gap > -CONTACT_SLACK * r), 0.0, gap)  # at contact up to rounding: room 0

@@ -1,10 +1,10 @@
 """``dual``: the per-piece programs solved exactly without an optimisation solver (NumPy only).
 
 FCCA: each piece's program by its one-multiplier dual (:mod:`cca_opt.pair.duality`), the
-best piece by the tie-break rule; vectorised over encounters and pieces in
-``solve_batch``. DCCA: both stages in closed form (:mod:`cca_opt.pair.reference`). Every
-answer carries its dual certificate. Formulation: ``formulations/dual.md``; tests:
-``tests/test_dual.py``.
+best piece by the tie-break rule; vectorised over encounters and pieces in ``solve_batch``,
+through the pair core (:mod:`cca_opt.pair.core`) that the fleet layer runs too. DCCA: both
+stages in closed form (:mod:`cca_opt.pair.reference`). Every answer carries its dual certificate.
+Formulation: ``formulations/dual.md``; tests: ``tests/test_dual.py``.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from .. import reference
 from ..batch import EncounterBatch, cvos
 from ..candidate import Candidate, Candidates
 from ..certificate import RECOVER, exact_certificate
-from ..duality import solve_pieces
+from ..core import fcca_pieces, stacked
 from ..evaluation import RELATIVE_EVALUATIONS, centre, cost, curvature
-from ..geometry import choose_pieces, cvo
+from ..geometry import PIECES, cvo
 
 #: Options of this backend, per method.
 OPTIONS = {
@@ -50,25 +50,21 @@ def solve_batch(method: str, encounters: list, options: dict):
         return [solve(method, e, cvo(e, options["horizon"], options["separation"]), options) for e in encounters]
     E = EncounterBatch.of(encounters)
     geo = cvos(E, options["horizon"], options["separation"])
-    pieces = [p for p in ("left", "right", "front") if np.any(geo.valid[p])]
-    n = np.stack([geo.normals[p] for p in pieces], axis=1)  # (N, P, 2)
-    b = np.stack([np.where(geo.valid[p], geo.offsets[p], np.inf) for p in pieces], axis=1)
+    n, valid, b = stacked(geo)
     k_a, k_b = curvature(E, "a"), curvature(E, "b")
     c_a, c_b = centre(E, "a"), centre(E, "b")
-    sol = solve_pieces(k_a[:, None], k_b[:, None], c_a[:, None, :], c_b[:, None, :], E.v_max_a[:, None],
-                       E.v_max_b[:, None], n, np.where(np.isfinite(b), b, 0.0))  # fmt: skip
-    const = cost(E, c_a, c_b)
-    valid = np.isfinite(b)
-    values = np.where(valid, const[:, None] + sol.value, np.inf)
-    lower = np.where(valid, const[:, None] + sol.lower, np.inf).min(axis=1)
-    names = choose_pieces({p: values[:, i] for i, p in enumerate(pieces)}, options["tie_break"], options["tie_tol"])
-    idx = np.array([pieces.index(x) for x in names])
+    # the pair core (cca_opt.pair.core), as the decentralised decision runs it; these own optima predict a collision
+    # (NaN: no piece holds them)
+    out = fcca_pieces(k_a, k_b, c_a, c_b, E.v_max_a, E.v_max_b, n, b, valid, np.full((len(encounters), 2), np.nan),
+                      E.v_max_a + E.v_max_b, options, cost(E, c_a, c_b))  # fmt: skip
+    values, lower = out["values"], np.min(out["lowers"], axis=1)
+    names = [PIECES[k] for k in out["pick"]]
     rows = np.arange(len(encounters))
-    v_a, v_b = sol.v_a[rows, idx], sol.v_b[rows, idx]
+    v_a, v_b = out["v_a"], out["v_b"]
     j = cost(E, v_a, v_b)
     extras = []
     for k in rows:
-        costs = {p: float(values[k, i]) for i, p in enumerate(pieces) if valid[k, i]}
+        costs = {p: float(values[k, i]) for i, p in enumerate(PIECES) if valid[k, i] and p != "apart"}
         cert = exact_certificate(float(j[k]), float(lower[k]), options)
         extras.append({"piece_costs": costs, "certificate": cert})
     return Candidates(v_a, v_b, list(names), [OPTIMAL] * len(rows), extras)
