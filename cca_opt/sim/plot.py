@@ -33,18 +33,19 @@ def plot_run(result, path=None, every: int = 4, ax=None):
         width = 7.5
         height = float(np.clip(width * 0.78 * (hi[1] - lo[1]) / (hi[0] - lo[0]), 2.2, 7.0)) + 1.2
         fig, ax = plt.subplots(figsize=(width, height))
-    colours = ("tab:blue", "tab:orange")
+    colours, markers = ("tab:blue", "tab:orange"), ("o", "^")
+    paths, choices = [], []
     for i, name in enumerate("AB"):
         p = tr.positions[:, i]
-        ax.plot(p[:, 0], p[:, 1], "-", color=colours[i], lw=1.2, label=f"robot {name}")
+        paths += ax.plot(p[:, 0], p[:, 1], "-", color=colours[i], lw=1.2, label=f"robot {name} (a disc every "
+                         f"{every} steps)")  # fmt: skip
         for k in range(0, len(p), every):
             ax.add_patch(Circle(p[k], sc.radius[i], fill=False, color=colours[i], alpha=0.35, lw=0.8))
-        for side, c in SIDE_COLOURS.items():
+        for side in ("right", "left"):  # where robot i predicted a collision, the side it chose
             ks = np.flatnonzero(tr.sides[:, i] == side)
             if ks.size:
-                ax.scatter(
-                    p[ks, 0], p[ks, 1], s=14, color=c, zorder=3, label=f"chose {side}" if i == 0 else None
-                )
+                choices.append(ax.scatter(p[ks, 0], p[ks, 1], s=16, color=SIDE_COLOURS[side], marker=markers[i],
+                                          zorder=3, label=f"{name} chose {side}"))  # fmt: skip
     # closest approach, continuous in time
     vel = tr.velocities[1:]
     pos = tr.positions[:-1]
@@ -56,9 +57,8 @@ def plot_run(result, path=None, every: int = 4, ax=None):
     a, b = pos[k, 0] + vel[k, 0] * t, pos[k, 1] + vel[k, 1] * t
     for i, c in enumerate((a, b)):
         ax.add_patch(Circle(c, sc.radius[i], fill=True, color=colours[i], alpha=0.25))
-    ax.plot(
-        [a[0], b[0]], [a[1], b[1]], "k--", lw=1.0, label=f"closest {sep[k]:.3f} m at t={k * sc.dt + t:.2f} s"
-    )
+    closest = ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=1.0,
+                      label=f"closest {sep[k]:.3f} m at t={k * sc.dt + t:.2f} s")  # fmt: skip
     m, cfg = result.metrics, result.config
     ax.set_title(
         f"{sc.name}: {cfg['method']}/{cfg['backend']}, noise {cfg['noise']:g}, seed {cfg['seed']}\n"
@@ -71,7 +71,8 @@ def plot_run(result, path=None, every: int = 4, ax=None):
     ax.set_ylim(lo[1], hi[1])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    ax.legend(handles=[*paths, *choices, *closest], fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              borderaxespad=0.0)  # fmt: skip
     ax.grid(alpha=0.3)
     if own and path is not None:
         fig.tight_layout()
