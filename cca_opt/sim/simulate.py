@@ -26,7 +26,7 @@ import numpy as np
 from .. import _validate
 from .._jsonio import jsonable
 from ..exceptions import ProblemError, SolverError
-from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
+from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
 from ..pair import registry
 from ..pair.encounter import Encounter
 from ..pair.evaluation import own_optimum
@@ -151,7 +151,7 @@ def _check_arguments(seed, noise, margin, hysteresis, options):
 
 def perceive(rng, own, other, noise):
     """The other robot's position as this robot perceives it: ``sigma = noise * l^2`` (``formulations/model.md`` §6)."""
-    sigma = noise * float(np.hypot(*(other - own))) ** 2
+    sigma = float(noise_std(np.hypot(*(other - own)), noise))
     return other + sigma * rng.standard_normal(2)
 
 

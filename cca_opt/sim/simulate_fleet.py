@@ -36,7 +36,7 @@ from .. import _validate
 from .._jsonio import jsonable
 from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..fleet.decision import check_decide_options, decide_many
-from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, safety_extra
+from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
 from ..fleet.robots import Fleet
 from ..pair.geometry import min_distance, norm, project_disk
 from .fleet_scenarios import FleetScenario, get_fleet_scenario
@@ -109,7 +109,7 @@ def _views(rngs, pos, noise, sigma):
     for i in range(n):
         others = np.delete(np.arange(n), i)
         dist = norm(pos[others] - pos[i])
-        s = np.full_like(dist, sigma) if sigma else noise * dist**2
+        s = noise_std(dist, noise, sigma)
         out[i, others] = pos[others] + s[..., None] * rngs[i].standard_normal((n - 1, 2)) if n > 1 else pos[others]
     return out
 
@@ -356,7 +356,7 @@ class _Perception:
             if not self.margin:
                 return views, None
             d = norm(views - pos[:, None, :])
-            return views, self.margin * (np.full_like(d, self.sigma) if self.sigma else self.noise * d**2)
+            return views, self.margin * noise_std(d, self.noise, self.sigma)
         n = len(pos)
         out = views.copy()
         extra = np.zeros((n, n))
