@@ -21,7 +21,7 @@ def _state(name: str, data, defaults: dict) -> dict:
     if not isinstance(data, dict):
         raise ProblemError(f"{name} must be a dict with position, velocity and a goal or a direction, got {data!r}")
     allowed = {"position", "velocity", "goal", "direction", "radius", "v_max", "w_v", "w_e", "pref_speed", "arrival",
-               "cooperative", "id"}  # fmt: skip
+               "cooperative", "id", "heading"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ProblemError(f"{name}: unknown field(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
@@ -63,6 +63,10 @@ class Controller:
     dt : float
         The time between calls of :meth:`step` [s]: the decision's ``time_step`` (every pair is kept
         apart over it) and the estimator's period.
+    kinematics, look_ahead, omega_max :
+        ``"unicycle"``: a differential-drive robot (``formulations/unicycle.md``); ``step`` then takes
+        each robot's ``heading`` and returns the wheel commands ``(v, omega)``, the velocities given
+        being the points' ahead.
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
     **options
@@ -73,6 +77,7 @@ class Controller:
     def __init__(self, radius: float = 1.0, v_max: float = 1.0, w_v: float = 1.0, w_e: float = 1.0,
                  pref_speed: float | None = None, arrival: float = 1.0, estimator: str = "none", risk: float = 0.0,
                  noise: float = 0.0, sigma: float = 0.0, dt: float = 0.5, estimator_options: dict | None = None,
+                 kinematics: str = "holonomic", look_ahead: float | None = None, omega_max: float | None = None,
                  **options):  # fmt: skip
         self.params = {
             "radius": _validate.real("radius", radius, low=0.0),
@@ -84,6 +89,13 @@ class Controller:
         if pref_speed is not None:
             self.params["pref_speed"] = _validate.real("pref_speed", pref_speed, low=0.0)
         self.options = check_decide_options({"time_step": _validate.real("dt", dt, low=0.0), **options})
+        from .robots import KINEMATICS
+
+        self.kinematics = _validate.choice("kinematics", kinematics, KINEMATICS)
+        self.unicycle = {"look_ahead": look_ahead, "omega_max": omega_max}
+        if self.kinematics == "unicycle" and (estimator != "none" or risk or noise or sigma):
+            raise ProblemError("a unicycle Controller decides from the states as given: estimator='none', no risk "
+                               "or noise model")  # fmt: skip
         self.memory: dict = {}
         self.risk = check_risk(risk)
         self.tracker = Tracker(estimator, dt=dt, noise=noise, sigma=sigma,
@@ -108,6 +120,7 @@ class Controller:
             pref_speed=[s.get("pref_speed", s["v_max"]) for s in states],
             arrival=[s.get("arrival", self.params["arrival"]) for s in states],
             cooperative=[True] + [bool(s.get("cooperative", True)) for s in others],
+            **self._kinematics(states),
         )
         ids = [s.get("id", k) for k, s in enumerate(others)]
         seen: dict = {}
@@ -128,7 +141,21 @@ class Controller:
         if stds is not None:
             info["estimates"] = {i: {"position": perceived[0, k + 1].copy(), "std": stds[k]} for k, i in enumerate(ids)
                                  if stds[k] is not None}  # fmt: skip
+        if self.kinematics == "unicycle":  # the wheel commands, and the point's velocity in info
+            info["point_velocity"] = d.velocity
+            return d.extras["wheels"], info
         return d.velocity, info
+
+    def _kinematics(self, states) -> dict:
+        """A unicycle fleet's fields: each robot's heading (given, else its velocity's direction)."""
+        if self.kinematics != "unicycle":
+            return {}
+        if "heading" not in states[0]:
+            raise ProblemError("own needs 'heading' [rad] for a unicycle Controller")
+        heads = [s["heading"] if "heading" in s else float(np.arctan2(s["velocity"][1], s["velocity"][0]))
+                 for s in states]  # fmt: skip
+        return {"kinematics": "unicycle", "headings": heads, "look_ahead": self.unicycle["look_ahead"],
+                "omega_max": self.unicycle["omega_max"]}  # fmt: skip
 
     def _estimates(self, fleet, ids, velocities):
         """The neighbours' estimated positions, the radius added for each, their std (None: used as given)."""

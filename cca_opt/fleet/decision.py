@@ -172,6 +172,7 @@ class Decision:
     pieces : dict
         ``j -> piece`` for each neighbour of its intent, ``("obstacle", k) -> piece`` for each obstacle.
     extras : dict
+        For a unicycle (``velocity`` is then its point's), the wheel commands ``wheels = (v, omega)``.
         The half-planes ``a . V <= beta`` it kept (``constraints``: ``a``, ``beta``, ``tier``,
         ``source``), each tier's level (``levels``), the neighbours whose pair's own optima
         predicted a collision (``predicted``), the robots within reach (``within_reach``), the
@@ -263,6 +264,12 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         pair_margin = np.asarray(pair_margin, dtype=float)
         if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
             raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
+    unicycle = fleet.kinematics == "unicycle"
+    if unicycle:  # the decision runs on the points ahead of the robots (formulations/unicycle.md)
+        from .unicycle import as_points
+
+        headings, ahead = fleet.headings, fleet.look_ahead
+        fleet = as_points(fleet, opts["time_step"])
     if neighbour_lists is None:
         neighbour_lists = neighbours(fleet.positions, robots, opts["reaction_radius"], opts["max_neighbours"])
     built = robot_rows(fleet, robots, obstacles, opts, perceived, neighbour_lists, prefer, pair_margin, reciprocal)
@@ -276,7 +283,15 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
                                np.where(level[:, OBSTACLE:].max(axis=1) > 0, RELAXED, OPTIMAL))).astype(object)
     coop = fleet.cooperative[robots]
     residual = _verify(v, v_max, st, beta_kept, level, overlapping, coop, opts["tol"], robots)
-    return _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start)
+    out = _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start)
+    if unicycle:
+        from .unicycle import wheel_commands
+
+        vw, om = wheel_commands(np.array([d.velocity for d in out]).reshape(-1, 2), headings[robots], ahead[robots],
+                                opts["time_step"])  # fmt: skip
+        for d, a, b in zip(out, vw.tolist(), om.tolist()):
+            d.extras["wheels"] = (a, b)
+    return out
 
 
 @dataclass

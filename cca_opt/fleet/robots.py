@@ -73,6 +73,15 @@ class Fleet:
     waypoints : array_like, shape (N, 2), optional
         A goal robot's next point on its path round the obstacles (a row of NaN: straight
         to its goal); see :class:`cca_opt.fleet.roadmap.Roadmap`.
+    kinematics : {"holonomic", "unicycle"}
+        ``"unicycle"``: differential-drive robots, each deciding for the point ``look_ahead``
+        ahead of it (``formulations/unicycle.md``); then ``velocities`` are those points' last
+        velocities, and the decision returns wheel commands ``(v, omega)`` too.
+    headings : array_like, shape (N,), optional
+        A unicycle's heading [rad].
+    look_ahead, omega_max : float or array_like, optional
+        A unicycle's look-ahead distance [m] (default half its radius) and turn-rate limit
+        [rad/s] (default ``2 Vmax / R``: spinning in place with its wheels a radius apart).
 
     Raises
     ------
@@ -93,6 +102,10 @@ class Fleet:
     arrival: object = ARRIVAL
     cooperative: object = True
     waypoints: np.ndarray | None = None
+    kinematics: str = "holonomic"
+    headings: object = None
+    look_ahead: object = None
+    omega_max: object = None
 
     def __post_init__(self):
         setv = object.__setattr__
@@ -137,6 +150,20 @@ class Fleet:
                 f"robot {i} needs exactly one objective: a finite directions[{i}] or a finite goals[{i}] "
                 f"(the other NaN or not given)"
             )
+        setv(self, "kinematics", _validate.choice("kinematics", self.kinematics, KINEMATICS))
+        if self.kinematics == "unicycle":
+            if self.headings is None:
+                raise ProblemError("a unicycle fleet needs headings: one angle per robot [rad]")
+            from .unicycle import check_unicycle
+
+            ahead = 0.5 * self.radius if self.look_ahead is None else self.look_ahead
+            omega = 2.0 * self.v_max / self.radius if self.omega_max is None else self.omega_max
+            checked = check_unicycle(self.headings, ahead, omega, n)
+            for name, arr in zip(("headings", "look_ahead", "omega_max"), checked):
+                arr.setflags(write=False)
+                setv(self, name, arr)
+        elif any(x is not None for x in (self.headings, self.look_ahead, self.omega_max)):
+            raise ProblemError("headings, look_ahead and omega_max are for kinematics='unicycle'")
         speed = norm(self.velocities)
         fast = np.flatnonzero(speed > self.v_max * (1.0 + PREVIOUS_SPEED_TOL))
         if fast.size:
@@ -187,7 +214,8 @@ class Fleet:
     def subset(self, index) -> Fleet:
         """The robots at ``index``, in that order."""
         index = np.asarray(index)
-        return Fleet(**{k: (None if getattr(self, k) is None else getattr(self, k)[index]) for k in _FIELDS})
+        return Fleet(**{k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in
+                        ((k, getattr(self, k)) for k in _FIELDS)})  # fmt: skip
 
     @classmethod
     def from_encounter(cls, encounter: Encounter) -> Fleet:
@@ -220,7 +248,9 @@ class Fleet:
 
 
 _FIELDS = ("positions", "velocities", "directions", "goals", "radius", "v_max", "w_v", "w_e", "pref_speed",
-           "arrival", "cooperative", "waypoints")  # fmt: skip
+           "arrival", "cooperative", "waypoints", "kinematics", "headings", "look_ahead", "omega_max")  # fmt: skip
+#: The robots' kinematics: discs that move in any direction, or differential drive (``formulations/unicycle.md``).
+KINEMATICS = ("holonomic", "unicycle")
 
 
 @dataclass(frozen=True)

@@ -223,7 +223,8 @@ def blocks(n: int = 100, seed: int = 0) -> FleetScenario:
 
 #: Robotarium units: GRITSbots of radius 0.085 m (safety distance 0.17 m), 0.2 m/s, dt 0.033 s; the preferred
 #: speed falls within 0.06 m of the goal (RVO2's 1 m scaled by the radii, 1.5 m to 0.085 m).
-ROBOTARIUM = {"radius": 0.085, "v_max": 0.2, "pref_speed": 0.2, "dt": 0.033, "circle": 0.9, "arrival": 0.06}
+ROBOTARIUM = {"radius": 0.085, "v_max": 0.2, "pref_speed": 0.2, "dt": 0.033, "circle": 0.9, "arrival": 0.06,
+              "look_ahead": 0.05, "omega_max": 3.6}  # the unicycle's: rps' projection distance and turn-rate limit
 
 
 def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
@@ -235,7 +236,8 @@ def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
     fleet = _goal_fleet(starts, -starts, radius=ROBOTARIUM["radius"], v_max=ROBOTARIUM["v_max"],
                         pref_speed=ROBOTARIUM["pref_speed"], arrival=ROBOTARIUM["arrival"])  # fmt: skip
     return FleetScenario(fleet, dt=ROBOTARIUM["dt"], goal_tolerance=ROBOTARIUM["radius"], neighbour_dist=1.0,
-                         horizon=2.0, name=f"robotarium_{n}")  # fmt: skip
+                         horizon=2.0, name=f"robotarium_{n}",
+                         meta={k: ROBOTARIUM[k] for k in ("look_ahead", "omega_max")})  # fmt: skip
 
 
 def _pair(name: str, n: int) -> FleetScenario:

@@ -68,6 +68,8 @@ class FleetTrajectory:
     status: np.ndarray  # (K, N) the decision's status ("" for ORCA and the barrier QP)
     sides: np.ndarray  # (K, N) for a pair: the piece each robot chose when it predicted a collision, else ""
     decision_time: np.ndarray  # (K,) seconds per agent-step of that step's decisions
+    headings: np.ndarray | None = None  # (K+1, N) unicycles' headings; velocities are then their points'
+    wheels: np.ndarray | None = None  # (K, N, 2) unicycles' wheel commands (v, omega) of each step
 
 
 @dataclass
@@ -82,7 +84,7 @@ class FleetSimResult:
 
     def to_dict(self) -> dict:
         """Metrics, configuration, scenario and trajectory as plain values."""
-        tr = {k: v.tolist() for k, v in self.trajectory.__dict__.items()}
+        tr = {k: v.tolist() for k, v in self.trajectory.__dict__.items() if v is not None}
         return {"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
                 "scenario": self.scenario.to_dict(), "trajectory": tr}  # fmt: skip
 
@@ -94,7 +96,7 @@ class FleetSimResult:
         elif path.suffix == ".npz":
             meta = json.dumps({"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
                                "scenario": self.scenario.to_dict()}, default=jsonable)  # fmt: skip
-            np.savez(path, meta=np.array(meta), **self.trajectory.__dict__)
+            np.savez(path, meta=np.array(meta), **{k: v for k, v in self.trajectory.__dict__.items() if v is not None})
         else:
             raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
         return path
@@ -114,15 +116,18 @@ def _views(rngs, pos, noise, sigma):
     return out
 
 
-def _neighbour_lists(views, pos, reaction: float, max_n: int, cooperative):
-    """Each robot's neighbours as it perceives them: within ``reaction``, nearest first, at most ``max_n``."""
-    n = len(pos)
+def _neighbour_lists(views, reaction: float, max_n: int, cooperative):
+    """Each robot's neighbours as it perceives them: within ``reaction``, nearest first, at most ``max_n``.
+
+    Its own entry of its row of ``views`` is where it is.
+    """
+    n = len(views)
     out = []
     for i in range(n):
         if max_n == 0 or not cooperative[i]:
             out.append(np.zeros(0, int))
             continue
-        d = norm(views[i] - pos[i])
+        d = norm(views[i] - views[i, i])
         d[i] = np.inf
         idx = np.flatnonzero(d <= reaction)
         out.append(idx[np.argsort(d[idx], kind="stable")][:max_n])
@@ -168,7 +173,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
                    sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
                    estimator: str = "none", risk: float = 0.0, estimator_options: dict | None = None,
                    roadmap: bool | None = None, dt: float | None = None, neighbour_dist: float | None = None,
-                   max_neighbours: int | None = None, progress: bool = False, **options) -> FleetSimResult:  # fmt: skip
+                   max_neighbours: int | None = None, progress: bool = False, kinematics: str | None = None,
+                   look_ahead=None, omega_max=None, **options) -> FleetSimResult:  # fmt: skip
     """Run one fleet, every robot deciding alone from its own perception.
 
     Parameters
@@ -208,6 +214,10 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         (the decision's ``reaction_radius``) and neighbour count, instead of its own.
     progress : bool
         Show a progress bar (``tqdm``, the ``report`` extra) on stderr.
+    kinematics, look_ahead, omega_max : optional
+        ``"unicycle"``: differential-drive robots, each starting headed for its goal (or along its
+        direction), deciding for the point ``look_ahead`` ahead of it (``formulations/unicycle.md``;
+        methods ``fcca`` and ``barrier``); integrated exactly along arcs, contacts judged on them.
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
@@ -219,6 +229,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
                                  ("max_neighbours", max_neighbours)) if v is not None}  # fmt: skip
     if changes:
         sc = dataclasses.replace(sc, **changes)  # checked by the scenario
+    if kinematics is not None:
+        sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
     check_memory(len(sc.fleet), sc.steps, sc.name)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
     estimator, risk = check_estimator(estimator), check_risk(risk)
@@ -236,26 +248,45 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     goals = f0.goals if f0.goals is not None else np.full((N, 2), np.nan)
     has_goal = f0.has_goal
     arrived[0] = has_goal & (norm(np.nan_to_num(goals - pos[0])) <= sc.goal_tolerance)
-    runner = _runner(method, sc, opts)
+    uni = f0.kinematics == "unicycle"
+    if uni:
+        if method not in ("fcca", "barrier"):
+            raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
+        from ..fleet.unicycle import as_points, control_points, integrate, wheel_commands
+
+        heads = np.zeros((K + 1, N))
+        heads[0] = f0.headings
+        wheels = np.zeros((K, N, 2))
+        limits = as_points(f0, dt)  # the points' radii and speed limits (the decision's and the baselines' view)
+    runner = _runner(method, sc if not uni else dataclasses.replace(sc, fleet=limits), opts)
     perception = _Perception(sc, estimator, noise, sigma, margin, risk, tracking)
     k_end = K
     guide = _guidance(sc)
     bar = _progress(K, sc.name) if progress else None
+    v_limit = limits.v_max if uni else f0.v_max
     for k in range(K):
         if bar is not None:
             bar.update(1)
-        fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(pos[k]) if guide else None)
-        views = _views(rngs, pos[k], noise, sigma)
+        here = control_points(pos[k], heads[k], f0.look_ahead) if uni else pos[k]  # what the robots perceive
+        fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(here) if guide else None,
+                           **({"headings": heads[k]} if uni else {}))  # fmt: skip
+        views = _views(rngs, here, noise, sigma)
         start = time.perf_counter()
-        views, extra = perception(views, pos[k], vel[k])
-        v, st, sd = runner(fleet, views, noise or sigma, extra)
+        views, extra = perception(views, here, vel[k])
+        v, st, sd = runner(fleet if not (uni and method == "barrier") else as_points(fleet, dt), views, noise or sigma,
+                           extra)  # fmt: skip
         dtime[k] = (time.perf_counter() - start) / N
         sides[k] = sd
         # the decisions are checked within their speed limits; the baselines' answers are clipped to them
-        v = v if method in ("fcca", "vo") else project_disk(v, f0.v_max)
+        v = v if method in ("fcca", "vo") else project_disk(v, v_limit)
         vel[k + 1] = np.where(f0.cooperative[:, None], v, vel[k])
         status[k] = st
-        pos[k + 1] = pos[k] + vel[k + 1] * dt
+        if uni:
+            vw, om = wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
+            wheels[k] = np.stack([vw, om], axis=1)
+            pos[k + 1], heads[k + 1] = integrate(pos[k], heads[k], vw, om, dt)
+        else:
+            pos[k + 1] = pos[k] + vel[k + 1] * dt
         arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
         if sc.duration is None and has_goal.all() and arrived[k + 1].all():
             k_end = k + 1
@@ -263,13 +294,32 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     if bar is not None:
         bar.close()
     traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
-                           status[:k_end], sides[:k_end], dtime[:k_end])  # fmt: skip
+                           status[:k_end], sides[:k_end], dtime[:k_end], heads[: k_end + 1] if uni else None,
+                           wheels[:k_end] if uni else None)  # fmt: skip
     shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
               "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
               "estimator_options": tracking, "options": shown}  # fmt: skip
     paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
     return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
+
+
+def _with_kinematics(sc: FleetScenario, kinematics, look_ahead, omega_max) -> FleetScenario:
+    """The scenario with its robots as unicycles (each headed for its goal, or along its direction) or discs."""
+    from ..fleet.robots import KINEMATICS
+
+    kinematics = _validate.choice("kinematics", kinematics, KINEMATICS)
+    f = sc.fleet
+    if kinematics == "holonomic":
+        return sc if f.kinematics == "holonomic" else dataclasses.replace(
+            sc, fleet=f.replace(kinematics="holonomic", headings=None, look_ahead=None, omega_max=None))
+    to_goal = np.nan_to_num(f.goals - f.positions) if f.goals is not None else np.zeros((len(f), 2))
+    dirs = np.nan_to_num(f.directions) if f.directions is not None else np.zeros(len(f))
+    heads = np.where(f.has_goal, np.arctan2(to_goal[:, 1], to_goal[:, 0]), dirs)
+    ahead = sc.meta.get("look_ahead") if look_ahead is None else look_ahead
+    omega = sc.meta.get("omega_max") if omega_max is None else omega_max
+    return dataclasses.replace(sc, fleet=f.replace(kinematics="unicycle", headings=heads, look_ahead=ahead,
+                                                   omega_max=omega))  # fmt: skip
 
 
 def _guidance(sc: FleetScenario):
@@ -381,7 +431,7 @@ def _runner(method, sc: FleetScenario, opts):
     if method in ("fcca", "vo"):
 
         def run(fleet, views, noisy, extra):
-            nbrs = _neighbour_lists(views, fleet.positions, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
+            nbrs = _neighbour_lists(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
             ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
                              reciprocal=method == "fcca", **opts)  # fmt: skip
             pair = len(fleet) == 2
@@ -438,12 +488,17 @@ def preferred_velocities(fleet: Fleet) -> np.ndarray:
     return pref
 
 
-def _pair_contacts(pos, vel, radius, dt, obstacles):
-    """Per step: the pairs' least distances within the step (continuous in time), over combined radii."""
+def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
+    """Per step: the pairs' least distances within the step (continuous in time), over combined radii.
+
+    Discs move straight at their velocities; unicycles (``headings``, ``wheels``) along their arcs.
+    """
     from scipy.spatial import cKDTree
 
     K = len(pos) - 1
     n = pos.shape[1]
+    if wheels is not None:  # the centres' speeds bound how far each moves in a step
+        vel = np.concatenate([vel[:1], np.abs(wheels[..., :1]) * np.ones((1, 1, 2)) / np.sqrt(2)])
     reach = 2 * float(np.max(radius)) + 2 * float(np.max(norm(vel.reshape(-1, 2)))) * dt + 1e-9
     ratio_min, pen_max, touching, steps_in_contact = np.inf, 0.0, set(), 0
     for k in range(K + 1):  # the nearest neighbour of every robot at every step: the least separation between steps
@@ -456,7 +511,12 @@ def _pair_contacts(pos, vel, radius, dt, obstacles):
         if not len(pairs):
             continue
         i, j = pairs[:, 0], pairs[:, 1]
-        d = min_distance(pos[k, i], pos[k, j], vel[k + 1, i], vel[k + 1, j], dt)
+        if wheels is None:
+            d = min_distance(pos[k, i], pos[k, j], vel[k + 1, i], vel[k + 1, j], dt)
+        else:
+            from ..fleet.unicycle import arc_distances
+
+            d = arc_distances(pos[k], headings[k], wheels[k, :, 0], wheels[k, :, 1], i, j, dt)
         rr = radius[i] + radius[j]
         ratio_min = min(ratio_min, float(np.min(d / rr)))
         hit = d < rr - CONTACT_TOL
@@ -466,8 +526,17 @@ def _pair_contacts(pos, vel, radius, dt, obstacles):
             touching.update(zip(i[hit].tolist(), j[hit].tolist()))
     obs_hits, obs_pen = set(), 0.0
     for m, o in enumerate(obstacles):  # exact: each robot's path segment of each step against the obstacle
-        start = pos[:-1].reshape(-1, 2)
-        gap = o.path_distance(start, start + (vel[1:] * dt).reshape(-1, 2)).reshape(K, n) - radius[None, :]
+        if wheels is None:
+            start = pos[:-1].reshape(-1, 2)
+            gap = o.path_distance(start, start + (vel[1:] * dt).reshape(-1, 2)).reshape(K, n) - radius[None, :]
+        else:  # a unicycle's arc by 16 chords, each within its sagitta of the arc
+            from ..fleet.unicycle import integrate
+
+            ts = np.linspace(0.0, dt, 17)
+            pts = np.stack([integrate(pos[:-1], headings[:-1], wheels[..., 0], wheels[..., 1], t)[0] for t in ts])
+            sag = np.abs(wheels[..., 0]) * (dt / 16) * np.abs(wheels[..., 1]) * (dt / 16) / 8
+            gap = np.min([o.path_distance(pts[s].reshape(-1, 2), pts[s + 1].reshape(-1, 2)).reshape(K, n)
+                          for s in range(16)], axis=0) - sag - radius[None, :]  # fmt: skip
         hit = gap < -CONTACT_TOL
         if hit.any():
             # the penetration of a path that enters the obstacle is the whole radius (its centre went in)
@@ -487,8 +556,8 @@ def fleet_metrics(traj: FleetTrajectory, sc: FleetScenario) -> dict:
     arr_time = np.where(first >= 0, first * dt, np.nan)
     timeout = sc.steps * dt
     arrived_in_time = has_goal & (first >= 0) & (arr_time <= timeout)
-    ratio_min, pen_max, collisions, contact_steps, obs_hits, obs_pen = _pair_contacts(pos, vel, f.radius, dt,
-                                                                                    sc.obstacles)  # fmt: skip
+    ratio_min, pen_max, collisions, contact_steps, obs_hits, obs_pen = _pair_contacts(
+        pos, vel, f.radius, dt, sc.obstacles, traj.headings, traj.wheels)
     steps = norm(np.diff(pos, axis=0))  # (K, N)
     path = steps.sum(axis=0)
     straight = norm(np.nan_to_num(f.goals - f.positions)) if f.goals is not None else np.zeros(N)

@@ -1,0 +1,127 @@
+"""Differential-drive robots (cca_opt.fleet.unicycle; formulations/unicycle.md)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cca_opt import Controller, Fleet, ProblemError, decide_many
+from cca_opt.fleet import unicycle
+from cca_opt.fleet.unicycle import control_points, integrate, point_limits, wheel_commands
+
+
+def _true_distance(p, h, cmd, i, j, dt, samples=400):
+    """The least distance of two unicycles' centres over a step, on their arcs, by dense sampling less its step."""
+    t = np.linspace(0.0, dt, samples + 1)
+    a = integrate(np.repeat(p[i][None], len(t), 0), np.full(len(t), h[i]), cmd[i, 0], cmd[i, 1], t)[0]
+    b = integrate(np.repeat(p[j][None], len(t), 0), np.full(len(t), h[j]), cmd[j, 0], cmd[j, 1], t)[0]
+    return np.hypot(*(b - a).T).min() - (abs(cmd[i, 0]) + abs(cmd[j, 0])) * dt / (2 * samples)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(-np.pi, np.pi), st.floats(0.0, 1.0), st.floats(0.05, 1.0),
+       st.floats(0.02, 0.5))  # fmt: skip
+def test_the_command_takes_the_point_exactly_to_its_target_within_the_wheel_limits(seed, beta, frac, ahead, dt):
+    rng = np.random.default_rng(seed)
+    v_max, omega_max = rng.uniform(0.1, 2.0), rng.uniform(0.5, 8.0)
+    vp = point_limits(v_max, ahead, omega_max, dt)[0]
+    h = rng.uniform(-np.pi, np.pi, 1)
+    V = frac * vp * np.array([[np.cos(h[0] + beta), np.sin(h[0] + beta)]])
+    v, w = wheel_commands(V, h, np.array([ahead]), dt)
+    assert abs(v[0]) <= v_max * (1 + 1e-9) and abs(w[0]) <= omega_max * (1 + 1e-9)
+    p = rng.normal(size=(1, 2))
+    end, h1 = integrate(p, h, v, w, dt)
+    q0, q1 = control_points(p, h, np.array([ahead])), control_points(end, h1, np.array([ahead]))
+    assert np.allclose(q1, q0 + V * dt, atol=1e-12 * (1 + np.abs(q0).max()))
+    # on the way, the point stays within the sagitta of the chord's point at the same instant
+    ts = np.linspace(0, dt, 101)
+    pts = np.array([control_points(*integrate(p, h, v, w, s), np.array([ahead]))[0] for s in ts])
+    off = np.hypot(*(q0[0] + ts[:, None] * V[0] - pts).T).max()
+    assert off <= unicycle.sagitta(np.hypot(*V[0]), ahead, dt) * (1 + 1e-9) + 1e-10 * (1 + np.abs(q0).max())
+
+
+def _unicycle_scene(seed, grow=True):
+    """Unicycles whose points' discs (grown, as the decision sees them, or not) are packed 0-0.3 m apart."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(4, 14))
+    radius = rng.uniform(0.1, 0.5, n)
+    ahead = rng.uniform(0.3, 0.8) * radius
+    v_max = rng.uniform(0.2, 1.5, n)
+    dt = float(rng.choice([0.05, 0.1, 0.25]))
+    grown = unicycle.grown_radius(radius, point_limits(v_max, ahead, 2 * v_max / radius, dt), ahead, dt)
+    grown = grown if grow else radius
+    pts = [np.zeros(2)]
+    while len(pts) < n:  # the points' grown discs 0-0.3 m apart: the decision's theorem's start
+        k = int(rng.integers(len(pts)))
+        th = rng.uniform(0, 2 * np.pi)
+        q = pts[k] + (grown[k] + grown[len(pts)] + rng.uniform(1e-3, 0.3)) * np.array([np.cos(th), np.sin(th)])
+        if all(np.hypot(*(q - r)) > grown[m] + grown[len(pts)] + 1e-3 for m, r in enumerate(pts)):
+            pts.append(q)
+    heads = rng.uniform(-np.pi, np.pi, n)
+    centres = np.array(pts) - ahead[:, None] * np.stack([np.cos(heads), np.sin(heads)], axis=1)
+    vp = point_limits(v_max, ahead, 2 * v_max / radius, dt)
+    th = rng.uniform(-np.pi, np.pi, n)
+    vel = np.stack([np.cos(th), np.sin(th)], 1) * (vp * rng.uniform(0, 1, n))[:, None]
+    goals = np.array(pts) + rng.uniform(-5, 5, (n, 2))
+    fleet = Fleet(centres, vel, goals=goals, radius=radius, v_max=v_max, kinematics="unicycle", headings=heads,
+                  look_ahead=ahead)  # fmt: skip
+    return fleet, dt
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_unicycles_never_touch_on_their_arcs(seed):
+    """formulations/unicycle.md: from a state where the points' grown discs do not overlap, one step of every
+    robot's wheel commands keeps every pair's true discs apart on their arcs (judged by sampling the arcs), within
+    the wheel limits."""
+    fleet, dt = _unicycle_scene(seed)
+    ds = decide_many(fleet, time_step=dt)
+    cmd = np.array([d.extras["wheels"] for d in ds])
+    assert np.all(np.abs(cmd[:, 0]) <= fleet.v_max * (1 + 1e-9))
+    assert np.all(np.abs(cmd[:, 1]) <= fleet.omega_max * (1 + 1e-9))
+    for i in range(len(fleet)):
+        for j in range(i + 1, len(fleet)):
+            rr = fleet.radius[i] + fleet.radius[j]
+            assert _true_distance(fleet.positions, fleet.headings, cmd, i, j, dt) >= rr * (1 - 1e-9), (i, j)
+
+
+def test_a_broken_map_touches():
+    """Without the look-ahead and the sagitta in the radius (the points taken as the robots), the same scenes touch:
+    the guarantee's test catches it."""
+    touched = 0
+    for seed in range(30):
+        fleet, dt = _unicycle_scene(seed, grow=False)
+        broken = unicycle.grown_radius
+        try:
+            unicycle.grown_radius = lambda radius, v_point, look_ahead, dt: np.asarray(radius, dtype=float)
+            ds = decide_many(fleet, time_step=dt)
+        finally:
+            unicycle.grown_radius = broken
+        cmd = np.array([d.extras["wheels"] for d in ds])
+        for i in range(len(fleet)):
+            for j in range(i + 1, len(fleet)):
+                rr = fleet.radius[i] + fleet.radius[j]
+                if np.hypot(*(fleet.positions[j] - fleet.positions[i])) <= rr:
+                    continue  # apart at the start, touching on the way: the broken map's doing
+                touched += _true_distance(fleet.positions, fleet.headings, cmd, i, j, dt, 100) < rr * (1 - 1e-9)
+    assert touched > 0
+
+
+def test_a_unicycle_fleet_runs_through_the_simulator_and_the_controller():
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    run = simulate_fleet("robotarium", "fcca", n=8, kinematics="unicycle")
+    m = run.metrics
+    assert m["collisions"] == 0 and m["success_rate"] == 1.0
+    w = run.trajectory.wheels
+    assert w.shape[1:] == (8, 2) and np.all(np.abs(w[..., 0]) <= 0.2 + 1e-9) and np.all(np.abs(w[..., 1]) <= 3.6 + 1e-9)
+    assert run.trajectory.headings.shape == run.trajectory.positions.shape[:2]
+    ctrl = Controller(radius=0.085, v_max=0.2, dt=0.033, kinematics="unicycle", look_ahead=0.05, omega_max=3.6)
+    (v, omega), info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "heading": 0.0, "goal": [1, 0]},
+                                 [{"position": [0.4, 0.02], "velocity": [-0.1, 0], "heading": np.pi,
+                                   "goal": [-1, 0]}])  # fmt: skip
+    assert 0 <= v <= 0.2 and abs(omega) <= 3.6 and info["status"] == "optimal"
+    with pytest.raises(ProblemError, match="headings"):
+        Fleet([[0, 0]], [[0, 0]], goals=[[1, 0]], kinematics="unicycle")
+    with pytest.raises(ProblemError, match="kinematics"):
+        Fleet([[0, 0]], [[0, 0]], goals=[[1, 0]], kinematics="car")
