@@ -20,7 +20,12 @@ from .tasks import fleet_task
 METHODS = {"fcca/dual": ("fcca", "dual", {}), "orca/pyrvo": ("orca", "pyrvo", {"roadmap": False}),
            "barrier/clarabel": ("barrier", "clarabel", {}),
            "barrier-robotarium/clarabel": ("barrier", "clarabel", {"form": "robotarium"}),
-           "vo/dual": ("vo", "dual", {})}  # fmt: skip
+           "vo/dual": ("vo", "dual", {}),
+           "fcca-unicycle/dual": ("fcca", "dual", {"kinematics": "unicycle"}),
+           "barrier-unicycle/clarabel": ("barrier", "clarabel", {"kinematics": "unicycle"})}  # fmt: skip
+#: Labels that run on some families only (the unicycles: the Robotarium swap and the circles).
+FAMILIES = {"fcca-unicycle/dual": ("robotarium", "circle", "circle_jittered"),
+            "barrier-unicycle/clarabel": ("robotarium", "circle", "circle_jittered")}  # fmt: skip
 #: What each method runs with, printed beside its rows (every scenario's own units: RVO2's, or the Robotarium's).
 PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone, the scenario's "
@@ -32,6 +37,11 @@ PARAMETERS = {
     "barrier-robotarium/clarabel": "the barrier QP as the Robotarium ships it: gamma = 100 on h^3 (tuned for its "
                                    "0.17 m robots)",
     "vo/dual": "plain velocity obstacles (every neighbour taken as keeping its velocity), the paper's cone",
+    "fcca-unicycle/dual": "differential-drive robots: the decision on the points ahead (look-ahead 0.05 m and "
+                          "3.6 rad/s in the Robotarium, half the radius and 2 Vmax/R elsewhere), "
+                          "formulations/unicycle.md",
+    "barrier-unicycle/clarabel": "the barrier QP (gamma = 1/dt) on the same points, radii and wheel map (the "
+                                 "Robotarium's unicycle certificates work on the projected points too)",
 }  # fmt: skip
 #: CCA: the decentralised decision of ``formulations/decentralised.md``.
 CCA = "fcca/dual"
@@ -40,17 +50,25 @@ CCA = "fcca/dual"
 PRESETS = {
     "quick": {"circle": [2, 4, 8, 16, 32, 64], "jitter_seeds": 3, "robotarium": [4, 8, 16, 24],
               "others": {"crossing": 16, "crossing4": 16, "random_swap": 16, "doorway": [16, 32]},
-              "largest": {"barrier/clarabel": 32, "barrier-robotarium/clarabel": 32, "vo/dual": 64}},
+              "largest": {"barrier/clarabel": 32, "barrier-robotarium/clarabel": 32, "vo/dual": 64,
+                          "barrier-unicycle/clarabel": 32}},
     "full": {"circle": [2, 4, 8, 16, 32, 64, 128, 250], "jitter_seeds": 10, "robotarium": [4, 8, 16, 24],
              "others": {"crossing": 32, "crossing4": 32, "random_swap": 32, "doorway": [16, 32], "blocks": 100},
-             "largest": {"barrier/clarabel": 64, "barrier-robotarium/clarabel": 64, "vo/dual": 128}},
+             "largest": {"barrier/clarabel": 64, "barrier-robotarium/clarabel": 64, "vo/dual": 128,
+                         "barrier-unicycle/clarabel": 64}},
     "tiny": {"circle": [2, 4], "jitter_seeds": 1, "robotarium": [4], "others": {"crossing": 4},
-             "largest": {"barrier/clarabel": 4, "barrier-robotarium/clarabel": 4, "vo/dual": 4}},
+             "largest": {"barrier/clarabel": 4, "barrier-robotarium/clarabel": 4, "vo/dual": 4,
+                         "barrier-unicycle/clarabel": 4}},
 }  # fmt: skip
 
 
 def runs(preset: dict) -> list[dict]:
     """Every run of a preset: scenario, size, seed and method."""
+    out = [r for r in _all_runs(preset) if r["family"] in FAMILIES.get(r["label"], (r["family"],))]
+    return out
+
+
+def _all_runs(preset: dict) -> list[dict]:
     out = []
     for label, (method, backend, options) in METHODS.items():
         largest = preset["largest"].get(label, math.inf)
@@ -188,6 +206,13 @@ def targets(rows) -> list[dict]:
         if mine and bar:
             out.append(_judge(f"robotarium N={n}: makespan below the barrier certificates' (gamma = 1/dt)",
                               mine[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
+    uni = [r for r in rows if r["label"] == "fcca-unicycle/dual"]
+    if uni:
+        out.append(_judge("every unicycle CCA run (Robotarium swap, circles): contacts on the arcs",
+                          sum(r["collisions"] for r in uni), 0, "=="))  # fmt: skip
+        w = min(uni, key=lambda r: r["success_rate"])
+        out.append(_judge(f"every unicycle CCA run: success rate (worst: {w['family']} N={w['n']} seed {w['seed']})",
+                          w["success_rate"], 1.0, ">="))  # fmt: skip
     d_cca = [r["decision_time_median"] for r in cca]
     d_orca = [r["decision_time_median"] for r in rows if r["label"] == "orca/pyrvo"]
     if d_orca:
