@@ -49,7 +49,8 @@ def _title(result) -> str:
 
 def _name(result) -> str:
     cfg = result.config
-    return f"{result.scenario.name}: {cfg['method']}/{cfg['backend']}, noise {cfg['noise']:g}, seed {cfg['seed']}"
+    uni = ", unicycles (black: heading)" if result.trajectory.headings is not None else ""
+    return f"{result.scenario.name}: {cfg['method']}/{cfg['backend']}{uni}, noise {cfg['noise']:g}, seed {cfg['seed']}"
 
 
 def _colours(plt, n):
@@ -131,6 +132,8 @@ def animate_fleet(result, path, fps: int = 15, max_frames: int = 180, trail: int
                             edgecolor="k", linewidth=0.3, alpha=0.85)  # fmt: skip
     ax.add_collection(discs)
     trails = [ax.plot([], [], "-", color=colours[i], lw=0.7, alpha=0.6)[0] for i in range(n)]
+    heads = tr.headings
+    noses = [ax.plot([], [], "-", color="k", lw=0.9)[0] for _ in range(n)] if heads is not None else []
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -147,9 +150,12 @@ def animate_fleet(result, path, fps: int = 15, max_frames: int = 180, trail: int
         for i in range(n):
             seg = tr.positions[max(0, k - trail * step) : k + 1 : step, i]
             trails[i].set_data(seg[:, 0], seg[:, 1])
+        for i, nose in enumerate(noses):  # a unicycle's heading: a line from its centre to its rim
+            c, r = tr.positions[k, i], sc.fleet.radius[i]
+            nose.set_data([c[0], c[0] + r * np.cos(heads[k, i])], [c[1], c[1] + r * np.sin(heads[k, i])])
         title.set_text(f"{_name(result)}\nt = {tr.t[k]:.1f} s, home {int(tr.arrived[k].sum())}/{n}, "
                        f"closest so far {closest[k]:.2f} of the combined radius")  # fmt: skip
-        return [discs, title, *trails]
+        return [discs, title, *trails, *noses]
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False)
     anim.save(str(path), writer=PillowWriter(fps=fps), dpi=80)

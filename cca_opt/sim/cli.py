@@ -116,6 +116,8 @@ def add_crowd_parser(sub) -> None:
     p.add_argument("--animate", default=None, metavar="FILE.gif", help="write an animation of the run to this GIF")
     p.add_argument("--save", default=None, metavar="FILE", help="write the run to this .npz or .json")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on a long run")
+    p.add_argument("--kinematics", default=None, choices=("holonomic", "unicycle"),
+                   help="unicycle: differential-drive robots (methods fcca and barrier; formulations/unicycle.md)")
     p.set_defaults(func=run_crowd, check=check_crowd)
     p.epilog = decision_options_text()
     p.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -145,6 +147,8 @@ def check_crowd(args) -> None:
         raise UsageError(f"--options: {taken[0]} is set by {flags[taken[0]]}, not by an option")
     if args.method not in FLEET_METHODS:
         raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
+    if args.kinematics == "unicycle" and args.method not in ("fcca", "barrier"):
+        raise UsageError(f"--kinematics unicycle runs with --method fcca or barrier, got {args.method!r}")
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -175,7 +179,7 @@ def run_crowd(args) -> int:
     result = simulate_fleet(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
                             sigma=args.sigma, margin=args.margin, n=args.n, estimator=args.estimator, risk=args.risk,
                             dt=args.dt, neighbour_dist=args.neighbour_dist, max_neighbours=args.max_neighbours,
-                            progress=not args.no_progress, **args.options)  # fmt: skip
+                            progress=not args.no_progress, kinematics=args.kinematics, **args.options)  # fmt: skip
     cfg = result.config
     print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
           f"noise {cfg['noise']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
