@@ -185,6 +185,29 @@ def test_scenarios_listed_built_and_read_back(tmp_path):
     assert len(back.obstacles) == 2
 
 
+@pytest.mark.parametrize("n,seed", [(128, 6), (250, 1), (250, 6), (250, 9), (1000, 0)])
+def test_no_jittered_crowd_starts_touching(n, seed):
+    """The draws these seeds made touched at step 0 before each robot too close drew again: a contact that was the
+    scenario's, counted against the method."""
+    from cca_opt.sim.fleet_scenarios import START_GAP
+
+    sc = get_fleet_scenario("circle_jittered", n=n, seed=seed)
+    p = sc.fleet.positions
+    gaps = [np.sort(np.hypot(*(p - p[i]).T))[1] - 2 * sc.fleet.radius[i] for i in range(len(p))]
+    assert min(gaps) >= START_GAP - 1e-12
+    assert not np.allclose(p, get_fleet_scenario("circle", n=n).fleet.positions, atol=1e-3)  # still jittered
+
+
+def test_a_scenario_that_starts_in_overlap_is_refused():
+    two = Fleet([[0.0, 0.0], [2.9, 0.0]], np.zeros((2, 2)), goals=[[9.0, 0.0], [-9.0, 0.0]], radius=1.5)
+    with pytest.raises(ProblemError, match="robots 0 and 1 start overlapping"):
+        FleetScenario(two)
+    FleetScenario(Fleet([[0.0, 0.0], [3.0, 0.0]], np.zeros((2, 2)), goals=[[9.0, 0.0], [-9.0, 0.0]], radius=1.5))
+    one = Fleet([[0.0, 0.0]], np.zeros((1, 2)), goals=[[9.0, 0.0]], radius=1.0)
+    with pytest.raises(ProblemError, match="robot 0 starts overlapping obstacle 0"):
+        FleetScenario(one, (Obstacle.disc([1.5, 0.0], 1.0),))
+
+
 @pytest.mark.parametrize(
     "call,error,match",
     [(lambda: simulate_fleet("pentagon"), ProblemError, "unknown fleet scenario"),

@@ -81,6 +81,25 @@ class FleetScenario:
         if not (self.horizon == math.inf):
             setv(self, "horizon", _validate.real("horizon", self.horizon, low=0.0))
         setv(self, "noise", _validate.real("noise", self.noise, low=0.0, strict=False))
+        self._check_starts()
+
+    def _check_starts(self) -> None:
+        """:class:`ProblemError` naming the first two robots (or robot and obstacle) whose discs start overlapping:
+        the safety guarantee holds from a start where none touches, and a contact counted from step 0 would be the
+        scenario's, not the method's."""
+        p, r = self.fleet.positions, self.fleet.radius
+        pairs = _close_pairs(p, 2.0 * float(r.max()) if len(r) else 0.0)
+        if len(pairs):
+            gap = np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
+            if gap.min() < 0:
+                i, j = pairs[int(np.argmin(gap))]
+                raise ProblemError(f"robots {i} and {j} start overlapping (their discs {-gap.min():.3g} m into "
+                                   f"each other); starts must be at least the sum of the radii apart")  # fmt: skip
+        for k, obs in enumerate(self.obstacles):
+            into = r - obs.path_distance(p, p)
+            if into.max() > 0:
+                raise ProblemError(f"robot {int(np.argmax(into))} starts overlapping obstacle {k} "
+                                   f"({into.max():.3g} m into it)")  # fmt: skip
 
     @property
     def ideal_times(self) -> np.ndarray:
@@ -119,15 +138,44 @@ def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_
                  pref_speed=pref_speed, arrival=arrival)  # fmt: skip
 
 
+def _close_pairs(points: np.ndarray, within: float) -> np.ndarray:
+    """The index pairs ``(i, j)``, ``i < j``, of points closer than ``within`` (a k-d tree: memory linear in N)."""
+    if len(points) < 2 or within <= 0:
+        return np.empty((0, 2), dtype=int)
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points).query_pairs(within, output_type="ndarray")
+
+
+#: The least gap [m] between two robots' discs at the start of a jittered scenario.
+START_GAP = 0.1
+
+
+def _jittered(exact: np.ndarray, jitter: float, seed: int, apart: float) -> np.ndarray:
+    """``exact`` plus a seeded Gaussian of standard deviation ``jitter``, redrawn robot by robot (the later of
+    each pair too close) until every two starts are at least ``apart`` from each other."""
+    rng = np.random.default_rng(seed)
+    starts = exact + rng.normal(0.0, jitter, exact.shape)
+    for _ in range(1000):
+        pairs = _close_pairs(starts, apart)
+        if not len(pairs):
+            return starts
+        close = np.zeros(len(starts), dtype=bool)
+        close[pairs.max(axis=1)] = True
+        starts[close] = exact[close] + rng.normal(0.0, jitter, (int(close.sum()), 2))
+    raise ProblemError(f"no jittered start {apart} m apart found for jitter {jitter} m; lower the jitter")
+
+
 def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
     """N robots evenly spaced on a circle of radius ``max(10, 0.8 N)`` m, each heading for its antipode.
 
-    ``jitter``: starts perturbed by a seeded Gaussian of this standard deviation [m] (0: symmetric).
+    ``jitter``: starts perturbed by a seeded Gaussian of this standard deviation [m] (0: symmetric); a robot whose
+    draw would put it within :data:`START_GAP` of another's disc draws again, so no crowd starts touching.
     """
     radius = max(10.0, 0.8 * n)
     ang = 2 * np.pi * np.arange(n) / n
     exact = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    starts = exact + (np.random.default_rng(seed).normal(0.0, jitter, exact.shape) if jitter else 0.0)
+    starts = _jittered(exact, jitter, seed, 2 * RVO2["radius"] + START_GAP) if jitter else exact
     name = f"circle_{n}" + (f"_jittered_{seed}" if jitter else "")
     return FleetScenario(_goal_fleet(starts, -exact), name=name, meta={"circle_radius": radius, "jitter": jitter})
 
