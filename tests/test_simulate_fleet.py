@@ -201,11 +201,11 @@ def test_no_jittered_crowd_starts_touching(n, seed):
 def test_a_scenario_that_starts_in_overlap_is_refused():
     two = Fleet([[0.0, 0.0], [2.9, 0.0]], np.zeros((2, 2)), goals=[[9.0, 0.0], [-9.0, 0.0]], radius=1.5)
     with pytest.raises(ProblemError, match="robots 0 and 1 start overlapping"):
-        FleetScenario(two)
-    FleetScenario(Fleet([[0.0, 0.0], [3.0, 0.0]], np.zeros((2, 2)), goals=[[9.0, 0.0], [-9.0, 0.0]], radius=1.5))
+        simulate_fleet(FleetScenario(two), "orca")
+    FleetScenario(two.replace(positions=[[0.0, 0.0], [3.0, 0.0]])).check_starts()
     one = Fleet([[0.0, 0.0]], np.zeros((1, 2)), goals=[[9.0, 0.0]], radius=1.0)
     with pytest.raises(ProblemError, match="robot 0 starts overlapping obstacle 0"):
-        FleetScenario(one, (Obstacle.disc([1.5, 0.0], 1.0),))
+        FleetScenario(one, (Obstacle.disc([1.5, 0.0], 1.0),)).check_starts()
 
 
 @pytest.mark.parametrize(

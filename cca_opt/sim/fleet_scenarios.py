@@ -81,12 +81,11 @@ class FleetScenario:
         if not (self.horizon == math.inf):
             setv(self, "horizon", _validate.real("horizon", self.horizon, low=0.0))
         setv(self, "noise", _validate.real("noise", self.noise, low=0.0, strict=False))
-        self._check_starts()
 
-    def _check_starts(self) -> None:
-        """:class:`ProblemError` naming the first two robots (or robot and obstacle) whose discs start overlapping:
-        the safety guarantee holds from a start where none touches, and a contact counted from step 0 would be the
-        scenario's, not the method's."""
+    def check_starts(self) -> FleetScenario:
+        """Itself, or :class:`ProblemError` naming two robots (or a robot and an obstacle) whose discs start
+        overlapping: the safety guarantee holds from a start where none touches, and a contact counted from step 0
+        would be the scenario's, not the method's. ``simulate_fleet`` checks every scenario it runs."""
         p, r = self.fleet.positions, self.fleet.radius
         pairs = _close_pairs(p, 2.0 * float(r.max()) if len(r) else 0.0)
         if len(pairs):
@@ -100,6 +99,7 @@ class FleetScenario:
             if into.max() > 0:
                 raise ProblemError(f"robot {int(np.argmax(into))} starts overlapping obstacle {k} "
                                    f"({into.max():.3g} m into it)")  # fmt: skip
+        return self
 
     @property
     def ideal_times(self) -> np.ndarray:

@@ -229,6 +229,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
                                  ("max_neighbours", max_neighbours)) if v is not None}  # fmt: skip
     if changes:
         sc = dataclasses.replace(sc, **changes)  # checked by the scenario
+    sc.check_starts()
     if kinematics is not None:
         sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
     check_memory(len(sc.fleet), sc.steps, sc.name)

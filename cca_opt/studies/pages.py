@@ -16,6 +16,8 @@ from pathlib import Path
 
 #: The crowd benchmark's results, its page, and what each method is called on the page.
 CROWD_JSON, CROWD_PAGE = "docs/crowd_bench.json", "docs/crowds.md"
+#: The full preset's results and page (``cca-opt crowd-bench --full --json docs/crowd_bench_full.json``).
+CROWD_FULL_JSON, CROWD_FULL_PAGE = "docs/crowd_bench_full.json", "docs/crowds_full.md"
 BENCH_JSON, BENCH_PAGE = "docs/bench.json", "docs/performance.md"
 
 
@@ -47,11 +49,15 @@ def _target_lines(targets) -> list[str]:
     return out
 
 
-def crowds_page(res: dict) -> str:
-    """``docs/crowds.md`` from the crowd benchmark's results."""
+def crowds_page(res: dict, full: bool = False) -> str:
+    """``docs/crowds.md`` (or, ``full``, ``docs/crowds_full.md``) from the crowd benchmark's results."""
+    src, how = (CROWD_FULL_JSON, "--full") if full else (CROWD_JSON, "--quick")
+    which = ("the full preset: the circles up to 250 robots, 10 jittered seeds, and Blocks" if full else
+             "the quick preset; `--full` adds larger crowds, more seeds and Blocks: "
+             "[docs/crowds_full.md](crowds_full.md)")  # fmt: skip
     lines = ["# Crowds: CCA beside ORCA, the barrier certificates and plain velocity obstacles", "",
-             "Rendered by `cca-opt pages` from `docs/crowd_bench.json`, which `cca-opt crowd-bench --json "
-             "docs/crowd_bench.json` wrote (the quick preset; `--full` adds larger crowds). Noise-free runs; "
+             f"Rendered by `cca-opt pages` from `{src}`, which `cca-opt crowd-bench {how} --json "
+             f"{src}` wrote ({which}). Noise-free runs; "
              "contacts are judged in continuous time for every pair and every obstacle; success is the share "
              "of robots home before the timeout (4x the ideal makespan); the makespan is over the ideal "
              "straight-line time at the preferred speed (`never`: not every robot arrived); decision: the "
@@ -116,7 +122,8 @@ def crowd_summary(res: dict) -> str:
 #: README blocks: marker -> (the JSON they come from, the renderer).
 README_BLOCKS = {"crowd-summary": (CROWD_JSON, crowd_summary)}
 #: Pages: path -> (the JSON they come from, the renderer).
-PAGES = {CROWD_PAGE: (CROWD_JSON, crowds_page), BENCH_PAGE: (BENCH_JSON, performance_page)}
+PAGES = {CROWD_PAGE: (CROWD_JSON, crowds_page), CROWD_FULL_PAGE: (CROWD_FULL_JSON, lambda r: crowds_page(r, True)),
+         BENCH_PAGE: (BENCH_JSON, performance_page)}
 
 
 def render(root) -> dict:
