@@ -77,6 +77,9 @@ def test_report_end_to_end(built):
 
 
 def test_fleet_part_tables_what_its_runs_measured(built):
+    """Each row is what ``simulate_fleet`` gives for its run, rerun here; each family's table aggregates its rows."""
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
     out, results = built
     part = results["fleets"]
     md = (out / "report.md").read_text()
@@ -85,13 +88,20 @@ def test_fleet_part_tables_what_its_runs_measured(built):
     assert {(r["family"], r["n"]) for r in part["rows"]} == {
         ("circle", 2), ("circle", 4), ("circle_jittered", 2), ("circle_jittered", 4), ("robotarium", 4)}
     assert set(part["pictures"]) == set(fleets.PICTURED) and cfg["picture"]["n"] == 4
-    for r in part["rows"]:
-        if r["family"] == "circle":  # the symmetric circles' rows, cell for cell
-            a = part["summary"]["circle"][str(r["n"])][r["label"]]
-            cells = (f"| {r['n']} | {r['label']} | 1 | {r['success_rate'] * 100:.0f} % | {r['deadlocked']} | "
-                     f"{r['collisions']} | {r['max_penetration'] * 100:.0f} % | "
-                     f"{r['min_separation']:.3f} |")  # fmt: skip
-            assert a["runs"] == 1 and cells in md
+    for r in [r for r in part["rows"] if r["label"] in ("fcca/dual", "orca/pyrvo") and r["n"] == 4]:
+        m = simulate_fleet(r["scenario"], r["method"], r["backend"], seed=r["seed"], n=r["n"]).metrics
+        for key in ("success_rate", "collisions", "deadlocked", "makespan_ratio", "path_length_ratio"):
+            assert m[key] == r[key], (r["family"], r["label"], key)
+        assert m["min_separation"] == pytest.approx(r["min_separation"], rel=1e-12)
+    for r in part["rows"]:  # every family's rows, cell for cell, aggregated over its seeds
+        same = [q for q in part["rows"] if (q["family"], q["n"], q["label"]) == (r["family"], r["n"], r["label"])]
+        a = part["summary"][r["family"]][str(r["n"])][r["label"]]
+        assert a["runs"] == len(same) and a["collisions"] == sum(q["collisions"] for q in same)
+        assert a["min_separation"] == min(q["min_separation"] for q in same)
+        cells = (f"| {r['n']} | {r['label']} | {len(same)} | {np.mean([q['success_rate'] for q in same]) * 100:.0f} % "
+                 f"| {sum(q['deadlocked'] for q in same)} | {a['collisions']} | "
+                 f"{max(q['max_penetration'] for q in same) * 100:.0f} % | {a['min_separation']:.3f} |")  # fmt: skip
+        assert cells in md, cells
     cca = [r for r in part["rows"] if r["label"] == "fcca/dual" and r["family"] == "robotarium"]
     assert cca[0]["collisions"] == 0 and cca[0]["success_rate"] == 1.0
     for t in part["targets"]:
@@ -112,6 +122,20 @@ def test_perception_part_tables_what_its_runs_measured(built):
                 k = sum(v["contacts"] for v in per_sc.values())
                 prog = " / ".join(f"{per_sc[sc]['progress']:.3f}" for sc in ("orthogonal", "face_to_face", "aslant"))
                 assert f"| {e} | {s} | {k / (3 * cfg['seeds']) * 100:.1f} % |" in md and prog in md
+    # two cells rerun here through the public simulators: ORCA's pair loop and the decision's fleet of two
+    from cca_opt.sim import simulate
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    orca = [simulate("face_to_face", "orca", "pyrvo", seed=s, estimator="kalman", risk=0.01).metrics
+            for s in range(cfg["seeds"])]  # fmt: skip
+    cell = part["results"]["orca/pyrvo"]["kalman"]["risk 0.01"]["face_to_face"]
+    assert cell["contacts"] == sum(m["collided"] for m in orca)
+    assert cell["progress"] == pytest.approx(np.mean([m["progress"] for m in orca]), rel=1e-12)
+    cca = [simulate_fleet("aslant", "fcca", seed=s, noise=0.05, margin=1.0).paper_metrics for s in range(cfg["seeds"])]
+    cell = part["results"]["fcca/dual"]["none"]["margin 1"]["aslant"]
+    assert cell["contacts"] == sum(m["collided"] for m in cca)
+    assert cell["progress"] == pytest.approx(np.mean([m["progress"] for m in cca]), rel=1e-12)
+    assert cell["impulse"] == pytest.approx(np.mean([m["impulse"] for m in cca]), rel=1e-12)
     runs = part["target_runs"]["fcca/dual"]["0.01"]
     assert all(v["runs"] == cfg["targets"]["seeds"] for v in runs.values())
     for t in part["targets"]:

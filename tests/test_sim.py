@@ -157,12 +157,22 @@ def test_inconsistent_and_unilateral_steps_on_a_hand_built_trajectory():
 
 
 def test_hysteresis_keeps_each_robots_side():
-    """With a threshold larger than any cost difference, a robot never switches side."""
-    for seed in range(5):
-        tr = simulate("face_to_face", "fcca", "clarabel", seed=seed, hysteresis=0.99).trajectory
-        for i in (0, 1):
-            chosen = [s for s in tr.sides[:, i] if s in ("left", "right")]  # "apart": the robots overlap
-            assert len(set(chosen)) <= 1
+    """With a threshold larger than any cost difference, a robot never switches side; without it, under the
+    paper's noise, some robot of these runs does (so the check has something to catch)."""
+
+    def switches(hysteresis):
+        legs, count = 0, 0
+        for seed in range(5):
+            tr = simulate("face_to_face", "fcca", "clarabel", seed=seed, hysteresis=hysteresis).trajectory
+            for i in (0, 1):
+                chosen = [s for s in tr.sides[:, i] if s in ("left", "right")]  # "apart": the robots overlap
+                legs += len(chosen)
+                count += sum(a != b for a, b in zip(chosen, chosen[1:]))
+        return legs, count
+
+    legs, count = switches(0.99)
+    assert legs > 20 and count == 0
+    assert switches(0.0)[1] > 0
 
 
 def test_crossing_and_custom_scenarios():
