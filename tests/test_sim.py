@@ -333,3 +333,33 @@ def test_importing_cca_opt_loads_no_solver_or_plotting_package():
             "print(sorted(heavy & set(sys.modules)))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("method, backend", [("scca", "analytic"), ("fcca", "clarabel")])
+def test_the_pair_view_is_the_papers_loop_written_out(method, backend):
+    """The paper's closed loop (model.md §6) written out here by hand, independent of the simulator's loop:
+    each robot samples the other from its own stream (``sigma = N l^2``), solves the pair with itself as A
+    (its own optimum beyond the reaction radius), executes its half within its speed disk; both move at once."""
+    from cca_opt import Encounter, solve
+    from cca_opt.pair.evaluation import own_optimum
+
+    sc, seed, noise = get_scenario("aslant"), 3, 0.05
+    res = simulate(sc, method, backend, seed=seed, noise=noise)
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)]
+    pos, vel = np.array(sc.positions, float), np.array(sc.velocities, float)
+    for k in range(sc.steps):
+        new = np.zeros((2, 2))
+        for i in (0, 1):
+            j = 1 - i
+            seen = pos[j] + noise * np.hypot(*(pos[j] - pos[i])) ** 2 * rngs[i].standard_normal(2)
+            enc = Encounter(pos[i], seen, vel[i], vel[j], sc.directions[i], sc.directions[j], radius_a=sc.radius[i],
+                            radius_b=sc.radius[j], v_max_a=sc.v_max[i], v_max_b=sc.v_max[j])  # fmt: skip
+            far = np.hypot(*(seen - pos[i])) > sc.reaction_radius
+            v = own_optimum(enc, "a") if far else solve(enc, method, backend).v_a
+            s = np.hypot(*v)
+            new[i] = v * min(1.0, sc.v_max[i] / s) if s > 0 else v
+            assert res.trajectory.perceived[k, i] == pytest.approx(seen, abs=1e-12)
+        vel = new
+        pos = pos + vel * sc.dt
+        assert res.trajectory.velocities[k + 1] == pytest.approx(vel, abs=1e-9)
+        assert res.trajectory.positions[k + 1] == pytest.approx(pos, abs=1e-9)

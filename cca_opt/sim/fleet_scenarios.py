@@ -83,9 +83,11 @@ class FleetScenario:
         setv(self, "noise", _validate.real("noise", self.noise, low=0.0, strict=False))
 
     def check_starts(self) -> FleetScenario:
-        """Itself, or :class:`ProblemError` naming two robots (or a robot and an obstacle) whose discs start
-        overlapping: the safety guarantee holds from a start where none touches, and a contact counted from step 0
-        would be the scenario's, not the method's. ``simulate_fleet`` checks every scenario it runs."""
+        """Itself, or :class:`ProblemError` naming two robots (or a robot and an obstacle) whose discs overlap.
+
+        The safety guarantee holds from a start where none touches, and a contact counted from step 0
+        would be the scenario's, not the method's. ``simulate_fleet`` checks every scenario it runs.
+        """
         p, r = self.fleet.positions, self.fleet.radius
         pairs = _close_pairs(p, 2.0 * float(r.max()) if len(r) else 0.0)
         if len(pairs):
@@ -152,8 +154,11 @@ START_GAP = 0.1
 
 
 def _jittered(exact: np.ndarray, jitter: float, seed: int, apart: float) -> np.ndarray:
-    """``exact`` plus a seeded Gaussian of standard deviation ``jitter``, redrawn robot by robot (the later of
-    each pair too close) until every two starts are at least ``apart`` from each other."""
+    """``exact`` plus a seeded Gaussian of standard deviation ``jitter``, redrawn until the starts keep ``apart``.
+
+    Robot by robot: the later of each pair too close draws again, until every two starts are at least
+    ``apart`` from each other.
+    """
     rng = np.random.default_rng(seed)
     starts = exact + rng.normal(0.0, jitter, exact.shape)
     for _ in range(1000):
@@ -298,11 +303,15 @@ def paper(name: str) -> FleetScenario:
     """One of the paper's pairs (``orthogonal``, ``face_to_face``, ``aslant``) as a fleet of two."""
     from .scenario import get_scenario
 
-    sc = get_scenario(name)
+    return pair_scenario(get_scenario(name))
+
+
+def pair_scenario(sc) -> FleetScenario:
+    """A pair's :class:`cca_opt.sim.Scenario` as a fleet of two: its robots, period, duration and reaction radius."""
     fleet = Fleet(sc.positions, sc.velocities, directions=sc.directions, radius=sc.radius, v_max=sc.v_max,
                   w_v=sc.w_v, w_e=sc.w_e)  # fmt: skip
     return FleetScenario(fleet, dt=sc.dt, duration=sc.duration, neighbour_dist=sc.reaction_radius, max_neighbours=1,
-                         horizon=math.inf, noise=0.05, name=name)  # fmt: skip
+                         horizon=math.inf, noise=0.05, name=sc.name)  # fmt: skip
 
 
 #: The fleet scenarios: name -> (builder, what it is).

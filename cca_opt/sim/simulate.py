@@ -1,11 +1,13 @@
-"""The decentralised closed loop of the paper's experiments (``formulations/model.md`` §6).
+"""The decentralised closed loop of the paper's experiments (``formulations/model.md`` §6): the pair's view.
 
-At every step each robot decides alone, with itself as A (:func:`perceive`,
-:func:`robot_encounter`, then :func:`cca_step` or :func:`orca_step`): it perceives the
-other's position with isotropic Gaussian noise ``sigma = noise * l^2`` (``l`` the true
-distance), drawn from its own random stream; the other's previous velocity and
-desired direction are known. Beyond the reaction radius (perceived distance) it
-takes its own optimum; otherwise it solves the encounter and executes its own half.
+One simulator runs every closed loop (:func:`cca_opt.sim.simulate_fleet.run`); this is its view
+of the paper's pair, with the paper's methods and metrics. At every step each robot decides
+alone, with itself as A (:func:`robot_encounter`, then :func:`cca_step` or :func:`orca_step`): it
+perceives the other's position with isotropic Gaussian noise ``sigma = noise * l^2`` (``l`` the
+true distance), drawn from its own random stream (the simulator's perception, one model for
+pairs and fleets); the other's previous velocity and desired direction are known. Beyond the
+reaction radius (perceived distance) it takes its own optimum; otherwise it solves the encounter
+and executes its own half.
 Both robots then move at once, ``p_i += V_i dt``.
 
 With ``estimator="kalman"`` each robot decides from its Kalman estimate of the other
@@ -16,111 +18,23 @@ chosen relative velocity lies in the true CVO with probability at most ``eps``
 
 from __future__ import annotations
 
-import json
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import _validate
-from .._jsonio import jsonable
 from ..exceptions import ProblemError, SolverError
-from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
+from ..fleet.estimation import check_estimator, check_risk, check_tracker_options
 from ..pair import registry
 from ..pair.encounter import Encounter
 from ..pair.evaluation import own_optimum
-from ..pair.geometry import SIDES, cross, cvo, min_distance, project_disk, unit
+from ..pair.geometry import SIDES, cross, cvo, project_disk
 from ..pair.solve import solve
+from .fleet_scenarios import pair_scenario
+from .records import CONTACT_TOL, METRIC_KEYS, Result, SimResult, Trajectory, metrics
 from .scenario import Scenario, get_scenario
-
-#: Keys of ``SimResult.metrics``.
-METRIC_KEYS = (
-    "progress",
-    "impulse",
-    "min_separation",
-    "penetration",
-    "collided",
-    "inconsistent_steps",
-    "unilateral_steps",
-    "overlap_steps",
-    "solver_failures",
-    "steps",
-    "decisions",
-    "decision_time_mean",
-    "decision_time_median",
-    "decision_time_p90",
-    "decision_time_max",
-    "final_speed_a",
-    "final_speed_b",
-    "final_heading_error_a",
-    "final_heading_error_b",
-)
-
-#: A closest approach below ``R_A + R_B`` by more than this counts as a collision [m]:
-#: the CCA's answers graze the CVO's edge, so a noise-free pass is tangent to contact.
-CONTACT_TOL = 1e-6
-
-@dataclass
-class Trajectory:
-    """Everything that happened in one run; index ``[k, i]`` is step k, robot i (0 = A)."""
-
-    t: np.ndarray  # (K+1,) times [s]
-    positions: np.ndarray  # (K+1, 2, 2) true positions
-    velocities: np.ndarray  # (K+1, 2, 2) executed velocities; [0] the initial ones
-    perceived: np.ndarray  # (K, 2, 2) position of the other robot as robot i perceived it
-    distance: np.ndarray  # (K,) true centre distance at each decision
-    sides: np.ndarray  # (K, 2) the piece chosen ("left", "right", "front", "apart") or "" (none)
-    mode: np.ndarray  # (K, 2) "far", "free", "avoid" or "failed"
-    status: np.ndarray  # (K, 2) solve status ("" when no program was solved)
-    solve_time: np.ndarray  # (K, 2) decision time [s] (nan when no solve)
-    estimated: np.ndarray | None = None  # (K, 2, 2) robot i's estimate of the other's position (nan: far)
-    estimate_std: np.ndarray | None = None  # (K, 2) that estimate's largest standard deviation [m] (nan: far)
-    extra: np.ndarray | None = None  # (K, 2) the radius robot i added for safety (margin and risk) [m]
-
-    def to_dict(self) -> dict:
-        """Lists of plain values (JSON-serialisable)."""
-        return {
-            k: np.where(np.isnan(v), None, v).tolist()
-            if v.dtype.kind == "f" and np.isnan(v).any()
-            else v.tolist()
-            for k, v in self.__dict__.items()
-            if v is not None
-        }
-
-
-@dataclass
-class SimResult:
-    """A run: its metrics, its trajectory and what produced it."""
-
-    metrics: dict
-    trajectory: Trajectory
-    scenario: Scenario
-    config: dict = field(default_factory=dict)
-
-    def to_dict(self) -> dict:
-        """Metrics, configuration, scenario and trajectory as plain values."""
-        return {
-            "metrics": self.metrics,
-            "config": self.config,
-            "scenario": self.scenario.to_dict(),
-            "trajectory": self.trajectory.to_dict(),
-        }
-
-    def save(self, path) -> Path:
-        """Write the run as ``.npz`` (arrays, with metrics and config as JSON) or ``.json``."""
-        path = Path(path)
-        if path.suffix == ".json":
-            path.write_text(json.dumps(self.to_dict(), indent=1, default=jsonable))
-        elif path.suffix == ".npz":
-            meta = json.dumps(
-                {"metrics": self.metrics, "config": self.config, "scenario": self.scenario.to_dict()},
-                default=jsonable,
-            )
-            np.savez(path, meta=np.array(meta), **{k: v for k, v in self.trajectory.__dict__.items() if v is not None})
-        else:
-            raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
-        return path
+from .simulate_fleet import Perception, run
 
 
 def _controller(method, backend, options):
@@ -147,12 +61,6 @@ def _check_arguments(seed, noise, margin, hysteresis, options):
     if hysteresis and ("tie_break" in options or "tie_tol" in options):
         raise ProblemError("hysteresis sets tie_break and tie_tol itself; pass one or the other")
     return int(seed), noise, margin, hysteresis
-
-
-def perceive(rng, own, other, noise):
-    """The other robot's position as this robot perceives it: ``sigma = noise * l^2`` (``formulations/model.md`` §6)."""
-    sigma = float(noise_std(np.hypot(*(other - own)), noise))
-    return other + sigma * rng.standard_normal(2)
 
 
 def robot_encounter(sc: Scenario, i: int, pos, vel, seen, extra: float) -> Encounter:
@@ -199,6 +107,60 @@ def orca_step(robot, enc: Encounter, extra: float) -> _Step:
     if not g.contains(enc.v_a - enc.v_b):
         return _Step(v, "free", time=elapsed)
     return _Step(v, "avoid", "left" if cross(g.axis, v - enc.v_b) > 0 else "right", time=elapsed)
+
+
+class _PairRunner:
+    """The pair's methods in the simulator's loop: each robot solves the pair's encounter with itself as A.
+
+    From its perception of the other (the latest sample or its estimate, with the radius it adds for
+    safety): beyond the reaction radius its own optimum, else :func:`cca_step` or :func:`orca_step`;
+    it executes its half, clipped to its speed disk. Records what the pair's :class:`Trajectory` holds.
+    """
+
+    def __init__(self, sc: Scenario, method, backend, opts, orca, hysteresis, perception):
+        self.sc, self.method, self.backend, self.opts, self.hysteresis = sc, method, backend, opts, hysteresis
+        self.perception = perception
+        self.robots = [orca(sc, i, **opts) for i in (0, 1)] if orca else None
+        K = sc.steps
+        self.perceived, self.estimated = np.zeros((K, 2, 2)), np.full((K, 2, 2), np.nan)
+        self.est_std, self.extra = np.full((K, 2), np.nan), np.zeros((K, 2))
+        self.sides, self.mode = np.full((K, 2), "", dtype="<U5"), np.full((K, 2), "", dtype="<U6")
+        self.status, self.times = np.full((K, 2), "", dtype="<U24"), np.full((K, 2), np.nan)
+        self.last_side = [None, None]
+        self.k = 0
+
+    def __call__(self, fleet, views, noisy, extra):
+        k, sc, seen_by = self.k, self.sc, self.perception
+        pos, vel = fleet.positions, fleet.velocities
+        out = np.empty((2, 2))
+        for i in (0, 1):
+            raw = self.perceived[k, i] = seen_by.raw[i, 1 - i]
+            est = seen_by.estimates.get((i, 1 - i))  # None: beyond the reaction radius (perceived or estimated)
+            x = 0.0 if est is None else float(extra[i, 1 - i])
+            if est is not None:
+                self.estimated[k, i], self.est_std[k, i], self.extra[k, i] = est.position, est.std, x
+            enc = robot_encounter(sc, i, pos, vel, raw if est is None else est.position, x)
+            if est is None:
+                step = _Step(own_optimum(enc, "a"), "far")
+            elif self.robots:
+                step = orca_step(self.robots[i], enc, x)
+            else:
+                step = cca_step(enc, self.method, self.backend, self.opts, self.last_side[i], self.hysteresis)
+                if step.side in SIDES:  # a leg: the memory of hysteresis ("apart" and "front" keep it)
+                    self.last_side[i] = step.side
+            out[i] = project_disk(step.velocity, sc.v_max[i])
+            self.mode[k, i], self.sides[k, i], self.status[k, i], self.times[k, i] = (step.mode, step.side,
+                                                                                     step.status, step.time)
+        self.k += 1
+        return out, list(self.status[k]), list(self.sides[k])
+
+    def trajectory(self, ft) -> Trajectory:
+        """The pair's record of the loop's trajectory ``ft``."""
+        pos = ft.positions
+        return Trajectory(t=ft.t, positions=pos, velocities=ft.velocities, perceived=self.perceived,
+                          estimated=self.estimated, estimate_std=self.est_std, extra=self.extra,
+                          distance=np.hypot(*np.moveaxis(pos[:-1, 1] - pos[:-1, 0], -1, 0)), sides=self.sides,
+                          mode=self.mode, status=self.status, solve_time=self.times)  # fmt: skip
 
 
 def simulate(
@@ -261,51 +223,10 @@ def simulate(
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
     backend_name, opts, orca = _controller(method, backend, options)
-    trackers = [Tracker(estimator, dt=sc.dt, noise=noise, reaction_radius=sc.reaction_radius,
-                        v_scale=float(sc.v_max[1 - i]), options=tracking) for i in (0, 1)]  # fmt: skip
-
-    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)]
-    robots = [orca(sc, i, **opts) for i in (0, 1)] if orca else None
-    K, dt = sc.steps, sc.dt
-    pos = np.zeros((K + 1, 2, 2))
-    vel = np.zeros((K + 1, 2, 2))
-    pos[0], vel[0] = sc.positions, sc.velocities
-    perceived = np.zeros((K, 2, 2))
-    estimated = np.full((K, 2, 2), np.nan)
-    est_std = np.full((K, 2), np.nan)
-    extras = np.zeros((K, 2))
-    dist = np.zeros(K)
-    sides = np.full((K, 2), "", dtype="<U5")
-    mode = np.full((K, 2), "", dtype="<U6")
-    status = np.full((K, 2), "", dtype="<U24")
-    times = np.full((K, 2), np.nan)
-    last_side = [None, None]
-
-    for k in range(K):
-        dist[k] = np.hypot(*(pos[k, 1] - pos[k, 0]))
-        for i in (0, 1):
-            raw = perceived[k, i] = perceive(rngs[i], pos[k, i], pos[k, 1 - i], noise)
-            est = trackers[i].observe(1 - i, pos[k, i], raw, vel[k, 1 - i])  # None: beyond the reaction radius
-            seen = raw if est is None else est.position
-            extra = 0.0 if est is None else safety_extra(est, margin, risk)
-            if est is not None:
-                estimated[k, i], est_std[k, i], extras[k, i] = est.position, est.std, extra
-            enc = robot_encounter(sc, i, pos[k], vel[k], seen, extra)
-            if est is None:  # the reaction radius applies to the perceived (or estimated) distance
-                step = _Step(own_optimum(enc, "a"), "far")
-            elif orca:
-                step = orca_step(robots[i], enc, extra)
-            else:
-                step = cca_step(enc, method, backend_name, opts, last_side[i], hysteresis)
-                if step.side in SIDES:  # a leg: the memory of hysteresis ("apart" and "front" keep it)
-                    last_side[i] = step.side
-            vel[k + 1, i] = project_disk(step.velocity, sc.v_max[i])
-            mode[k, i], sides[k, i], status[k, i], times[k, i] = step.mode, step.side, step.status, step.time
-        pos[k + 1] = pos[k] + vel[k + 1] * dt
-
-    traj = Trajectory(t=np.arange(K + 1) * dt, positions=pos, velocities=vel, perceived=perceived, estimated=estimated,
-                      estimate_std=est_std, extra=extras, distance=dist, sides=sides, mode=mode, status=status,
-                      solve_time=times)  # fmt: skip
+    fsc = pair_scenario(sc)
+    perception = Perception(fsc, estimator, noise, 0.0, margin, risk, tracking, keep=True)
+    runner = _PairRunner(sc, method, backend_name, opts, orca, hysteresis, perception)
+    traj = runner.trajectory(run(fsc, runner, perception, seed, noise))
     config = {
         "method": method,
         "backend": backend_name,
@@ -318,45 +239,8 @@ def simulate(
         "estimator_options": tracking,
         "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in opts.items()},
     }
-    return SimResult(metrics(traj, sc), traj, sc, config)
+    return Result(metrics(traj, sc), traj, sc, config)
 
 
-def metrics(traj: Trajectory, sc: Scenario) -> dict:
-    """The metrics of a run (``formulations/model.md`` §6), keys :data:`METRIC_KEYS`."""
-    pos, vel = traj.positions, traj.velocities
-    executed = vel[1:]  # (K, 2, 2): V_i,k
-    e_r = unit(sc.directions)  # (2, 2)
-    along = np.einsum("kij,ij->ki", executed, e_r)  # V_i,k . e(r_i)
-    near = traj.distance <= sc.reaction_radius
-    progress = float(along[near].mean()) if near.any() else float("nan")
-    impulse = float(np.hypot(*np.moveaxis(np.diff(vel, axis=0), -1, 0)).sum(axis=0).mean())
-    sep = min_distance(pos[:-1, 0], pos[:-1, 1], executed[:, 0], executed[:, 1], sc.dt)
-    min_sep = float(sep.min())
-    contact = float(sc.radius.sum())
-    both = (traj.sides[:, 0] != "") & (traj.sides[:, 1] != "")
-    one = (traj.sides[:, 0] != "") ^ (traj.sides[:, 1] != "")
-    t = traj.solve_time[np.isfinite(traj.solve_time)]
-    final = vel[-1]
-    heading_err = np.abs((np.arctan2(final[:, 1], final[:, 0]) - sc.directions + np.pi) % (2 * np.pi) - np.pi)
-    out = {
-        "progress": progress,
-        "impulse": impulse,
-        "min_separation": min_sep,
-        "penetration": max(0.0, contact - min_sep),
-        "collided": bool(min_sep < contact - CONTACT_TOL),
-        "inconsistent_steps": int((both & (traj.sides[:, 0] != traj.sides[:, 1])).sum()),
-        "unilateral_steps": int(one.sum()),
-        "overlap_steps": int((traj.distance <= contact).sum()),
-        "solver_failures": int((traj.mode == "failed").sum()),
-        "steps": int(len(traj.distance)),
-        "decisions": int(t.size),
-        "decision_time_mean": float(t.mean()) if t.size else float("nan"),
-        "decision_time_median": float(np.median(t)) if t.size else float("nan"),
-        "decision_time_p90": float(np.percentile(t, 90)) if t.size else float("nan"),
-        "decision_time_max": float(t.max()) if t.size else float("nan"),
-        "final_speed_a": float(np.hypot(*final[0])),
-        "final_speed_b": float(np.hypot(*final[1])),
-        "final_heading_error_a": float(heading_err[0]),
-        "final_heading_error_b": float(heading_err[1]),
-    }
-    return out
+__all__ = ["CONTACT_TOL", "METRIC_KEYS", "SimResult", "Trajectory", "cca_step", "metrics", "orca_step",
+           "robot_encounter", "simulate"]  # fmt: skip

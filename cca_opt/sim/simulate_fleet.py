@@ -17,91 +17,37 @@
 - contacts are found in continuous time within each step, for every pair (a k-d tree
   restricts the pairs that can meet) and every robot-obstacle pair.
 
-For the paper's pairs (N = 2) it reproduces :func:`cca_opt.sim.simulate` step for step.
+One loop (:func:`run`) runs every closed loop: the fleet's methods here, and the paper's pair
+methods through :func:`cca_opt.sim.simulate`, its pair's view. Records and metrics:
+:mod:`cca_opt.sim.records`.
 Tests: ``tests/test_simulate_fleet.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .. import _validate
-from .._jsonio import jsonable
 from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..fleet.decision import check_decide_options, decide_many
 from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
 from ..fleet.robots import Fleet
-from ..pair.geometry import min_distance, norm, project_disk
+from ..pair.geometry import norm, project_disk
 from .fleet_scenarios import FleetScenario, get_fleet_scenario
+from .records import (
+    FLEET_METRIC_KEYS,
+    FleetSimResult,
+    FleetTrajectory,
+    fleet_metrics,
+    paper_metrics,
+)
 
 #: The methods of the fleet simulator and the backend each runs on.
 FLEET_METHODS = {"fcca": ("dual",), "vo": ("dual",), "orca": ("pyrvo",), "barrier": ("clarabel",)}
-#: Contact deeper than this counts [m] (answers graze the CVO's edge, so a noise-free pass touches at 0).
-CONTACT_TOL = 1e-6
-#: A robot that has not arrived and moved less than one radius in this long is deadlocked [s].
-DEADLOCK_WINDOW = 10.0
-
-#: Keys of ``FleetSimResult.metrics``.
-FLEET_METRIC_KEYS = (
-    "robots", "steps", "time", "success_rate", "arrived", "collisions", "contact_steps", "max_penetration",
-    "min_separation", "obstacle_collisions", "obstacle_penetration", "makespan", "makespan_ratio",
-    "mean_time_to_goal_ratio", "path_length_ratio", "deadlocked", "smoothness", "relaxed_decisions",
-    "decision_time_median", "decision_time_p99",
-)  # fmt: skip
-
-
-@dataclass
-class FleetTrajectory:
-    """A fleet's run; index ``[k, i]`` is step k, robot i."""
-
-    t: np.ndarray  # (K+1,)
-    positions: np.ndarray  # (K+1, N, 2)
-    velocities: np.ndarray  # (K+1, N, 2); [0] the initial ones
-    arrived: np.ndarray  # (K+1, N) bool
-    status: np.ndarray  # (K, N) the decision's status ("" for ORCA and the barrier QP)
-    sides: np.ndarray  # (K, N) for a pair: the piece each robot chose when it predicted a collision, else ""
-    decision_time: np.ndarray  # (K,) seconds per agent-step of that step's decisions
-    headings: np.ndarray | None = None  # (K+1, N) unicycles' headings; velocities are then their points'
-    wheels: np.ndarray | None = None  # (K, N, 2) unicycles' wheel commands (v, omega) of each step
-
-
-@dataclass
-class FleetSimResult:
-    """A fleet run: its metrics, its trajectory, its scenario and what produced it."""
-
-    metrics: dict
-    trajectory: FleetTrajectory
-    scenario: FleetScenario
-    config: dict = field(default_factory=dict)
-    paper_metrics: dict | None = None
-
-    def to_dict(self) -> dict:
-        """Metrics, configuration, scenario and trajectory as plain values."""
-        tr = {k: v.tolist() for k, v in self.trajectory.__dict__.items() if v is not None}
-        return {"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
-                "scenario": self.scenario.to_dict(), "trajectory": tr}  # fmt: skip
-
-    def save(self, path) -> Path:
-        """Write the run as ``.npz`` (arrays, with metrics and config as JSON) or ``.json``."""
-        path = Path(path)
-        if path.suffix == ".json":
-            path.write_text(json.dumps(self.to_dict(), indent=1, default=jsonable))
-        elif path.suffix == ".npz":
-            meta = json.dumps({"metrics": self.metrics, "paper_metrics": self.paper_metrics, "config": self.config,
-                               "scenario": self.scenario.to_dict()}, default=jsonable)  # fmt: skip
-            np.savez(path, meta=np.array(meta), **{k: v for k, v in self.trajectory.__dict__.items() if v is not None})
-        else:
-            raise ProblemError(f"save path must end in .npz or .json, got {str(path)!r}")
-        return path
-
-
 def _views(rngs, pos, noise, sigma):
     """Each robot's perceived positions of every robot (N, N, 2); its own row exact."""
     n = len(pos)
@@ -236,6 +182,31 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
+    if sc.fleet.kinematics == "unicycle" and method not in ("fcca", "barrier"):
+        raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
+    runner = _runner(method, sc, opts)
+    perception = Perception(sc, estimator, noise, sigma, margin, risk, tracking)
+    traj = run(sc, runner, perception, seed, noise or sigma, progress)
+    has_goal, N = sc.fleet.has_goal, len(sc.fleet)
+    shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
+    config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
+              "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
+              "estimator_options": tracking, "options": shown}  # fmt: skip
+    paper = paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
+    return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
+
+
+def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress: bool = False) -> FleetTrajectory:
+    """The simulator's loop: the trajectory of ``sc`` with the method ``runner``.
+
+    At every step each robot perceives the others (from its own random stream), estimates them
+    (``perception``) and decides (``runner``); every robot executes its velocity and all move at once.
+
+    ``runner(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` is the method, its velocities
+    within the robots' speed limits (a unicycle's: its point's); ``perception`` a :class:`Perception`.
+    Both simulators run this loop: :func:`simulate_fleet` with a fleet method's runner, and
+    :func:`cca_opt.sim.simulate`, the pair's view, with each robot solving the pair's program.
+    """
     f0 = sc.fleet
     N, K, dt = len(f0), sc.steps, sc.dt
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N)]
@@ -251,35 +222,26 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     arrived[0] = has_goal & (norm(np.nan_to_num(goals - pos[0])) <= sc.goal_tolerance)
     uni = f0.kinematics == "unicycle"
     if uni:
-        if method not in ("fcca", "barrier"):
-            raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
-        from ..fleet.unicycle import as_points, control_points, integrate, wheel_commands
+        from ..fleet.unicycle import control_points, integrate, wheel_commands
 
         heads = np.zeros((K + 1, N))
         heads[0] = f0.headings
         wheels = np.zeros((K, N, 2))
-        limits = as_points(f0, dt)  # the points' radii and speed limits (the decision's and the baselines' view)
-    runner = _runner(method, sc if not uni else dataclasses.replace(sc, fleet=limits), opts)
-    perception = _Perception(sc, estimator, noise, sigma, margin, risk, tracking)
     k_end = K
     guide = _guidance(sc)
     bar = _progress(K, sc.name) if progress else None
-    v_limit = limits.v_max if uni else f0.v_max
     for k in range(K):
         if bar is not None:
             bar.update(1)
         here = control_points(pos[k], heads[k], f0.look_ahead) if uni else pos[k]  # what the robots perceive
         fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(here) if guide else None,
                            **({"headings": heads[k]} if uni else {}))  # fmt: skip
-        views = _views(rngs, here, noise, sigma)
+        views = _views(rngs, here, perception.noise, perception.sigma)
         start = time.perf_counter()
         views, extra = perception(views, here, vel[k])
-        v, st, sd = runner(fleet if not (uni and method == "barrier") else as_points(fleet, dt), views, noise or sigma,
-                           extra)  # fmt: skip
+        v, st, sd = runner(fleet, views, noisy, extra)
         dtime[k] = (time.perf_counter() - start) / N
         sides[k] = sd
-        # the decisions are checked within their speed limits; the baselines' answers are clipped to them
-        v = v if method in ("fcca", "vo") else project_disk(v, v_limit)
         vel[k + 1] = np.where(f0.cooperative[:, None], v, vel[k])
         status[k] = st
         if uni:
@@ -294,15 +256,9 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
             break
     if bar is not None:
         bar.close()
-    traj = FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
+    return FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
                            status[:k_end], sides[:k_end], dtime[:k_end], heads[: k_end + 1] if uni else None,
                            wheels[:k_end] if uni else None)  # fmt: skip
-    shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
-    config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
-              "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
-              "estimator_options": tracking, "options": shown}  # fmt: skip
-    paper = _paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
-    return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
 
 
 def _with_kinematics(sc: FleetScenario, kinematics, look_ahead, omega_max) -> FleetScenario:
@@ -385,16 +341,19 @@ def _progress(steps: int, name: str):
     return tqdm(total=steps, desc=name, unit="step", leave=False)
 
 
-class _Perception:
+class Perception:
     """Every robot's estimates of the others from its views, and the radius each adds for safety.
 
     ``perception(views, positions, velocities) -> (estimated views, extra)``: ``extra[i, j]``
     is what robot i adds to its combined radius with robot j (None when nothing is added).
-    The paper's path (no estimator, no risk) computes the margin from the views directly.
+    The paper's path (no estimator, no risk) computes the margin from the views directly, unless
+    ``keep``: then every step's raw ``views`` and its ``estimates`` (``(i, j) -> Estimate``, the
+    neighbours each robot perceives within reach) are kept for the runner and the record.
     """
 
-    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking):
-        self.plain = estimator == "none" and not risk
+    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False):
+        self.plain = estimator == "none" and not risk and not keep
+        self.keep, self.raw, self.estimates = keep, None, {}
         self.noise, self.sigma, self.margin, self.risk = noise, sigma, margin, risk
         self.reach = sc.neighbour_dist
         n = len(sc.fleet)
@@ -412,6 +371,8 @@ class _Perception:
         out = views.copy()
         extra = np.zeros((n, n))
         d = norm(views - pos[:, None, :])
+        if self.keep:
+            self.raw, self.estimates = views, {}
         for i in range(n):
             tr = self.trackers[i]
             seen = []
@@ -421,6 +382,8 @@ class _Perception:
                 est = tr.observe(j, pos[i], views[i, j], vel[j])
                 if est is not None:
                     seen.append(j)
+                    if self.keep:
+                        self.estimates[i, j] = est
                     out[i, j] = est.position
                     extra[i, j] = safety_extra(est, self.margin, self.risk)
             tr.forget(seen)
@@ -428,7 +391,10 @@ class _Perception:
 
 
 def _runner(method, sc: FleetScenario, opts):
-    """A function ``(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` for ``method``."""
+    """A function ``(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` for ``method``.
+
+    The decisions are checked within their speed limits; the baselines' answers are clipped to them.
+    """
     if method in ("fcca", "vo"):
 
         def run(fleet, views, noisy, extra):
@@ -459,22 +425,27 @@ def _runner(method, sc: FleetScenario, opts):
                 pref = pref + mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
             blank = [""] * len(fleet)
             if not noisy:
-                return orca.step(fleet.positions, fleet.velocities, pref), blank, blank
+                return project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max), blank, blank
             out = np.empty((len(fleet), 2))
             grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
             for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
                 out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
-            return out, blank, blank
+            return project_disk(out, fleet.v_max), blank, blank
 
         return run
     from ..baselines.barrier import BarrierCertificates
 
-    qp = BarrierCertificates(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"], opts["form"],
-                             sc.dt)  # fmt: skip
+    uni = sc.fleet.kinematics == "unicycle"
+    if uni:  # the certificates on the points ahead, with their radii and speed limits
+        from ..fleet.unicycle import as_points
+    points = (lambda fleet: as_points(fleet, sc.dt)) if uni else (lambda fleet: fleet)  # noqa: E731
+    f0 = points(sc.fleet)
+    qp = BarrierCertificates(f0.radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
 
     def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)
-        return qp.step(fleet.positions, preferred_velocities(fleet)), blank, blank
+        fleet = points(fleet)
+        return project_disk(qp.step(fleet.positions, preferred_velocities(fleet)), fleet.v_max), blank, blank
 
     return run
 
@@ -487,128 +458,6 @@ def preferred_velocities(fleet: Fleet) -> np.ndarray:
         th = fleet.directions[d]
         pref[d] = fleet.v_max[d, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
     return pref
-
-
-def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
-    """Per step: the pairs' least distances within the step (continuous in time), over combined radii.
-
-    Discs move straight at their velocities; unicycles (``headings``, ``wheels``) along their arcs.
-    """
-    from scipy.spatial import cKDTree
-
-    K = len(pos) - 1
-    n = pos.shape[1]
-    if wheels is not None:  # the centres' speeds bound how far each moves in a step
-        vel = np.concatenate([vel[:1], np.abs(wheels[..., :1]) * np.ones((1, 1, 2)) / np.sqrt(2)])
-    reach = 2 * float(np.max(radius)) + 2 * float(np.max(norm(vel.reshape(-1, 2)))) * dt + 1e-9
-    ratio_min, pen_max, touching, steps_in_contact = np.inf, 0.0, set(), 0
-    for k in range(K + 1):  # the nearest neighbour of every robot at every step: the least separation between steps
-        if n > 1:
-            tree = cKDTree(pos[k])
-            d, j = tree.query(pos[k], k=2)
-            ratio_min = min(ratio_min, float(np.min(d[:, 1] / (radius + radius[j[:, 1]]))))
-    for k in range(K):
-        pairs = np.array(sorted(cKDTree(pos[k]).query_pairs(reach))) if n > 1 else np.zeros((0, 2), int)
-        if not len(pairs):
-            continue
-        i, j = pairs[:, 0], pairs[:, 1]
-        if wheels is None:
-            d = min_distance(pos[k, i], pos[k, j], vel[k + 1, i], vel[k + 1, j], dt)
-        else:
-            from ..fleet.unicycle import arc_distances
-
-            d = arc_distances(pos[k], headings[k], wheels[k, :, 0], wheels[k, :, 1], i, j, dt)
-        rr = radius[i] + radius[j]
-        ratio_min = min(ratio_min, float(np.min(d / rr)))
-        hit = d < rr - CONTACT_TOL
-        if hit.any():
-            steps_in_contact += 1
-            pen_max = max(pen_max, float(np.max((rr - d)[hit] / rr[hit])))
-            touching.update(zip(i[hit].tolist(), j[hit].tolist()))
-    obs_hits, obs_pen = set(), 0.0
-    for m, o in enumerate(obstacles):  # exact: each robot's path segment of each step against the obstacle
-        if wheels is None:
-            start = pos[:-1].reshape(-1, 2)
-            gap = o.path_distance(start, start + (vel[1:] * dt).reshape(-1, 2)).reshape(K, n) - radius[None, :]
-        else:  # a unicycle's arc by 16 chords, each within its sagitta of the arc
-            from ..fleet.unicycle import integrate
-
-            ts = np.linspace(0.0, dt, 17)
-            pts = np.stack([integrate(pos[:-1], headings[:-1], wheels[..., 0], wheels[..., 1], t)[0] for t in ts])
-            sag = np.abs(wheels[..., 0]) * (dt / 16) * np.abs(wheels[..., 1]) * (dt / 16) / 8
-            gap = np.min([o.path_distance(pts[s].reshape(-1, 2), pts[s + 1].reshape(-1, 2)).reshape(K, n)
-                          for s in range(16)], axis=0) - sag - radius[None, :]  # fmt: skip
-        hit = gap < -CONTACT_TOL
-        if hit.any():
-            # the penetration of a path that enters the obstacle is the whole radius (its centre went in)
-            obs_pen = max(obs_pen, float(np.max(-gap[hit] / np.broadcast_to(radius, gap.shape)[hit])))
-            obs_hits.update((int(i), m) for i in np.flatnonzero(hit.any(axis=0)))
-    return ratio_min, pen_max, len(touching), steps_in_contact, len(obs_hits), obs_pen
-
-
-def fleet_metrics(traj: FleetTrajectory, sc: FleetScenario) -> dict:
-    """The metrics of a fleet run (keys :data:`FLEET_METRIC_KEYS`, ``formulations/fleet_metrics.md``)."""
-    f = sc.fleet
-    pos, vel, dt = traj.positions, traj.velocities, sc.dt
-    K, N = len(pos) - 1, pos.shape[1]
-    has_goal = f.has_goal
-    ideal = sc.ideal_times
-    first = np.where(traj.arrived.any(axis=0), np.argmax(traj.arrived, axis=0), -1)
-    arr_time = np.where(first >= 0, first * dt, np.nan)
-    timeout = sc.steps * dt
-    arrived_in_time = has_goal & (first >= 0) & (arr_time <= timeout)
-    ratio_min, pen_max, collisions, contact_steps, obs_hits, obs_pen = _pair_contacts(
-        pos, vel, f.radius, dt, sc.obstacles, traj.headings, traj.wheels)
-    steps = norm(np.diff(pos, axis=0))  # (K, N)
-    path = steps.sum(axis=0)
-    straight = norm(np.nan_to_num(f.goals - f.positions)) if f.goals is not None else np.zeros(N)
-    straight = np.where(has_goal, straight, 0.0)
-    window = max(1, int(round(DEADLOCK_WINDOW / dt)))
-    recent = norm(pos[-1] - pos[max(0, K - window)])
-    deadlocked = has_goal & ~arrived_in_time & (recent < f.radius) & (K * dt >= DEADLOCK_WINDOW)
-    dv = norm(np.diff(vel, axis=0))
-    makespan = float(np.nanmax(arr_time)) if arrived_in_time.all() and has_goal.all() else math.inf
-    ideal_span = float(np.nanmax(ideal)) if has_goal.any() else math.nan
-    t = traj.decision_time[np.isfinite(traj.decision_time)]
-    g = has_goal & (straight > 0)
-    return {
-        "robots": int(N),
-        "steps": int(K),
-        "time": float(K * dt),
-        "success_rate": float(arrived_in_time[has_goal].mean()) if has_goal.any() else math.nan,
-        "arrived": int(arrived_in_time.sum()),
-        "collisions": int(collisions),
-        "contact_steps": int(contact_steps),
-        "max_penetration": float(pen_max),
-        "min_separation": float(ratio_min),
-        "obstacle_collisions": int(obs_hits),
-        "obstacle_penetration": float(obs_pen),
-        "makespan": makespan,
-        "makespan_ratio": makespan / ideal_span if has_goal.any() else math.nan,
-        "mean_time_to_goal_ratio": float(np.nanmean(arr_time[arrived_in_time] / ideal[arrived_in_time]))
-        if arrived_in_time.any() else math.nan,
-        "path_length_ratio": float(np.mean(path[g] / straight[g])) if g.any() else math.nan,
-        "deadlocked": int(deadlocked.sum()),
-        "smoothness": float(dv.mean()) if dv.size else 0.0,
-        "relaxed_decisions": int((traj.status == "relaxed").sum()),
-        "decision_time_median": float(np.median(t)) if t.size else math.nan,
-        "decision_time_p99": float(np.percentile(t, 99)) if t.size else math.nan,
-    }  # fmt: skip
-
-
-def _paper_metrics(traj: FleetTrajectory, sc: FleetScenario) -> dict:
-    """The paper's metrics of a pair run (``cca_opt.sim.simulate``'s), for a fleet of two with desired directions."""
-    from .scenario import Scenario
-    from .simulate import Trajectory, metrics
-
-    f = sc.fleet
-    pair = Scenario(f.positions, f.velocities, f.directions, f.radius, f.v_max, float(f.w_v[0]), float(f.w_e[0]),
-                    sc.duration or traj.t[-1], sc.dt, sc.neighbour_dist)  # fmt: skip
-    K = len(traj.positions) - 1
-    distance = norm(traj.positions[:-1, 1] - traj.positions[:-1, 0])
-    pt = Trajectory(traj.t, traj.positions, traj.velocities, traj.positions[:-1, ::-1], distance, traj.sides,
-                    np.full((K, 2), ""), traj.status, np.repeat(traj.decision_time[:, None], 2, 1))  # fmt: skip
-    return metrics(pt, pair)
 
 
 __all__ = ["FLEET_METHODS", "FLEET_METRIC_KEYS", "FleetSimResult", "FleetTrajectory", "SolverError", "fleet_metrics",
