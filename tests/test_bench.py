@@ -11,6 +11,7 @@ from cca_opt.studies import bench
 def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(bench, "MEMORY", {"fcca/grid-16": ("fcca", 16), "dcca/grid-64": ("dcca", 64)})
     monkeypatch.setattr(bench, "SLOW", {"fcca/grid-24": ("fcca", "grid", {"resolution": 24})})
+    monkeypatch.setattr(bench, "SCALING_SIZES", (16, 64, 128))
     res = bench.run(n_encounters=4, repeats=1)
     d = res["decisions"]
     assert set(d) >= set(bench.CONFIGS) | {"fcca/grid-24", "orca/pyrvo query"}
@@ -24,8 +25,17 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     assert set(res["simulations"]) == set(bench.SIMS)
     assert res["memory"]["fcca/grid-16"]["peak_bytes"] > 0
     assert res["memory"]["process_peak_rss_bytes"]["fcca/grid-64"] > 0
+    for label, r in res["profile"].items():  # every stage of solve() timed; no solver package in dual or analytic
+        assert set(r["stages"]) == set(bench.STAGES) and all(t >= 0 for t in r["stages"].values())
+        assert (r["stages"]["solver package"] == 0) == (label in ("fcca/dual", "scca/analytic"))
+    sc = res["scaling"]
+    assert [r["robots"] for r in sc["rows"]] == [16, 64, 128] and set(sc["exponents"]) == {"decide_many",
+                                                                                         "pyrvo_do_step"}
+    assert all(r["ratio"] == pytest.approx(r["decide_many"] / r["pyrvo_do_step"]) for r in sc["rows"])
+    assert bench.plot_scaling(sc, tmp_path / "scaling.png") == "scaling.png"
     text = bench.format_tables(res)
-    for fragment in ("/grid-32", "/ORCA", "Targets", "solve_many", "Where a decision's time goes"):
+    for fragment in ("/grid-32", "/ORCA", "Targets", "solve_many", "Where a decision's time goes", "stage by stage",
+                     "Scaling: one crowd step against N"):
         assert fragment in text
     json.dumps(res)  # every number is serialisable
 

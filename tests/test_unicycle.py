@@ -1,5 +1,7 @@
 """Differential-drive robots (cca_opt.fleet.unicycle; formulations/unicycle.md)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -125,3 +127,40 @@ def test_a_unicycle_fleet_runs_through_the_simulator_and_the_controller():
         Fleet([[0, 0]], [[0, 0]], goals=[[1, 0]], kinematics="unicycle")
     with pytest.raises(ProblemError, match="kinematics"):
         Fleet([[0, 0]], [[0, 0]], goals=[[1, 0]], kinematics="car")
+
+
+def test_the_robotariums_map_is_first_order_exact_and_runs_in_the_simulator():
+    """The Robotarium's own unicycle certificates (create_si_to_uni_mapping): the commands give the point the
+    velocity asked for at the step's start (``point_velocity``, written independently), within the wheel limits;
+    in the simulator its commands are the ones integrated, judged on the arcs."""
+    from cca_opt.baselines.barrier import check_options, robotarium_wheels
+    from cca_opt.fleet.unicycle import point_velocity
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    rng = np.random.default_rng(3)
+    h, u, ahead = rng.uniform(-np.pi, np.pi, 50), rng.uniform(-0.1, 0.1, (50, 2)), np.full(50, 0.05)
+    cmd = robotarium_wheels(u, h, ahead, 1.0, 100.0)
+    assert np.allclose(point_velocity(cmd[:, 0], cmd[:, 1], h, ahead), u, atol=1e-15)
+    clipped = robotarium_wheels(10 * u, h, ahead, 0.2, 3.6)
+    assert np.abs(clipped[:, 0]).max() <= 0.2 and np.abs(clipped[:, 1]).max() <= 3.6
+    with pytest.raises(ProblemError, match="wheel_map.*exact.*robotarium"):
+        check_options({"wheel_map": "first-order"})
+    theirs = simulate_fleet("robotarium", "barrier", n=8, kinematics="unicycle", form="robotarium",
+                            wheel_map="robotarium")  # fmt: skip
+    ours = simulate_fleet("robotarium", "barrier", n=8, kinematics="unicycle", form="robotarium")
+    tr, f = theirs.trajectory, theirs.scenario.fleet
+    k = min(len(tr.positions), len(ours.trajectory.positions)) - 1  # the maps part once the robots turn
+    assert theirs.metrics["collisions"] == 0 and not np.allclose(tr.positions[k], ours.trajectory.positions[k])
+    assert np.abs(tr.wheels[..., 0]).max() <= f.v_max.max() and np.abs(tr.wheels[..., 1]).max() <= f.omega_max.max()
+    p1, h1 = integrate(tr.positions[:-1].reshape(-1, 2), tr.headings[:-1].ravel(), tr.wheels[..., 0].ravel(),
+                       tr.wheels[..., 1].ravel(), theirs.scenario.dt)  # fmt: skip
+    assert np.allclose(p1, tr.positions[1:].reshape(-1, 2), atol=1e-12) and np.allclose(h1, tr.headings[1:].ravel())
+    # the loop integrates a runner's own wheel commands, not the exact map of its velocities
+    from cca_opt.sim.simulate_fleet import Perception, _with_kinematics, run
+
+    sc = _with_kinematics(theirs.scenario, "unicycle", None, None)
+    n = len(sc.fleet)
+    own = lambda fleet, views, noisy, extra: (np.zeros((n, 2)), [""] * n, [""] * n,  # noqa: E731
+                                              np.tile([0.1, 1.0], (n, 1)))
+    tr = run(dataclasses.replace(sc, duration=0.33), own, Perception(sc, "none", 0.0, 0.0, 0.0, 0.0, {}), 0, 0.0)
+    assert np.allclose(tr.wheels, [0.1, 1.0]) and np.allclose(np.diff(tr.headings, axis=0), 1.0 * sc.dt)

@@ -35,26 +35,31 @@ from ..pair.geometry import project_disk
 GAMMA = 100.0
 #: The forms of the barrier: name -> the power of ``h``.
 FORMS = {"discrete": 1, "robotarium": 3}
+#: The maps from a unicycle's point velocity to its wheel command: ours (exact at the step's end, with the grown
+#: radius of ``formulations/unicycle.md``) and the Robotarium's (``create_si_to_uni_mapping``: first order,
+#: ``v = e . u``, ``omega = e_perp . u / l``, its points kept ``R_i + R_j + 2 l`` apart).
+WHEEL_MAPS = ("exact", "robotarium")
 #: Clarabel settings for a program solved once (its data change every step): presolve and equilibration back on.
 ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
 
 
 def check_options(options: dict) -> dict:
-    """The barrier's options, checked: ``form``, ``gamma`` and ``safety_distance``.
+    """The barrier's options, checked: ``form``, ``gamma``, ``safety_distance`` and ``wheel_map``.
 
     ``form`` one of :data:`FORMS`; ``gamma`` > 0 (None: the form's own); ``safety_distance`` None
-    (the pair's combined radius) or a number > 0.
+    (the pair's combined radius) or a number > 0; ``wheel_map`` one of :data:`WHEEL_MAPS` (unicycles).
     """
     from ..exceptions import ProblemError
 
-    unknown = sorted(set(options) - {"form", "gamma", "safety_distance"})
+    unknown = sorted(set(options) - {"form", "gamma", "safety_distance", "wheel_map"})
     if unknown:
         raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'barrier'; "
-                           "allowed: form, gamma, safety_distance")  # fmt: skip
+                           "allowed: form, gamma, safety_distance, wheel_map")  # fmt: skip
     form = _validate.choice("form", options.get("form", "discrete"), FORMS)
     gamma = options.get("gamma")
     out = {"form": form, "gamma": None if gamma is None else _validate.real("gamma", gamma, low=0.0),
-           "safety_distance": None}  # fmt: skip
+           "safety_distance": None, "wheel_map": _validate.choice("wheel_map", options.get("wheel_map", "exact"),
+                                                                  WHEEL_MAPS)}  # fmt: skip
     if options.get("safety_distance") is not None:
         out["safety_distance"] = _validate.real("safety_distance", options["safety_distance"], low=0.0)
     return out
@@ -121,3 +126,15 @@ class BarrierCertificates:
             self.relaxed += 1
         self.solve_times.append(time.perf_counter() - start)
         return project_disk(np.asarray(sol.x, dtype=float).reshape(n, 2), self.v_max)
+
+
+def robotarium_wheels(u, headings, look_ahead, v_max, omega_max):
+    """The Robotarium's map of point velocities ``u`` to wheel commands (``create_si_to_uni_mapping``), clipped.
+
+    ``v = e(theta) . u`` and ``omega = e_perp(theta) . u / l``: exact for the point's velocity at the
+    step's start, first order over the step.
+    """
+    c, s = np.cos(headings), np.sin(headings)
+    v = c * u[:, 0] + s * u[:, 1]
+    w = (-s * u[:, 0] + c * u[:, 1]) / look_ahead
+    return np.stack([np.clip(v, -v_max, v_max), np.clip(w, -omega_max, omega_max)], axis=1)

@@ -120,7 +120,9 @@ def as_points(fleet, dt):
     q = control_points(fleet.positions, fleet.headings, fleet.look_ahead)
     vel = fleet.velocities
     speed = np.hypot(vel[:, 0], vel[:, 1])
-    vel = vel * np.minimum(1.0, v_point / np.where(speed > 0, speed, 1.0))[:, None]  # within the point's limit
+    cap = np.broadcast_to(v_point, speed.shape)
+    scale = np.divide(cap, speed, out=np.ones_like(speed), where=speed > cap)
+    vel = vel * scale[:, None]  # within the point's limit
     way = None if fleet.waypoints is None else fleet.waypoints
     return fleet.replace(positions=q, velocities=vel, radius=grown_radius(fleet.radius, v_point, fleet.look_ahead, dt),
                          v_max=v_point, waypoints=way, kinematics="holonomic", headings=None, look_ahead=None,

@@ -85,10 +85,10 @@ def candidate(plan: Plan, encounter: Encounter, geometry: CVO) -> Candidate:
         return found
     if geometry.overlap:
         return overlap_candidate(encounter, geometry, plan.options)
-    return _certified(plan, encounter, plan.module.solve(plan.method, encounter, geometry, plan.options), geometry)
+    return certified(plan, encounter, plan.module.solve(plan.method, encounter, geometry, plan.options), geometry)
 
 
-def _certified(plan: Plan, encounter: Encounter, found: Candidate, geometry: CVO | None = None) -> Candidate:
+def certified(plan: Plan, encounter: Encounter, found: Candidate, geometry: CVO | None = None) -> Candidate:
     """``found`` with the certificate of the backend's policy (``CERTIFY`` in its module)."""
     policy = plan.module.CERTIFY.get(plan.method)
     if policy is None or "certificate" in found.extras:
@@ -196,7 +196,7 @@ def _batch_candidates(plan: Plan, encs: list[Encounter], E: batch.EncounterBatch
         sub = [encs[i] for i in solve_idx]
         found = plan.module.solve_batch(plan.method, sub, plan.options)
         if isinstance(found, list):  # one candidate each: certified one by one, as solve() does
-            found = Candidates.of([_certified(plan, e, c) for e, c in zip(sub, found)])
+            found = Candidates.of([certified(plan, e, c) for e, c in zip(sub, found)])
         v_a[solve_idx], v_b[solve_idx] = found.v_a, found.v_b
         for j, i in enumerate(solve_idx):
             sides[i] = found.side[j]

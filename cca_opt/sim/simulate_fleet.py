@@ -203,7 +203,9 @@ def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress
     (``perception``) and decides (``runner``); every robot executes its velocity and all move at once.
 
     ``runner(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` is the method, its velocities
-    within the robots' speed limits (a unicycle's: its point's); ``perception`` a :class:`Perception`.
+    within the robots' speed limits (a unicycle's: its point's, turned into wheel commands that end the
+    point's arc there, unless the runner returns its own wheel commands fourth); ``perception`` a
+    :class:`Perception`.
     Both simulators run this loop: :func:`simulate_fleet` with a fleet method's runner, and
     :func:`cca_opt.sim.simulate`, the pair's view, with each robot solving the pair's program.
     """
@@ -239,15 +241,17 @@ def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress
         views = _views(rngs, here, perception.noise, perception.sigma)
         start = time.perf_counter()
         views, extra = perception(views, here, vel[k])
-        v, st, sd = runner(fleet, views, noisy, extra)
+        v, st, sd, *own = runner(fleet, views, noisy, extra)
         dtime[k] = (time.perf_counter() - start) / N
         sides[k] = sd
         vel[k + 1] = np.where(f0.cooperative[:, None], v, vel[k])
         status[k] = st
         if uni:
-            vw, om = wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
+            vw, om = own[0].T if own else wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
             wheels[k] = np.stack([vw, om], axis=1)
             pos[k + 1], heads[k + 1] = integrate(pos[k], heads[k], vw, om, dt)
+            if own:  # the points' velocities are their chords over the step
+                vel[k + 1] = (control_points(pos[k + 1], heads[k + 1], f0.look_ahead) - here) / dt
         else:
             pos[k + 1] = pos[k] + vel[k + 1] * dt
         arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
@@ -433,19 +437,24 @@ def _runner(method, sc: FleetScenario, opts):
             return project_disk(out, fleet.v_max), blank, blank
 
         return run
-    from ..baselines.barrier import BarrierCertificates
+    from ..baselines.barrier import BarrierCertificates, robotarium_wheels
 
     uni = sc.fleet.kinematics == "unicycle"
     if uni:  # the certificates on the points ahead, with their radii and speed limits
         from ..fleet.unicycle import as_points
     points = (lambda fleet: as_points(fleet, sc.dt)) if uni else (lambda fleet: fleet)  # noqa: E731
     f0 = points(sc.fleet)
-    qp = BarrierCertificates(f0.radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
+    theirs = uni and opts["wheel_map"] == "robotarium"  # their map, their points' separation R_i + R_j + 2 l
+    radius = sc.fleet.radius + sc.fleet.look_ahead if theirs else f0.radius
+    qp = BarrierCertificates(radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
 
     def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)
-        fleet = points(fleet)
-        return project_disk(qp.step(fleet.positions, preferred_velocities(fleet)), fleet.v_max), blank, blank
+        pts = points(fleet)
+        u = project_disk(qp.step(pts.positions, preferred_velocities(pts)), pts.v_max)
+        if not theirs:
+            return u, blank, blank
+        return u, blank, blank, robotarium_wheels(u, fleet.headings, fleet.look_ahead, fleet.v_max, fleet.omega_max)
 
     return run
 

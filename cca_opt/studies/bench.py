@@ -10,6 +10,7 @@ decision of every round, and ratios of medians, never single times.
 from __future__ import annotations
 
 import importlib.util
+import math
 import subprocess
 import sys
 import time
@@ -107,8 +108,43 @@ def decisions(encounters, repeats: int = 3) -> dict:
     return out
 
 
+#: The stages of one decision (:func:`cca_opt.solve`), in order: what :func:`stages` times.
+STAGES = ("input check", "options", "geometry", "programs and backend", "solver package", "certificate",
+          "verification")  # fmt: skip
+
+
+def stages(encounter, method: str, backend: str, options: dict) -> dict:
+    """One decision, stage by stage, as :func:`cca_opt.solve` runs it: the seconds of each of :data:`STAGES`.
+
+    The input check, the options' validation (the plan), the CVO's geometry, the backend (its
+    programs' data and everything around the solver), the calls into the solver package (within
+    the backend; none for ``dual`` and ``analytic``), the certificate of optimality, and the
+    solution's cost and feasibility check.
+    """
+    from ..pair import solve as S
+
+    t0 = time.perf_counter()
+    S.check_encounter(encounter)
+    t1 = time.perf_counter()
+    plan = S.prepare(method, backend, options)
+    t2 = time.perf_counter()
+    geo = S.geometry_of(encounter, plan.options)
+    t3 = time.perf_counter()
+    found = S.own_optimum_candidate(encounter, geo)
+    if found is None and geo.overlap:
+        found = S.overlap_candidate(encounter, geo, plan.options)
+    raw = found if found is not None else plan.module.solve(plan.method, encounter, geo, plan.options)
+    t4 = time.perf_counter()
+    found = found if found is not None else S.certified(plan, encounter, raw, geo)
+    t5 = time.perf_counter()
+    S.finish(plan, encounter, found, t5 - t2, geo)
+    t6 = time.perf_counter()
+    call = float(raw.extras.get("solver_time", 0.0))
+    return dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3 - call, call, t5 - t4, t6 - t5)))
+
+
 def profile(encounters) -> dict:
-    """Where the time of a decision goes: the solver itself against everything around it."""
+    """Where the time of a decision goes: the solver itself against everything around it, and stage by stage."""
     out = {}
     for label, (method, backend, opts) in configs(BENCH["profile"]).items():
         total, call, compile_ = [], [], []
@@ -118,6 +154,8 @@ def profile(encounters) -> dict:
             total.append(time.perf_counter() - start)
             call.append(sol.extras.get("solver_time", 0.0))  # dual: no solver package
             compile_.append(sum(r.get("compile_time", 0.0) for r in sol.extras.get("solver_calls", ())))
+        stages(encounters[0], method, backend, opts)  # warm-up: the solver objects are built
+        split = [stages(e, method, backend, opts) for e in encounters]
         t, c, k = np.median(total), np.median(call), np.median(compile_)
         out[label] = {
             "decision": float(t),
@@ -125,6 +163,7 @@ def profile(encounters) -> dict:
             "cvxpy_compile": float(k),
             "ours": float(t - c),
             "solver_share": float(c / t),
+            "stages": {s: float(np.median([d[s] for d in split])) for s in STAGES},
         }
     return out
 
@@ -376,6 +415,77 @@ def fleets(repeats: int) -> dict:
     return out
 
 
+#: The crowd sizes of the scaling figure, and the crowd's spacing [m] (robots of radius 1.5 m, 15 m neighbour distance).
+SCALING_SIZES, SCALING_SPACING = (16, 32, 64, 128, 250, 500, 1000), 4.0
+
+
+def uniform_crowd(n: int, seed: int = 0):
+    """``n`` robots on a jittered square grid at a fixed density, each moving at a random velocity toward a far goal.
+
+    Every robot has about the same neighbours whatever ``n`` (the grid's spacing is fixed), so a step's
+    time over N is the per-robot cost times N: the shape the scaling figure compares.
+    """
+    from ..fleet.robots import Fleet
+
+    rng = np.random.default_rng(seed)
+    side = int(math.ceil(math.sqrt(n)))
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:n] * SCALING_SPACING
+    pos = grid + rng.uniform(-0.4, 0.4, grid.shape)
+    th, speed = rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 1.0, n)
+    vel = speed[:, None] * np.stack([np.cos(th), np.sin(th)], 1)
+    goal_th = rng.uniform(-np.pi, np.pi, n)
+    goals = pos + 50.0 * np.stack([np.cos(goal_th), np.sin(goal_th)], 1)
+    return Fleet(pos, vel, goals=goals, radius=1.5, v_max=2.0, pref_speed=1.0)
+
+
+def scaling(repeats: int, sizes=SCALING_SIZES) -> dict:
+    """One crowd step's time against N: CCA's ``decide_many`` beside pyrvo's ``do_step`` on the same states.
+
+    The fitted exponent ``b`` of ``t ~ N^b`` (least squares on the logs, N >= 64) of each.
+    """
+    from ..baselines.orca import OrcaFleet
+    from ..fleet.decision import decide_many
+    from ..sim.simulate_fleet import preferred_velocities
+
+    def time_both(n):
+        f = uniform_crowd(n)
+        orca = OrcaFleet(f, (), 0.25, 15.0, 10, 10.0)
+        pref = preferred_velocities(f)
+        reps = repeats if n <= 250 else max(2, repeats // 2)
+        cca = _median_time(lambda: decide_many(f, None, reaction_radius=15.0, max_neighbours=10, time_step=0.25), reps)
+        rvo = _median_time(lambda: orca.step(f.positions, f.velocities, pref), 4 * reps)
+        return {"robots": n, "decide_many": cca, "pyrvo_do_step": rvo, "ratio": cca / rvo}
+
+    rows = [time_both(n) for n in sizes]
+    big = [r for r in rows if r["robots"] >= 64]
+    fit = {k: float(np.polyfit(np.log([r["robots"] for r in big]), np.log([r[k] for r in big]), 1)[0])
+           for k in ("decide_many", "pyrvo_do_step")}  # fmt: skip
+    return {"rows": rows, "exponents": fit, "spacing": SCALING_SPACING}
+
+
+def plot_scaling(sc: dict, path) -> str:
+    """The scaling figure: a crowd step's time against N, log-log, CCA beside pyrvo, with the fitted exponents."""
+    from .plots import pyplot, save
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    n = np.array([r["robots"] for r in sc["rows"]])
+    for key, label, mark in (("decide_many", "CCA: decide_many (every robot's decision)", "o-"),
+                             ("pyrvo_do_step", "ORCA: pyrvo do_step (RVO2 2.0, C++)", "s-")):  # fmt: skip
+        t = np.array([r[key] for r in sc["rows"]]) * 1e3
+        ax.loglog(n, t, mark, label=f"{label}, b = {sc['exponents'][key]:.2f}")
+    ref = n / n[0]
+    t0 = sc["rows"][0]["pyrvo_do_step"] * 1e3
+    ax.loglog(n, t0 * ref, ":", color="grey", label="linear in N (slope 1)")
+    ax.set_xlabel("robots N")
+    ax.set_ylabel("one crowd step [ms]")
+    ax.set_title(f"A crowd step's time against N (fixed density: {sc['spacing']:g} m grid, 10 neighbours)\n"
+                 "fit t ~ N^b from N = 64; both methods on the same states", fontsize=10)  # fmt: skip
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, path)
+
+
 def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
     """The whole benchmark."""
     rng = np.random.default_rng(seed)
@@ -388,6 +498,7 @@ def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
     res["batches"] = batches(encs, repeats)
     if _has_pyrvo() and importlib.util.find_spec("clarabel") is not None:
         res["fleets"] = fleets(repeats)
+        res["scaling"] = scaling(repeats, SCALING_SIZES)
     res["targets"] = targets(res)
     return res
 
@@ -431,6 +542,14 @@ def format_tables(res: dict) -> str:
             f"{label:<16}{_fmt_time(r['decision']):>13}{_fmt_time(r['solver_call']):>14}"
             f"{_fmt_time(r['cvxpy_compile']):>15}{_fmt_time(r['ours']):>13}{r['solver_share'] * 100:>12.0f}%"
         )
+    if all("stages" in r for r in res["profile"].values()):
+        lines += ["", "The same decisions stage by stage, as solve() runs them (medians of each stage, which add up to "
+                  "about the decision's; the solver package's calls are within the backend's; Python overhead is in "
+                  "every stage)",
+                  f"{'configuration':<16}{'decision':>11}" + "".join(f"{s[:13]:>14}" for s in STAGES)]  # fmt: skip
+        for label, r in res["profile"].items():
+            lines.append(f"{label:<16}{_fmt_time(r['decision']):>11}"
+                         + "".join(f"{_fmt_time(r['stages'][s]):>14}" for s in STAGES))  # fmt: skip
     mem = res["memory"]
     lines += [
         "",
@@ -480,6 +599,19 @@ def format_tables(res: dict) -> str:
             f"{_fmt_time(j['solve_fleet_clarabel']).strip()} (Clarabel {_fmt_time(j['solver_time']).strip()}), "
             f"barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
         ]  # fmt: skip
+    if "scaling" in res:
+        sc = res["scaling"]
+        lines += ["", f"Scaling: one crowd step against N at a fixed density ({sc['spacing']:g} m grid, 15 m neighbour "
+                  "distance, 10 neighbours), CCA's decide_many beside pyrvo's do_step on the same states; fit t ~ N^b "
+                  f"from N = 64: CCA b = {sc['exponents']['decide_many']:.2f}, pyrvo b = "
+                  f"{sc['exponents']['pyrvo_do_step']:.2f}",
+                  f"{'N':>6}{'decide_many':>14}{'per robot':>12}{'do_step':>12}{'per robot':>12}"
+                  f"{'ratio':>8}"]  # fmt: skip
+        for r in sc["rows"]:
+            n = r["robots"]
+            lines.append(f"{n:>6}{_fmt_time(r['decide_many']):>14}{_fmt_time(r['decide_many'] / n):>12}"
+                         f"{_fmt_time(r['pyrvo_do_step']):>12}{_fmt_time(r['pyrvo_do_step'] / n):>12}"
+                         f"{r['ratio']:>7.1f}x")  # fmt: skip
     lines += ["", "Targets"]
     for t in res["targets"]:
         miss = "" if t["met"] or t["ratio_to_limit"] is None else f" ({t['ratio_to_limit']:.3g} x the limit)"

@@ -76,6 +76,9 @@ def _check_bench(args) -> None:
     require("clarabel", "cvxpy", "casadi", what="cca-opt bench")
     if args.json:
         output_file(args.json, "--json", (".json",))
+    if args.plot:
+        require("matplotlib", what="cca-opt bench --plot")
+        output_file(args.plot, "--plot", (".png",))
     args.before = None
     if args.compare:  # read before any work: a bad file ends in one line
         from .._jsonio import read_object
@@ -98,6 +101,8 @@ def add_bench_parser(sub) -> None:
     p.add_argument("--compare", default=None, metavar="FILE.json",
                    help="print every ratio beside this committed run's (docs/bench.json) and flag those worse by more "
                    "than 25 %%")  # fmt: skip
+    p.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="draw the scaling figure (a crowd step's time against N beside pyrvo's) to this file")
     p.set_defaults(func=_bench, check=_check_bench)
 
 
@@ -106,6 +111,10 @@ def _bench(args) -> int:
 
     res = run(args.encounters, args.repeats, args.seed)
     print(format_tables(res))
+    if args.plot and "scaling" in res:
+        from .bench import plot_scaling
+
+        plot_scaling(res["scaling"], args.plot)
     if args.before is not None:
         print(f"\nAgainst {args.compare}\n" + format_compare(compare(res, args.before)))
     if args.json:

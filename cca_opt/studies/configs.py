@@ -157,7 +157,7 @@ BENCH = {
                   "fcca/ipopt", "fcca/dual", "dcca-paper/grid-32", "dcca-nearest/grid-32", "dcca-paper/clarabel",
                   "dcca-nearest/clarabel", "dcca-paper/cvxpy", "scca/analytic"],
     "slow": ["fcca/grid-64"],  # on every 10th encounter (about 0.1 s a decision)
-    "profile": ["fcca/clarabel", "fcca/cvxpy", "fcca/ipopt", "fcca/dual"],
+    "profile": ["fcca/clarabel", "fcca/cvxpy", "fcca/ipopt", "fcca/dual", "scca/analytic"],
     "simulations": ["fcca/grid-32", "fcca/clarabel", "fcca/cvxpy", "fcca/ipopt", "fcca/dual", "dcca-paper/grid-32",
                     "dcca-paper/clarabel", "scca/analytic", "orca/pyrvo"],
     "batches": [("fcca/clarabel", 1), ("fcca/dual", 1), ("dcca-nearest/clarabel", 1), ("fcca/grid-8", 1),

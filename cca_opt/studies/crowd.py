@@ -22,10 +22,15 @@ METHODS = {"fcca/dual": ("fcca", "dual", {}), "orca/pyrvo": ("orca", "pyrvo", {"
            "barrier-robotarium/clarabel": ("barrier", "clarabel", {"form": "robotarium"}),
            "vo/dual": ("vo", "dual", {}),
            "fcca-unicycle/dual": ("fcca", "dual", {"kinematics": "unicycle"}),
-           "barrier-unicycle/clarabel": ("barrier", "clarabel", {"kinematics": "unicycle"})}  # fmt: skip
-#: Labels that run on some families only (the unicycles: the Robotarium swap and the circles).
+           "barrier-unicycle/clarabel": ("barrier", "clarabel", {"kinematics": "unicycle"}),
+           "barrier-robotarium-unicycle/clarabel": ("barrier", "clarabel", {"kinematics": "unicycle",
+                                                                           "form": "robotarium",
+                                                                           "wheel_map": "robotarium"})}  # fmt: skip
+#: Labels that run on some families only (the unicycles: the Robotarium swap and the circles; the Robotarium's own
+#: unicycle certificates in its units only).
 FAMILIES = {"fcca-unicycle/dual": ("robotarium", "circle", "circle_jittered"),
-            "barrier-unicycle/clarabel": ("robotarium", "circle", "circle_jittered")}  # fmt: skip
+            "barrier-unicycle/clarabel": ("robotarium", "circle", "circle_jittered"),
+            "barrier-robotarium-unicycle/clarabel": ("robotarium",)}  # fmt: skip
 #: What each method runs with, printed beside its rows (every scenario's own units: RVO2's, or the Robotarium's).
 PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone, the scenario's "
@@ -42,6 +47,9 @@ PARAMETERS = {
                           "formulations/unicycle.md",
     "barrier-unicycle/clarabel": "the barrier QP (gamma = 1/dt) on the same points, radii and wheel map (the "
                                  "Robotarium's unicycle certificates work on the projected points too)",
+    "barrier-robotarium-unicycle/clarabel": "the Robotarium's unicycle certificates as it ships them: gamma = 100 on "
+                                            "h^3 on the points 0.05 m ahead, kept R_i + R_j + 2 l apart, its "
+                                            "first-order map v = e.u, omega = e_perp.u / l (create_si_to_uni_mapping)",
 }  # fmt: skip
 #: CCA: the decentralised decision of ``formulations/decentralised.md``.
 CCA = "fcca/dual"
