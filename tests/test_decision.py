@@ -445,3 +445,22 @@ def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
             assert np.allclose(a, -a2, atol=1e-12) and beta + beta2 == pytest.approx(b, abs=1e-9)
             checked += 1
     assume(checked > 0)
+
+
+def test_obstacles_beyond_their_horizon_leave_the_intent_alone():
+    """RVO2's range of obstacles: a wall the robot cannot reach within the obstacles' horizon at its speed limit
+    adds no intent row. With the paper's cone every wall in sight adds a leg through the origin; four far
+    walls on either side leave only a sliver of the speed disk, and the robot freezes (Blocks froze so)."""
+    walls = [Obstacle.polygon([[x0, y0], [x0 + 30, y0], [x0 + 30, y0 + 30], [x0, y0 + 30]])
+             for x0, y0 in ((-40, 10), (10, 10), (-40, -40), (10, -40))]  # fmt: skip
+    f = Fleet([[-95.0, -95.0]], [[0.0, 0.0]], goals=[[75.0, 75.0]], radius=2.0, v_max=2.0, pref_speed=1.0)
+    f = f.replace(waypoints=[[-42.4, -7.6]])  # the roadmap's next corner, between the two left blocks
+    cone = decide_many(f, None, walls, time_step=0.25)[0]
+    near = decide_many(f, None, walls, time_step=0.25, obstacle_horizon=5.0)[0]
+    rows = lambda d: [s for s, t in zip(d.extras["constraints"]["source"], d.extras["constraints"]["tier"])  # noqa: E731
+                      if isinstance(s, tuple) and t == 2]  # fmt: skip
+    assert len(rows(cone)) == 4 and len(rows(near)) == 0
+    from cca_opt.fleet.robots import robot_costs
+
+    own = robot_costs(f).own_optima()[0]  # the robot's own optimum: toward its waypoint
+    assert np.allclose(near.velocity, own) and np.hypot(*cone.velocity) < 0.5 * np.hypot(*own)

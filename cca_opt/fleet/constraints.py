@@ -244,16 +244,19 @@ def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, rr, extra=0.0) -> HalfPlan
     return HalfPlanes.of(robot[rows], n, g + dot(n, v_j[rows]), WALKER, 1.0, j_idx[rows])
 
 
-def obstacle_rows(op, k: int, robots_slots, vm, dt) -> HalfPlanes:
+def obstacle_rows(op, k: int, robots_slots, vm, dt, horizon: float = np.inf) -> HalfPlanes:
     """Each robot's rows against obstacle ``k`` (``op``: its pieces): the chosen piece, and the step's safety row.
 
-    The safety row is the obstacle's supporting line at its point nearest the robot,
+    The piece is kept only by robots that could reach the obstacle within the obstacles' time
+    ``horizon`` at their speed limit (RVO2's range of obstacles): beyond it the truncated velocity
+    obstacle lies outside the speed disk, and a leg through the origin would cut half the disk for
+    nothing. The safety row is the obstacle's supporting line at its point nearest the robot,
     ``axis . V <= clear / dt``: the obstacle lies beyond it, and the robot does not reach it
     within the step. It is kept only by robots that could reach the obstacle within the step.
     """
-    rows = np.arange(len(op["pick"]))
-    piece = HalfPlanes.of(robots_slots, op["n"][rows, op["pick"]], op["b"][rows, op["pick"]], OBSTACLE, 1.0,
-                          ("obstacle", k))  # fmt: skip
+    rows = np.flatnonzero(~(op["clear"] > vm * horizon))
+    piece = HalfPlanes.of(robots_slots[rows], op["n"][rows, op["pick"][rows]], op["b"][rows, op["pick"][rows]],
+                          OBSTACLE, 1.0, ("obstacle", k))  # fmt: skip
     near = op["clear"] < vm * dt
     safe = HalfPlanes.of(robots_slots[near], op["axis"][near], op["clear"][near] / dt, SAFETY, 1.0, ("obstacle", k))
     return HalfPlanes.concat([piece, safe])

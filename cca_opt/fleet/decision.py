@@ -71,6 +71,9 @@ def _nonneg(name, value):
 OPTIONS = {
     "horizon": COMMON_OPTIONS["horizon"],
     "separation": COMMON_OPTIONS["separation"],
+    "obstacle_horizon": Option(math.inf, horizon, "the time horizon of the obstacles' velocity obstacles in the "
+                               "intent [s] (RVO2's timeHorizonObst): a wall farther than this at the velocity does "
+                               "not bind (the obstacles' safety rows hold whatever it is)", "a number > 0 or inf"),
     "tie_break": COMMON_OPTIONS["tie_break"],
     "tie_tol": COMMON_OPTIONS["tie_tol"],
     "tol": COMMON_OPTIONS["tol"],
@@ -353,7 +356,8 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         if not slots.size:
             break
         op = obstacle_pieces(fleet, costs, own, robots[slots], obs, opts, opts["margin"])
-        parts.append(obstacle_rows(op, k, slots, fleet.v_max[robots[slots]], dt))
+        parts.append(obstacle_rows(op, k, slots, fleet.v_max[robots[slots]], dt,
+                                   min(opts["horizon"], opts["obstacle_horizon"])))
         obstacle_names.append(dict(zip(slots.tolist(), chosen_pieces(op).tolist())))
     return Rows(HalfPlanes.concat(parts), costs, nbrs, pp_intent, intent, r_idx, j_idx, reach_r, reach_j,
                 obstacle_names)

@@ -14,6 +14,8 @@ their shares of the pair's constraints add up exactly (the safety theorem's spli
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..pair.core import fcca_pieces, stacked
@@ -86,7 +88,8 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
     p = fleet.positions[robots]
     vm = fleet.v_max[robots]
     r = fleet.radius[robots] + margin
-    geo = obstacle_geometry(obstacle, p, r, opts["horizon"], opts["separation"] * vm)
+    geo = obstacle_geometry(obstacle, p, r, min(opts["horizon"], opts.get("obstacle_horizon", math.inf)),
+                            opts["separation"] * vm)
     n, valid, b = stacked(geo)
     out = fcca_pieces(costs.k[robots], 1.0, costs.c[robots], np.zeros(2), vm, 0.0, n, b, valid, own[robots], vm, opts,
                       costs.const[robots])  # fmt: skip

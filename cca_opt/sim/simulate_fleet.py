@@ -98,7 +98,8 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
                                "neighbour_dist=, max_neighbours=, dt=, margin=) (cca-opt crowd --neighbour-dist, "
                                "--max-neighbours, --dt, --margin) instead of an option")  # fmt: skip
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
-        opts = check_decide_options({"time_step": scenario.dt, **options})
+        # the obstacles' horizon is the scenario's (RVO2's timeHorizonObst): a wall beyond it does not bind the intent
+        opts = check_decide_options({"time_step": scenario.dt, "obstacle_horizon": scenario.horizon, **options})
     elif method == "orca":
         unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst", "perturbation"})
         if unknown:
