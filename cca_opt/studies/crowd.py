@@ -240,24 +240,25 @@ def _fmt(x, kind="f"):
 def format_tables(res: dict) -> str:
     """The benchmark's tables, the scaling fits and the targets as plain text."""
     lines = []
+    w = max([28] + [len(lab) + 1 for sizes in res["summary"].values() for m in sizes.values() for lab in m])
     for fam, sizes in res["summary"].items():
         lines += ["", f"{fam}: per method, aggregated over the runs (success mean; contacts summed; penetration, "
                       "separation and makespan the worst)",
-                  f"{'N':>4} {'method':<28}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
+                  f"{'N':>4} {'method':<{w}}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
                   f"{'min sep':>9}{'makespan':>9}{'path':>7}{'decision':>10}"]  # fmt: skip
         for n, methods in sizes.items():
             for label, a in methods.items():
                 lines.append(
-                    f"{n:>4} {label:<28}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
+                    f"{n:>4} {label:<{w}}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
                     f"{a['collisions']:>9}{_fmt(a['max_penetration'], '%'):>9}{_fmt(a['min_separation']):>9}"
                     f"{_fmt(a['makespan_ratio']):>9}{_fmt(a['path_length_ratio']):>7}"
                     f"{_fmt(a['decision_time_median'], 'us'):>10}"
                 )
-    lines += ["", "Parameters"] + [f"  {label:<28} {text}" for label, text in res.get("parameters", {}).items()]
+    lines += ["", "Parameters"] + [f"  {label:<{w}} {text}" for label, text in res.get("parameters", {}).items()]
     lines += ["", "Time of a whole step against N on the circles (every robot's decision), fit t ~ N^b from N >= 8"]
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
-        lines.append(f"  {label:<28} b = {s['exponent']:.2f}   ({pts})")
+        lines.append(f"  {label:<{w}} b = {s['exponent']:.2f}   ({pts})")
     lines += ["", "Targets"]
     for t in res["targets"]:
         kind = "us" if t["unit"] == "s" else "f"
