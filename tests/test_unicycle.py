@@ -164,3 +164,35 @@ def test_the_robotariums_map_is_first_order_exact_and_runs_in_the_simulator():
                                               np.tile([0.1, 1.0], (n, 1)))
     tr = run(dataclasses.replace(sc, duration=0.33), own, Perception(sc, "none", 0.0, 0.0, 0.0, 0.0, {}), 0, 0.0)
     assert np.allclose(tr.wheels, [0.1, 1.0]) and np.allclose(np.diff(tr.headings, axis=0), 1.0 * sc.dt)
+
+
+def test_a_unicycle_controller_with_a_kalman_estimator_tracks_the_points_ahead():
+    """A user's loop: two differential-drive robots head on, each with its own Controller and Kalman estimator,
+    observing the other's centre with noise; the estimates are of the points ahead (centre + l e(theta)), and
+    the robots pass without touching, judged on their arcs."""
+    from cca_opt.fleet.unicycle import arc_distances
+
+    dt, ahead = 0.1, 0.25
+    make = lambda: Controller(radius=0.5, v_max=1.0, dt=dt, kinematics="unicycle", look_ahead=ahead,  # noqa: E731
+                              omega_max=4.0, estimator="kalman", sigma=0.02, risk=0.01)  # fmt: skip
+    ctrls, rng = [make(), make()], np.random.default_rng(7)
+    p, h = np.array([[-5.0, 0.0], [5.0, 0.1]]), np.array([0.0, np.pi])
+    goals, vel = np.array([[5.0, 0.0], [-5.0, 0.1]]), np.zeros((2, 2))
+    least = np.inf
+    for _ in range(150):
+        cmd, infos = np.zeros((2, 2)), []
+        for i in (0, 1):
+            j = 1 - i
+            seen = p[j] + 0.02 * rng.standard_normal(2)
+            cmd[i], info = ctrls[i].step({"position": p[i], "velocity": vel[i], "heading": h[i], "goal": goals[i]},
+                                         [{"position": seen, "velocity": vel[j], "heading": h[j], "goal": goals[j],
+                                           "id": "other"}])  # fmt: skip
+            infos.append(info)
+        if "other" in infos[0].get("estimates", {}):
+            est = infos[0]["estimates"]["other"]["position"]
+            point = p[1] + ahead * np.array([np.cos(h[1]), np.sin(h[1])])
+            assert np.hypot(*(est - point)) < 0.2  # the point's estimate, not the centre's (0.25 away)
+        least = min(least, arc_distances(p, h, cmd[:, 0], cmd[:, 1], np.array([0]), np.array([1]), dt)[0])
+        vel = np.stack([infos[k]["point_velocity"] for k in (0, 1)])
+        p, h = integrate(p, h, cmd[:, 0], cmd[:, 1], dt)
+    assert least >= 1.0 - 1e-9 and np.hypot(*(p - goals).T).max() < 0.5

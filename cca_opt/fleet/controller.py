@@ -66,7 +66,8 @@ class Controller:
     kinematics, look_ahead, omega_max :
         ``"unicycle"``: a differential-drive robot (``formulations/unicycle.md``); ``step`` then takes
         each robot's ``heading`` and returns the wheel commands ``(v, omega)``, the velocities given
-        being the points' ahead.
+        being the points' ahead; an estimator tracks each neighbour's point (its ``position`` and
+        ``heading`` as observed).
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
     **options
@@ -93,9 +94,6 @@ class Controller:
 
         self.kinematics = _validate.choice("kinematics", kinematics, KINEMATICS)
         self.unicycle = {"look_ahead": look_ahead, "omega_max": omega_max}
-        if self.kinematics == "unicycle" and (estimator != "none" or risk or noise or sigma):
-            raise ProblemError("a unicycle Controller decides from the states as given: estimator='none', no risk "
-                               "or noise model")  # fmt: skip
         self.memory: dict = {}
         self.risk = check_risk(risk)
         self.tracker = Tracker(estimator, dt=dt, noise=noise, sigma=sigma,
@@ -162,12 +160,17 @@ class Controller:
         plain = self.tracker.estimator == "none" and not self.risk and not (self.tracker.noise or self.tracker.sigma)
         if plain or not ids:
             return None, None, None
-        own = fleet.positions[0]
-        perceived = fleet.positions[None].copy()
+        at = fleet.positions
+        if self.kinematics == "unicycle":  # the decision runs on the points ahead: their estimates are tracked
+            from .unicycle import control_points
+
+            at = control_points(fleet.positions, fleet.headings, fleet.look_ahead)
+        own = at[0]
+        perceived = at[None].copy()
         margin = np.zeros((1, len(fleet)))
         stds: list = []
         for k, i in enumerate(ids):
-            est = self.tracker.observe(i, own, fleet.positions[k + 1], velocities[k])
+            est = self.tracker.observe(i, own, at[k + 1], velocities[k])
             if est is None:  # beyond the reaction radius: as given (decide ignores it)
                 stds.append(None)
                 continue

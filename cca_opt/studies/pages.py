@@ -92,6 +92,12 @@ def performance_page(res: dict) -> str:
              "measured in one process beside its reference.", "", "## Targets", ""]  # fmt: skip
     lines += _target_lines(res["targets"])
     lines += ["", "## Tables", "", "```text", format_tables(res).split("\nTargets")[0].rstrip(), "```"]
+    if "scaling" in res:
+        sc = res["scaling"]
+        lines += ["", "## Scaling", "", "A crowd step's time against N, CCA's `decide_many` beside pyrvo's `do_step` "
+                  f"on the same states (fit from N = 64: CCA b = {sc['exponents']['decide_many']:.2f}, pyrvo b = "
+                  f"{sc['exponents']['pyrvo_do_step']:.2f}); drawn by `cca-opt bench --json docs/bench.json --plot "
+                  "docs/scaling.png`.", "", "![A crowd step's time against N](scaling.png)"]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
