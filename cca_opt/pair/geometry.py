@@ -171,9 +171,10 @@ class CVO:
                     out[p] = math.inf
             return out
         out = {}
-        for p in PIECES:
-            val = dot(v, self.normals[p]) - self.offsets[p]
-            out[p] = np.where(self.valid[p], val, np.inf)
+        with np.errstate(invalid="ignore"):  # a non-finite velocity: nan or inf, judged infeasible by the callers
+            for p in PIECES:
+                val = dot(v, self.normals[p]) - self.offsets[p]
+                out[p] = np.where(self.valid[p], val, np.inf)
         return out
 
     def penetration(self, v):
