@@ -113,6 +113,10 @@ STAGES = ("input check", "options", "geometry", "programs and backend", "solver 
           "verification")  # fmt: skip
 
 
+#: The stages' column heads.
+_SHORT = {"programs and backend": "backend", "solver package": "solver calls"}
+
+
 def stages(encounter, method: str, backend: str, options: dict) -> dict:
     """One decision, stage by stage, as :func:`cca_opt.solve` runs it: the seconds of each of :data:`STAGES`.
 
@@ -546,7 +550,8 @@ def format_tables(res: dict) -> str:
         lines += ["", "The same decisions stage by stage, as solve() runs them (medians of each stage, which add up to "
                   "about the decision's; the solver package's calls are within the backend's; Python overhead is in "
                   "every stage)",
-                  f"{'configuration':<16}{'decision':>11}" + "".join(f"{s[:13]:>14}" for s in STAGES)]  # fmt: skip
+                  f"{'configuration':<16}{'decision':>11}"
+                  + "".join(f"{_SHORT.get(s, s):>14}" for s in STAGES)]  # fmt: skip
         for label, r in res["profile"].items():
             lines.append(f"{label:<16}{_fmt_time(r['decision']):>11}"
                          + "".join(f"{_fmt_time(r['stages'][s]):>14}" for s in STAGES))  # fmt: skip
