@@ -452,7 +452,7 @@ def _runner(method, sc: FleetScenario, opts):
     def run(fleet, views, noisy, extra):
         blank = [""] * len(fleet)
         pts = points(fleet)
-        u = project_disk(qp.step(pts.positions, preferred_velocities(pts)), pts.v_max)
+        u = qp.step(pts.positions, preferred_velocities(pts))  # within the points' speed limits
         if not theirs:
             return u, blank, blank
         return u, blank, blank, robotarium_wheels(u, fleet.headings, fleet.look_ahead, fleet.v_max, fleet.omega_max)
