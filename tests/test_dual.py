@@ -174,19 +174,30 @@ def test_project_disk_halfplane_against_a_fine_sample(t, radius, th, frac):
     assert np.hypot(*(got - t)) <= best + 1e-9
 
 
-def test_the_single_program_bound_equals_the_vectorised_one():
-    """dual_bound's plain-float path (one program) and the vectorised _Pieces give the same value."""
+def test_the_bound_is_the_lagrangian_at_the_multiplier():
+    """dual_bound, one program and many, is d(lam) = f(V(lam)) + lam g(lam) with V(lam) projected here."""
     import math
 
-    from cca_opt.pair import duality as dual
-
     rng = np.random.default_rng(1)
+    cases = []
     for _ in range(500):
         k_a, k_b, r_a, r_b = (float(x) for x in rng.uniform(0.1, 3.0, 4))
         r_a = 0.0 if rng.random() < 0.2 else r_a  # a robot at rest
         c_a, c_b = rng.normal(size=2), rng.normal(size=2)
         th = rng.uniform(0, 2 * math.pi)
         n, b, lam = np.array([math.cos(th), math.sin(th)]), float(rng.normal()), float(rng.exponential())
+        lam = -lam if rng.random() < 0.1 else lam  # replaced by 0
         one = dual.dual_bound(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam)[0]
-        ref = dual._Pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b).dual_value(np.array([lam]))[0]
+        mu = max(lam, 0.0)
+
+        def proj(q, r):
+            s = np.hypot(*q)
+            return q * (r / s) if s > r else q
+
+        v_a = proj(c_a - mu * n / (2 * k_a), r_a) if r_a > 0 else np.zeros(2)
+        v_b = proj(c_b + mu * n / (2 * k_b), r_b)
+        ref = k_a * np.sum((v_a - c_a) ** 2) * (r_a > 0) + k_b * np.sum((v_b - c_b) ** 2) + mu * (n @ (v_a - v_b) - b)
         assert one == pytest.approx(ref, rel=1e-12, abs=1e-12)
+        cases.append((k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam, one))
+    many = dual.dual_bound(*(np.array([c[i] for c in cases]) for i in range(9)))
+    assert np.allclose(many, [c[-1] for c in cases], rtol=1e-12, atol=1e-12)

@@ -94,7 +94,15 @@ def _level(x, y, g, h, soft, ns):
 
 
 @njit(cache=True, inline="always")
-def _consider(x, y, vm, a, beta, g, h, soft, ns, hard, nh, best):
+def _consider(x, y, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
+    """``best[0]`` lowered to the level at (x, y) if that is lower and (x, y) is feasible.
+
+    Row ``i`` is one of the soft rows that meet there: its violation alone bounds the level from
+    below (the level is the maximum over the same expressions), so a candidate that it already
+    puts at or above the best is dropped before the whole level is evaluated (``i = -1``: no such row).
+    """
+    if i >= 0 and not g[i, 0] * x + g[i, 1] * y - h[i] < best[0]:  # also False for NaN
+        return
     if np.isfinite(x) and np.isfinite(y) and x * x + y * y <= (vm * (1.0 + 1e-9)) ** 2:
         t = _level(x, y, g, h, soft, ns)
         if t < best[0] and _holds(x, y, vm, a, beta, hard, nh):  # the level first: most candidates stop there
@@ -102,7 +110,7 @@ def _consider(x, y, vm, a, beta, g, h, soft, ns, hard, nh, best):
 
 
 @njit(cache=True, inline="always")
-def _line_circle(nx, ny, e, vm, a, beta, g, h, soft, ns, hard, nh, best):
+def _line_circle(nx, ny, e, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
     """The points where the line ``n . V = e`` meets the circle (none if it misses the disk)."""
     nn = np.sqrt(nx * nx + ny * ny)
     if nn <= PARALLEL:
@@ -112,16 +120,16 @@ def _line_circle(nx, ny, e, vm, a, beta, g, h, soft, ns, hard, nh, best):
     if hh < 0.0:
         hh = 0.0  # a line that misses the disk: its foot, outside (refused by the disk test)
     hh = np.sqrt(hh)
-    _consider(off * ux - hh * uy, off * uy + hh * ux, vm, a, beta, g, h, soft, ns, hard, nh, best)
-    _consider(off * ux + hh * uy, off * uy - hh * ux, vm, a, beta, g, h, soft, ns, hard, nh, best)
+    _consider(off * ux - hh * uy, off * uy + hh * ux, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
+    _consider(off * ux + hh * uy, off * uy - hh * ux, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
 @njit(cache=True, inline="always")
-def _meet(n1x, n1y, e1, n2x, n2y, e2, vm, a, beta, g, h, soft, ns, hard, nh, best):
+def _meet(n1x, n1y, e1, n2x, n2y, e2, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
     det = n1x * n2y - n1y * n2x
     if abs(det) > PARALLEL:
-        _consider((e1 * n2y - e2 * n1y) / det, (n1x * e2 - n2x * e1) / det, vm, a, beta, g, h, soft, ns, hard, nh,
-                  best)  # fmt: skip
+        _consider((e1 * n2y - e2 * n1y) / det, (n1x * e2 - n2x * e1) / det, i, vm, a, beta, g, h, soft, ns, hard,
+                  nh, best)  # fmt: skip
 
 
 @njit(cache=True)
@@ -132,26 +140,27 @@ def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
         return -np.inf
     for q in range(ns):  # one row alone: its least on the circle
         m = soft[q]
-        _consider(-vm * a[m, 0], -vm * a[m, 1], vm, a, beta, g, h, soft, ns, hard, nh, best)
+        _consider(-vm * a[m, 0], -vm * a[m, 1], m, vm, a, beta, g, h, soft, ns, hard, nh, best)
     for q in range(ns):  # two equal violations: on the circle, and with a third (equal too), or with a hard line
         i = soft[q]
         for p in range(q + 1, ns):
             j = soft[p]
             dx, dy, de = g[i, 0] - g[j, 0], g[i, 1] - g[j, 1], h[i] - h[j]
-            _line_circle(dx, dy, de, vm, a, beta, g, h, soft, ns, hard, nh, best)
+            _line_circle(dx, dy, de, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
             for s in range(p + 1, ns):
                 k = soft[s]
-                _meet(dx, dy, de, g[i, 0] - g[k, 0], g[i, 1] - g[k, 1], h[i] - h[k], vm, a, beta, g, h, soft, ns,
-                      hard, nh, best)  # fmt: skip
+                _meet(dx, dy, de, g[i, 0] - g[k, 0], g[i, 1] - g[k, 1], h[i] - h[k], i, vm, a, beta, g, h, soft,
+                      ns, hard, nh, best)  # fmt: skip
             for s in range(nh):
                 k = hard[s]
-                _meet(dx, dy, de, a[k, 0], a[k, 1], beta[k], vm, a, beta, g, h, soft, ns, hard, nh, best)
+                _meet(dx, dy, de, a[k, 0], a[k, 1], beta[k], i, vm, a, beta, g, h, soft, ns, hard, nh, best)
     for q in range(nh):  # the hard lines: with the circle and each other
         i = hard[q]
-        _line_circle(a[i, 0], a[i, 1], beta[i], vm, a, beta, g, h, soft, ns, hard, nh, best)
+        _line_circle(a[i, 0], a[i, 1], beta[i], -1, vm, a, beta, g, h, soft, ns, hard, nh, best)
         for p in range(q + 1, nh):
             j = hard[p]
-            _meet(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j], vm, a, beta, g, h, soft, ns, hard, nh, best)
+            _meet(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j], -1, vm, a, beta, g, h, soft, ns, hard, nh,
+                  best)  # fmt: skip
     return best[0]
 
 
