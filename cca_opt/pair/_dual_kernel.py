@@ -48,7 +48,7 @@ def _f_part(lam, s, cn, cc, kk, r):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
-    """Per robot: the step ``s`` along ``n`` ``h = |s|``, ``c . n``, ``|c|^2``, ``k`` (0: at rest)."""
+    """Per robot: ``s`` (the step along ``n`` per unit of lam), ``h = |s|``, ``c . n``, ``|c|^2``, ``k`` (0 at rest)."""
     h_a = 0.5 / k_a if r_a > 0 else 0.0  # a robot at rest (r = 0) does not move with lam
     h_b = 0.5 / k_b if r_b > 0 else 0.0
     kk_a = k_a if r_a > 0 else 0.0
