@@ -12,6 +12,12 @@ FEAS_TOL = 1e-10
 PARALLEL = 1e-14
 
 
+#: Candidates are gathered into a buffer and checked a chunk at a time, in the order they were made. numba
+#: counts the references of every array handed to a helper, and at a candidate per call that costs more than
+#: the candidate's own arithmetic; the helpers that make candidates take scalars only.
+CHUNK = 256
+
+
 @njit(cache=True, inline="always")
 def _holds(x, y, vm, a, beta, rows, n):
     """Whether the point (x, y) lies in the disk and satisfies rows ``rows[:n]`` (within the slack)."""
@@ -24,41 +30,67 @@ def _holds(x, y, vm, a, beta, rows, n):
     return True
 
 
+@njit(cache=True)
+def _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd):
+    """The best (x, y, squared distance) so far, with the nearest feasible of ``buf[:k]`` (rows: x, y, distance).
+
+    A candidate replaces the best only if it is strictly nearer: the first of equals is kept.
+    """
+    for c in range(k):
+        d = buf[c, 2]
+        if d < bd and _holds(buf[c, 0], buf[c, 1], vm, a, beta, rows, n):
+            bx, by, bd = buf[c, 0], buf[c, 1], d
+    return bx, by, bd
+
+
 @njit(cache=True, inline="always")
-def _try(x, y, cx, cy, vm, a, beta, rows, n, best):
-    """``best`` (x, y, squared distance) updated with the candidate (x, y) if it is nearer c and feasible."""
-    d = (x - cx) ** 2 + (y - cy) ** 2
-    if d < best[2] and _holds(x, y, vm, a, beta, rows, n):
-        best[0], best[1], best[2] = x, y, d
+def _push(buf, k, x, y, key, bound):
+    """``buf[k] = (x, y, key)`` if ``key < bound`` (False for NaN); the new count."""
+    if key < bound:
+        buf[k, 0], buf[k, 1], buf[k, 2] = x, y, key
+        return k + 1
+    return k
 
 
 @njit(cache=True)
 def _project_one(cx, cy, vm, a, beta, rows, n, best):
-    """The projection of c onto the disk and rows ``rows[:n]``; ``best[2]`` stays inf if the set is empty."""
-    best[0], best[1], best[2] = np.nan, np.nan, np.inf
-    _try(cx, cy, cx, cy, vm, a, beta, rows, n, best)
-    if best[2] == 0.0:
-        return
-    nc = np.sqrt(cx * cx + cy * cy)
-    if nc > 1e-290:  # the radial projection (a c too short to scale without overflow stays put)
-        _try(cx * vm / nc, cy * vm / nc, cx, cy, vm, a, beta, rows, n, best)
-    for q in range(n):  # first every face's own candidates, so that a near feasible one prunes the vertices
-        m = rows[q]
-        ax, ay, b = a[m, 0], a[m, 1], beta[m]
-        t = ax * cx + ay * cy - b
-        _try(cx - t * ax, cy - t * ay, cx, cy, vm, a, beta, rows, n, best)  # the foot on the line
-        h = np.sqrt(max(vm * vm - b * b, 0.0))  # the line's two points on the circle
-        _try(b * ax - h * ay, b * ay + h * ax, cx, cy, vm, a, beta, rows, n, best)
-        _try(b * ax + h * ay, b * ay - h * ax, cx, cy, vm, a, beta, rows, n, best)
-    for q in range(n):  # where two lines meet
-        m = rows[q]
-        ax, ay, b = a[m, 0], a[m, 1], beta[m]
-        for p in range(q + 1, n):
-            k = rows[p]
-            det = ax * a[k, 1] - ay * a[k, 0]
-            if abs(det) > PARALLEL:
-                _try((b * a[k, 1] - beta[k] * ay) / det, (ax * beta[k] - a[k, 0] * b) / det, cx, cy, vm, a, beta,
-                     rows, n, best)  # fmt: skip
+    """The projection of c onto the disk and rows ``rows[:n]`` into ``best``; ``best[2]`` stays inf if none."""
+    buf = np.empty((CHUNK + 4 * n + 2, 3))
+    buf[0, 0], buf[0, 1], buf[0, 2] = cx, cy, 0.0
+    bx, by, bd = _nearest(buf, 1, vm, a, beta, rows, n, np.nan, np.nan, np.inf)
+    if bd != 0.0:
+        k = 0
+        nc = np.sqrt(cx * cx + cy * cy)
+        if nc > 1e-290:  # the radial projection (a c too short to scale without overflow stays put)
+            x, y = cx * vm / nc, cy * vm / nc
+            k = _push(buf, k, x, y, (x - cx) ** 2 + (y - cy) ** 2, bd)
+        for q in range(n):  # first every face's own candidates, so that a near feasible one prunes the vertices
+            m = rows[q]
+            ax, ay, b = a[m, 0], a[m, 1], beta[m]
+            t = ax * cx + ay * cy - b
+            x, y = cx - t * ax, cy - t * ay  # the foot on the line
+            k = _push(buf, k, x, y, (x - cx) ** 2 + (y - cy) ** 2, bd)
+            h = np.sqrt(max(vm * vm - b * b, 0.0))  # the line's two points on the circle
+            x, y = b * ax - h * ay, b * ay + h * ax
+            k = _push(buf, k, x, y, (x - cx) ** 2 + (y - cy) ** 2, bd)
+            x, y = b * ax + h * ay, b * ay - h * ax
+            k = _push(buf, k, x, y, (x - cx) ** 2 + (y - cy) ** 2, bd)
+        bx, by, bd = _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd)
+        k = 0
+        for q in range(n):  # where two lines meet
+            m = rows[q]
+            ax, ay, b = a[m, 0], a[m, 1], beta[m]
+            for p in range(q + 1, n):
+                j = rows[p]
+                det = ax * a[j, 1] - ay * a[j, 0]
+                if abs(det) > PARALLEL:
+                    x, y = (b * a[j, 1] - beta[j] * ay) / det, (ax * beta[j] - a[j, 0] * b) / det
+                    k = _push(buf, k, x, y, (x - cx) ** 2 + (y - cy) ** 2, bd)
+            if k >= CHUNK:
+                bx, by, bd = _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd)
+                k = 0
+        bx, by, bd = _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd)
+    best[0], best[1], best[2] = bx, by, bd
 
 
 @njit(cache=True)
@@ -83,85 +115,103 @@ def _project_all(c, v_max, a, beta, active):
 
 
 
-@njit(cache=True, inline="always")
-def _level(x, y, g, h, soft, ns):
-    """``max_m g_m . (x, y) - h_m`` over the rows ``soft[:ns]``."""
-    t = -np.inf
-    for q in range(ns):
-        m = soft[q]
-        t = max(t, g[m, 0] * x + g[m, 1] * y - h[m])
-    return t
+@njit(cache=True)
+def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
+    """``best`` lowered to the least level of the feasible candidates ``buf[:k]`` (rows: x, y, a bound).
 
-
-@njit(cache=True, inline="always")
-def _consider(x, y, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
-    """``best[0]`` lowered to the level at (x, y) if that is lower and (x, y) is feasible.
-
-    Row ``i`` is one of the soft rows that meet there: its violation alone bounds the level from
-    below (the level is the maximum over the same expressions), so a candidate that it already
-    puts at or above the best is dropped before the whole level is evaluated (``i = -1``: no such row).
+    The bound is the violation of one soft row that meets at the candidate: the level is the
+    maximum over the same expressions, so a candidate whose bound is at or above the best is
+    dropped before the whole level is evaluated.
     """
-    if i >= 0 and not g[i, 0] * x + g[i, 1] * y - h[i] < best[0]:  # also False for NaN
-        return
-    if np.isfinite(x) and np.isfinite(y) and x * x + y * y <= (vm * (1.0 + 1e-9)) ** 2:
-        t = _level(x, y, g, h, soft, ns)
-        if t < best[0] and _holds(x, y, vm, a, beta, hard, nh):  # the level first: most candidates stop there
-            best[0] = t
+    lim = (vm * (1.0 + 1e-9)) ** 2
+    for c in range(k):
+        x, y = buf[c, 0], buf[c, 1]
+        if not (buf[c, 2] < best and np.isfinite(x) and np.isfinite(y) and x * x + y * y <= lim):
+            continue
+        t = -np.inf  # the level: the largest weighted violation of the soft rows
+        for q in range(ns):
+            m = soft[q]
+            t = max(t, g[m, 0] * x + g[m, 1] * y - h[m])
+        if t < best and _holds(x, y, vm, a, beta, hard, nh):
+            best = t
+    return best
 
 
 @njit(cache=True, inline="always")
-def _line_circle(nx, ny, e, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
-    """The points where the line ``n . V = e`` meets the circle (none if it misses the disk)."""
-    nn = np.sqrt(nx * nx + ny * ny)
-    if nn <= PARALLEL:
-        return
-    ux, uy, off = nx / nn, ny / nn, e / nn
-    hh = vm * vm - off * off
-    if hh < 0.0:
-        hh = 0.0  # a line that misses the disk: its foot, outside (refused by the disk test)
-    hh = np.sqrt(hh)
-    _consider(off * ux - hh * uy, off * uy + hh * ux, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
-    _consider(off * ux + hh * uy, off * uy - hh * ux, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
-
-
-@njit(cache=True, inline="always")
-def _meet(n1x, n1y, e1, n2x, n2y, e2, i, vm, a, beta, g, h, soft, ns, hard, nh, best):
+def _crossing(n1x, n1y, e1, n2x, n2y, e2):
+    """Where the lines ``n1 . V = e1`` and ``n2 . V = e2`` meet: ``(ok, x, y)``, not ok if near parallel."""
     det = n1x * n2y - n1y * n2x
     if abs(det) > PARALLEL:
-        _consider((e1 * n2y - e2 * n1y) / det, (n1x * e2 - n2x * e1) / det, i, vm, a, beta, g, h, soft, ns, hard,
-                  nh, best)  # fmt: skip
+        return True, (e1 * n2y - e2 * n1y) / det, (n1x * e2 - n2x * e1) / det
+    return False, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _on_circle(nx, ny, e, vm):
+    """The two points where the line ``n . V = e`` meets the circle ``|V| = vm``: ``(ok, x1, y1, x2, y2)``.
+
+    A line that misses the disk gives its foot twice, outside (refused by the disk test).
+    """
+    nn = np.sqrt(nx * nx + ny * ny)
+    if nn <= PARALLEL:
+        return False, 0.0, 0.0, 0.0, 0.0
+    ux, uy, off = nx / nn, ny / nn, e / nn
+    hh = np.sqrt(max(vm * vm - off * off, 0.0))
+    return True, off * ux - hh * uy, off * uy + hh * ux, off * ux + hh * uy, off * uy - hh * ux
 
 
 @njit(cache=True)
 def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
     """``min max_soft (g . V - h)`` over the disk and the hard rows: every vertex of that program is evaluated."""
-    best = np.array([np.inf])
     if ns == 0:
         return -np.inf
+    best = np.inf
+    buf = np.empty((CHUNK + 2 * (ns + nh) + 4, 3))
+    k = 0
     for q in range(ns):  # one row alone: its least on the circle
         m = soft[q]
-        _consider(-vm * a[m, 0], -vm * a[m, 1], m, vm, a, beta, g, h, soft, ns, hard, nh, best)
+        x, y = -vm * a[m, 0], -vm * a[m, 1]
+        k = _push(buf, k, x, y, g[m, 0] * x + g[m, 1] * y - h[m], best)
+    best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+    k = 0
     for q in range(ns):  # two equal violations: on the circle, and with a third (equal too), or with a hard line
         i = soft[q]
+        gx, gy, hi = g[i, 0], g[i, 1], h[i]
         for p in range(q + 1, ns):
             j = soft[p]
-            dx, dy, de = g[i, 0] - g[j, 0], g[i, 1] - g[j, 1], h[i] - h[j]
-            _line_circle(dx, dy, de, i, vm, a, beta, g, h, soft, ns, hard, nh, best)
+            dx, dy, de = gx - g[j, 0], gy - g[j, 1], hi - h[j]
+            ok, x1, y1, x2, y2 = _on_circle(dx, dy, de, vm)
+            if ok:
+                k = _push(buf, k, x1, y1, gx * x1 + gy * y1 - hi, best)
+                k = _push(buf, k, x2, y2, gx * x2 + gy * y2 - hi, best)
             for s in range(p + 1, ns):
-                k = soft[s]
-                _meet(dx, dy, de, g[i, 0] - g[k, 0], g[i, 1] - g[k, 1], h[i] - h[k], i, vm, a, beta, g, h, soft,
-                      ns, hard, nh, best)  # fmt: skip
+                m = soft[s]
+                ok, x, y = _crossing(dx, dy, de, gx - g[m, 0], gy - g[m, 1], hi - h[m])
+                if ok:
+                    k = _push(buf, k, x, y, gx * x + gy * y - hi, best)
             for s in range(nh):
-                k = hard[s]
-                _meet(dx, dy, de, a[k, 0], a[k, 1], beta[k], i, vm, a, beta, g, h, soft, ns, hard, nh, best)
-    for q in range(nh):  # the hard lines: with the circle and each other
+                m = hard[s]
+                ok, x, y = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
+                if ok:
+                    k = _push(buf, k, x, y, gx * x + gy * y - hi, best)
+            if k >= CHUNK:
+                best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+                k = 0
+    for q in range(nh):  # the hard lines: with the circle and each other (no soft row to bound them)
         i = hard[q]
-        _line_circle(a[i, 0], a[i, 1], beta[i], -1, vm, a, beta, g, h, soft, ns, hard, nh, best)
+        ok, x1, y1, x2, y2 = _on_circle(a[i, 0], a[i, 1], beta[i], vm)
+        if ok:
+            k = _push(buf, k, x1, y1, -np.inf, best)
+            k = _push(buf, k, x2, y2, -np.inf, best)
         for p in range(q + 1, nh):
             j = hard[p]
-            _meet(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j], -1, vm, a, beta, g, h, soft, ns, hard, nh,
-                  best)  # fmt: skip
-    return best[0]
+            ok, x, y = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
+            if ok:
+                k = _push(buf, k, x, y, -np.inf, best)
+        if k >= CHUNK:
+            best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+            k = 0
+    return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
 @njit(cache=True)
