@@ -112,9 +112,6 @@ def _project_all(c, v_max, a, beta, active):
     return out, ok
 
 
-
-
-
 @njit(cache=True)
 def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
     """``best`` lowered to the least level of the feasible candidates ``buf[:k]`` (rows: x, y, a bound).
@@ -238,9 +235,6 @@ def _least_all(v_max, a, beta, weight, active, hard_mask):
     return out
 
 
-
-
-
 @njit(cache=True)
 def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level, best):
     """One robot's tiered program; ``out_beta`` its kept offsets, ``level`` each tier's reached level."""
@@ -323,3 +317,50 @@ def _tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
         if best[2] < np.inf:
             v[r, 0], v[r, 1] = best[0], best[1]
     return v, kept, level
+
+
+@njit(cache=True, inline="always")
+def _nearest_on(s0x, s0y, s1x, s1y):
+    """The point of the segment ``[s0, s1]`` nearest the origin, and its norm."""
+    dx, dy = s1x - s0x, s1y - s0y
+    dd = dx * dx + dy * dy
+    t = -(s0x * dx + s0y * dy) / dd if dd > 0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    qx, qy = s0x + dx * t, s0y + dy * t
+    return qx, qy, np.hypot(qx, qy)
+
+
+@njit(cache=True)
+def separating_lines(p, v_i, v_j, rr, contact, dt, responsible, slack):
+    """:func:`cca_opt.fleet.constraints.separating_line` of every row: the normals ``n`` (M, 2) and rooms ``g``."""
+    m = len(rr)
+    n_out, g_out = np.empty((m, 2)), np.empty(m)
+    for r in range(m):
+        px, py = p[r, 0], p[r, 1]
+        vix, viy, vjx, vjy = v_i[r, 0] * dt, v_i[r, 1] * dt, v_j[r, 0] * dt, v_j[r, 1] * dt
+        d = np.hypot(px, py)
+        apart = d > contact[r] * (1 - slack)
+        ux, uy = (px / d, py / d) if d > 0 else (1.0, 0.0)
+        ax, ay, bx, by = px - vix, py - viy, px + vjx, py + vjy  # i alone, j alone
+        qx, qy, nq = _nearest_on(px, py, ax + vjx, ay + vjy)  # the joint path
+        if not responsible:  # the parallelogram's edges (its nearest point lies on one, unless it holds the origin)
+            ex, ey, ne = _nearest_on(px, py, ax, ay)
+            for s0x, s0y, s1x, s1y in ((px, py, bx, by), (ax, ay, ax + vjx, ay + vjy), (bx, by, bx - vix, by - viy)):
+                fx, fy, nf = _nearest_on(s0x, s0y, s1x, s1y)
+                if nf < ne:
+                    ex, ey, ne = fx, fy, nf
+            if ne >= rr[r]:
+                qx, qy, nq = ex, ey, ne
+        nx, ny = (qx / nq, qy / nq) if nq > 0 else (ux, uy)
+        if apart:
+            cos_max = min(rr[r] / (d if d > 0 else 1.0), 1.0)
+            if nx * ux + ny * uy < cos_max:  # too far from the axis for the pair at rest to keep it
+                ang = np.arccos(min(max(cos_max, -1.0), 1.0)) * (-1.0 if ux * ny - uy * nx < 0 else 1.0)
+                c, s = np.cos(ang), np.sin(ang)
+                nx, ny = ux * c - uy * s, ux * s + uy * c
+            g_out[r] = max((nx * px + ny * py - rr[r]) / dt, 0.0)
+        else:
+            nx, ny = ux, uy
+            g_out[r] = (d - contact[r]) / dt
+        n_out[r, 0], n_out[r, 1] = nx, ny
+    return n_out, g_out

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import PIECES, cross, dot, norm
+from ..pair.geometry import PIECES, dot
 from .pieces import CONTACT_SLACK
 
 SAFETY, WALKER, OBSTACLE, INTENT = 0, 1, 2, 3
@@ -119,24 +119,6 @@ class Stacked:
     counts: np.ndarray  # (R,) rows per robot
 
 
-def _nearest_on_segments(p, edges):
-    """Per row, the point nearest the origin among the segments ``[s0, s1]`` of ``edges`` (a list of pairs)."""
-    best, dist = None, None
-    for s0, s1 in edges:
-        d = s1 - s0
-        dd = dot(d, d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.clip(np.where(dd > 0, -dot(s0, d) / np.where(dd > 0, dd, 1.0), 0.0), 0.0, 1.0)
-        q = s0 + d * t[:, None]
-        nq = norm(q)
-        if best is None:
-            best, dist = q, nq
-        else:
-            closer = nq < dist
-            best, dist = np.where(closer[:, None], q, best), np.where(closer, nq, dist)
-    return best, dist
-
-
 def separating_line(p, v_i, v_j, rr, dt, responsible: bool = False, contact=None):
     """The line that keeps a pair apart over a step, chosen for the pair's intended velocities.
 
@@ -154,32 +136,14 @@ def separating_line(p, v_i, v_j, rr, dt, responsible: bool = False, contact=None
     ``n . (V_i - V_j) <= g``, the pair stays at least ``rr`` apart over the step. On overlap
     (``|p| <= rr``), ``n`` is the axis and ``g < 0``: the pair must separate at ``-g``. ``contact``
     (default ``rr``): the radius below which the pair overlaps; between it and ``rr`` the room is 0.
+    Compiled, one row at a time (:func:`cca_opt.fleet._kernels.separating_lines`).
     """
-    p, v_i, v_j = np.asarray(p, float), np.asarray(v_i, float), np.asarray(v_j, float)
-    rr = np.broadcast_to(np.asarray(rr, float), p.shape[:-1])
-    contact = rr if contact is None else np.broadcast_to(np.asarray(contact, float), p.shape[:-1])
-    d = norm(p)
-    apart = d > contact * (1 - CONTACT_SLACK)  # a pair at contact up to rounding keeps it: room 0, never negative
-    u = p / np.where(d > 0, d, 1.0)[:, None]
-    u = np.where((d > 0)[:, None], u, np.array([1.0, 0.0]))
-    a_end, b_end = p - v_i * dt, p + v_j * dt  # i alone, j alone
-    q, nq = _nearest_on_segments(p, [(p, a_end + v_j * dt)])  # the joint path
-    if not responsible:  # the parallelogram's edges (its nearest point lies on one, unless it holds the origin)
-        qp, np_ = _nearest_on_segments(p, [(p, a_end), (p, b_end), (a_end, a_end + v_j * dt),
-                                           (b_end, b_end - v_i * dt)])  # fmt: skip
-        clear = np_ >= rr
-        q, nq = np.where(clear[:, None], qp, q), np.where(clear, np_, nq)
-    n = np.where((nq > 0)[:, None], q / np.where(nq > 0, nq, 1.0)[:, None], u)
-    cos_max = np.where(apart, np.minimum(rr / np.where(d > 0, d, 1.0), 1.0), 1.0)
-    turn = apart & (dot(n, u) < cos_max)  # too far from the axis for the pair at rest to keep it
-    if turn.any():
-        ang = np.arccos(np.clip(cos_max, -1.0, 1.0)) * np.where(cross(u, n) < 0, -1.0, 1.0)
-        c, s = np.cos(ang), np.sin(ang)
-        rot = np.stack([u[:, 0] * c - u[:, 1] * s, u[:, 0] * s + u[:, 1] * c], axis=1)
-        n = np.where(turn[:, None], rot, n)
-    n = np.where(apart[:, None], n, u)
-    g = np.where(apart, dot(n, p) - rr, d - contact) / dt
-    return n, np.where(apart, np.maximum(g, 0.0), g)
+    from ._kernels import separating_lines
+
+    p, v_i, v_j = (np.ascontiguousarray(x, dtype=float).reshape(-1, 2) for x in (p, v_i, v_j))
+    rr = np.ascontiguousarray(np.broadcast_to(np.asarray(rr, float), len(p)))
+    contact = rr if contact is None else np.ascontiguousarray(np.broadcast_to(np.asarray(contact, float), len(p)))
+    return separating_lines(p, v_i, v_j, rr, contact, float(dt), bool(responsible), CONTACT_SLACK)
 
 
 def split(g, a_i, a_j):
