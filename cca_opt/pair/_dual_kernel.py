@@ -57,77 +57,143 @@ def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
             cbx * cbx + cby * cby, kk_a, kk_b)  # fmt: skip
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _solve_one(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny, bi):
+    """One program's optimum: ``(feasible, vax, vay, vbx, vby, lam, value, lower, iterations)``."""
+    s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, kk_a, kk_b = _data(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny)
+    tol = ROOT_TOL * (ra + rb + abs(bi))
+    limit = -ra - rb - bi  # g(inf): the half-plane misses the disks' sum if > 0
+    if not limit <= tol:
+        return False, np.nan, np.nan, np.nan, np.nan, np.inf, np.inf, np.inf, 0
+    g0, _ = _g(0.0, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
+    if limit > -tol and g0 > tol:  # the half-plane only touches the disks' sum: one feasible point
+        vax, vay, vbx, vby = -ra * nx, -ra * ny, rb * nx, rb * ny
+        da_x, da_y, db_x, db_y = vax - cax, vay - cay, vbx - cbx, vby - cby
+        value = kk_a * (da_x * da_x + da_y * da_y) + kk_b * (db_x * db_x + db_y * db_y)
+        return True, vax, vay, vbx, vby, 0.0, value, value, 0
+    lam = 0.0
+    it = 0
+    if g0 > tol:  # the own optima violate the half-plane: the root of g by safeguarded Newton
+        slope = h_a + h_b
+        lo = g0 / (slope if slope > 0 else 1.0)  # g(lo) >= 0, since |g'| <= slope
+        hi = np.inf  # the first point found with g <= 0
+        lam = lo
+        g, dg = _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
+        if g <= 0:
+            hi = lam
+        todo = abs(g) > tol
+        while todo and it < MAX_ITERATIONS:
+            it += 1
+            step = lam - g / dg
+            if np.isfinite(step) and lo < step < hi:
+                lam = step
+            elif np.isfinite(hi):  # outside the bracket: bisect, or double while no upper end is known
+                lam = 0.5 * (lo + hi)
+            else:
+                lam = 2.0 * max(lam, lo) + 1e-300
+            g, dg = _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
+            if g > 0:
+                lo = lam
+            else:
+                hi = lam
+            narrow = np.isfinite(hi) and hi - lo <= ROOT_TOL * hi
+            todo = abs(g) > tol and not narrow
+        if g > tol and np.isfinite(hi):  # end on the feasible side of the root (g <= 0)
+            lam = hi
+    f_a, nv_a = _f_part(lam, s_a, cn_a, cc_a, kk_a, ra)
+    f_b, nv_b = _f_part(lam, s_b, cn_b, cc_b, kk_b, rb)
+    value = f_a + f_b
+    lower = min(value + lam * (nv_a - nv_b - bi), value)
+    # V_A(lam), V_B(lam), projected with the vectors' own norms: exactly in the disks
+    qx, qy = cax + lam * s_a * nx, cay + lam * s_a * ny
+    t = _scale(math.hypot(qx, qy), ra)
+    vax, vay = qx * t, qy * t
+    qx, qy = cbx + lam * s_b * nx, cby + lam * s_b * ny
+    t = _scale(math.hypot(qx, qy), rb)
+    return True, vax, vay, qx * t, qy * t, lam, value, lower, it
+
+
 @njit(cache=True, error_model="numpy")
 def solve_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b):
     """Every program's optimum: ``v_a, v_b`` (M, 2), ``lam``, ``value``, ``lower`` (M,), ``feasible``, iterations."""
     m = len(b)
     v_a, v_b = np.empty((m, 2)), np.empty((m, 2))
-    lam_out, value, lower = np.empty(m), np.empty(m), np.empty(m)
+    lam, value, lower = np.empty(m), np.empty(m), np.empty(m)
     feasible = np.empty(m, dtype=np.bool_)
     most = 0
     for i in range(m):
-        nx, ny, bi, ra, rb = n[i, 0], n[i, 1], b[i], r_a[i], r_b[i]
-        cax, cay, cbx, cby = c_a[i, 0], c_a[i, 1], c_b[i, 0], c_b[i, 1]
-        s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, kk_a, kk_b = _data(k_a[i], k_b[i], cax, cay, cbx, cby, ra, rb,
-                                                                       nx, ny)  # fmt: skip
-        tol = ROOT_TOL * (ra + rb + abs(bi))
-        limit = -ra - rb - bi  # g(inf): the half-plane misses the disks' sum if > 0
-        if not limit <= tol:
-            v_a[i, 0] = v_a[i, 1] = v_b[i, 0] = v_b[i, 1] = np.nan
-            lam_out[i] = value[i] = lower[i] = np.inf
-            feasible[i] = False
+        feasible[i], v_a[i, 0], v_a[i, 1], v_b[i, 0], v_b[i, 1], lam[i], value[i], lower[i], it = _solve_one(
+            k_a[i], k_b[i], c_a[i, 0], c_a[i, 1], c_b[i, 0], c_b[i, 1], r_a[i], r_b[i], n[i, 0], n[i, 1], b[i])
+        most = max(most, it)
+    return v_a, v_b, lam, value, lower, feasible, most
+
+
+@njit(cache=True, inline="always")
+def _tie_pick(values, order, tie_tol):
+    """The tie-break rule (:func:`cca_opt.pair.geometry.choose_piece`): an index of ``values``, -1 if none is finite.
+
+    Of the finite ``values[order[q]]`` within ``tie_tol max(1, max |value|)`` of the least, the first in ``order``.
+    """
+    best, scale = np.inf, 1.0
+    for q in range(len(order)):
+        v = values[order[q]]
+        if np.isfinite(v):
+            best, scale = min(best, v), max(scale, abs(v))
+    for q in range(len(order)):
+        v = values[order[q]]
+        if np.isfinite(v) and v - best <= tie_tol * scale:
+            return order[q]
+    return -1
+
+
+@njit(cache=True)
+def tie_picks(values, order, tie_tol):
+    """:func:`_tie_pick` of every row of ``values`` (M, P): indices into the columns, -1 where none is finite."""
+    out = np.empty(len(values), dtype=np.int64)
+    for i in range(len(values)):
+        out[i] = _tie_pick(values[i], order, tie_tol)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, const, order, tie_tol):
+    """:func:`cca_opt.pair.core.choose` with every piece's program solved here (M rows, P pieces)."""
+    m, npc = b.shape
+    values, lowers = np.full((m, npc), np.inf), np.full((m, npc), np.inf)
+    pick = np.zeros(m, dtype=np.int64)
+    safe = np.zeros(m, dtype=np.bool_)
+    gap = np.zeros(m)
+    v_a, v_b = np.zeros((m, 2)), np.zeros((m, 2))
+    va_p, vb_p = np.empty((npc, 2)), np.empty((npc, 2))
+    gap_p = np.zeros(npc)  # each solved program's own gap (0 if infeasible)
+    for i in range(m):
+        for q in range(len(order)):  # the first piece in the tie order that holds the own optima
+            k = order[q]
+            if valid[i, k] and n[i, k, 0] * rel_own[i, 0] + n[i, k, 1] * rel_own[i, 1] <= b[i, k] + 1e-12 * scale[i]:
+                safe[i], pick[i] = True, k
+                break
+        if safe[i]:
             continue
-        feasible[i] = True
-        g0, _ = _g(0.0, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
-        if limit > -tol and g0 > tol:  # the half-plane only touches the disks' sum: one feasible point
-            v_a[i, 0], v_a[i, 1], v_b[i, 0], v_b[i, 1] = -ra * nx, -ra * ny, rb * nx, rb * ny
-            da_x, da_y, db_x, db_y = v_a[i, 0] - cax, v_a[i, 1] - cay, v_b[i, 0] - cbx, v_b[i, 1] - cby
-            value[i] = kk_a * (da_x * da_x + da_y * da_y) + kk_b * (db_x * db_x + db_y * db_y)
-            lower[i], lam_out[i] = value[i], 0.0
-            continue
-        lam = 0.0
-        if g0 > tol:  # the own optima violate the half-plane: the root of g by safeguarded Newton
-            slope = h_a + h_b
-            lo = g0 / (slope if slope > 0 else 1.0)  # g(lo) >= 0, since |g'| <= slope
-            hi = np.inf  # the first point found with g <= 0
-            lam = lo
-            g, dg = _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
-            if g <= 0:
-                hi = lam
-            todo = abs(g) > tol
-            it = 0
-            while todo and it < MAX_ITERATIONS:
-                it += 1
-                step = lam - g / dg
-                if np.isfinite(step) and lo < step < hi:
-                    lam = step
-                elif np.isfinite(hi):  # outside the bracket: bisect, or double while no upper end is known
-                    lam = 0.5 * (lo + hi)
-                else:
-                    lam = 2.0 * max(lam, lo) + 1e-300
-                g, dg = _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, ra, rb, bi)
-                if g > 0:
-                    lo = lam
-                else:
-                    hi = lam
-                narrow = np.isfinite(hi) and hi - lo <= ROOT_TOL * hi
-                todo = abs(g) > tol and not narrow
-            most = max(most, it)
-            if g > tol and np.isfinite(hi):  # end on the feasible side of the root (g <= 0)
-                lam = hi
-        f_a, nv_a = _f_part(lam, s_a, cn_a, cc_a, kk_a, ra)
-        f_b, nv_b = _f_part(lam, s_b, cn_b, cc_b, kk_b, rb)
-        value[i] = f_a + f_b
-        lower[i] = min(value[i] + lam * (nv_a - nv_b - bi), value[i])
-        lam_out[i] = lam
-        # V_A(lam), V_B(lam), projected with the vectors' own norms: exactly in the disks
-        qx, qy = cax + lam * s_a * nx, cay + lam * s_a * ny
-        t = _scale(math.hypot(qx, qy), ra)
-        v_a[i, 0], v_a[i, 1] = qx * t, qy * t
-        qx, qy = cbx + lam * s_b * nx, cby + lam * s_b * ny
-        t = _scale(math.hypot(qx, qy), rb)
-        v_b[i, 0], v_b[i, 1] = qx * t, qy * t
-    return v_a, v_b, lam_out, value, lower, feasible, most
+        first = -1
+        for k in range(npc):
+            if not valid[i, k]:
+                continue
+            first = k if first < 0 else first
+            ok, vax, vay, vbx, vby, _, value, lower, _ = _solve_one(
+                k_a[i], k_b[i], c_a[i, 0], c_a[i, 1], c_b[i, 0], c_b[i, 1], r_a[i], r_b[i], n[i, k, 0], n[i, k, 1],
+                b[i, k])  # fmt: skip
+            va_p[k, 0], va_p[k, 1], vb_p[k, 0], vb_p[k, 1] = vax, vay, vbx, vby
+            gap_p[k] = value - lower if ok else 0.0
+            if ok:
+                values[i, k], lowers[i, k] = value + const[i], lower + const[i]
+        k = _tie_pick(values[i], order, tie_tol)
+        if k < 0:  # no piece has a feasible point: its first valid one (none valid: piece 0, unsolved)
+            k = max(first, 0)
+        pick[i] = k
+        if valid[i, k]:
+            v_a[i, 0], v_a[i, 1], v_b[i, 0], v_b[i, 1] = va_p[k, 0], va_p[k, 1], vb_p[k, 0], vb_p[k, 1]
+            gap[i] = gap_p[k]
+    return values, lowers, pick, safe, gap, v_a, v_b
 
 
 @njit(cache=True, error_model="numpy")
