@@ -147,6 +147,12 @@ def _tie_pick(values, order, tie_tol):
 
 
 @njit(cache=True)
+def tie_pick(values, tie_tol):
+    """:func:`_tie_pick` of ``values`` in their own order."""
+    return _tie_pick(values, np.arange(len(values)), tie_tol)
+
+
+@njit(cache=True)
 def tie_picks(values, order, tie_tol):
     """:func:`_tie_pick` of every row of ``values`` (M, P): indices into the columns, -1 where none is finite."""
     out = np.empty(len(values), dtype=np.int64)

@@ -337,31 +337,26 @@ def choose_piece(values: dict, tie_break: str = DEFAULT_SIDE, tie_tol: float = T
     """The piece with the lowest value; of those within ``tie_tol`` of it, the first in :func:`tie_order`.
 
     ``values`` maps piece names to the optimal value of that piece's program (``inf``
-    or a missing key: the piece does not exist or has no feasible point). If every
-    value is infinite, ``tie_break``.
+    or a missing key: the piece does not exist or has no feasible point). Within ``tie_tol``
+    means ``value - least <= tie_tol max(1, max |value|)`` over the finite values. If every
+    value is infinite, ``tie_break``. The rule is compiled once
+    (:func:`cca_opt.pair._dual_kernel.tie_picks`) and shared by every backend and the pair core.
     """
+    from ._dual_kernel import tie_pick
+
     order = [p for p in tie_order(tie_break) if p in values]
-    finite = [float(values[p]) for p in order if math.isfinite(float(values[p]))]
-    if not finite:
-        return tie_break
-    best = min(finite)
-    scale = max(1.0, max(abs(x) for x in finite))
-    for p in order:
-        v = float(values[p])
-        if math.isfinite(v) and v - best <= tie_tol * scale:
-            return p
-    return tie_break  # pragma: no cover - the best is always within its own tolerance
+    k = tie_pick(np.array([float(values[p]) for p in order]), float(tie_tol)) if order else -1
+    return order[k] if k >= 0 else tie_break
 
 
 def choose_pieces(values: dict, tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> np.ndarray:
     """:func:`choose_piece` for arrays of values: an array of piece names."""
+    from ._dual_kernel import tie_picks
+
     order = [p for p in tie_order(tie_break) if p in values]
-    vals = np.stack([np.asarray(values[p], dtype=float) for p in order])
-    fin = np.isfinite(vals)
-    best = np.min(np.where(fin, vals, np.inf), axis=0)
-    scale = np.maximum(1.0, np.max(np.where(fin, np.abs(vals), 0.0), axis=0))
-    with np.errstate(invalid="ignore"):
-        ok = fin & (vals - best <= tie_tol * scale)
-    first = np.argmax(ok, axis=0)
-    names = np.array(order, dtype=object)[first]
-    return np.where(ok.any(axis=0), names, tie_break)
+    if not order:
+        return np.full(1, tie_break, dtype=object)
+    vals = np.stack([np.asarray(values[p], dtype=float).reshape(-1) for p in order], axis=1)
+    first = tie_picks(np.ascontiguousarray(vals), np.arange(len(order)), float(tie_tol))
+    names = np.array(order + [tie_break], dtype=object)
+    return names[first].reshape(np.shape(values[order[0]]))
