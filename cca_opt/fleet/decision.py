@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -384,6 +385,31 @@ def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> n
     return residual
 
 
+class KeptRows(Mapping):
+    """One robot's half-planes ``a . V <= beta`` in tier order: ``a``, ``beta``, ``tier``, ``source``.
+
+    A read-only mapping over the batch's padded rows; each entry is cut from them when it is read.
+    """
+
+    __slots__ = ("_st", "_r", "_w", "_source")
+
+    def __init__(self, st, r: int, w: int, source):
+        self._st, self._r, self._w, self._source = st, r, w, source
+
+    def __getitem__(self, key):
+        if key == "source":
+            return self._source[self._st.row[self._r, : self._w]]
+        if key in ("a", "beta", "tier"):
+            return getattr(self._st, key)[self._r, : self._w]
+        raise KeyError(key)
+
+    def __iter__(self):
+        return iter(("a", "beta", "tier", "source"))
+
+    def __len__(self) -> int:
+        return 4
+
+
 def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start) -> list[Decision]:
     """The decisions as objects, each with its own rows (in tier order) and its pieces."""
     pp, intent, r_idx, j_idx = built.pp, built.intent, built.r_idx, built.j_idx
@@ -398,15 +424,12 @@ def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, 
         reach.setdefault(r, []).append(j)
     pair_gap = float(np.max(pp["gap"], initial=0.0))
     status_list, res_list, levels, counts = status.tolist(), residual.tolist(), level.tolist(), st.counts.tolist()
-    # (R, m); the padding's entries are cut off below
-    sources = rows.source[np.maximum(st.row, 0)] if len(rows) else np.empty(st.row.shape, dtype=object)
     worst = level.max(axis=1, initial=0.0).tolist()
     v_out = v.copy()
     out = []
     for r, i in enumerate(robots.tolist()):
         w = counts[r]
-        extras = {"constraints": {"a": st.a[r, :w], "beta": st.beta[r, :w], "tier": st.tier[r, :w],
-                                  "source": sources[r, :w]},
+        extras = {"constraints": KeptRows(st, r, w, rows.source),
                   "levels": dict(zip(TIERS, levels[r])), "pair_gap": pair_gap,
                   "predicted": [j for j, _, hit in by_robot.get(r, ()) if hit], "within_reach": reach.get(r, []),
                   "residual": res_list[r]}  # fmt: skip
@@ -437,4 +460,5 @@ def decide(fleet: Fleet, i: int, obstacles=(), **options) -> Decision:
     return decide_many(fleet, [int(i)], obstacles, **options)[0]
 
 
-__all__ = ["Decision", "OPTIONS", "Rows", "decide", "decide_many", "neighbours", "robot_rows", "within_reach"]
+__all__ = ["Decision", "KeptRows", "OPTIONS", "Rows", "decide", "decide_many", "neighbours", "robot_rows",
+           "within_reach"]
