@@ -128,6 +128,21 @@ def solve_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b):
     return v_a, v_b, lam, value, lower, feasible, most
 
 
+@njit(cache=True, error_model="numpy")
+def solve_pair(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n, b):
+    """:func:`solve_all` of one pair (scalars) on the pieces ``n`` (P, 2), ``b`` (P,)."""
+    m = len(b)
+    v_a, v_b = np.empty((m, 2)), np.empty((m, 2))
+    lam, value, lower = np.empty(m), np.empty(m), np.empty(m)
+    feasible = np.empty(m, dtype=np.bool_)
+    most = 0
+    for i in range(m):
+        feasible[i], v_a[i, 0], v_a[i, 1], v_b[i, 0], v_b[i, 1], lam[i], value[i], lower[i], it = _solve_one(
+            k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n[i, 0], n[i, 1], b[i])
+        most = max(most, it)
+    return v_a, v_b, lam, value, lower, feasible, most
+
+
 @njit(cache=True, inline="always")
 def _tie_pick(values, order, tie_tol):
     """The tie-break rule (:func:`cca_opt.pair.geometry.choose_piece`): an index of ``values``, -1 if none is finite.

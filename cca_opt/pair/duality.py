@@ -116,10 +116,18 @@ def solve_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b) -> PieceSolution:
     one ``c_A``); ``k_i > 0``, ``r_i >= 0``, ``|n| = 1``. Only the programs whose own optima
     violate their half-plane are iterated (compiled: :mod:`cca_opt.pair._dual_kernel`).
     """
-    from ._dual_kernel import solve_all
+    from ._dual_kernel import solve_all, solve_pair
 
-    shape, data = _programs(k_a, k_b, c_a, c_b, r_a, r_b, n, b)
-    v_a, v_b, lam, value, lower, feasible, iterations = solve_all(*data)
+    one = all(isinstance(x, float) for x in (k_a, k_b, r_a, r_b)) and isinstance(c_a, np.ndarray)
+    one = one and isinstance(c_b, np.ndarray) and c_a.shape == c_b.shape == (2,) and isinstance(n, np.ndarray)
+    if one and n.ndim == 2 and isinstance(b, np.ndarray) and b.shape == n.shape[:1]:  # one pair, its pieces
+        shape = b.shape
+        v_a, v_b, lam, value, lower, feasible, iterations = solve_pair(
+            k_a, k_b, float(c_a[0]), float(c_a[1]), float(c_b[0]), float(c_b[1]), r_a, r_b,
+            np.ascontiguousarray(n, dtype=float), np.ascontiguousarray(b, dtype=float))  # fmt: skip
+    else:
+        shape, data = _programs(k_a, k_b, c_a, c_b, r_a, r_b, n, b)
+        v_a, v_b, lam, value, lower, feasible, iterations = solve_all(*data)
     return PieceSolution(v_a.reshape(shape + (2,)), v_b.reshape(shape + (2,)), lam.reshape(shape),
                          value.reshape(shape), lower.reshape(shape), feasible.reshape(shape), int(iterations))
 
