@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 
@@ -200,6 +202,38 @@ def memory(encounter) -> dict:
         )
         rss[name] = int(res.stdout.split()[-1]) * 1024  # ru_maxrss is in KiB on Linux
     out["process_peak_rss_bytes"] = rss
+    return out
+
+
+#: A fresh process's first calls: the import, one pair decision, one crowd step, and that step again.
+_FIRST_CALLS = (
+    "import time; t0 = time.perf_counter(); import numpy as np, cca_opt;"
+    "from cca_opt.pair.sampling import random_encounter; from cca_opt.fleet.decision import decide_many;"
+    "from cca_opt.sim.fleet_scenarios import get_fleet_scenario; t1 = time.perf_counter();"
+    "e = random_encounter(np.random.default_rng(0), collision=True); cca_opt.solve(e, 'fcca', 'dual');"
+    "t2 = time.perf_counter(); f = get_fleet_scenario('circle', n=8).fleet; decide_many(f); t3 = time.perf_counter();"
+    "decide_many(f); t4 = time.perf_counter(); print(t1 - t0, t2 - t1, t3 - t2, t4 - t3)"
+)
+#: The columns of :func:`first_calls`.
+FIRST_CALLS = ("import", "first solve, fcca/dual", "first decide_many, 8 robots", "its second call")
+
+
+def first_calls(cold: bool = True) -> dict:
+    """The latency of a fresh process's first calls, apart from the steady state.
+
+    numba compiles the kernels on their first call and caches the machine code on disk. ``cold``:
+    with the cache empty (a fresh install's first run: compiled, then cached; a temporary
+    ``NUMBA_CACHE_DIR``), then again with that cache full (every later process); otherwise the
+    installed cache only. Seconds of :data:`FIRST_CALLS`, per cache state.
+    """
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        runs = (("empty cache", cache), ("warm cache", cache)) if cold else (("warm cache", None),)
+        for label, where in runs:
+            env = {**os.environ, "NUMBA_CACHE_DIR": where} if where else None
+            res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], capture_output=True, text=True, check=True,
+                                 env=env)  # fmt: skip
+            out[label] = dict(zip(FIRST_CALLS, map(float, res.stdout.split()[-4:])))
     return out
 
 
@@ -490,14 +524,15 @@ def plot_scaling(sc: dict, path) -> str:
     return save(fig, path)
 
 
-def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004) -> dict:
-    """The whole benchmark."""
+def run(n_encounters: int = 200, repeats: int = 5, seed: int = 2004, cold: bool = True) -> dict:
+    """The whole benchmark (``cold``: the first calls with numba's cache empty too, :func:`first_calls`)."""
     rng = np.random.default_rng(seed)
     encs = [random_encounter(rng, collision=True) for _ in range(n_encounters)]
     res = {"encounters": n_encounters, "seed": seed, "repeats": repeats}
     res["decisions"] = decisions(encs, repeats=max(1, min(repeats, 3)))
     res["profile"] = profile(encs[:100])
     res["memory"] = memory(encs[0])
+    res["first_calls"] = first_calls(cold)
     res["simulations"] = simulations(repeats)
     res["batches"] = batches(encs, repeats)
     if _has_pyrvo() and importlib.util.find_spec("clarabel") is not None:
@@ -566,6 +601,13 @@ def format_tables(res: dict) -> str:
             lines.append(f"{label:<16}{r['peak_bytes'] / 2**20:>9.1f} MiB{_fmt_time(r['seconds']):>13}")
     for name, v in mem["process_peak_rss_bytes"].items():
         lines.append(f"process peak RSS, {name}: {v / 2**20:.0f} MiB")
+    if "first_calls" in res:
+        lines += ["", "First calls in a fresh process: numba compiles the kernels on first use and caches them on disk "
+                  "(empty cache: a fresh install's first run; warm: every later process); the steady state is the "
+                  "decision time above",
+                  f"{'cache':<14}" + "".join(f"{c:>30}" for c in FIRST_CALLS)]  # fmt: skip
+        for label, r in res["first_calls"].items():
+            lines.append(f"{label:<14}" + "".join(f"{_fmt_time(r[c]):>30}" for c in FIRST_CALLS))
     lines += [
         "",
         f"One 20-s paper simulation (orthogonal, seed 0, paper noise), median of {res['repeats']}, "
