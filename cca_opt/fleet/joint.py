@@ -152,16 +152,18 @@ def _items(fleet: Fleet, obstacles, costs, own, opts) -> list[Item]:
     i_idx, j_idx = i_idx[keep], j_idx[keep]
     if len(i_idx):
         pp = pair_pieces(fleet, costs, own, i_idx, j_idx, fleet.positions[j_idx], opts)
-        for r, (i, j) in enumerate(zip(i_idx, j_idx)):
-            valid = [k for k in range(len(PIECES)) if pp["valid"][r, k]]
-            pieces = [(PIECES[k], pp["n"][r, k], float(pp["b"][r, k])) for k in valid]
-            kind = "pair" if coop[j] else "agent"
+        valids, offsets, picks = pp["valid"].tolist(), pp["b"].tolist(), pp["pick"].tolist()
+        v_max, coop_list = fleet.v_max.tolist(), coop.tolist()
+        for r, (i, j) in enumerate(zip(i_idx.tolist(), j_idx.tolist())):
+            valid = [k for k in range(len(PIECES)) if valids[r][k]]
+            pieces = [(PIECES[k], pp["n"][r, k], offsets[r][k]) for k in valid]
+            kind = "pair" if coop_list[j] else "agent"
             v_other = np.zeros(2) if kind == "pair" else fleet.velocities[j]
             # an agent's b already holds n . v_j (pair_pieces); keep b as the piece's own offset
             if kind == "agent":
                 pieces = [(p, nn, bb - float(nn @ v_other)) for p, nn, bb in pieces]
-            scale = float(fleet.v_max[i] + (fleet.v_max[j] if kind == "pair" else 0.0))
-            items.append(Item(kind, int(i), int(j), pieces, valid.index(int(pp["pick"][r])), v_other, scale))
+            scale = v_max[i] + (v_max[j] if kind == "pair" else 0.0)
+            items.append(Item(kind, i, j, pieces, valid.index(picks[r]), v_other, scale))
     robots = np.flatnonzero(coop)
     for k, obs in enumerate(obstacles):
         if not len(robots):

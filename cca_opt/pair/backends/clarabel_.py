@@ -248,15 +248,16 @@ def fleet_program(prog, settings: dict):
 
     cl = _clarabel()
     nc, rw = prog.size, len(prog.beta)
-    p = sparse.diags(np.repeat(2.0 * prog.w, 2)).tocsc()
+    diag = np.arange(2 * nc)
+    p = sparse.csc_matrix((np.repeat(2.0 * prog.w, 2), (diag, diag)), shape=(2 * nc, 2 * nc))  # diagonal: its own triu
     q = -2.0 * (prog.w[:, None] * prog.t).ravel()
-    soc = sparse.lil_matrix((3 * nc, 2 * nc))
-    for k in range(nc):
-        soc[3 * k + 1, 2 * k] = soc[3 * k + 2, 2 * k + 1] = -1.0
+    # each robot's cone row block (1, -x_k): rows 3k + 1 and 3k + 2 take -x_k's two entries
+    soc = sparse.csr_matrix((np.full(2 * nc, -1.0), (np.arange(2 * nc) + np.arange(2 * nc) // 2 + 1,
+                                                     np.arange(2 * nc))), shape=(3 * nc, 2 * nc))  # fmt: skip
     a = sparse.vstack([sparse.csr_matrix(prog.matrix()), soc.tocsr()]).tocsc() if rw else soc.tocsc()
     b = np.concatenate([prog.beta, np.tile([1.0, 0.0, 0.0], nc)])
     cones = ([cl.NonnegativeConeT(rw)] if rw else []) + [cl.SecondOrderConeT(3)] * nc
-    solver = cl.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, solver_settings(settings))
+    solver = cl.DefaultSolver(p, q, a, b, cones, solver_settings(settings))
     start = time.perf_counter()
     try:
         sol = solver.solve()
