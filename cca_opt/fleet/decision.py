@@ -21,6 +21,7 @@ is one robot. Tests: ``tests/test_decision.py``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Mapping
@@ -117,12 +118,11 @@ def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -
     tree = cKDTree(positions)
     bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
     dist, idx = tree.query(positions[robots], k=k, distance_upper_bound=bound * (1 + 1e-12))
-    dist, idx = np.atleast_2d(dist), np.atleast_2d(idx)
-    out = []
-    for r, i in enumerate(robots):
-        keep = (idx[r] < n) & (idx[r] != i)
-        out.append(idx[r][keep][:max_neighbours])
-    return out
+    idx = np.atleast_2d(idx)
+    keep = (idx < n) & (idx != robots[:, None])  # found within the radius, and not the robot itself
+    keep &= np.cumsum(keep, axis=1) <= max_neighbours  # the nearest max_neighbours of them
+    flat, ends = idx[keep], np.cumsum(keep.sum(axis=1)).tolist()
+    return [flat[a:b] for a, b in zip([0, *ends[:-1]], ends)]
 
 
 def within_reach(fleet, robots, perceived, pair_margin, opts):
@@ -141,8 +141,9 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
 
         reach = 2 * float(fleet.radius.max()) + opts["margin"] + 2 * float(max(speed.max(), fleet.v_max.max())) * dt
         lists = cKDTree(fleet.positions).query_ball_point(p_i, reach * (1 + 1e-9) + 1e-12)
-        r_idx = np.repeat(np.arange(len(robots)), [len(x) for x in lists])
-        j_idx = np.concatenate([np.asarray(x, dtype=int) for x in lists]) if len(robots) else np.zeros(0, int)
+        counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
+        r_idx = np.repeat(np.arange(len(robots)), counts)
+        j_idx = np.fromiter(itertools.chain.from_iterable(lists), dtype=int, count=int(counts.sum()))
         p_j = fleet.positions[j_idx]
     else:
         r_idx, j_idx = np.divmod(np.arange(len(robots) * n), n)
@@ -197,11 +198,12 @@ def _rows_of(nbrs, reach_r, reach_j, n):
     r_int = np.repeat(np.arange(len(nbrs)), counts)
     j_int = np.concatenate(nbrs).astype(int) if sum(counts) else np.zeros(0, int)
     key_int, key_reach = r_int * n + j_int, reach_r * n + reach_j
-    extra = ~np.isin(key_reach, key_int)
+    kind = "table" if len(nbrs) * n <= 10**7 else None  # keys below R n: a lookup table of that size, if not too big
+    extra = ~np.isin(key_reach, key_int, kind=kind)
     r = np.concatenate([r_int, reach_r[extra]])
     j = np.concatenate([j_int, reach_j[extra]])
     is_intent = np.arange(len(r)) < len(r_int)
-    is_reach = np.isin(r * n + j, key_reach)
+    is_reach = np.isin(r * n + j, key_reach, kind=kind)
     return r, j, is_intent, is_reach
 
 
