@@ -416,29 +416,31 @@ def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, 
     """The decisions as objects, each with its own rows (in tier order) and its pieces."""
     pp, intent, r_idx, j_idx = built.pp, built.intent, built.r_idx, built.j_idx
     coop, nbrs, rows = fleet.cooperative[robots], built.nbrs, built.rows
-    names = chosen_pieces(pp)[intent].tolist()
-    predicted = (~pp["safe"][intent]).tolist()
-    by_robot: dict = {}
-    for r, j, piece, hit in zip(r_idx[intent].tolist(), j_idx[intent].tolist(), names, predicted):
-        by_robot.setdefault(r, []).append((j, piece, hit))
-    reach: dict = {}
-    for r, j in zip(built.reach_r.tolist(), built.reach_j.tolist()):
-        reach.setdefault(r, []).append(j)
+    R = len(robots)
+
+    def by_robot(r_of, *columns):  # each column's entries per decider slot, in their order (a stable sort)
+        order = np.argsort(r_of, kind="stable")
+        bounds = np.searchsorted(r_of[order], np.arange(R + 1)).tolist()
+        cols = [np.asarray(c)[order].tolist() for c in columns]
+        return [[c[a:b] for c in cols] for a, b in zip(bounds[:-1], bounds[1:])]
+
+    intent_of = by_robot(r_idx[intent], j_idx[intent], chosen_pieces(pp)[intent], ~pp["safe"][intent])
+    reach = by_robot(built.reach_r, built.reach_j)
     pair_gap = float(np.max(pp["gap"], initial=0.0))
     status_list, res_list, levels, counts = status.tolist(), residual.tolist(), level.tolist(), st.counts.tolist()
     worst = level.max(axis=1, initial=0.0).tolist()
-    v_out = v.copy()
+    v_out, coop = v.copy(), coop.tolist()
     out = []
     for r, i in enumerate(robots.tolist()):
         w = counts[r]
-        extras = {"constraints": KeptRows(st, r, w, rows.source),
-                  "levels": dict(zip(TIERS, levels[r])), "pair_gap": pair_gap,
-                  "predicted": [j for j, _, hit in by_robot.get(r, ()) if hit], "within_reach": reach.get(r, []),
-                  "residual": res_list[r]}  # fmt: skip
+        js, names, hits = intent_of[r]
+        extras = {"constraints": KeptRows(st, r, w, rows.source), "levels": dict(zip(TIERS, levels[r])),
+                  "pair_gap": pair_gap, "predicted": [j for j, hit in zip(js, hits) if hit],
+                  "within_reach": reach[r][0], "residual": res_list[r]}  # fmt: skip
         if not coop[r]:
             out.append(Decision(fleet.velocities[i].copy(), PASSIVE, np.zeros(0, int), {}, extras))
             continue
-        pcs = {j: piece for j, piece, _ in by_robot.get(r, ())}
+        pcs = dict(zip(js, names))
         for k, names_k in enumerate(built.obstacle_pieces):
             pcs[("obstacle", k)] = names_k[r]
         if status_list[r] != OPTIMAL:
