@@ -38,8 +38,27 @@ class QuadraticPair:
         return self.k_a * dot(da, da) + self.k_b * dot(db, db)
 
 
+#: The last encounter's data and its quadratic pair, one tuple (read and replaced whole, so threads see one pair):
+#: a decision's backend and its certificate both ask for it.
+_LAST: tuple = (None, None)
+
+
 def quadratic_pair(encounter) -> QuadraticPair:
-    """The FCCA cost of ``encounter`` in completed-square form (``formulations/model.md`` §3)."""
+    """The FCCA cost of ``encounter`` in completed-square form (``formulations/model.md`` §3).
+
+    An encounter equal to the last one (the same data, ``Encounter.__eq__``) gets the last answer.
+    """
+    global _LAST
+    key, last = getattr(encounter, "_key", None), _LAST
+    if key is not None and key == last[0]:
+        return last[1]
+    q = _quadratic_pair(encounter)
+    if key is not None:
+        _LAST = (key, q)
+    return q
+
+
+def _quadratic_pair(encounter) -> QuadraticPair:
     c_a, c_b = centre(encounter, "a"), centre(encounter, "b")
     return QuadraticPair(
         curvature(encounter, "a"),
