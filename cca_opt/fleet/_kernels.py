@@ -256,6 +256,8 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
     h = np.empty(M)
     relaxed = np.zeros(tiers, dtype=np.bool_)
     nf = 0
+    shifted = False  # a tier before was relaxed: out_beta differs from beta
+    done = False  # best is the projection onto every row with the current out_beta, in the order of rows
     for k in range(tiers):
         nc = 0
         for q in range(n):
@@ -264,16 +266,24 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
                 nc += 1
         if nc == 0:
             continue
-        trial = np.empty(nf + nc, dtype=np.int64)
-        trial[:nf] = fixed[:nf]
-        trial[nf:] = cur[:nc]
+        full = nf + nc == n  # the trial holds every row: take them in the order of rows
+        if full:
+            trial = rows[:n]
+        else:
+            trial = np.empty(nf + nc, dtype=np.int64)
+            trial[:nf] = fixed[:nf]
+            trial[nf:] = cur[:nc]
         zero = True  # V = 0 keeps every row of the trial: feasible without a projection
         for q in range(nf + nc):
             if out_beta[trial[q]] < 0.0:
                 zero = False
                 break
+        done = False
         if not zero:
-            _project_one(cx, cy, vm, a, out_beta, trial, nf + nc, best)
+            if full and not shifted:  # every row, unmoved: the first projection above found no point
+                best[0], best[1], best[2] = np.nan, np.nan, np.inf
+            else:
+                _project_one(cx, cy, vm, a, out_beta, trial, nf + nc, best)
             if best[2] == np.inf:
                 for q in range(nc):
                     m = cur[q]
@@ -288,10 +298,12 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
                     _project_one(cx, cy, vm, a, out_beta, trial, nf + nc, best)
                     if best[2] < np.inf:
                         break
-                relaxed[k] = True
+                relaxed[k] = shifted = True
+            done = full
         fixed[nf : nf + nc] = cur[:nc]
         nf += nc
-    _project_one(cx, cy, vm, a, out_beta, rows, n, best)
+    if not done:
+        _project_one(cx, cy, vm, a, out_beta, rows, n, best)
     if best[2] == np.inf:
         return
     for k in range(tiers):  # each relaxed tier's level: the largest weighted violation the answer reaches
