@@ -15,6 +15,7 @@ from cca_opt.pair.geometry import (
     min_distance,
     pair_geometry,
     project_disk,
+    tie_order,
     unit,
     wrap,
 )
@@ -193,16 +194,26 @@ def test_choose_piece_tie_break():
     assert choose_piece({"left": 1.0, "right": 2.0, "front": 1.0}) == "left"
     assert choose_piece({"left": 2.0, "right": 2.0, "front": 1.0}) == "front"
     assert choose_piece({"left": 1.0, "right": 1.0, "front": 1.0}, "left") == "left"
+    assert choose_piece({"left": np.inf, "right": np.inf}, "left") == "left" and choose_piece({}) == "right"
 
 
 @given(
     st.lists(st.sampled_from([0.0, 1.0, 1.0 + 1e-9, -2.0, 5e6, np.inf]), min_size=3, max_size=3),
     st.sampled_from(["left", "right"]),
 )
-def test_choose_pieces_matches_choose_piece(vals, tie_break):
+def test_choose_piece_and_choose_pieces_follow_the_rule(vals, tie_break):
+    """Both apply the rule as documented, written out here: the least finite value; of those within
+    tie_tol max(1, max |finite|) of it, the first in the tie order; none finite: the tie-break side."""
     values = dict(zip(("left", "right", "front"), vals))
-    want = choose_piece(values, tie_break)
-    assert choose_pieces({k: [v] for k, v in values.items()}, tie_break)[0] == want
+    order = [p for p in tie_order(tie_break) if p in values]
+    finite = {p: v for p, v in values.items() if np.isfinite(v)}
+    if finite:
+        least, scale = min(finite.values()), max(1.0, *map(abs, finite.values()))
+        want = next(p for p in order if p in finite and finite[p] - least <= 1e-7 * scale)
+    else:
+        want = tie_break
+    assert choose_piece(values, tie_break) == want
+    assert choose_pieces({k: [v, v] for k, v in values.items()}, tie_break).tolist() == [want, want]
 
 
 def test_one_pair_in_plain_floats_equals_the_array_path():
