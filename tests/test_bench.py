@@ -62,7 +62,8 @@ def _made_up(t_pair, t_orca, gap_grid, fleet_ratio):
         "decisions": decisions,
         "simulations": {"fcca/clarabel": {"median": 100 * t_pair, "ratio_to_orca": t_pair / t_orca}},
         "memory": {"process_peak_rss_bytes": {"fcca/grid-64": 1e8}},
-        "batches": {"fcca/clarabel": {"speed_up": 1.5}, "scca/analytic": {"speed_up": 10.0}},
+        "batches": {"fcca/clarabel": {"speed_up": 1.5, "batch_per_second": 0.5 / t_pair},
+                    "scca/analytic": {"speed_up": 10.0, "batch_per_second": 10.0 / t_pair}},
         "fleets": {"one_robot": {"ratio_to_orca": 5 * fleet_ratio}, "fleet_step": {"ratio_to_orca": fleet_ratio},
                    "joint_20": {"ratio": fleet_ratio / 3}},
     }  # fmt: skip
@@ -91,6 +92,9 @@ def test_compare_flags_only_the_ratios_that_worsened():
     rows = {r["figure"]: r for r in bench.compare(after, before)}
     assert rows["250-robot step / pyrvo do_step"]["worse"] and not rows["solve_fleet N=20 / barrier QP"]["worse"]
     assert [r["figure"] for r in rows.values() if r["worse"]] == ["250-robot step / pyrvo do_step"]
+    after["batches"]["fcca/clarabel"]["batch_per_second"] *= 0.5  # a batch twice as slow beside the same ORCA query
+    assert {r["figure"] for r in bench.compare(after, before) if r["worse"]} == {
+        "250-robot step / pyrvo do_step", "solve_many fcca/clarabel, per decision / ORCA query"}
     after["decisions"]["fcca/grid-32"]["median"] *= 0.5  # the grid's advantage halved: worse the other way
     assert {r["figure"] for r in bench.compare(after, before) if r["worse"]} >= {"fcca/grid-32 / fcca/clarabel"}
     assert "WORSE" in bench.format_compare(bench.compare(after, before))

@@ -292,7 +292,8 @@ def ratios(res: dict) -> dict:
 
     ``name -> (value, lower is better)``: a pair's decision over one ORCA query (pyrvo), a robot's
     over one ORCA agent-step, a crowd step over pyrvo's ``do_step``, the joint program over the
-    barrier QP (both Clarabel), the grids over ``fcca/clarabel``.
+    barrier QP (both Clarabel), the grids over ``fcca/clarabel``, a batch's time per decision over one
+    ORCA query (its speed-up over a loop of ``solve`` is a table, not a ratio to a reference).
     """
     d, out = res["decisions"], {}
     if "orca/pyrvo query" in d:
@@ -303,8 +304,10 @@ def ratios(res: dict) -> dict:
     for label, r in res["simulations"].items():
         if "ratio_to_orca" in r and label != "orca/pyrvo":
             out[f"20-s simulation {label} / ORCA's"] = (r["ratio_to_orca"], True)
-    for label, r in res["batches"].items():
-        out[f"solve_many {label} / its loop"] = (1.0 / r["speed_up"], True)
+    if "orca/pyrvo query" in d:  # a batch's time per decision against the reference of a decision
+        orca = d["orca/pyrvo query"]["median"]
+        for label, r in res["batches"].items():
+            out[f"solve_many {label}, per decision / ORCA query"] = (1.0 / (r["batch_per_second"] * orca), True)
     f = res.get("fleets")
     if f:
         out["decide, 10 neighbours / ORCA agent-step"] = (f["one_robot"]["ratio_to_orca"], True)
@@ -348,10 +351,11 @@ def compare(res: dict, before: dict) -> list[dict]:
 
 def format_compare(rows) -> str:
     """The comparison as plain text."""
-    lines = [f"{'figure':<48}{'now':>11}{'committed':>11}{'change':>9}"]
+    w = max([48, *(len(r["figure"]) + 2 for r in rows)])
+    lines = [f"{'figure':<{w}}{'now':>11}{'committed':>11}{'change':>9}"]
     for r in rows:
         flag = "  WORSE" if r["worse"] else ""
-        lines.append(f"{r['figure']:<48}{r['now']:>11.3g}{r['committed']:>11.3g}{r['change']:>8.2f}x{flag}")
+        lines.append(f"{r['figure']:<{w}}{r['now']:>11.3g}{r['committed']:>11.3g}{r['change']:>8.2f}x{flag}")
     bad = sum(r["worse"] for r in rows)
     lines.append(f"{bad} of {len(rows)} ratios worse than the committed bench by more than {WORSE:g}x")
     return "\n".join(lines)
