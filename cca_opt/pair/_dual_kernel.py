@@ -1,5 +1,7 @@
-"""The compiled kernel of the one-multiplier dual (:mod:`cca_opt.pair.duality`), loaded on first use.
+"""The compiled kernels of the pair core, loaded on first use.
 
+The one-multiplier dual (:mod:`cca_opt.pair.duality`), the choice of each pair's piece
+(:func:`cca_opt.pair.core.fcca_pieces`) and the tie-break rule.
 One program at a time, in plain floats: the formulas of ``duality``'s docstring. numba compiles
 them on the first call and caches the machine code on disk, next to this file. Division follows
 IEEE (``error_model="numpy"``): a zero slope gives an infinite Newton step, which the bracket refuses.
@@ -10,7 +12,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .duality import MAX_ITERATIONS, ROOT_TOL
+#: Newton iterations at most (each is a bisection when the Newton step leaves the bracket).
+MAX_ITERATIONS = 200
+#: Stop when ``|g| <= ROOT_TOL * (r_A + r_B + |b|)`` or the bracket is this narrow, relatively.
+ROOT_TOL = 1e-15
 
 
 @njit(cache=True, inline="always", error_model="numpy")

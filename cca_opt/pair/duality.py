@@ -32,11 +32,6 @@ import numpy as np
 
 from .geometry import dot
 
-#: Newton iterations at most (each is a bisection when the Newton step leaves the bracket).
-MAX_ITERATIONS = 200
-#: Stop when ``|g| <= ROOT_TOL * (r_A + r_B + |b|)`` or the bracket is this narrow, relatively.
-ROOT_TOL = 1e-15
-
 
 @dataclass(frozen=True)
 class PieceSolution:
