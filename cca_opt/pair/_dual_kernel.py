@@ -2,6 +2,7 @@
 
 The one-multiplier dual (:mod:`cca_opt.pair.duality`), the choice of each pair's piece
 (:func:`cca_opt.pair.core.fcca_pieces`) and the tie-break rule.
+
 One program at a time, in plain floats: the formulas of ``duality``'s docstring. numba compiles
 them on the first call and caches the machine code on disk, next to this file. Division follows
 IEEE (``error_model="numpy"``): a zero slope gives an infinite Newton step, which the bracket refuses.
