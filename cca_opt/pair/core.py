@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .duality import as_floats
 from .geometry import PIECES, tie_order
 
 
@@ -44,8 +45,7 @@ def fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, opts,
     from ._dual_kernel import choose_all
 
     m = len(b)
-    f = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (m,)))  # noqa: E731
-    v = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (m, 2)))  # noqa: E731
+    f, v = (lambda x: as_floats(x, (m,))), (lambda x: as_floats(x, (m, 2)))  # noqa: E731
     order = np.array([PIECES.index(p) for p in tie_order(opts["tie_break"])], dtype=np.int64)
     values, lowers, pick, safe, gap, v_a, v_b = choose_all(
         f(k_a), f(k_b), v(c_a), v(c_b), f(r_a), f(r_b), np.ascontiguousarray(n, dtype=float),

@@ -61,13 +61,18 @@ class PieceSolution:
     iterations: int
 
 
-def _flat(x, shape):
-    """``x`` broadcast to ``shape`` and flattened, as contiguous floats (no copy when it already is)."""
+def as_floats(x, shape) -> np.ndarray:
+    """``x`` broadcast to ``shape`` as a contiguous float array (``x`` itself when it already is one)."""
     if isinstance(x, np.ndarray) and x.dtype == np.float64 and x.shape == shape and x.flags.c_contiguous:
-        return x.reshape(-1)
+        return x
     out = np.empty(shape)
     out[...] = x
-    return out.reshape(-1)
+    return out
+
+
+def _flat(x, shape):
+    """``x`` broadcast to ``shape`` and flattened, as contiguous floats (no copy when it already is)."""
+    return as_floats(x, shape).reshape(-1)
 
 
 def _shape(x) -> tuple:
