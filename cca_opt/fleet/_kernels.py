@@ -4,7 +4,12 @@ numba compiles them on the first call and caches the machine code on disk, next 
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+
+# The helpers that the kernels call with constant counts (0, 1) get one signature each: without it numba
+# compiles a version for every constant it is called with.
+_F, _I = types.float64, types.int64
+_F1, _F2, _I1 = types.float64[::1], types.float64[:, ::1], types.int64[::1]
 
 #: Relative slack of the feasibility test of a candidate: a row holds within ``FEAS_TOL (Vmax + |beta_m|)``.
 FEAS_TOL = 1e-10
@@ -30,7 +35,7 @@ def _holds(x, y, vm, a, beta, rows, n):
     return True
 
 
-@njit(cache=True)
+@njit(types.UniTuple(_F, 3)(_F2, _I, _F, _F2, _F1, _I1, _I, _F, _F, _F), cache=True)
 def _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd):
     """The best (x, y, squared distance) so far, with the nearest feasible of ``buf[:k]`` (rows: x, y, distance).
 
@@ -52,7 +57,7 @@ def _push(buf, k, x, y, key, bound):
     return k
 
 
-@njit(cache=True)
+@njit(types.none(_F, _F, _F, _F2, _F1, _I1, _I, _F1), cache=True)
 def _project_one(cx, cy, vm, a, beta, rows, n, best):
     """The projection of c onto the disk and rows ``rows[:n]`` into ``best``; ``best[2]`` stays inf if none."""
     buf = np.empty((CHUNK + 4 * n + 2, 3))
@@ -112,7 +117,7 @@ def _project_all(c, v_max, a, beta, active):
     return out, ok
 
 
-@njit(cache=True)
+@njit(_F(_F2, _I, _F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I, _F), cache=True)
 def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
     """``best`` lowered to the least level of the feasible candidates ``buf[:k]`` (rows: x, y, a bound).
 
@@ -157,7 +162,7 @@ def _on_circle(nx, ny, e, vm):
     return True, off * ux - hh * uy, off * uy + hh * ux, off * ux + hh * uy, off * uy - hh * ux
 
 
-@njit(cache=True)
+@njit(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I), cache=True)
 def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
     """``min max_soft (g . V - h)`` over the disk and the hard rows: every vertex of that program is evaluated."""
     if ns == 0:
