@@ -63,7 +63,7 @@ def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
             cbx * cbx + cby * cby, kk_a, kk_b)  # fmt: skip
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")  # scalars only: an ordinary call, compiled once for its three callers
 def _solve_one(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny, bi):
     """One program's optimum: ``(feasible, vax, vay, vbx, vby, lam, value, lower, iterations)``."""
     s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, kk_a, kk_b = _data(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny)
