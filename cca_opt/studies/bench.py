@@ -185,12 +185,16 @@ def memory(encounter) -> dict:
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         out[label] = {"peak_bytes": int(peak), "seconds": elapsed}
+    # the child's own peak: VmHWM starts afresh with the new program, where ru_maxrss keeps the parent's peak
+    # across fork and exec (Linux); ru_maxrss only where there is no /proc
     code = (
-        "import resource, numpy as np, cca_opt;"
+        "import os, resource, numpy as np, cca_opt;"
         "from cca_opt.pair.sampling import random_encounter;"
         "e = random_encounter(np.random.default_rng(0));"
         "{}"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "hwm = [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')] "
+        "if os.path.exists('/proc/self/status') else [];"
+        "print(hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
     )
     rss = {}
     for name, body in (
@@ -200,7 +204,7 @@ def memory(encounter) -> dict:
         res = subprocess.run(
             [sys.executable, "-c", code.format(body)], capture_output=True, text=True, check=True
         )
-        rss[name] = int(res.stdout.split()[-1]) * 1024  # ru_maxrss is in KiB on Linux
+        rss[name] = int(res.stdout.split()[-1]) * 1024  # both in KiB on Linux
     out["process_peak_rss_bytes"] = rss
     return out
 
