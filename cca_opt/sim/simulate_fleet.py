@@ -68,16 +68,17 @@ def _neighbour_lists(views, reaction: float, max_n: int, cooperative):
     Its own entry of its row of ``views`` is where it is.
     """
     n = len(views)
-    out = []
-    for i in range(n):
-        if max_n == 0 or not cooperative[i]:
-            out.append(np.zeros(0, int))
-            continue
-        d = norm(views[i] - views[i, i])
-        d[i] = np.inf
-        idx = np.flatnonzero(d <= reaction)
-        out.append(idx[np.argsort(d[idx], kind="stable")][:max_n])
-    return out
+    if max_n == 0 or n == 0:
+        return [np.zeros(0, int) for _ in range(n)]
+    own = np.arange(n)
+    d = norm(views - views[own, own][:, None, :])  # (n, n): row i as robot i sees the others
+    d[own, own] = np.inf
+    rows, cols = np.nonzero(d <= reaction)  # row by row, each row's by index
+    order = np.lexsort((d[rows, cols], rows))  # by row, then nearest first, ties by index (a stable sort)
+    cols = cols[order]
+    ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
+    return [cols[a : min(b, a + max_n)] if cooperative[i] else np.zeros(0, int)
+            for i, (a, b) in enumerate(zip([0, *ends[:-1]], ends))]  # fmt: skip
 
 
 def _check(method, backend, seed, noise, sigma, margin, options, scenario):
