@@ -1,10 +1,16 @@
-"""The compiled kernels of the robot's program (:mod:`cca_opt.fleet.robot_program`), loaded on first use.
+"""The compiled kernels of the fleet layer, loaded on first use.
+
+The robot's program (:mod:`cca_opt.fleet.robot_program`), the pairs' separating lines
+(:func:`cca_opt.fleet.constraints.separating_line`) and the pairs' programs
+(:func:`cca_opt.fleet.pieces.pair_pieces`).
 
 numba compiles them on the first call and caches the machine code on disk, next to this file.
 """
 
 import numpy as np
 from numba import njit, types
+
+from ..pair._dual_kernel import choose_all
 
 # The helpers that the kernels call with constant counts (0, 1) get one signature each: without it numba
 # compiles a version for every constant it is called with.
@@ -381,3 +387,52 @@ def separating_lines(p, v_i, v_j, rr, contact, dt, responsible, slack):
             g_out[r] = (d - contact[r]) / dt
         n_out[r, 0], n_out[r, 1] = nx, ny
     return n_out, g_out
+
+
+@njit(cache=True)
+def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, v_max, velocities, n, valid, b, order, tie_tol):
+    """:func:`cca_opt.fleet.pieces.pair_pieces` after the geometry: each pair's programs as its A and B, solved.
+
+    Row ``r`` is the pair (``i_idx[r]``, ``j_idx[r]``); ``flip``: j is the pair's A; a non-cooperative j is
+    B at rest with each piece's offset shifted by ``n . v_j``. Returns the shifted offsets and, from
+    :func:`cca_opt.pair._dual_kernel.choose_all`, the values, lower bounds, pick, safe and gap, with the pair's
+    optimum in i's frame (``vi_star``, ``vj_star``: the own optima where they were safe) and the normals in it.
+    """
+    m, npc = b.shape
+    k_a, k_b, r_a, r_b, cst, scale = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    c_a, c_b, rel_own, own_a, own_b = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2)), \
+        np.empty((m, 2))  # fmt: skip
+    shifted = np.empty((m, npc))
+    for r in range(m):
+        i, j, f, co = i_idx[r], j_idx[r], flip[r], coop[r]
+        vjx, vjy = velocities[j, 0], velocities[j, 1]
+        kj = k[j] if co else 1.0
+        cjx, cjy = (c[j, 0], c[j, 1]) if co else (0.0, 0.0)
+        rj = v_max[j] if co else 0.0
+        ojx, ojy = (own[j, 0], own[j, 1]) if co else (vjx, vjy)
+        if f:  # the pair's program with j as A
+            k_a[r], k_b[r], r_a[r], r_b[r] = kj, k[i], rj, v_max[i]
+            c_a[r, 0], c_a[r, 1], c_b[r, 0], c_b[r, 1] = cjx, cjy, c[i, 0], c[i, 1]
+            rel_own[r, 0], rel_own[r, 1] = ojx - own[i, 0], ojy - own[i, 1]
+            own_a[r, 0], own_a[r, 1], own_b[r, 0], own_b[r, 1] = ojx, ojy, own[i, 0], own[i, 1]
+        else:
+            k_a[r], k_b[r], r_a[r], r_b[r] = k[i], kj, v_max[i], rj
+            c_a[r, 0], c_a[r, 1], c_b[r, 0], c_b[r, 1] = c[i, 0], c[i, 1], cjx, cjy
+            rel_own[r, 0], rel_own[r, 1] = own[i, 0] - ojx, own[i, 1] - ojy
+            own_a[r, 0], own_a[r, 1], own_b[r, 0], own_b[r, 1] = own[i, 0], own[i, 1], ojx, ojy
+        w = 0.0 if co else 1.0
+        for q in range(npc):
+            shifted[r, q] = b[r, q] + w * (n[r, q, 0] * vjx + n[r, q, 1] * vjy)
+        cst[r] = const[i] + (const[j] if co else 0.0)
+        scale[r] = v_max[i] + v_max[j]
+    values, lowers, pick, safe, gap, v_a, v_b = choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, shifted, valid, rel_own,
+                                                           scale, cst, order, tie_tol)  # fmt: skip
+    vi, vj, n_out = np.empty((m, 2)), np.empty((m, 2)), np.empty_like(n)
+    for r in range(m):
+        for d in range(2):
+            va = own_a[r, d] if safe[r] else v_a[r, d]
+            vb = own_b[r, d] if safe[r] else v_b[r, d]
+            vi[r, d], vj[r, d] = (vb, va) if flip[r] else (va, vb)
+            for q in range(npc):  # in i's frame: V_i - V_j = -(V_A - V_B)
+                n_out[r, q, d] = -n[r, q, d] if flip[r] else n[r, q, d]
+    return shifted, values, lowers, pick, safe, gap, vi, vj, n_out

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..pair.core import fcca_pieces, stacked
-from ..pair.geometry import dot, pair_geometry
+from ..pair.geometry import PIECES, pair_geometry, tie_order
 from .obstacles import obstacle_geometry
 
 #: A gap below 0 by less than this fraction of the combined radius is contact up to rounding, not overlap:
@@ -54,25 +54,14 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     p_rel = np.where(flip[:, None], p_i - p_j, p_j - p_i)  # B relative to A
     geo = pair_geometry(p_rel, rr, opts["horizon"], opts["separation"] * (vm_i + vm_j))
     n, valid, b = stacked(geo)
-    v_j = fleet.velocities[j_idx]
-    sel = lambda mask, x, y: np.where(mask.reshape(mask.shape + (1,) * (np.ndim(x) - 1)), x, y)  # noqa: E731
-    # A's and B's parts of each program; a non-cooperative B is at rest with b shifted by n . v_j
-    k_i, c_i = costs.k[i_idx], costs.c[i_idx]
-    k_j = np.where(coop, costs.k[j_idx], 1.0)
-    c_j = np.where(coop[:, None], costs.c[j_idx], 0.0)
-    r_j = np.where(coop, vm_j, 0.0)
-    k_a, k_b, c_a, c_b = sel(flip, k_j, k_i), sel(flip, k_i, k_j), sel(flip, c_j, c_i), sel(flip, c_i, c_j)
-    r_a, r_b = sel(flip, r_j, vm_i), sel(flip, vm_i, r_j)
-    b = b + np.where(coop, 0.0, 1.0)[:, None] * dot(n, v_j[:, None, :])
-    own_j = np.where(coop[:, None], own[j_idx], v_j)
-    rel_own = sel(flip, own_j - own[i_idx], own[i_idx] - own_j)
-    const = costs.const[i_idx] + np.where(coop, costs.const[j_idx], 0.0)  # the pair's cost J_A + J_B, as solve()
-    out = fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, vm_i + vm_j, opts, const)
-    own_a, own_b = sel(flip, own_j, own[i_idx]), sel(flip, own[i_idx], own_j)
-    va = np.where(out["safe"][:, None], own_a, out["v_a"])
-    vb = np.where(out["safe"][:, None], own_b, out["v_b"])
-    out["vi_star"], out["vj_star"] = sel(flip, vb, va), sel(flip, va, vb)
-    out["n"] = np.where(flip[:, None, None], -n, n)  # in i's frame: V_i - V_j = -(V_A - V_B)
+    from ._kernels import pair_programs
+
+    order = np.array([PIECES.index(p) for p in tie_order(opts["tie_break"])], dtype=np.int64)
+    b, values, lowers, pick, safe, gap, vi, vj, n_i = pair_programs(
+        i_idx, j_idx, flip, coop, costs.k, costs.c, costs.const, own, fleet.v_max, fleet.velocities,
+        np.ascontiguousarray(n), valid, np.ascontiguousarray(b), order, float(opts["tie_tol"]))  # fmt: skip
+    out = {"n": n_i, "b": b, "valid": valid, "values": values, "lowers": lowers, "pick": pick, "safe": safe,
+           "gap": gap, "vi_star": vi, "vj_star": vj}  # fmt: skip
     out["coop"], out["rr"], out["flip"] = coop, rr, flip
     return out
 
