@@ -71,7 +71,10 @@ def decisions(encounters, repeats: int = 3) -> dict:
     times = {k: [] for k in table}
     costs = {k: [] for k in table}
     pruned = {k: [] for k in table}
+    orca = []  # the reference, in the same rounds as every configuration
     for _ in range(repeats):
+        if _has_pyrvo():
+            orca += _orca_query_times(encounters)
         for label, (method, backend, opts) in table.items():
             costs[label], pruned[label] = [], []
             for e in encounters[::10] if label in SLOW else encounters:
@@ -95,8 +98,8 @@ def decisions(encounters, repeats: int = 3) -> dict:
             # share of decisions that pruned a piece (None: the backend solves every piece)
             "pruned": None if None in pruned[label] else float(np.mean(pruned[label])),
         }
-    if _has_pyrvo():
-        q = np.array(_orca_query_times(encounters))
+    if orca:
+        q = np.array(orca)
         out["orca/pyrvo query"] = {
             "n": int(q.size),
             "median": float(np.median(q)),
