@@ -41,7 +41,8 @@ def test_the_committed_crowd_results_are_what_the_code_produces():
 
     res = json.loads((ROOT / CROWD_JSON).read_text())
     wanted = [("circle", 8, "fcca/dual"), ("robotarium", 4, "fcca/dual"), ("circle_jittered", 4, "orca/pyrvo"),
-              ("random_swap", 16, "barrier/clarabel")]  # fmt: skip
+              ("random_swap", 16, "barrier/clarabel"), ("circle", 8, "barrier-robotarium/clarabel"),
+              ("circle", 8, "vo/dual")]  # fmt: skip
     rows = [r for r in res["rows"] if (r["family"], r["n"], r["label"]) in wanted and r["seed"] == 0]
     assert len(rows) == len(wanted)
     for row in rows:
