@@ -3,8 +3,9 @@
 A robot's decision keeps, against each neighbour, the piece of the pair's CVO complement that
 the pair's FCCA chose (:func:`pair_pieces`), and against each obstacle the piece of its velocity
 obstacle that the robot's own program chose (:func:`obstacle_pieces`). Both solve every piece
-exactly through the one-multiplier dual (:func:`cca_opt.pair.duality.solve_pieces`) and pick the
-best by the tie-break rule (:func:`choose`).
+exactly through the one-multiplier dual and pick the best by the tie-break rule, in the pair
+core's compiled choice (:func:`cca_opt.pair._dual_kernel.choose_all`; for the pairs through
+:func:`cca_opt.fleet._kernels.pair_programs`).
 
 Each pair's program is solved in one orientation that both of its robots compute alike: the
 robot whose position comes first (by x, then y) is A. So the two robots of a pair, perceiving

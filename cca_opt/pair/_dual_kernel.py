@@ -138,15 +138,9 @@ def solve_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b):
 def solve_pair(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n, b):
     """:func:`solve_all` of one pair (scalars) on the pieces ``n`` (P, 2), ``b`` (P,)."""
     m = len(b)
-    v_a, v_b = np.empty((m, 2)), np.empty((m, 2))
-    lam, value, lower = np.empty(m), np.empty(m), np.empty(m)
-    feasible = np.empty(m, dtype=np.bool_)
-    most = 0
-    for i in range(m):
-        feasible[i], v_a[i, 0], v_a[i, 1], v_b[i, 0], v_b[i, 1], lam[i], value[i], lower[i], it = _solve_one(
-            k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n[i, 0], n[i, 1], b[i])
-        most = max(most, it)
-    return v_a, v_b, lam, value, lower, feasible, most
+    c_a, c_b = np.empty((m, 2)), np.empty((m, 2))
+    c_a[:, 0], c_a[:, 1], c_b[:, 0], c_b[:, 1] = cax, cay, cbx, cby
+    return solve_all(np.full(m, k_a), np.full(m, k_b), c_a, c_b, np.full(m, r_a), np.full(m, r_b), n, b)
 
 
 @njit(cache=True, inline="always")
@@ -184,7 +178,7 @@ def tie_picks(values, order, tie_tol):
 
 @njit(cache=True, error_model="numpy")
 def choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, const, order, tie_tol):
-    """:func:`cca_opt.pair.core.choose` with every piece's program solved here (M rows, P pieces)."""
+    """:func:`cca_opt.pair.core.fcca_pieces`' choice, every valid piece's program solved here (M rows, P pieces)."""
     m, npc = b.shape
     values, lowers = np.full((m, npc), np.inf), np.full((m, npc), np.inf)
     pick = np.zeros(m, dtype=np.int64)
