@@ -275,7 +275,7 @@ def batches(encounters, repeats: int) -> dict:
         method, backend, opts = config(label)
         encs = list(encounters) * copies
         solve_many(encs[:10], method, backend, **opts)
-        batch, loop = [], []
+        batch, loop, orca = [], [], []
         for _ in range(repeats):
             start = time.perf_counter()
             solve_many(encs, method, backend, **opts)
@@ -284,6 +284,8 @@ def batches(encounters, repeats: int) -> dict:
             for e in encounters:
                 solve(e, method, backend, **opts)
             loop.append((time.perf_counter() - start) * copies)
+            if _has_pyrvo():  # the batch's reference, in the same rounds
+                orca += _orca_query_times(encounters)
         n = len(encs)
         out[label] = {
             "decisions": n,
@@ -291,6 +293,8 @@ def batches(encounters, repeats: int) -> dict:
             "loop_per_second": float(n / np.median(loop)),
             "speed_up": float(np.median(loop) / np.median(batch)),
         }
+        if orca:
+            out[label]["orca_query"] = float(np.median(orca))
     return out
 
 
@@ -312,8 +316,8 @@ def ratios(res: dict) -> dict:
         if "ratio_to_orca" in r and label != "orca/pyrvo":
             out[f"20-s simulation {label} / ORCA's"] = (r["ratio_to_orca"], True)
     if "orca/pyrvo query" in d:  # a batch's time per decision against the reference of a decision
-        orca = d["orca/pyrvo query"]["median"]
-        for label, r in res["batches"].items():
+        for label, r in res["batches"].items():  # the ORCA query of the batch's own rounds, where there is one
+            orca = r.get("orca_query", d["orca/pyrvo query"]["median"])
             out[f"solve_many {label}, per decision / ORCA query"] = (1.0 / (r["batch_per_second"] * orca), True)
     f = res.get("fleets")
     if f:
@@ -368,6 +372,19 @@ def format_compare(rows) -> str:
     return "\n".join(lines)
 
 
+def _median_times(fns: dict, repeats: int) -> dict:
+    """``name -> median seconds`` of each function, called in turn in every round (a figure and its reference)."""
+    for fn in fns.values():
+        fn()  # warm-up
+    times = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - start)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
 def _median_time(fn, repeats: int) -> float:
     fn()  # warm-up
     times = []
@@ -414,12 +431,13 @@ def fleets(repeats: int) -> dict:
     ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
                  v_max=2.0, pref_speed=1.0)  # fmt: skip
     opts = {"reaction_radius": 15.0, "max_neighbours": 10}
-    one = _median_time(lambda: decide_many(ring, [0], **opts), 20 * repeats)
     from ..baselines.orca import OrcaFleet
 
     orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
     pref = preferred_velocities(ring)
-    agent = _median_time(lambda: orca11.step(ring.positions, ring.velocities, pref), 20 * repeats) / 11
+    t = _median_times({"decide": lambda: decide_many(ring, [0], **opts),
+                       "orca": lambda: orca11.step(ring.positions, ring.velocities, pref)}, 20 * repeats)  # fmt: skip
+    one, agent = t["decide"], t["orca"] / 11
     # where a decision's time goes: the neighbours, the rows (the pair programs among them), the robot's program
     costs, own = robot_costs(ring), robot_costs(ring).own_optima()
     from ..fleet.decision import check_decide_options, robot_rows
@@ -444,9 +462,10 @@ def fleets(repeats: int) -> dict:
     # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
     sc, crowd, orca = _snapshot(250, 100.0)
     pref = preferred_velocities(crowd)
-    fleet_step = _median_time(lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
-                                                  time_step=sc.dt), repeats)  # fmt: skip
-    rvo_step = _median_time(lambda: orca.step(crowd.positions, crowd.velocities, pref), 5 * repeats)
+    t = _median_times({"cca": lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
+                                                  time_step=sc.dt),
+                       "orca": lambda: orca.step(crowd.positions, crowd.velocities, pref)}, 2 * repeats)  # fmt: skip
+    fleet_step, rvo_step = t["cca"], t["orca"]
     ds = decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10, time_step=sc.dt)
     out["fleet_step"] = {"robots": 250, "decide_many": fleet_step, "pyrvo_do_step": rvo_step,
                          "ratio_to_orca": fleet_step / rvo_step,
@@ -454,9 +473,10 @@ def fleets(repeats: int) -> dict:
                          "mean_neighbours": float(np.mean([len(d.neighbours) for d in ds]))}  # fmt: skip
     # the joint program of 20 robots beside the barrier certificates' QP, both with Clarabel
     sc20, f20, _ = _snapshot(20, 4.0)
-    joint = _median_time(lambda: solve_fleet(f20, backend="clarabel"), repeats)
     qp = BarrierCertificates(f20.radius, f20.v_max)
-    barrier = _median_time(lambda: qp.step(f20.positions, preferred_velocities(f20)), repeats)
+    t = _median_times({"joint": lambda: solve_fleet(f20, backend="clarabel"),
+                       "barrier": lambda: qp.step(f20.positions, preferred_velocities(f20))}, 2 * repeats)  # fmt: skip
+    joint, barrier = t["joint"], t["barrier"]
     sol = solve_fleet(f20, backend="clarabel")
     out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
                        "ratio": joint / barrier, "rows": sol.extras["items"],
@@ -501,8 +521,10 @@ def scaling(repeats: int, sizes=SCALING_SIZES) -> dict:
         orca = OrcaFleet(f, (), 0.25, 15.0, 10, 10.0)
         pref = preferred_velocities(f)
         reps = repeats if n <= 250 else max(2, repeats // 2)
-        cca = _median_time(lambda: decide_many(f, None, reaction_radius=15.0, max_neighbours=10, time_step=0.25), reps)
-        rvo = _median_time(lambda: orca.step(f.positions, f.velocities, pref), 4 * reps)
+        t = _median_times({"cca": lambda: decide_many(f, None, reaction_radius=15.0, max_neighbours=10,
+                                                      time_step=0.25),
+                           "orca": lambda: orca.step(f.positions, f.velocities, pref)}, 2 * reps)  # fmt: skip
+        cca, rvo = t["cca"], t["orca"]
         return {"robots": n, "decide_many": cca, "pyrvo_do_step": rvo, "ratio": cca / rvo}
 
     rows = [time_both(n) for n in sizes]
