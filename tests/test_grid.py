@@ -65,7 +65,17 @@ def test_fcca_grid_is_never_below_the_exact_optimum(e, a):
     sol = cca_opt.solve(e, "fcca", "grid", resolution=a)
     assert sol.cost >= cca_opt.solve(e, "fcca", "dual").cost - 1e-9
     cert = sol.extras["certificate"]
-    assert cert["gap"] >= -1e-9 and sol.status == "optimal"  # the lattice optimum; its gap is reported
+    assert cert["gap"] >= -1e-9  # the lattice optimum; its gap is reported
+    assert sol.status == ("optimal" if cert["gap"] <= cert["tolerance"] else "feasible")  # optimal only if certified
+
+
+def test_a_coarse_grid_is_feasible_not_optimal_and_scca_is_never_certified():
+    enc = cca_opt.Encounter(p_a=[-5, 0], p_b=[5, 0], v_a=[1, 0], v_b=[-1, 0], r_a=0.0, r_b=np.pi)
+    sol = cca_opt.solve(enc, "fcca", "grid", resolution=1)
+    assert sol.extras["certificate"]["gap"] > sol.extras["certificate"]["tolerance"] and sol.status == "feasible"
+    assert cca_opt.solve(enc, "scca").status == "feasible" and "certificate" not in cca_opt.solve(enc, "scca").extras
+    assert cca_opt.solve(enc, "dcca", "grid", resolution=8).status == "feasible"
+    assert cca_opt.solve(enc, "fcca", "dual").status == "optimal"
 
 
 @given(encounters(overlap=False), st.sampled_from([3, 4, 8]))

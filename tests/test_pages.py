@@ -1,6 +1,7 @@
 """The docs pages and the README's results are rendered from the committed JSON (cca_opt.studies.pages)."""
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -34,9 +35,21 @@ def test_the_readme_is_short():
     assert len((ROOT / "README.md").read_bytes()) < 10_000
 
 
+#: A run that touches is chaotic: it makes contact step after step, and a last-bit difference between CPUs (a
+#: fused multiply-add, a vectorised libm) moves which steps touch. Its counts are compared within these bounds.
+CHAOTIC_CONTACTS = (3, 0.25)  # |collisions - committed| <= max(3, 25 % of the committed count)
+CHAOTIC_REL = 0.25  # penetration and separation within 25 %; the makespan only as arrived or not (its steps move)
+#: A contact-free run is stable: its outcome (contacts, arrivals, steps) is compared exactly, and its continuous
+#: metrics to this relative tolerance (a last-bit difference moves them by rounding, far less than this).
+STABLE_REL = 1e-6
+
+
 def test_the_committed_crowd_results_are_what_the_code_produces():
-    """A few committed runs of docs/crowd_bench.json, rerun: the same metrics (a change that moves the trajectories
-    must regenerate the results, cca-opt crowd-bench --json docs/crowd_bench.json, then cca-opt pages)."""
+    """A few committed runs of docs/crowd_bench.json, rerun (a change that moves the trajectories must regenerate the
+    results, cca-opt crowd-bench --json docs/crowd_bench.json, then cca-opt pages).
+
+    Exactly what is stable on any CPU (every CCA row, the outcome of every contact-free run), within
+    a stated tolerance what a last-bit difference can move (the counts of runs that touch)."""
     from cca_opt.studies.crowd import _task
 
     res = json.loads((ROOT / CROWD_JSON).read_text())
@@ -45,7 +58,21 @@ def test_the_committed_crowd_results_are_what_the_code_produces():
               ("circle", 8, "vo/dual")]  # fmt: skip
     rows = [r for r in res["rows"] if (r["family"], r["n"], r["label"]) in wanted and r["seed"] == 0]
     assert len(rows) == len(wanted)
+    assert any(r["collisions"] for r in rows) and any(not r["collisions"] for r in rows)  # both kinds are checked
     for row in rows:
         m = _task(row)["metrics"]
-        for key in ("success_rate", "collisions", "max_penetration", "min_separation", "makespan_ratio", "steps"):
-            assert m[key] == pytest.approx(row[key], rel=1e-9, abs=1e-12), (row["family"], row["label"], key)
+        where = (row["family"], row["n"], row["label"])
+        stable = row["label"].startswith("fcca") or row["collisions"] == 0
+        if stable:
+            for key in ("success_rate", "collisions", "steps"):
+                assert m[key] == row[key], (where, key)
+            for key in ("max_penetration", "min_separation", "makespan_ratio"):
+                assert m[key] == pytest.approx(row[key], rel=STABLE_REL, abs=1e-12), (where, key)
+            continue
+        assert m["collisions"] > 0, where  # it still touches
+        assert abs(m["collisions"] - row["collisions"]) <= max(CHAOTIC_CONTACTS[0], CHAOTIC_CONTACTS[1] *
+                                                               row["collisions"]), where  # fmt: skip
+        assert m["success_rate"] == pytest.approx(row["success_rate"], abs=1.0 / row["n"] + 1e-12), where
+        for key in ("max_penetration", "min_separation"):
+            assert m[key] == pytest.approx(row[key], rel=CHAOTIC_REL), (where, key)
+        assert math.isfinite(m["makespan_ratio"]) == math.isfinite(row["makespan_ratio"]), where

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..status import INACCURATE, OPTIMAL
+from ..status import FEASIBLE, INACCURATE, OPTIMAL
 from . import reference
 from .duality import dual_bound
 from .evaluation import cost
@@ -75,8 +75,7 @@ def certify_fcca(encounter, geometry: CVO, candidate, options: dict, policy: str
     cert = {"lower_bound": lower, "gap": j - lower, "tolerance": allowed_gap(j, lower, options),
             "bound_from": source, "recovered": False}  # fmt: skip
     if cert["gap"] <= cert["tolerance"]:
-        if policy in (RECOVER, FLAG):
-            candidate.status = OPTIMAL  # certified, whatever the solver's own accuracy flag said
+        candidate.status = OPTIMAL  # certified, whatever the solver's own accuracy flag said
     elif policy == RECOVER:
         v_a, v_b, piece, costs, lower = reference.fcca(encounter, geometry, options["tie_break"], options["tie_tol"])
         j_new = float(cost(encounter, v_a, v_b))
@@ -87,6 +86,8 @@ def certify_fcca(encounter, geometry: CVO, candidate, options: dict, policy: str
         candidate.extras["piece_costs"] = costs
     elif policy == FLAG:
         candidate.status = INACCURATE
+    elif policy == REPORT:  # a lattice optimum: optimal only within the tolerance of the exact bound
+        candidate.status = FEASIBLE
     candidate.extras["certificate"] = cert
     return candidate
 

@@ -118,8 +118,10 @@ def _bench(args) -> int:
     if args.before is not None:
         print(f"\nAgainst {args.compare}\n" + format_compare(compare(res, args.before)))
     if args.json:
+        from .provenance import provenance
+
         with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+            json.dump({"meta": provenance(), **res}, fh, indent=1)
     return 0
 
 
@@ -157,7 +159,9 @@ def _crowd_bench(args) -> int:
         res = run(args.preset, ex)
     print(format_tables(res))
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1, default=jsonable))
+        from .provenance import provenance
+
+        Path(args.json).write_text(json.dumps({"meta": provenance(), **res}, indent=1, default=jsonable))
     return 0
 
 
@@ -218,6 +222,9 @@ def _perception(args) -> int:
 
     with Executor(workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress) as ex:
         res = run(args.preset, ex)
+    from .provenance import provenance
+
+    res = {"meta": provenance(), **res}
     text = render(res)
     if args.out:
         out = Path(args.out)

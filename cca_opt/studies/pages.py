@@ -40,6 +40,16 @@ def _us(x) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x * 1e6:.0f} us"
 
 
+def provenance_line(res: dict) -> list[str]:
+    """Where the JSON came from (its ``meta`` block: the command, the CPU, the versions), as page lines."""
+    meta = res.get("meta")
+    if not meta:
+        return []
+    vers = ", ".join(f"{k} {v}" for k, v in meta["versions"].items() if v)
+    return [f"Made by `{meta['command']}` on {meta['date']}: {meta['cpu']}, {meta['machine']['cpus']} CPUs, "
+            f"{meta['machine']['platform']}; {vers}.", ""]
+
+
 def _target_lines(targets) -> list[str]:
     out = ["| target | measured | limit | met |", "| --- | ---: | ---: | --- |"]
     for t in targets:
@@ -62,7 +72,8 @@ def crowds_page(res: dict, full: bool = False) -> str:
              "of robots home before the timeout (4x the ideal makespan); the makespan is over the ideal "
              "straight-line time at the preferred speed (`never`: not every robot arrived); decision: the "
              "median time per agent-step. Several runs (jittered seeds): success averaged, contacts summed, "
-             "the worst penetration, separation and makespan.", "", "## Targets", ""]  # fmt: skip
+             "the worst penetration, separation and makespan.", ""]  # fmt: skip
+    lines += provenance_line(res) + ["## Targets", ""]
     lines += _target_lines(res["targets"])
     lines += ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |"]
     lines += [f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items()]
@@ -89,7 +100,8 @@ def performance_page(res: dict) -> str:
 
     lines = ["# Performance", "", "Rendered by `cca-opt pages` from `docs/bench.json`, which `cca-opt bench --json "
              "docs/bench.json` wrote on this project's 2-core machine; rerun it for yours. Every figure is "
-             "measured in one process beside its reference.", "", "## Targets", ""]  # fmt: skip
+             "measured in one process beside its reference.", ""]  # fmt: skip
+    lines += provenance_line(res) + ["## Targets", ""]
     lines += _target_lines(res["targets"])
     lines += ["", "## Tables", "", "```text", format_tables(res).split("\nTargets")[0].rstrip(), "```"]
     if "scaling" in res:

@@ -286,7 +286,8 @@ def report(results: dict) -> str:
         "# cca_opt validation report",
         "",
         f"Produced by `{meta['command']}` ({meta['preset']} preset{default}) on {meta['date']}, "
-        f"{meta['executor']}, {meta['machine']['platform']} with {meta['machine']['cpus']} CPUs, "
+        f"{meta['executor']}, {meta['machine']['platform']} with {meta['machine']['cpus']} CPUs"
+        f"{' (' + meta['cpu'] + ')' if meta.get('cpu') else ''}, "
         f"in {sum(meta['elapsed_seconds'].values()):.0f} s.",
         "",
         f"Versions: {vers}.",

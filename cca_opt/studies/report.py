@@ -6,11 +6,7 @@ produced them) and ``DIR/results.json`` (every raw number).
 
 from __future__ import annotations
 
-import datetime
-import importlib.metadata
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -19,23 +15,8 @@ from .._jsonio import jsonable
 from . import accuracy, agreement, closed_loop, paper_figures, plots, render
 from .configs import FULL, PRESETS, QUICK, TINY  # noqa: F401 - the presets, re-exported
 from .executor import Executor
+from .provenance import provenance, versions  # noqa: F401 - versions, re-exported
 from .render import RESULT_KEYS  # noqa: F401
-
-PACKAGES = ("numpy", "scipy", "casadi", "clarabel", "cvxpy", "pyrvo", "dask", "distributed", "matplotlib")
-
-
-def versions() -> dict:
-    """Versions of Python, cca_opt and the packages the report used."""
-    out = {"python": sys.version.split()[0], "cca_opt": _version("cca_opt")}
-    out.update({p: _version(p) for p in PACKAGES})
-    return out
-
-
-def _version(name):
-    try:
-        return importlib.metadata.version(name)
-    except importlib.metadata.PackageNotFoundError:
-        return None
 
 
 def example(outdir: Path) -> dict:
@@ -111,17 +92,8 @@ def build(
         from . import perception
 
         figures.update(perception.plot(results["perception"], outdir))
-    meta = {
-        "command": command or "cca_opt.studies.report.build",
-        "preset": preset,
-        "config": cfg,
-        "versions": versions(),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
-        "executor": where,
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "elapsed_seconds": elapsed,
-        "figures": figures,
-    }
+    meta = {**provenance(command or "cca_opt.studies.report.build"), "preset": preset, "config": cfg,
+            "executor": where, "elapsed_seconds": elapsed, "figures": figures}
     results = {"meta": meta, **results}
     (outdir / "results.json").write_text(json.dumps(results, indent=1, default=jsonable))
     (outdir / "report.md").write_text(render.report(results))

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ...status import FEASIBLE
 from ..batch import EncounterBatch, cvos
 from ..candidate import Candidate, Candidates
 from ..evaluation import cost, desired_relative_heading
@@ -74,11 +75,11 @@ def solve_batch(method: str, encounters: list, options: dict) -> Candidates:
         {"delta": float(d), "piece_costs": {"left": float(cl), "right": float(cr)}}
         for d, cl, cr in zip(delta, costs["left"], costs["right"])
     ]
-    return Candidates(v_a, v_b, [str(s) for s in sides], None, extras)
+    return Candidates(v_a, v_b, [str(s) for s in sides], [FEASIBLE] * len(sides), extras)
 
 
 def solve(method: str, encounter, geometry, options: dict) -> Candidate:
     """The SCCA answer of one predicted collision (the same code as :func:`solve_batch`)."""
     v_a, v_b, delta, side, costs = _pick(encounter, geometry, options)
-    return Candidate(v_a, v_b, str(side), extras={"delta": float(delta),
+    return Candidate(v_a, v_b, str(side), FEASIBLE, extras={"delta": float(delta),
                                                   "piece_costs": {s: float(c) for s, c in costs.items()}})  # fmt: skip

@@ -19,6 +19,7 @@ import numpy as np
 from ... import _validate
 from ...exceptions import ProblemError
 from ...options import Option, choice
+from ...status import FEASIBLE
 from ..candidate import Candidate
 from ..certificate import REPORT
 from ..encounter import Encounter
@@ -170,7 +171,7 @@ def fcca_batch(encounters, geos, resolution: int, tie_break: str, tie_tol: float
                 picks[side] = (ii[pick], jj[pick])
             side = choose_piece(bests, tie_break, tie_tol)
             i, j = picks[side]
-            out.append(Candidate(lat_a[k][i].copy(), lat_b[k][j].copy(), side, extras={
+            out.append(Candidate(lat_a[k][i].copy(), lat_b[k][j].copy(), side, FEASIBLE, extras={
                 "resolution": resolution, "lattice_points": n, "pairs_evaluated": n * n,
                 "piece_costs": bests}))  # fmt: skip
     return out
@@ -207,6 +208,7 @@ def dcca(
         lat_a[i].copy(),
         v_b[i].copy(),
         side,
+        FEASIBLE,  # the lattice optimum of each stage; not certified against the exact stages
         extras={
             "resolution": resolution,
             "relative": relative,
