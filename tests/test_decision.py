@@ -386,8 +386,11 @@ def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
                    directions=[np.nan, 0.5, np.pi], cooperative=[True, True, False])  # fmt: skip
     assert np.allclose(decide(f, 0).velocity, decide(padded, 0).velocity)
     assert f.directions[2] == pytest.approx(np.pi)  # the walker's heading
-    with pytest.raises(ProblemError, match="robot 1 needs exactly one objective"):
-        Fleet([[0, 0], [5, 0]], np.zeros((2, 2)), goals=[[8, 3], None])
+    with pytest.raises(ProblemError, match="robot 1 has two objectives"):
+        Fleet([[0, 0], [5, 0]], np.zeros((2, 2)), goals=[[8, 3], [1, 1]], directions=[None, 0.5])
+    unknown = Fleet([[0, 0], [5, 0]], [[0, 0], [-0.5, 0.1]], goals=[[8, 3], None])  # robot 1: inferred from its motion
+    assert list(unknown.has_objective) == [True, False]
+    assert np.allclose(unknown.preferred_velocities()[1], [-0.5, 0.1])
     ctrl = Controller(radius=0.5, v_max=1.0, dt=0.1)
     _, info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
                         [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
@@ -464,3 +467,112 @@ def test_obstacles_beyond_their_horizon_leave_the_intent_alone():
 
     own = robot_costs(f).own_optima()[0]  # the robot's own optimum: toward its waypoint
     assert np.allclose(near.velocity, own) and np.hypot(*cone.velocity) < 0.5 * np.hypot(*own)
+
+
+def _observed_with_errors(fleet, delta, kind, rng):
+    """Each robot's view of every other robot with its own error of size ``delta``, in the worst directions.
+
+    ``kind``: 0 every neighbour seen nearer, 1 farther, 2 sideways (each observer its own side), 3 the two robots
+    of a pair err in opposite senses about each other, 4 random within the bound."""
+    n = len(fleet)
+    views = np.broadcast_to(fleet.positions, (n, n, 2)).copy()
+    for i in range(n):
+        rel = fleet.positions - fleet.positions[i]
+        u = rel / np.maximum(np.hypot(*rel.T), 1e-12)[:, None]
+        side = np.stack([-u[:, 1], u[:, 0]], axis=1)
+        if kind == 0:
+            e = -u * delta
+        elif kind == 1:
+            e = u * delta
+        elif kind == 2:
+            e = side * delta * rng.choice([-1.0, 1.0])
+        elif kind == 3:
+            e = side * delta * np.where(np.arange(n) > i, 1.0, -1.0)[:, None]
+        else:
+            th = rng.uniform(0, 2 * np.pi, n)
+            e = delta * rng.uniform(0, 1, (n, 1)) * np.stack([np.cos(th), np.sin(th)], axis=1)
+        e[i] = 0.0
+        views[i] = fleet.positions + e
+    return views
+
+
+def _pair_overlaps(fleet, velocities, dt, rr_extra=0.0):
+    """The cooperative pairs closer than their combined radius at some time of the step, from the true positions."""
+    out = []
+    for i in range(len(fleet)):
+        for j in range(i + 1, len(fleet)):
+            if fleet.cooperative[i] and fleet.cooperative[j]:
+                rr = fleet.radius[i] + fleet.radius[j] + rr_extra
+                if min_distance(fleet.positions[i], fleet.positions[j], velocities[i], velocities[j], dt) < rr * (
+                        1 - 1e-9):  # fmt: skip
+                    out.append((i, j))
+    return out
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 4), st.sampled_from(["delta_p", "margin"]))
+def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(seed, kind, how):
+    """formulations/decentralised.md, the theorem under bounded disagreement: every robot sees every neighbour's
+    position with its own error, of the bound's size in the worst directions (or at random within it), and keeps
+    its rows for that bound, told as the option delta_p (every robot the same bound, the motion split) or as its
+    own perception margin (the speed split). One step of every robot; judged from the true positions, in
+    continuous time."""
+    fleet, obstacles, dt = dense_scene(seed)
+    rng = np.random.default_rng(seed)
+    gaps = [np.hypot(*(fleet.positions[j] - fleet.positions[i])) - fleet.radius[i] - fleet.radius[j]
+            for i in range(len(fleet)) for j in range(i + 1, len(fleet))]  # fmt: skip
+    delta = float(rng.uniform(0.02, 0.3)) * (1.0 if kind != 4 else 1.0)
+    views = _observed_with_errors(fleet, delta, kind, rng)
+    n = len(fleet)
+    told = {"delta_p": delta, "split": "motion"} if how == "delta_p" else {"pair_margin": np.full((n, n), delta)}
+    ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **told)
+    v = np.array([d.velocity for d in ds])
+    assert all(d.status in ("optimal", "relaxed", "exposed", "passive") for d in ds), min(gaps)
+    assert _pair_overlaps(fleet, v, dt) == []
+    for i in range(n):
+        if fleet.cooperative[i]:
+            for o in obstacles:
+                assert _obstacle_distance(o, fleet.positions[i], v[i], dt) >= fleet.radius[i] * (1 - 1e-9)
+
+
+def test_the_bounded_theorem_fails_without_its_inflation(monkeypatch):
+    """The same errors, with the rows not told of them, or told of the radius but not of the axis's turn: overlaps."""
+    import cca_opt.fleet.constraints as constraints
+
+    def overlaps(kind, told):
+        count = 0
+        for seed in range(30):
+            fleet, obstacles, dt = dense_scene(seed)
+            n = len(fleet)
+            views = _observed_with_errors(fleet, 0.25, kind, np.random.default_rng(seed))
+            extra = {"pair_margin": np.full((n, n), 0.25)} if told else {}
+            ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **extra)
+            count += len(_pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt))
+        return count
+
+    assert overlaps(1, told=False) > 0  # every neighbour seen farther than it is, and the rows not told
+    assert overlaps(3, told=True) == 0  # told: none
+    monkeypatch.setattr(constraints, "axis_error", lambda d, delta: 0.0 * np.asarray(d))
+    assert overlaps(3, told=True) > 0  # the radius grown, the axis's turn ignored
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([1, 2]), st.booleans())
+def test_latency_keeps_every_pair_apart_whatever_the_neighbours_did_since(seed, periods, toward):
+    """Each robot sees its neighbours as they were `latency` ago (itself as it is): since then every neighbour moved
+    at some velocity within its limit (toward the robot that observes it, or at random). Told the latency, every
+    cooperative pair stays clear over the step, judged from the true positions."""
+    fleet, obstacles, dt = dense_scene(seed)
+    rng = np.random.default_rng(seed)
+    n, tau = len(fleet), periods * dt
+    views = np.broadcast_to(fleet.positions, (n, n, 2)).copy()
+    for i in range(n):
+        rel = fleet.positions - fleet.positions[i]
+        u = rel / np.maximum(np.hypot(*rel.T), 1e-12)[:, None]
+        th = rng.uniform(0, 2 * np.pi, n)
+        moved = -u if toward else np.stack([np.cos(th), np.sin(th)], axis=1)  # the way each came since
+        speed = np.where(fleet.cooperative, fleet.v_max, np.hypot(*fleet.velocities.T)) * rng.uniform(0.5, 1.0, n)
+        views[i] = fleet.positions - moved * (speed * tau)[:, None]  # where it was when observed
+        views[i, i] = fleet.positions[i]
+    ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, latency=tau)
+    assert _pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []

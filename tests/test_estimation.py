@@ -163,18 +163,18 @@ def test_closed_loop_runs_with_the_estimator_reproduce_by_seed():
 
 @pytest.mark.parametrize("name", ["orthogonal", "face_to_face"])
 def test_a_fleet_of_two_with_the_estimator_equals_the_pair_simulator_until_within_reach(name):
-    """Both simulators run the same estimator: the same decisions until a robot's estimate comes within reach of a
-    step (then the fleet decision's safety rows may bind). With the risk bound, the fleet decision counts the margin
-    in its safety rows only, close up: no contact in the paper's noise."""
+    """Both simulators run the same estimator: without a risk bound, the same decisions until a robot's estimate comes
+    within reach of a step (then the fleet decision's safety rows may bind). With the fleet's default risk bound
+    (the chance constraint): no contact in the paper's noise."""
     from test_simulate_fleet import steps_beyond_reach
 
     pair = simulate(name, "fcca", "dual", estimator="kalman", seed=4)
-    fleet = simulate_fleet(name, "fcca", estimator="kalman", seed=4)
+    fleet = simulate_fleet(name, "fcca", estimator="kalman", seed=4, risk=0.0)
     k = steps_beyond_reach(pair.trajectory)
     assert k >= 1
     assert np.allclose(pair.trajectory.positions[: k + 1], fleet.trajectory.positions[: k + 1], atol=1e-9)
     for seed in range(4):
-        assert not simulate_fleet(name, "fcca", estimator="kalman", risk=0.01, seed=seed).paper_metrics["collided"]
+        assert not simulate_fleet(name, "fcca", estimator="kalman", seed=seed).paper_metrics["collided"]
 
 
 def test_orca_in_both_simulators_sees_the_same_estimates():

@@ -48,18 +48,22 @@ def test_mixed_objectives_and_flags():
 BAD = [
     (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0]), "velocities must have shape"),
     (dict(positions=[[0, 0], [1, np.nan]], velocities=np.zeros((2, 2)), directions=[0, 0]), r"positions\[1\]"),
-    (dict(positions=np.zeros((2, 2)), velocities=[[0, 0], [2, 0]], directions=[0, 0]), r"velocities\[1\] has speed"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], radius=[1, -1]), r"radius\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], v_max=[1, 0]), r"v_max\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], w_e=0), r"w_e\[0\]"),
-    (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, np.nan]),
-     "robot 1 needs exactly one"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], goals=[[1, 1], [np.nan] * 2]),
-     "robot 0 needs exactly one"),
+     "robot 0 has two objectives"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], cooperative="yes"),
      "cooperative"),
     (dict(positions=np.zeros((0, 2)), velocities=np.zeros((0, 2)), directions=[]), "at least one robot"),
 ]  # fmt: skip
+
+
+def test_an_observed_speed_above_the_limit_is_taken_at_the_limit_and_an_objective_may_be_inferred():
+    f = Fleet(np.array([[0.0, 0.0], [3.0, 0.0]]), [[0, 0], [-2.0, 0.005]], directions=[0, np.nan])
+    assert np.allclose(f.velocities[1], np.array([-2.0, 0.005]) / np.hypot(2.0, 0.005))  # its projection on the disk
+    assert list(f.has_objective) == [True, False]
+    assert cca_opt.decide(f, 0).status in cca_opt.STATUSES  # decided, never refused
 
 
 @pytest.mark.parametrize("fields,match", BAD)

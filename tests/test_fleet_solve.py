@@ -150,3 +150,17 @@ def test_size_limits_and_bad_input():
         solve_fleet(big, resolution=8)
     with pytest.raises(ProblemError, match="cca_opt.Fleet"):
         solve_fleet("fleet")
+
+
+def test_ipopt_that_does_not_converge_keeps_its_certified_start():
+    """A fleet on which IPOPT stops with Search_Direction_Becomes_Too_Small (found by the property test above): the
+    answer is the start, the fixed-piece optimum, with IPOPT's status in the calls."""
+    f = Fleet(positions=np.array([[1.70460855, -2.50942516], [0.87738654, -5.83907622], [2.78550786, 0.07589145],
+                                  [-2.41405978, -2.60646393], [5.51596407, -4.07875072]]),
+              velocities=np.array([[0.02874911, -0.39274301], [0.49616635, -0.591707], [0.84334788, -0.18896491],
+                                   [-0.20728251, -0.62580905], [-0.65089813, 0.30148717]]),
+              directions=np.array([-2.85437158e+00, -4.99427645e-04, -1.22770160e+00, -2.48166486e+00,
+                                   -1.91213365e+00]))  # fmt: skip
+    ip, start = solve_fleet(f, backend="ipopt"), solve_fleet(f)
+    assert ip.cost <= start.cost + 1e-9 and ip.residuals(f)["max"] <= 1e-6
+    assert any(c.get("not_converged") for c in ip.extras["solver_calls"])

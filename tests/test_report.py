@@ -131,7 +131,8 @@ def test_perception_part_tables_what_its_runs_measured(built):
     cell = part["results"]["orca/pyrvo"]["kalman"]["risk 0.01"]["face_to_face"]
     assert cell["contacts"] == sum(m["collided"] for m in orca)
     assert cell["progress"] == pytest.approx(np.mean([m["progress"] for m in orca]), rel=1e-12)
-    cca = [simulate_fleet("aslant", "fcca", seed=s, noise=0.05, margin=1.0).paper_metrics for s in range(cfg["seeds"])]
+    cca = [simulate_fleet("aslant", "fcca", seed=s, noise=0.05, margin=1.0, risk=0.0).paper_metrics
+           for s in range(cfg["seeds"])]  # fmt: skip
     cell = part["results"]["fcca/dual"]["none"]["margin 1"]["aslant"]
     assert cell["contacts"] == sum(m["collided"] for m in cca)
     assert cell["progress"] == pytest.approx(np.mean([m["progress"] for m in cca]), rel=1e-12)

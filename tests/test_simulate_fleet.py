@@ -49,7 +49,7 @@ def test_the_papers_pairs_as_fleets_of_two_equal_simulate_until_they_come_within
     """The fleet simulator's decision of two robots is the pair's FCCA until a robot sees the other within reach of a
     step: then its safety rows may bind (formulations/decentralised.md); noise-free, face to face, never."""
     pair = simulate(name, "fcca", "dual", seed=seed)
-    fleet = simulate_fleet(name, "fcca", seed=seed)
+    fleet = simulate_fleet(name, "fcca", seed=seed, risk=0.0)  # the pair simulator has no risk bound
     k = steps_beyond_reach(pair.trajectory)
     assert k >= 1
     assert np.allclose(pair.trajectory.positions[: k + 1], fleet.trajectory.positions[: k + 1], atol=1e-9)

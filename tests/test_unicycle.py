@@ -160,7 +160,7 @@ def test_the_robotariums_map_is_first_order_exact_and_runs_in_the_simulator():
 
     sc = _with_kinematics(theirs.scenario, "unicycle", None, None)
     n = len(sc.fleet)
-    own = lambda fleet, views, noisy, extra: (np.zeros((n, 2)), [""] * n, [""] * n,  # noqa: E731
+    own = lambda fleet, views, noisy, extra, robots=None: (np.zeros((n, 2)), [""] * n, [""] * n,  # noqa: E731
                                               np.tile([0.1, 1.0], (n, 1)))
     tr = run(dataclasses.replace(sc, duration=0.33), own, Perception(sc, "none", 0.0, 0.0, 0.0, 0.0, {}), 0, 0.0)
     assert np.allclose(tr.wheels, [0.1, 1.0]) and np.allclose(np.diff(tr.headings, axis=0), 1.0 * sc.dt)

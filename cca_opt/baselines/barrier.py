@@ -39,6 +39,9 @@ FORMS = {"discrete": 1, "robotarium": 3}
 #: radius of ``formulations/unicycle.md``) and the Robotarium's (``create_si_to_uni_mapping``: first order,
 #: ``v = e . u``, ``omega = e_perp . u / l``, its points kept ``R_i + R_j + 2 l`` apart).
 WHEEL_MAPS = ("exact", "robotarium")
+#: Who solves the QP: one program for the whole fleet, seeing every robot as it is (the reference of what full
+#: coordination reaches), or every robot its own, from its own view (:class:`DecentralisedBarrier`).
+SCOPES = ("centralised", "decentralised")
 #: Clarabel settings for a program solved once (its data change every step): presolve and equilibration back on.
 ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
 
@@ -47,19 +50,21 @@ def check_options(options: dict) -> dict:
     """The barrier's options, checked: ``form``, ``gamma``, ``safety_distance`` and ``wheel_map``.
 
     ``form`` one of :data:`FORMS`; ``gamma`` > 0 (None: the form's own); ``safety_distance`` None
-    (the pair's combined radius) or a number > 0; ``wheel_map`` one of :data:`WHEEL_MAPS` (unicycles).
+    (the pair's combined radius) or a number > 0; ``wheel_map`` one of :data:`WHEEL_MAPS` (unicycles);
+    ``scope`` one of :data:`SCOPES`.
     """
     from ..exceptions import ProblemError
 
-    unknown = sorted(set(options) - {"form", "gamma", "safety_distance", "wheel_map"})
+    unknown = sorted(set(options) - {"form", "gamma", "safety_distance", "wheel_map", "scope"})
     if unknown:
         raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'barrier'; "
-                           "allowed: form, gamma, safety_distance, wheel_map")  # fmt: skip
+                           "allowed: form, gamma, safety_distance, scope, wheel_map")  # fmt: skip
     form = _validate.choice("form", options.get("form", "discrete"), FORMS)
     gamma = options.get("gamma")
     out = {"form": form, "gamma": None if gamma is None else _validate.real("gamma", gamma, low=0.0),
            "safety_distance": None, "wheel_map": _validate.choice("wheel_map", options.get("wheel_map", "exact"),
-                                                                  WHEEL_MAPS)}  # fmt: skip
+                                                                  WHEEL_MAPS),
+           "scope": _validate.choice("scope", options.get("scope", "centralised"), SCOPES)}  # fmt: skip
     if options.get("safety_distance") is not None:
         out["safety_distance"] = _validate.real("safety_distance", options["safety_distance"], low=0.0)
     return out
@@ -126,6 +131,56 @@ class BarrierCertificates:
             self.relaxed += 1
         self.solve_times.append(time.perf_counter() - start)
         return project_disk(np.asarray(sol.x, dtype=float).reshape(n, 2), self.v_max)
+
+
+class DecentralisedBarrier:
+    """The barrier certificates decentralised (Wang, Ames & Egerstedt 2017, section V): each robot its own QP.
+
+    Robot i, from its own view of the others (``views[i]``), keeps its share of every pair's barrier,
+
+        minimise |u_i - u_hat_i|^2   subject to   -2 dx_ij . u_i <= w_ij gamma h_ij^p   (every j),   |u_i| <= Vmax_i,
+
+    ``w_ij = Vmax_i / (Vmax_i + Vmax_j)`` (the two shares add up to the centralised row), with ``h_ij`` of its
+    estimate of ``dx_ij`` and the safety distance grown by its error bound on j (``extra``), as the fleet's CCA
+    is given. A disk cut by half-planes: solved exactly by the robot's program of the decentralised decision
+    (:func:`cca_opt.fleet.robot_program.solve_tiers`); when the rows leave no velocity (an estimate closer than
+    the safety distance), their least largest violation (counted in ``relaxed``).
+    """
+
+    def __init__(self, radius, v_max, gamma: float | None = None, safety_distance: float | None = None,
+                 form: str = "discrete", dt: float = 0.25):  # fmt: skip
+        self.radius = np.asarray(radius, dtype=float)
+        self.v_max = np.asarray(v_max, dtype=float)
+        self.power = FORMS[form]
+        self.gamma = float(gamma if gamma is not None else (1.0 / dt if form == "discrete" else GAMMA))
+        self.safety = safety_distance
+        self.relaxed = 0
+
+    def step(self, views, preferred, extra=None, robots=None) -> np.ndarray:
+        """The velocities of ``robots`` (default all), each robot's QP from its own ``views[r]`` (R, N, 2)."""
+        from ..fleet.robot_program import solve_tiers
+
+        n = len(self.radius)
+        robots = np.arange(n) if robots is None else np.asarray(robots)
+        r_n = len(robots)
+        u_hat = project_disk(np.asarray(preferred, dtype=float)[robots], self.v_max[robots])
+        views = np.asarray(views, dtype=float).reshape(r_n, n, 2)
+        own = views[np.arange(r_n), robots]
+        dx = own[:, None, :] - views  # x_i - x_j as robot i sees it (R, N, 2)
+        d_s = self.radius[robots, None] + self.radius[None, :] if self.safety is None else np.full((r_n, n),
+                                                                                                    self.safety)
+        if extra is not None:
+            d_s = d_s + np.asarray(extra, dtype=float).reshape(r_n, n)
+        h = np.sum(dx * dx, axis=2) - d_s**2
+        norm2 = 2.0 * np.hypot(dx[..., 0], dx[..., 1])
+        share = self.v_max[robots, None] / (self.v_max[robots, None] + self.v_max[None, :])
+        beta = share * self.gamma * np.sign(h) * np.abs(h) ** self.power / np.maximum(norm2, 1e-300)
+        a = -2.0 * dx / np.maximum(norm2, 1e-300)[..., None]  # unit normals
+        active = (np.arange(n)[None, :] != robots[:, None]) & (norm2 > 0) & (beta < self.v_max[robots, None])
+        v, _, level = solve_tiers(u_hat, self.v_max[robots], a, beta, active, np.zeros((r_n, n), int),
+                                  np.ones((r_n, n)), 1)  # fmt: skip
+        self.relaxed += int(np.sum(level[:, 0] > 0))
+        return project_disk(v, self.v_max[robots])
 
 
 def robotarium_wheels(u, headings, look_ahead, v_max, omega_max):

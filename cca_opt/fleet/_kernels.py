@@ -390,13 +390,16 @@ def separating_lines(p, v_i, v_j, rr, contact, dt, responsible, slack):
 
 
 @njit(cache=True)
-def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, v_max, velocities, n, valid, b, order, tie_tol):
+def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, kn, cn, constn, ownn, v_max, velocities, n, valid, b,
+                  order, tie_tol):  # fmt: skip
     """:func:`cca_opt.fleet.pieces.pair_pieces` after the geometry: each pair's programs as its A and B, solved.
 
     Row ``r`` is the pair (``i_idx[r]``, ``j_idx[r]``); ``flip``: j is the pair's A; a non-cooperative j is
     B at rest with each piece's offset shifted by ``n . v_j``. Returns the shifted offsets and, from
     :func:`cca_opt.pair._dual_kernel.choose_all`, the values, lower bounds, pick, safe and gap, with the pair's
     optimum in i's frame (``vi_star``, ``vj_star``: the own optima where they were safe) and the normals in it.
+    Robot i's cost is ``(k, c, const)`` and own optimum ``own`` of robot i; j's, as i takes it, ``(kn, cn, constn)``
+    and ``ownn`` of robot j.
     """
     m, npc = b.shape
     k_a, k_b, r_a, r_b, cst, scale = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
@@ -406,10 +409,10 @@ def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, v_max, velocities,
     for r in range(m):
         i, j, f, co = i_idx[r], j_idx[r], flip[r], coop[r]
         vjx, vjy = velocities[j, 0], velocities[j, 1]
-        kj = k[j] if co else 1.0
-        cjx, cjy = (c[j, 0], c[j, 1]) if co else (0.0, 0.0)
+        kj = kn[j] if co else 1.0
+        cjx, cjy = (cn[j, 0], cn[j, 1]) if co else (0.0, 0.0)
         rj = v_max[j] if co else 0.0
-        ojx, ojy = (own[j, 0], own[j, 1]) if co else (vjx, vjy)
+        ojx, ojy = (ownn[j, 0], ownn[j, 1]) if co else (vjx, vjy)
         if f:  # the pair's program with j as A
             k_a[r], k_b[r], r_a[r], r_b[r] = kj, k[i], rj, v_max[i]
             c_a[r, 0], c_a[r, 1], c_b[r, 0], c_b[r, 1] = cjx, cjy, c[i, 0], c[i, 1]
@@ -423,7 +426,7 @@ def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, v_max, velocities,
         w = 0.0 if co else 1.0
         for q in range(npc):
             shifted[r, q] = b[r, q] + w * (n[r, q, 0] * vjx + n[r, q, 1] * vjy)
-        cst[r] = const[i] + (const[j] if co else 0.0)
+        cst[r] = const[i] + (constn[j] if co else 0.0)
         scale[r] = v_max[i] + v_max[j]
     values, lowers, pick, safe, gap, v_a, v_b = choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, shifted, valid, rel_own,
                                                            scale, cst, order, tie_tol)  # fmt: skip

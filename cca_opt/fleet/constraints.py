@@ -175,25 +175,167 @@ def intent_rows(pp, rows, robot, j_idx, weight_of) -> HalfPlanes:
     return HalfPlanes.of(robot[rows], n, beta, INTENT, weight_of(k), j_idx[rows])
 
 
-def safety_rows(pp, rows, robot, j_idx, rel, dt, rr, extra=0.0) -> HalfPlanes:
-    """Each robot's share of the separating line of each cooperative pair at ``rows`` (``pp``: the pair pieces).
+#: The split of a pair's room: ``"speed"`` (in proportion to the two speed limits: only what both robots know
+#: exactly), ``"motion"`` (by the two robots' observed motions toward each other, with the room shrunk by how far
+#: their two computations can differ), or ``"auto"`` (motion when that shrink is nothing or the disagreement is
+#: bounded by the options alone, speed otherwise).
+SPLITS = ("auto", "motion", "speed")
+#: The robots' clocks, as the decision takes them: every robot decides at the same instants, or each at its own
+#: phase of the period.
+CLOCKS = ("synchronous", "unsynchronised")
+#: Unsynchronised clocks: the fraction of its share a robot keeps. A pair's gap ``h`` closing at its two robots'
+#: rates, each set from ``h`` as it was at most a period before, obeys ``h' >= -k h(t - dt)``, which keeps ``h > 0``
+#: whenever ``k dt <= 1/e`` (the delay equation's non-oscillation bound); the synchronous shares give ``k dt = 1``.
+UNSYNCHRONISED_SHARE = 1.0 / np.e
 
-    The line and the split are computed in the pair's own orientation (its first robot as A,
-    :func:`cca_opt.fleet.pieces.first_is_a`), so that both robots compute the same numbers; A keeps
-    ``n . V_A <= beta``, B keeps ``-n . V_B <= g - beta``. ``rel`` is ``p_j - p_i`` and ``rr`` the
-    combined radius of each row of ``pp``; ``extra`` (one per row, or a scalar) is added to it (a
-    perception margin): where it alone makes the pair overlap, the pair keeps room 0 (no approach).
+
+def motion_penalty(delta, delta_v, e, vm_i, vm_j, dt):
+    """How far robot i's motion split can be from the split of the true data, as a speed [m/s].
+
+    Its estimated room ``(|p^| - rr) / dt`` is within ``delta / dt`` of the true one; its axis within ``e``
+    (:func:`axis_error`) of the true one, so its two approach rates within ``e Vmax_i`` (its own velocity is
+    exact) and ``e Vmax_j + delta_v``. :func:`split` moves by at most the room's change and half the rates'
+    changes. Each robot pays for its own errors only.
     """
-    k = np.arange(len(pp["pick"]))[rows]
-    flip = pp["flip"][k]
-    vi, vj = pp["vi_star"][k], pp["vj_star"][k]
-    v_a, v_b = np.where(flip[:, None], vj, vi), np.where(flip[:, None], vi, vj)
-    p = np.where(flip[:, None], -rel[rows], rel[rows])  # B relative to A
-    rr = rr[k]
-    n, g = separating_line(p, v_a, v_b, rr + (extra[k] if np.ndim(extra) else extra), dt, contact=rr)
-    beta_a = split(g, dot(n, v_a), dot(n, v_b))
-    beta = np.where(flip, g - beta_a, beta_a)
-    return HalfPlanes.of(robot[rows], np.where(flip[:, None], -n, n), beta, SAFETY, 1.0, j_idx[rows])
+    return delta / dt + 0.5 * (e * (vm_i + vm_j) + delta_v)
+
+
+def axis_error(d, delta):
+    """The most the estimated axis can be from the true one: ``max |u - u_true|`` over truths within ``delta``.
+
+    The true relative position lies in the disc of radius ``delta`` round the estimate ``p``, ``|p| = d``; its
+    direction is at most ``asin(delta / d)`` from ``p``'s, so ``|u - u_true| <= 2 sin(asin(delta / d) / 2)``;
+    2 (any direction) when the disc holds the origin.
+    """
+    s = np.minimum(np.asarray(delta, dtype=float) / np.maximum(d, 1e-300), 1.0)
+    return np.where(s < 1.0, np.sqrt(np.maximum(2.0 - 2.0 * np.sqrt(np.maximum(1.0 - s * s, 0.0)), 0.0)), 2.0)
+
+
+def _chords(u, e, beta, vm):
+    """Half-planes whose intersection with the speed disk lies in ``{V : u . V + e |V| <= beta}``.
+
+    ``u`` (M, 2) unit, ``e >= 0``, ``beta >= 0``, ``vm`` the speed limit (M,). The set is convex (a cone's
+    section), so a polygon with its vertices on its boundary lies inside it. In the frame ``x = u . V``,
+    ``y = u_perp . V``: for ``e < 1``, the chords from ``c = (beta / (1 + e), 0)`` to the two points where the
+    boundary meets the circle, ``x = beta - e vm``; for ``e >= 1`` (a bounded set), the triangle on the
+    boundary at the polar angles 0 and +-2 pi / 3. At ``beta = 0`` and ``e < 1`` this is the set exactly (a
+    wedge at the origin); ``V = 0`` is in it whenever ``beta >= 0``. Returns normals (M, k, 2) and offsets
+    (M, k), ``k = 3`` (an unused chord repeats one of the others).
+    """
+    m = len(beta)
+    w = np.stack([-u[:, 1], u[:, 0]], axis=1)  # u_perp
+    to_v = lambda x, y: x[..., None] * u[:, None, :] + y[..., None] * w[:, None, :]  # noqa: E731 - frame -> V
+    small = e < 1.0
+    xs = np.clip(beta - e * vm, -vm, vm)
+    ys = np.sqrt(np.maximum(vm * vm - xs * xs, 0.0))
+    cx = beta / (1.0 + e)
+    # e < 1: vertices c, s+, s-; e >= 1: the boundary r = beta / (e + cos th) (within the disk) at 0, +-2 pi / 3
+    r_side = np.minimum(beta / np.maximum(e - 0.5, 1e-300), vm)  # cos(2 pi / 3) = -1/2
+    r_tip = np.minimum(cx, vm)
+    px = np.where(small[:, None], np.stack([cx, xs, xs], 1), np.stack([r_tip, -0.5 * r_side, -0.5 * r_side], 1))
+    py = np.where(small[:, None], np.stack([0 * cx, ys, -ys], 1),
+                  np.stack([0 * cx, np.sqrt(0.75) * r_side, -np.sqrt(0.75) * r_side], 1))  # fmt: skip
+    pts = to_v(px, py)  # (M, 3, 2): vertices 0, 1, 2
+    edges = ((0, 1), (0, 2), (1, 2))
+    a = np.zeros((m, 3, 2))
+    b = np.zeros((m, 3))
+    for q, (s0, s1) in enumerate(edges):
+        d = pts[:, s1] - pts[:, s0]
+        nrm = np.stack([d[:, 1], -d[:, 0]], axis=1)
+        length = np.hypot(nrm[:, 0], nrm[:, 1])
+        nrm = np.where(length[:, None] > 1e-300, nrm / np.maximum(length, 1e-300)[:, None], u)
+        inner = -u * np.where(small, 0.5 * vm, 0.0)[:, None]  # a point of the set: -u vm / 2, or (e >= 1) the origin
+        inner = np.where(small[:, None], inner, pts.mean(axis=1))  # the triangle's centroid (the origin at beta 0)
+        flip = np.sum(nrm * (inner - pts[:, s0]), axis=1) > 0
+        nrm = np.where(flip[:, None], -nrm, nrm)
+        a[:, q], b[:, q] = nrm, np.maximum(np.sum(nrm * pts[:, s0], axis=1), 0.0)
+        if q == 2:  # the third chord is the circle's (e < 1): repeat the first there
+            a[small, q], b[small, q] = a[small, 0], b[small, 0]
+    degenerate = (e >= 1.0) & (beta <= 0.0)  # the set is V = 0 alone: three rows through the origin pin it
+    if degenerate.any():
+        th = np.array([0.0, 2 * np.pi / 3, -2 * np.pi / 3])
+        c, s_ = np.cos(th), np.sin(th)
+        a[degenerate] = to_v(np.broadcast_to(c, (m, 3)), np.broadcast_to(s_, (m, 3)))[degenerate]
+        b[degenerate] = 0.0
+    return a, b
+
+
+def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0, delta_v=0.0, lam=1.0,
+                contact=None, scale=1.0) -> HalfPlanes:  # fmt: skip
+    """Each robot's share of the room of each cooperative pair at ``rows``, from what both robots observe.
+
+    The theorem's rows (``formulations/decentralised.md``): positions, observed velocities, radii and speed
+    limits, never a neighbour's objective. Robot i knows its own position and velocity ``v_i`` exactly and
+    its neighbour's through its estimates: ``rel = p_j - p_i`` to within ``delta`` [m] of the truth, ``v_j``
+    to within ``delta_v``. All per row of ``rows`` (``rel``, ``rr``, ``v_i``, ``v_j``, ``vm_i``, ``vm_j``,
+    ``delta``, ``lam``: one value per row, or one for all).
+
+    - Where the two robots compute the same numbers (``delta`` and ``delta_v`` 0, the motion split,
+      ``lam = 1``): the separating line of the observed velocities (:func:`separating_line`), its room
+      ``g`` split by :func:`split` in the pair's own orientation (its first robot as A), so that both
+      compute it bit for bit. One half-plane.
+    - Otherwise the line is the estimated axis ``u = rel / |rel|``. The true gap is at least
+      ``|rel| - delta - rr``, so the room is at least ``G = (|rel| - delta - rr) / dt``, and robot i keeps
+      its share ``beta_i`` along the true axis, ``u_true . V_i <= beta_i``: since ``|u - u_true| <= e``
+      (:func:`axis_error`), the row ``u . V_i + e |V_i| <= beta_i`` implies it, kept through its chords
+      (:func:`_chords`). The share: ``lam`` times the motion split (:func:`split` of ``G`` less
+      :func:`motion_penalty`, by the approach rates ``u . v_i`` and ``u . v_j``) plus ``1 - lam`` times the
+      speed split ``G Vmax_i / (Vmax_i + Vmax_j)``.
+
+    ``scale`` (in ``(0, 1]``): each robot keeps only this fraction of its share (unsynchronised clocks).
+    Every share lies in ``[0, G]``, so ``V = 0`` keeps every row. A pair known to overlap (``delta`` 0,
+    nearer than ``contact``, default ``rr`` less the rounding slack) separates, each its speed share of
+    the overlap; under an error an estimate within it of contact has room 0.
+    """
+    rel, v_i, v_j = rel[rows], v_i[rows], v_j[rows]
+    take = lambda x: np.broadcast_to(np.asarray(x, dtype=float), (len(robot),))[rows]  # noqa: E731
+    rr, vm_i, vm_j, delta, lam, dv = take(rr), take(vm_i), take(vm_j), take(delta), take(lam), take(delta_v)
+    contact = rr if contact is None else take(contact)
+    m = len(rows)
+    a_all, b_all, count = np.zeros((m, 3, 2)), np.zeros((m, 3)), np.ones(m, dtype=int)
+    exact = (delta <= 0) & (dv <= 0) & (lam >= 1)
+    if exact.any():  # the pair's own orientation: both robots compute the same numbers
+        from .pieces import first_is_a
+
+        x = np.flatnonzero(exact)
+        flip = ~first_is_a(np.zeros_like(rel[x]), rel[x])  # j comes first: j is A
+        p = np.where(flip[:, None], -rel[x], rel[x])  # B relative to A
+        v_a, v_b = np.where(flip[:, None], v_j[x], v_i[x]), np.where(flip[:, None], v_i[x], v_j[x])
+        n, g = separating_line(p, v_a, v_b, rr[x], dt, contact=contact[x])
+        beta_a = split(g, dot(n, v_a), dot(n, v_b))
+        beta = np.where(flip, g - beta_a, beta_a)
+        a_all[x, 0], b_all[x, 0] = np.where(flip[:, None], -n, n), np.where(beta > 0, scale * beta, beta)
+    y = np.flatnonzero(~exact)
+    if y.size:
+        a_all[y], b_all[y], count[y] = _robust_rows(rel[y], rr[y], contact[y], dt, v_i[y], v_j[y], vm_i[y], vm_j[y],
+                                                    delta[y], dv[y], lam[y], scale)  # fmt: skip
+    keep = np.arange(3)[None, :] < count[:, None]
+    src = np.repeat(j_idx[rows][:, None], 3, axis=1)
+    rob = np.repeat(robot[rows][:, None], 3, axis=1)
+    return HalfPlanes.of(rob[keep], a_all[keep], b_all[keep], SAFETY, 1.0, src[keep])
+
+
+def _robust_rows(rel, rr, contact, dt, v_i, v_j, vm_i, vm_j, delta, dv, lam, scale=1.0):
+    """The rows of :func:`safety_rows` on the estimated axis, robust to the errors ``delta``, ``dv``: (a, b, count)."""
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    u = np.where(d[:, None] > 0, rel / np.maximum(d, 1e-300)[:, None], np.array([1.0, 0.0]))
+    # known positions that overlap: separate; under an error the truth is taken not to overlap (the theorem's premise,
+    # kept by every step before), and an estimate within the error of contact has room 0
+    overlap = (delta <= 0) & (d < contact * (1.0 - CONTACT_SLACK))
+    e = np.where(overlap | (delta <= 0), 0.0, axis_error(d, delta))
+    w_speed = vm_i / (vm_i + vm_j)
+    speed = w_speed * np.maximum((d - delta - rr) / dt, 0.0)  # a share of the room's lower bound
+    # the split of the estimated room by the estimated approach rates, less how far it can be from the true split
+    motion = split(np.maximum((d - rr) / dt, 0.0), dot(u, v_i), dot(u, v_j)) - motion_penalty(delta, dv, e, vm_i,
+                                                                                                vm_j, dt)  # fmt: skip
+    beta = scale * (lam * np.maximum(motion, 0.0) + (1.0 - lam) * speed)
+    beta = np.where(overlap, w_speed * (d - contact) / dt, beta)  # separate, each its share of the overlap
+    a_all = np.repeat(u[:, None, :], 3, axis=1)
+    b_all = np.repeat(beta[:, None], 3, axis=1)
+    cut = (e > 0) & (beta < vm_i * (1.0 + e))  # else the whole speed disk keeps the row: u . V <= beta is implied
+    if cut.any():
+        a_all[cut], b_all[cut] = _chords(u[cut], e[cut], beta[cut], vm_i[cut])
+    return a_all, b_all, np.where(~cut, 1, np.where(e < 1.0, 2, 3))
 
 
 def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, rr, extra=0.0) -> HalfPlanes:

@@ -31,14 +31,17 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError, SolverError
-from ..options import Option, check_all, fraction, horizon, positive
+from ..options import Option, check_all, choice, fraction, horizon, positive
 from ..pair.geometry import norm
 from ..pair.registry import COMMON_OPTIONS
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
 from .constraints import (
+    CLOCKS,
     OBSTACLE,
     SAFETY,
+    SPLITS,
     TIERS,
+    UNSYNCHRONISED_SHARE,
     WALKER,
     HalfPlanes,
     chosen_pieces,
@@ -51,7 +54,7 @@ from .deadlock import give_way
 from .obstacles import check_obstacles
 from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
-from .robots import Fleet, robot_costs
+from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
 
 #: The control period of the paper's experiments (Table 1) [s]: the default step.
 TIME_STEP = 0.5
@@ -94,6 +97,23 @@ OPTIONS = {
                            "speed limit; the other then yields", "a number in [0, 1); 0: never"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
+    "delta_p": Option(0.0, _nonneg, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
+                      "hold for any truth within it (the bounded-disagreement theorem)", "a number >= 0"),
+    "delta_v": Option(0.0, _nonneg, "a bound on every robot's error in every neighbour's velocity [m/s] (the motion "
+                      "split's)", "a number >= 0"),
+    "latency": Option(0.0, _nonneg, "the age of the observations of the neighbours [s]: each neighbour may have moved "
+                      "anywhere within its speed limit since", "a number >= 0"),
+    "split": Option("auto", choice(*SPLITS), "how a pair's room is shared: 'motion' by the two robots' observed "
+                    "motions (the room shrunk by how far their computations can differ), 'speed' by their speed "
+                    "limits, 'auto' motion where the two robots compute the same numbers (no error, fresh "
+                    "observations), speed otherwise", "one of " + ", ".join(SPLITS)),
+    "clocks": Option("synchronous", choice(*CLOCKS), "'unsynchronised': the robots decide each at its own phase of "
+                     "the period, and each keeps a 1/e of its share of every pair's room (measured, not proven: "
+                     "formulations/decentralised.md)", "one of " + ", ".join(CLOCKS)),
+    "objectives": Option("given", choice(*OBJECTIVES), "the neighbours' objectives in the pairs' programs (the "
+                         "intent): 'given' a neighbour's own where it is given (inferred from its motion where not), "
+                         "'observed' every neighbour's inferred from its observed motion, as a real robot must (its "
+                         "own objective is its own)", "one of " + ", ".join(OBJECTIVES)),
 }  # fmt: skip
 
 
@@ -136,10 +156,12 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
     n, dt = len(fleet), opts["time_step"]
     speed = np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))
     p_i = fleet.positions[robots]
+    late = opts["latency"] * speed  # how far each robot may have moved since it was observed
     if perceived is None:  # one k-d tree query, then the exact test
         from scipy.spatial import cKDTree
 
-        reach = 2 * float(fleet.radius.max()) + opts["margin"] + 2 * float(max(speed.max(), fleet.v_max.max())) * dt
+        reach = 2 * float(fleet.radius.max()) + opts["margin"] + opts["delta_p"] + float(late.max()) + \
+            2 * float(max(speed.max(), fleet.v_max.max())) * dt  # fmt: skip
         lists = cKDTree(fleet.positions).query_ball_point(p_i, reach * (1 + 1e-9) + 1e-12)
         counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
         r_idx = np.repeat(np.arange(len(robots)), counts)
@@ -150,7 +172,7 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
         p_j = perceived.reshape(-1, 2)
     i_idx = robots[r_idx]
     reach = (fleet.v_max[i_idx] + speed[j_idx]) * dt
-    extra = opts["margin"] + (0.0 if pair_margin is None else np.minimum(pair_margin[r_idx, j_idx], reach))
+    extra = opts["margin"] + opts["delta_p"] + late[j_idx] + (0.0 if pair_margin is None else pair_margin[r_idx, j_idx])
     gap = norm(p_j - p_i[r_idx]) - (fleet.radius[i_idx] + fleet.radius[j_idx]) - extra
     keep = (j_idx != i_idx) & (gap < reach)
     return r_idx[keep], j_idx[keep]
@@ -207,7 +229,8 @@ def _rows_of(nbrs, reach_r, reach_j, n):
     return r, j, is_intent, is_reach
 
 
-def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, rows, reciprocal):
+def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, rows, reciprocal,
+                      seen=None):  # fmt: skip
     """Hysteresis: the intent rows whose last piece is within ``hysteresis`` of the chosen one keep it."""
     want = np.array([(prefer[r] or {}).get(int(j)) for r, j in zip(r_idx[rows], j_idx[rows])], dtype=object)
     names = chosen_pieces(pp)[rows]
@@ -217,7 +240,7 @@ def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, pr
         if not sel.size:
             continue
         alt = pair_pieces(fleet, costs, own, i_idx[sel], j_idx[sel], p_j[sel], {**opts, "tie_break": side,
-                          "tie_tol": opts["hysteresis"]}, margin[sel] if np.ndim(margin) else margin, reciprocal)
+                          "tie_tol": opts["hysteresis"]}, margin[sel] if np.ndim(margin) else margin, reciprocal, seen)
         for key in ("n", "b", "pick", "vi_star", "vj_star"):
             out[key] = out[key].copy()
             out[key][sel] = alt[key]
@@ -324,7 +347,9 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
     fleet = give_way(fleet, opts, opts["margin"])  # the right of way (formulations/decentralised.md)
-    costs = robot_costs(fleet)
+    costs = robot_costs(fleet)  # each robot's own; a neighbour's objective not given is inferred from its motion
+    # the pairs' programs: each robot its own objective, and its neighbour's as given, or as inferred from its motion
+    seen = observed_costs(fleet) if opts["objectives"] == "observed" else None
     own = costs.own_optima()
     coop = fleet.cooperative[robots]
     nbrs = [np.asarray(neighbour_lists[r], dtype=int) if coop[r] else np.zeros(0, int) for r in range(R)]
@@ -336,23 +361,31 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     i_idx = robots[r_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
     extra = 0.0 if pair_margin is None else pair_margin[r_idx, j_idx]
-    # the perception margin counts in the safety rows only (close up, where it is small); plain VO keeps it whole.
-    # The intent keeps a clearance beyond the radius, so that the safety rows seldom bind
-    margin = opts["margin"] + opts["clearance"] + (0.0 if reciprocal else extra)
+    # the intent plans to pass a clearance beyond the radius, and beyond the robot's error bound on the neighbour
+    # (and the neighbour's reach since it was observed), so that the safety rows seldom bind
+    late_intent = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
+    margin = opts["margin"] + opts["clearance"] + opts["delta_p"] + late_intent + extra
     rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
-    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal))
+    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal), seen)
     rel = p_j - fleet.positions[i_idx]
     intent = np.flatnonzero(is_intent)
     pp_intent = pp
     if prefer is not None and opts["hysteresis"] > 0 and intent.size:
-        pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx, intent,
-                                      bool(reciprocal))  # fmt: skip
+        pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx,
+                                      intent, bool(reciprocal), seen)  # fmt: skip
     gap_rows = norm(rel) - pp["rr"]
     weight = lambda k: np.clip(gap_rows[k] / pp["rr"][k], WEIGHT_FLOOR, 1.0)  # noqa: E731 - the nearer, the harder
+    # what robot i allows for its errors in robot j: the bound delta_p, its own perception margin, and how far j may
+    # have moved since it was observed (latency)
+    late = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
+    delta = opts["delta_p"] + late + extra
+    lam = _split_weight(opts, pair_margin)
     parts = [intent_rows(pp_intent, intent, r_idx, j_idx, weight),
-             safety_rows(pp, np.flatnonzero(is_reach & pp["coop"]), r_idx, j_idx, rel, dt, rr, extra),
+             safety_rows(np.flatnonzero(is_reach & pp["coop"]), r_idx, j_idx, rel, dt, rr, fleet.velocities[i_idx],
+                         fleet.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta, opts["delta_v"], lam,
+                         scale=1.0 if opts["clocks"] == "synchronous" else UNSYNCHRONISED_SHARE),
              walker_rows(pp, np.flatnonzero(is_reach & ~pp["coop"]), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
-                         rr, extra)]
+                         rr, delta + opts["delta_v"] * dt)]
     slots = np.flatnonzero(coop)
     obstacle_names = []
     for k, obs in enumerate(obstacles):
@@ -364,6 +397,17 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         obstacle_names.append(dict(zip(slots.tolist(), chosen_pieces(op).tolist())))
     return Rows(HalfPlanes.concat(parts), costs, nbrs, pp_intent, intent, r_idx, j_idx, reach_r, reach_j,
                 obstacle_names)
+
+
+def _split_weight(opts, pair_margin) -> float:
+    """The motion split's weight in the safety rows' shares: 1 (motion), 0 (speed limits), or by ``split="auto"``.
+
+    ``auto``: the motion split unless the observations are late (a late observation says nothing of a
+    neighbour's velocity now); the speed limits are known exactly to both robots.
+    """
+    if opts["split"] != "auto":
+        return 1.0 if opts["split"] == "motion" else 0.0
+    return 0.0 if opts["latency"] > 0 else 1.0
 
 
 def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> np.ndarray:

@@ -79,6 +79,9 @@ class Estimate:
     cov: np.ndarray  # (2, 2) the position's covariance
     measurements: int  # the observations fused into it
     sigma: float | None = None  # the observation's own standard deviation (estimator "none")
+    #: The standard deviation of the error should the neighbour be within the distance asked for now
+    #: (:meth:`Tracker.observe`'s ``within``): the noise's own at the distances it could then have had.
+    within_std: float | None = None
 
     @property
     def std(self) -> float:
@@ -172,7 +175,23 @@ class _KnownVelocityTrack:
             keep = np.concatenate([np.cumprod((1.0 - g[1:])[::-1])[::-1], [1.0]])  # prod_{m > k} (1 - g_m)
             p = (g * keep) @ (z + after)  # every observation carried to the last one's time
             guess = p - after
-        self.p, self.P = p, float(P)
+        self.p, self.P, self.weights, self.walk = p, float(P), g * keep, walk
+        self.moved = (own[-1] - own) - after  # the pair's known relative displacement from each observation to now
+
+    def std_within(self, var, within: float) -> float:
+        """The estimate's error std should the neighbour be within ``within`` now (the filter's weights, kept).
+
+        The estimate is ``sum_k w_k (z_k + after_k)``, linear in the observations. Were the neighbour within
+        ``within`` now, it was within ``within + |m_k|`` at observation k, ``m_k`` the pair's relative
+        displacement since (known: both robots' velocities are), so that observation's noise has at most
+        the variance ``var`` there; the known displacements add ``walk`` per step to every observation
+        before them. This holds whatever distances the filter itself assumed.
+        """
+        w = getattr(self, "weights", np.ones(1))
+        moved = getattr(self, "moved", np.zeros((1, 2)))
+        total = float(np.sum(w * w * var(within + np.hypot(moved[:, 0], moved[:, 1]))))
+        before = np.cumsum(w)[:-1]  # the weight of the observations before each displacement
+        return math.sqrt(total + getattr(self, "walk", 0.0) * float(np.sum(before * before)))
 
     def estimate(self) -> Estimate:
         return Estimate(self.p.copy(), self.velocity.copy(), self.P * np.eye(2), len(self.z))
@@ -220,12 +239,29 @@ class Tracker:
     def _var(self, distance: float) -> float:
         return float(self._vars(distance))
 
-    def observe(self, key, own_position, measured, velocity=None) -> Estimate | None:
+    def observe(self, key, own_position, measured, velocity=None, within: float | None = None) -> Estimate | None:
         """Fuse one observation of neighbour ``key`` made from ``own_position``; its estimate, or None beyond range.
 
         ``velocity`` is the neighbour's observed velocity over the last interval (the
-        paper's robots know each other's previous velocity), or None.
+        paper's robots know each other's previous velocity), or None. ``within`` [m]: also the
+        error's std should the neighbour be within this distance now (``Estimate.within_std``):
+        what the safety rows need, for only a neighbour that
+        near can touch within the step, and under the paper's noise (``sigma = N l^2`` at the TRUE
+        distance) an estimate's own std, taken at the estimated distance, is too small when a far
+        neighbour's observations happened to land near.
         """
+        est = self._observe(key, own_position, measured, velocity)
+        if est is not None and within is not None:
+            tr = self.tracks.get(key)
+            if isinstance(tr, _KnownVelocityTrack):
+                est.within_std = tr.std_within(self._vars, float(within))
+            elif tr is None:  # estimator "none": one observation
+                est.within_std = float(noise_std(within, self.noise, self.sigma))
+            else:  # the four-state filter: its own covariance
+                est.within_std = est.std
+        return est
+
+    def _observe(self, key, own_position, measured, velocity=None) -> Estimate | None:
         own = np.asarray(own_position, dtype=float)
         z = np.asarray(measured, dtype=float)
         v = None if velocity is None else np.asarray(velocity, dtype=float)
@@ -295,5 +331,30 @@ def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float
     return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
 
 
-__all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "noise_std", "quantile", "risk_extra",
-           "safety_extra"]  # fmt: skip
+def disc_quantile(epsilon: float) -> float:
+    """``sqrt(2 ln(2 / eps))``: a 2-D Gaussian error lies beyond this many standard deviations w.p. at most ``eps/2``.
+
+    For ``e ~ N(0, S)``, ``Pr[|e| > k sqrt(lambda_max(S))] <= Pr[e' S^-1 e > k^2] = exp(-k^2 / 2)`` (the
+    chi-square law with two degrees of freedom), which is ``eps / 2`` at this ``k``: each of the
+    pair's two estimates gets half of the pair's risk.
+    """
+    return math.sqrt(2.0 * math.log(2.0 / epsilon))
+
+
+def error_bound(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
+    """The radius round the estimate that holds the neighbour's true position, as the safety rows take it [m].
+
+    ``(margin + disc_quantile(risk)) std``: with ``risk = eps`` the truth lies within it with probability at
+    least ``1 - eps/2`` (:func:`disc_quantile`), so the chance form of the safety theorem
+    (``formulations/decentralised.md``) bounds the pair's contact probability over the step by ``eps``.
+    ``std`` is the estimate's ``within_std`` where it was asked for (the error should the neighbour be near
+    enough to touch within the step: the only case the rows must cover), else its own.
+    """
+    if not (margin or risk):
+        return 0.0
+    std = est.std if est.within_std is None else max(est.within_std, 0.0)
+    return (margin * std if margin else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
+
+
+__all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "disc_quantile", "error_bound",
+           "noise_std", "quantile", "risk_extra", "safety_extra"]  # fmt: skip

@@ -405,11 +405,16 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
             q[8:10], q[10] = 0.0, -QUIET
         struct.append((i, j))
         params.append(q)
-    x, status, info = fleet_nlp(prog, struct, np.array(params), x0, opts["settings"])
-    calls.append(info)
-    # a local method: keep its start where that is feasible and better
+    # a local method: keep its start where that is feasible and better, or where IPOPT did not converge from it
     start_ok = fleet_residuals(fleet, _velocities(fleet, coop_index, x0), obstacles, opts["horizon"],
                                opts["separation"])["max"] <= opts["tol"]  # fmt: skip
+    try:
+        x, status, info = fleet_nlp(prog, struct, np.array(params), x0, opts["settings"])
+    except SolverError as exc:
+        if not start_ok:
+            raise
+        x, info = x0, {**exc.extras, "not_converged": True}
+    calls.append(info)
     if start_ok and prog.value(x0) < prog.value(x):
         x = x0
         info["kept_start"] = True

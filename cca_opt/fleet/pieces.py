@@ -33,7 +33,8 @@ def first_is_a(p_i, p_j) -> np.ndarray:
     return (p_i[:, 0] < p_j[:, 0]) | ((p_i[:, 0] == p_j[:, 0]) & (p_i[:, 1] <= p_j[:, 1]))
 
 
-def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciprocal: bool = True) -> dict:
+def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciprocal: bool = True,
+                neighbour_costs=None) -> dict:  # fmt: skip
     """Each pair's piece by the pair's own FCCA, exactly (arrays over the pairs ``(i_idx, j_idx)``).
 
     ``p_j`` are the positions of the j's as i perceives them. A cooperative j: the pair's FCCA on
@@ -45,7 +46,8 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     optimum ``(vi_star, vj_star)``, whether the own optima were ``safe``, each chosen program's
     ``gap`` to its dual bound, ``coop``, the pair's combined radius ``rr`` (with ``margin``, a
     scalar or one per pair) and ``flip`` (j is the pair's A). ``reciprocal=False`` treats every
-    neighbour as non-cooperative.
+    neighbour as non-cooperative. ``neighbour_costs``: the j's costs as the i's take them (default
+    ``costs``: their own), e.g. inferred from their motion (:func:`cca_opt.fleet.robots.observed_costs`).
     """
     p_i = fleet.positions[i_idx]
     vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
@@ -58,9 +60,12 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
     from ._kernels import pair_programs
 
     order = np.array([PIECES.index(p) for p in tie_order(opts["tie_break"])], dtype=np.int64)
+    nb = costs if neighbour_costs is None else neighbour_costs
+    own_n = own if neighbour_costs is None else nb.own_optima()
     b, values, lowers, pick, safe, gap, vi, vj, n_i = pair_programs(
-        i_idx, j_idx, flip, coop, costs.k, costs.c, costs.const, own, fleet.v_max, fleet.velocities,
-        np.ascontiguousarray(n), valid, np.ascontiguousarray(b), order, float(opts["tie_tol"]))  # fmt: skip
+        i_idx, j_idx, flip, coop, costs.k, costs.c, costs.const, own, nb.k, nb.c, nb.const, own_n, fleet.v_max,
+        fleet.velocities, np.ascontiguousarray(n), valid, np.ascontiguousarray(b), order,
+        float(opts["tie_tol"]))  # fmt: skip
     out = {"n": n_i, "b": b, "valid": valid, "values": values, "lowers": lowers, "pick": pick, "safe": safe,
            "gap": gap, "vi_star": vi, "vj_star": vj}  # fmt: skip
     out["coop"], out["rr"], out["flip"] = coop, rr, flip

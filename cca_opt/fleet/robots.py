@@ -143,12 +143,12 @@ class Fleet:
             dirs.setflags(write=False)
             setv(self, "directions", dirs)
             has_dir = ~np.isnan(dirs)
-        wrong = np.flatnonzero(has_goal == has_dir)
+        wrong = np.flatnonzero(has_goal & has_dir)
         if wrong.size:
             i = int(wrong[0])
             raise ProblemError(
-                f"robot {i} needs exactly one objective: a finite directions[{i}] or a finite goals[{i}] "
-                f"(the other NaN or not given)"
+                f"robot {i} has two objectives: give at most one of directions[{i}] and goals[{i}] (the other NaN or "
+                "not given; neither: its objective is inferred from its observed motion)"
             )
         setv(self, "kinematics", _validate.choice("kinematics", self.kinematics, KINEMATICS))
         if self.kinematics == "unicycle":
@@ -165,16 +165,24 @@ class Fleet:
         elif any(x is not None for x in (self.headings, self.look_ahead, self.omega_max)):
             raise ProblemError("headings, look_ahead and omega_max are for kinematics='unicycle'")
         speed = norm(self.velocities)
-        fast = np.flatnonzero(speed > self.v_max * (1.0 + PREVIOUS_SPEED_TOL))
-        if fast.size:
-            i = int(fast[0])
-            raise ProblemError(
-                f"velocities[{i}] has speed {speed[i]:.6g}, above v_max[{i}] = {self.v_max[i]:.6g} (a previous "
-                "velocity must lie in the robot's speed disk)"
-            )
+        fast = speed > self.v_max * (1.0 + PREVIOUS_SPEED_TOL)
+        if fast.any():  # an observed speed above the limit: the robot cannot move so, so the estimate is taken as the
+            # nearest velocity it can have (its projection onto the speed disk; never farther from the truth)
+            v = np.array(self.velocities)
+            v[fast] *= (self.v_max[fast] / speed[fast])[:, None]
+            v.setflags(write=False)
+            setv(self, "velocities", v)
 
     def __len__(self) -> int:
         return len(self.positions)
+
+    @property
+    def has_objective(self) -> np.ndarray:
+        """Per robot: whether its objective (a goal or a desired direction) is given; else it is inferred."""
+        out = self.has_goal.copy()
+        if self.directions is not None:
+            out |= ~np.isnan(self.directions)
+        return out
 
     @property
     def has_goal(self) -> np.ndarray:
@@ -190,9 +198,12 @@ class Fleet:
         of it, so that the robot stops there (RVO2's examples, with ``pref_speed = 1``,
         ``arrival = 1``). A robot with a waypoint (its next point on a path round the
         obstacles, :class:`cca_opt.fleet.roadmap.Roadmap`) heads for it at the preferred speed
-        instead. NaN for a robot with a desired direction.
+        instead. NaN for a robot with a desired direction; a robot whose objective is not given prefers its
+        observed velocity (:func:`observed_costs`).
         """
         out = np.full((len(self), 2), np.nan)
+        unknown = ~self.has_objective
+        out[unknown] = self.velocities[unknown]
         g = self.has_goal
         if g.any():
             to_goal = self.goals[g] - self.positions[g]
@@ -279,6 +290,7 @@ def robot_costs(fleet: Fleet) -> RobotCosts:
     ``c_i = v_i + (w_v Vmax_i / (2 w_e)) e(r_i)`` (as for an encounter). Goal:
     ``J_i(V) = (w_v |V - u_i|^2 + w_e |V - v_i|^2) / Vmax_i^2`` around the preferred
     velocity ``u_i``: ``k_i = (w_v + w_e) / Vmax_i^2``, ``c_i = (w_v u_i + w_e v_i) / (w_v + w_e)``.
+    A robot whose objective is not given gets the cost :func:`observed_costs` infers for it.
     """
     g = fleet.has_goal
     vm, w_v, w_e, v = fleet.v_max, fleet.w_v, fleet.w_e, fleet.velocities
@@ -291,7 +303,29 @@ def robot_costs(fleet: Fleet) -> RobotCosts:
         cg = (w_v[g, None] * u + w_e[g, None] * v[g]) / (w_v[g] + w_e[g])[:, None]
         c[g] = cg
         const[g] = (w_v[g] * dot(cg - u, cg - u) + w_e[g] * dot(cg - v[g], cg - v[g])) / (vm[g] ** 2)
+    unknown = ~fleet.has_objective
+    if unknown.any():
+        inferred = observed_costs(fleet)
+        k, c, const = np.where(unknown, inferred.k, k), np.where(unknown[:, None], inferred.c, c), \
+            np.where(unknown, inferred.const, const)  # fmt: skip
     return RobotCosts(k, c, const, vm)
+
+
+#: Where the pairs' programs take their objectives from (the decision's option ``objectives``).
+OBJECTIVES = ("given", "observed")
+
+
+def observed_costs(fleet: Fleet) -> RobotCosts:
+    """Every robot's cost as inferred from its observed motion alone, alike by whoever observes it.
+
+    A robot's goal and weights cannot be seen; its motion can. It is taken to prefer the velocity it
+    moves with: ``J_i(V) = (w_v + w_e) |V - v_i|^2 / Vmax_i^2`` (the goal cost of ``formulations/goals.md``
+    with the preferred velocity ``u_i = v_i``), whose own optimum is ``v_i``: the paper's robots know
+    each other's desired directions; a crowd's robots take each other to keep going as they go. Both robots
+    of a pair, observing the same motions, solve the same program.
+    """
+    vm, v = fleet.v_max, fleet.velocities
+    return RobotCosts((fleet.w_v + fleet.w_e) / (vm * vm), np.array(v, dtype=float), np.zeros(len(fleet)), vm)
 
 
 def fleet_cost(fleet: Fleet, velocities) -> float:

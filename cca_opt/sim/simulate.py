@@ -129,7 +129,7 @@ class _PairRunner:
         self.last_side = [None, None]
         self.k = 0
 
-    def __call__(self, fleet, views, noisy, extra):
+    def __call__(self, fleet, views, noisy, extra, robots=None):
         k, sc, seen_by = self.k, self.sc, self.perception
         pos, vel = fleet.positions, fleet.velocities
         out = np.empty((2, 2))

@@ -33,8 +33,17 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import BackendNotFound, ProblemError, SolverError
+from ..fleet.constraints import CLOCKS
 from ..fleet.decision import check_decide_options, decide_many
-from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
+from ..fleet.estimation import (
+    Tracker,
+    check_estimator,
+    check_risk,
+    check_tracker_options,
+    error_bound,
+    noise_std,
+    safety_extra,
+)
 from ..fleet.robots import Fleet
 from ..pair.geometry import norm, project_disk
 from .fleet_scenarios import FleetScenario, get_fleet_scenario
@@ -48,15 +57,27 @@ from .records import (
 
 #: The methods of the fleet simulator and the backend each runs on.
 FLEET_METHODS = {"fcca": ("dual",), "vo": ("dual",), "orca": ("pyrvo",), "barrier": ("clarabel",)}
-def _views(rngs, pos, noise, sigma):
-    """Each robot's perceived positions of every robot (N, N, 2); its own row exact."""
+#: The risk of each pair's contact per step under noisy perception, unless given (the chance constraint).
+DEFAULT_RISK = 0.01
+#: Unsynchronised clocks: the period is cut into this many ticks, and each robot decides at one of them.
+PHASE_TICKS = 4
+
+
+def _views(rngs, pos, noise, sigma, robots=None, own=None):
+    """Each robot's perceived positions of every robot (N, N, 2) from ``pos``; its own row exact (``own``).
+
+    ``robots``: only these observe (default all; the others' rows are ``pos``); ``own``: where each robot is
+    now (default ``pos``: observations without delay).
+    """
     n = len(pos)
     out = np.broadcast_to(pos, (n, n, 2)).copy()
+    if own is not None:
+        out[np.arange(n), np.arange(n)] = own
     if noise == 0 and sigma == 0:
         return out
-    for i in range(n):
+    for i in (range(n) if robots is None else robots):
         others = np.delete(np.arange(n), i)
-        dist = norm(pos[others] - pos[i])
+        dist = norm(pos[others] - (pos[i] if own is None else own[i]))
         s = noise_std(dist, noise, sigma)
         out[i, others] = pos[others] + s[..., None] * rngs[i].standard_normal((n - 1, 2)) if n > 1 else pos[others]
     return out
@@ -93,11 +114,11 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
     sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
     margin = _validate.real("margin", margin, low=0.0, strict=False)
     if method in ("fcca", "vo"):
-        reserved = {"reaction_radius", "max_neighbours", "margin", "time_step"} & set(options)
+        reserved = {"reaction_radius", "max_neighbours", "margin", "time_step", "latency", "clocks"} & set(options)
         if reserved:
             raise ProblemError(f"{', '.join(sorted(reserved))}: set by the scenario; give simulate_fleet(..., "
-                               "neighbour_dist=, max_neighbours=, dt=, margin=) (cca-opt crowd --neighbour-dist, "
-                               "--max-neighbours, --dt, --margin) instead of an option")  # fmt: skip
+                               "neighbour_dist=, max_neighbours=, dt=, margin=, latency=, clocks=) (cca-opt crowd "
+                               "--neighbour-dist, --max-neighbours, --dt, --margin) instead of an option")  # fmt: skip
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
         # the obstacles' horizon is the scenario's (RVO2's timeHorizonObst): a wall beyond it does not bind the intent
         opts = check_decide_options({"time_step": scenario.dt, "obstacle_horizon": scenario.horizon, **options})
@@ -119,10 +140,11 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
 
 def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
                    sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
-                   estimator: str = "none", risk: float = 0.0, estimator_options: dict | None = None,
+                   estimator: str = "none", risk: float | None = None, estimator_options: dict | None = None,
                    roadmap: bool | None = None, dt: float | None = None, neighbour_dist: float | None = None,
                    max_neighbours: int | None = None, progress: bool = False, kinematics: str | None = None,
-                   look_ahead=None, omega_max=None, **options) -> FleetSimResult:  # fmt: skip
+                   look_ahead=None, omega_max=None, latency: int = 0, clocks: str = "synchronous",
+                   **options) -> FleetSimResult:  # fmt: skip
     """Run one fleet, every robot deciding alone from its own perception.
 
     Parameters
@@ -149,9 +171,12 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         Each robot's estimator of its neighbours (:class:`cca_opt.fleet.estimation.Tracker`): the
         latest observation, or a Kalman filter per neighbour tracked within the neighbour
         distance (``fcca``, ``vo``, ``orca``; the barrier QP is centralised and sees the truth).
-    risk : float
-        ``eps`` in ``[0, 1)``: the risk-bounded inflation of each combined radius (ORCA: of
-        its own radius, by the largest over its neighbours).
+    risk : float, optional
+        ``eps``: the risk-bounded inflation of each combined radius (ORCA: of its own radius, by
+        the largest over its neighbours); for ``fcca`` and ``vo`` each robot's estimate of each
+        neighbour is taken to be within the radius that holds the truth with probability
+        ``1 - eps/2`` (``formulations/decentralised.md``, the chance constraint). Default
+        :data:`DEFAULT_RISK` under noise, 0 without.
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
     roadmap : bool, optional
@@ -166,6 +191,13 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         ``"unicycle"``: differential-drive robots, each starting headed for its goal (or along its
         direction), deciding for the point ``look_ahead`` ahead of it (``formulations/unicycle.md``;
         methods ``fcca`` and ``barrier``); integrated exactly along arcs, contacts judged on them.
+    latency : int
+        The robots perceive the others' positions as they were this many periods before (their own
+        exactly); ``fcca`` and ``vo`` are told (the decision's option ``latency``).
+    clocks : {"synchronous", "unsynchronised"}
+        ``unsynchronised``: each robot decides at its own phase of the period, one of
+        :data:`PHASE_TICKS` ticks drawn from the seed, and holds its velocity for a period; the
+        trajectory is recorded at every tick.
     **options
         ``fcca``/``vo``: the decision's options (``horizon``, default the paper's cone,
         ``hysteresis``, ``tie_break``, ...); ``orca``: ``time_horizon``, ``time_horizon_obst``
@@ -181,38 +213,63 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     if kinematics is not None:
         sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
     check_memory(len(sc.fleet), sc.steps, sc.name)
+    latency = _validate.integer("latency", latency, low=0)
+    clocks = _validate.choice("clocks", clocks, CLOCKS)
+    if clocks != "synchronous" and sc.fleet.kinematics == "unicycle":
+        raise ProblemError("clocks='unsynchronised' runs holonomic robots only (kinematics='holonomic')")
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
+    if method in ("fcca", "vo"):  # the decision is told how old its observations are, and how its clocks run
+        opts = {**opts, "latency": latency * sc.dt, "clocks": clocks}
+    if risk is None:
+        risk = DEFAULT_RISK if (noise or sigma) else 0.0
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
     if sc.fleet.kinematics == "unicycle" and method not in ("fcca", "barrier"):
         raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
     runner = _runner(method, sc, opts)
-    perception = Perception(sc, estimator, noise, sigma, margin, risk, tracking)
-    traj = run(sc, runner, perception, seed, noise or sigma, progress)
+    perception = Perception(sc, estimator, noise, sigma, margin, risk, tracking,
+                            bound="disc" if method in ("fcca", "vo") or opts.get("scope") == "decentralised" else
+                            "cone", latency=latency)  # fmt: skip
+    ticks, phases = 1, None
+    if clocks == "unsynchronised":  # each robot's phase from its own stream of the seed
+        ticks = PHASE_TICKS
+        phases = np.random.default_rng(np.random.SeedSequence([seed, 7919])).integers(0, ticks, len(sc.fleet))
+    # a baseline that decides from the truth when nothing hides it (noise, delay) reads its views otherwise
+    traj = run(sc, runner, perception, seed, noise or sigma or latency, progress, latency, phases, ticks)
     has_goal, N = sc.fleet.has_goal, len(sc.fleet)
     shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
               "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
-              "estimator_options": tracking, "options": shown}  # fmt: skip
-    paper = paper_metrics(traj, sc) if not has_goal.any() and N == 2 else None
-    return FleetSimResult(fleet_metrics(traj, sc), traj, sc, config, paper)
+              "estimator_options": tracking, "latency": latency, "clocks": clocks, "options": shown}  # fmt: skip
+    framed = sc if ticks == 1 else dataclasses.replace(sc, dt=sc.dt / ticks)  # the frames' spacing
+    paper = paper_metrics(traj, framed) if not has_goal.any() and N == 2 else None
+    return FleetSimResult(fleet_metrics(traj, framed), traj, sc, config, paper)
 
 
-def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress: bool = False) -> FleetTrajectory:
+def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress: bool = False, latency: int = 0,
+        phases=None, ticks: int = 1) -> FleetTrajectory:  # fmt: skip
     """The simulator's loop: the trajectory of ``sc`` with the method ``runner``.
 
     At every step each robot perceives the others (from its own random stream), estimates them
     (``perception``) and decides (``runner``); every robot executes its velocity and all move at once.
 
-    ``runner(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` is the method, its velocities
-    within the robots' speed limits (a unicycle's: its point's, turned into wheel commands that end the
-    point's arc there, unless the runner returns its own wheel commands fourth); ``perception`` a
-    :class:`Perception`.
+    ``runner(fleet, views, noisy, extra, robots) -> (velocities, statuses, sides)`` is the method, for the
+    deciding ``robots`` (None: all), its velocities within the robots' speed limits (a unicycle's: its
+    point's, turned into wheel commands that end the point's arc there, unless the runner returns its own
+    wheel commands fourth); ``perception`` a :class:`Perception`.
+    ``latency``: the robots perceive the others as they were this many periods before (their own
+    state exact). ``ticks`` > 1 with ``phases`` (one tick in ``0..ticks-1`` per robot): unsynchronised
+    clocks, the period cut into ``ticks`` ticks, each robot deciding at its own tick of every period and
+    holding its velocity for a period; the trajectory is then recorded at every tick.
     Both simulators run this loop: :func:`simulate_fleet` with a fleet method's runner, and
     :func:`cca_opt.sim.simulate`, the pair's view, with each robot solving the pair's program.
     """
     f0 = sc.fleet
-    N, K, dt = len(f0), sc.steps, sc.dt
+    N, dt = len(f0), sc.dt
+    h = dt / ticks  # the time between two frames
+    K = sc.steps * ticks
+    phases = np.zeros(N, dtype=int) if phases is None else np.asarray(phases, dtype=int)
+    everyone = ticks == 1
     rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N)]
     pos = np.zeros((K + 1, N, 2))
     vel = np.zeros((K + 1, N, 2))
@@ -237,17 +294,27 @@ def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress
     for k in range(K):
         if bar is not None:
             bar.update(1)
+        deciding = None if everyone else np.flatnonzero(phases == k % ticks)
+        if deciding is not None and not deciding.size:  # nobody decides at this tick: everyone holds
+            vel[k + 1], pos[k + 1] = vel[k], pos[k] + vel[k] * h
+            arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
+            continue
         here = control_points(pos[k], heads[k], f0.look_ahead) if uni else pos[k]  # what the robots perceive
+        seen_at = max(0, k - latency * ticks)  # the frame the robots' observations come from
+        seen = here if seen_at == k else (control_points(pos[seen_at], heads[seen_at], f0.look_ahead) if uni else
+                                          pos[seen_at])  # fmt: skip
         fleet = f0.replace(positions=pos[k], velocities=vel[k], waypoints=guide(here) if guide else None,
                            **({"headings": heads[k]} if uni else {}))  # fmt: skip
-        views = _views(rngs, here, perception.noise, perception.sigma)
+        views = _views(rngs, seen, perception.noise, perception.sigma, deciding, None if seen_at == k else here)
         start = time.perf_counter()
-        views, extra = perception(views, here, vel[k])
-        v, st, sd, *own = runner(fleet, views, noisy, extra)
-        dtime[k] = (time.perf_counter() - start) / N
-        sides[k] = sd
-        vel[k + 1] = np.where(f0.cooperative[:, None], v, vel[k])
-        status[k] = st
+        views, extra = perception(views, here, vel[seen_at], deciding)
+        v, st, sd, *own = runner(fleet, views, noisy, extra, deciding)
+        who = slice(None) if deciding is None else deciding
+        dtime[k] = (time.perf_counter() - start) / (N if deciding is None else len(deciding))
+        sides[k, who] = sd
+        vel[k + 1] = vel[k]
+        vel[k + 1, who] = np.where(f0.cooperative[who, None], v, vel[k, who])
+        status[k, who] = st
         if uni:
             vw, om = own[0].T if own else wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
             wheels[k] = np.stack([vw, om], axis=1)
@@ -255,14 +322,14 @@ def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress
             if own:  # the points' velocities are their chords over the step
                 vel[k + 1] = (control_points(pos[k + 1], heads[k + 1], f0.look_ahead) - here) / dt
         else:
-            pos[k + 1] = pos[k] + vel[k + 1] * dt
+            pos[k + 1] = pos[k] + vel[k + 1] * h
         arrived[k + 1] = arrived[k] | (has_goal & (norm(np.nan_to_num(goals - pos[k + 1])) <= sc.goal_tolerance))
         if sc.duration is None and has_goal.all() and arrived[k + 1].all():
             k_end = k + 1
             break
     if bar is not None:
         bar.close()
-    return FleetTrajectory(np.arange(k_end + 1) * dt, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
+    return FleetTrajectory(np.arange(k_end + 1) * h, pos[: k_end + 1], vel[: k_end + 1], arrived[: k_end + 1],
                            status[:k_end], sides[:k_end], dtime[:k_end], heads[: k_end + 1] if uni else None,
                            wheels[:k_end] if uni else None)  # fmt: skip
 
@@ -357,17 +424,26 @@ class Perception:
     neighbours each robot perceives within reach) are kept for the runner and the record.
     """
 
-    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False):
+    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False, bound: str = "cone",
+                 latency: int = 0):  # fmt: skip
         self.plain = estimator == "none" and not risk and not keep
         self.keep, self.raw, self.estimates = keep, None, {}
         self.noise, self.sigma, self.margin, self.risk = noise, sigma, margin, risk
+        # "cone": the radius that bounds the risk of a chosen relative velocity in the true CVO (the pair's programs,
+        # ORCA); "disc": the radius within which the true position lies but with the risk (the fleet's safety rows)
+        self.bound = bound
+        # only a neighbour that could touch within the step needs its error bounded: within the pair's radii and
+        # what both cover in a step (and in the observations' delay)
+        f = sc.fleet
+        self.within = f.radius[:, None] + f.radius[None, :] + (f.v_max[:, None] + f.v_max[None, :]) * sc.dt * (
+            1 + latency)  # fmt: skip
         self.reach = sc.neighbour_dist
         n = len(sc.fleet)
         self.trackers = [Tracker(estimator, dt=sc.dt, noise=noise, sigma=sigma, reaction_radius=sc.neighbour_dist,
                                  v_scale=float(np.max(sc.fleet.v_max)), options=tracking)
                          for _ in range(n)]  # fmt: skip
 
-    def __call__(self, views, pos, vel):
+    def __call__(self, views, pos, vel, robots=None):
         if self.plain:
             if not self.margin:
                 return views, None
@@ -379,33 +455,39 @@ class Perception:
         d = norm(views - pos[:, None, :])
         if self.keep:
             self.raw, self.estimates = views, {}
-        for i in range(n):
+        bound = error_bound if self.bound == "disc" else safety_extra
+        for i in range(n) if robots is None else robots.tolist():
             tr = self.trackers[i]
             seen = []
             for j in np.flatnonzero(d[i] <= self.reach).tolist() + [j for j in tr.tracks if d[i, j] > self.reach]:
                 if j == i:
                     continue
-                est = tr.observe(j, pos[i], views[i, j], vel[j])
+                est = tr.observe(j, pos[i], views[i, j], vel[j], self.within[i, j] if self.bound == "disc" else None)
                 if est is not None:
                     seen.append(j)
                     if self.keep:
                         self.estimates[i, j] = est
                     out[i, j] = est.position
-                    extra[i, j] = safety_extra(est, self.margin, self.risk)
+                    extra[i, j] = bound(est, self.margin, self.risk)
             tr.forget(seen)
         return out, extra
 
 
 def _runner(method, sc: FleetScenario, opts):
-    """A function ``(fleet, views, noisy, extra) -> (velocities, statuses, sides)`` for ``method``.
+    """A function ``(fleet, views, noisy, extra, robots) -> (velocities, statuses, sides)`` for ``method``.
+
+    ``robots``: the deciding robots (None: all); the velocities, statuses and sides are theirs.
 
     The decisions are checked within their speed limits; the baselines' answers are clipped to them.
     """
     if method in ("fcca", "vo"):
 
-        def run(fleet, views, noisy, extra):
+        def run(fleet, views, noisy, extra, robots=None):
             nbrs = _neighbour_lists(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
-            ds = decide_many(fleet, None, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
+            if robots is not None:
+                nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
+                extra = None if extra is None else extra[robots]
+            ds = decide_many(fleet, robots, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
                              reciprocal=method == "fcca", **opts)  # fmt: skip
             pair = len(fleet) == 2
             sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
@@ -424,24 +506,43 @@ def _runner(method, sc: FleetScenario, opts):
         shake = opts.get("perturbation", sc.meta.get("perturbation", 0.0))
         rng = np.random.default_rng(0)
 
-        def run(fleet, views, noisy, extra):
+        def run(fleet, views, noisy, extra, robots=None):
+            who = slice(None) if robots is None else robots
+            v, st, sd = _orca(fleet, views, noisy, extra)
+            return v[who], st[who], sd[who]
+
+        def _orca(fleet, views, noisy, extra):
             pref = preferred_velocities(fleet)
             if shake:
                 ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
                 pref = pref + mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
             blank = [""] * len(fleet)
             if not noisy:
-                return project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max), blank, blank
+                return project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max), np.array(blank), \
+                    np.array(blank)  # fmt: skip
             out = np.empty((len(fleet), 2))
             grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
             for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
                 out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
-            return project_disk(out, fleet.v_max), blank, blank
+            return project_disk(out, fleet.v_max), np.array(blank), np.array(blank)
 
         return run
-    from ..baselines.barrier import BarrierCertificates, robotarium_wheels
+    from ..baselines.barrier import BarrierCertificates, DecentralisedBarrier, robotarium_wheels
 
     uni = sc.fleet.kinematics == "unicycle"
+    if opts["scope"] == "decentralised":
+        if uni:
+            raise ProblemError("the decentralised barrier runs holonomic robots only")
+        qp_i = DecentralisedBarrier(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"],
+                                    opts["form"], sc.dt)  # fmt: skip
+
+        def run_each(fleet, views, noisy, extra, robots=None):  # every robot its own QP from its own view
+            who = np.arange(len(fleet)) if robots is None else robots
+            blank = np.full(len(who), "")
+            return qp_i.step(views[who], preferred_velocities(fleet), None if extra is None else extra[who],
+                             who), blank, blank
+
+        return run_each
     if uni:  # the certificates on the points ahead, with their radii and speed limits
         from ..fleet.unicycle import as_points
     points = (lambda fleet: as_points(fleet, sc.dt)) if uni else (lambda fleet: fleet)  # noqa: E731
@@ -450,13 +551,15 @@ def _runner(method, sc: FleetScenario, opts):
     radius = sc.fleet.radius + sc.fleet.look_ahead if theirs else f0.radius
     qp = BarrierCertificates(radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
 
-    def run(fleet, views, noisy, extra):
-        blank = [""] * len(fleet)
+    def run(fleet, views, noisy, extra, robots=None):
+        who = slice(None) if robots is None else robots
+        blank = np.full(len(fleet), "")
         pts = points(fleet)
         u = qp.step(pts.positions, preferred_velocities(pts))  # within the points' speed limits
         if not theirs:
-            return u, blank, blank
-        return u, blank, blank, robotarium_wheels(u, fleet.headings, fleet.look_ahead, fleet.v_max, fleet.omega_max)
+            return u[who], blank[who], blank[who]
+        wheels = robotarium_wheels(u, fleet.headings, fleet.look_ahead, fleet.v_max, fleet.omega_max)
+        return u[who], blank[who], blank[who], wheels[who]
 
     return run
 
@@ -464,7 +567,7 @@ def _runner(method, sc: FleetScenario, opts):
 def preferred_velocities(fleet: Fleet) -> np.ndarray:
     """Each robot's preferred velocity: toward its goal, or at full speed along its desired direction."""
     pref = fleet.preferred_velocities()
-    d = ~fleet.has_goal
+    d = ~fleet.has_goal & fleet.has_objective  # a robot whose objective is not given keeps its velocity
     if d.any():
         th = fleet.directions[d]
         pref[d] = fleet.v_max[d, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
