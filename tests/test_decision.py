@@ -514,8 +514,8 @@ def _pair_overlaps(fleet, velocities, dt, rr_extra=0.0):
 def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(seed, kind, how):
     """formulations/decentralised.md, the theorem under bounded disagreement: every robot sees every neighbour's
     position with its own error, of the bound's size in the worst directions (or at random within it), and keeps
-    its rows for that bound, told as the option delta_p (every robot the same bound, the motion split) or as its
-    own perception margin (the speed split). One step of every robot; judged from the true positions, in
+    its rows for that bound, told as the option delta_p (with the motion split) or as its own perception margin
+    (with the speed split). One step of every robot; judged from the true positions, in
     continuous time."""
     fleet, obstacles, dt = dense_scene(seed)
     rng = np.random.default_rng(seed)
@@ -524,7 +524,8 @@ def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(see
     delta = float(rng.uniform(0.02, 0.3)) * (1.0 if kind != 4 else 1.0)
     views = _observed_with_errors(fleet, delta, kind, rng)
     n = len(fleet)
-    told = {"delta_p": delta, "split": "motion"} if how == "delta_p" else {"pair_margin": np.full((n, n), delta)}
+    told = {"delta_p": delta, "split": "motion"} if how == "delta_p" else {"pair_margin": np.full((n, n), delta),
+                                                                              "split": "speed"}  # fmt: skip
     ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **told)
     v = np.array([d.velocity for d in ds])
     assert all(d.status in ("optimal", "relaxed", "exposed", "passive") for d in ds), min(gaps)
@@ -536,24 +537,26 @@ def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(see
 
 
 def test_the_bounded_theorem_fails_without_its_inflation(monkeypatch):
-    """The same errors, with the rows not told of them, or told of the radius but not of the axis's turn: overlaps."""
+    """The same errors, with the rows not told of them, told of the radius but not of the axis's turn, or with the
+    motion split not paying for its errors: overlaps."""
     import cca_opt.fleet.constraints as constraints
 
-    def overlaps(kind, told):
+    def overlaps(kind, **told):
         count = 0
         for seed in range(30):
             fleet, obstacles, dt = dense_scene(seed)
-            n = len(fleet)
             views = _observed_with_errors(fleet, 0.25, kind, np.random.default_rng(seed))
-            extra = {"pair_margin": np.full((n, n), 0.25)} if told else {}
-            ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **extra)
+            ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **told)
             count += len(_pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt))
         return count
 
-    assert overlaps(1, told=False) > 0  # every neighbour seen farther than it is, and the rows not told
-    assert overlaps(3, told=True) == 0  # told: none
+    assert overlaps(1) > 0  # every neighbour seen farther than it is, and the rows not told
+    assert overlaps(1, delta_p=0.25) == overlaps(3, delta_p=0.25) == 0  # told: none
+    with monkeypatch.context() as m:
+        m.setattr(constraints, "motion_penalty", lambda *args: 0.0)
+        assert overlaps(1, delta_p=0.25, split="motion") > 0  # the split's own errors not paid for
     monkeypatch.setattr(constraints, "axis_error", lambda d, delta: 0.0 * np.asarray(d))
-    assert overlaps(3, told=True) > 0  # the radius grown, the axis's turn ignored
+    assert overlaps(3, delta_p=0.25, split="speed") > 0  # the radius grown, the axis's turn ignored
 
 
 @settings(max_examples=60, deadline=None)

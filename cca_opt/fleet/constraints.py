@@ -278,9 +278,9 @@ def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0
       ``|rel| - delta - rr``, so the room is at least ``G = (|rel| - delta - rr) / dt``, and robot i keeps
       its share ``beta_i`` along the true axis, ``u_true . V_i <= beta_i``: since ``|u - u_true| <= e``
       (:func:`axis_error`), the row ``u . V_i + e |V_i| <= beta_i`` implies it, kept through its chords
-      (:func:`_chords`). The share: ``lam`` times the motion split (:func:`split` of ``G`` less
-      :func:`motion_penalty`, by the approach rates ``u . v_i`` and ``u . v_j``) plus ``1 - lam`` times the
-      speed split ``G Vmax_i / (Vmax_i + Vmax_j)``.
+      (:func:`_chords`). The share: ``lam`` times the motion split (:func:`split` of the estimated room by
+      the approach rates ``u . v_i`` and ``u . v_j``, less :func:`motion_penalty`, how far it can be from the
+      true data's split) plus ``1 - lam`` times the speed split ``G Vmax_i / (Vmax_i + Vmax_j)``.
 
     ``scale`` (in ``(0, 1]``): each robot keeps only this fraction of its share (unsynchronised clocks).
     Every share lies in ``[0, G]``, so ``V = 0`` keeps every row. A pair known to overlap (``delta`` 0,
