@@ -60,6 +60,8 @@ from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
 TIME_STEP = 0.5
 #: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
 OVERLAP_TOL = 1e-9
+#: The intent's default room beyond the combined radius, as a fraction of it.
+CLEARANCE = 0.05
 #: The least weight of an intent row (a neighbour at contact); a neighbour a combined radius away or more has 1.
 WEIGHT_FLOOR = 0.01
 
@@ -88,8 +90,9 @@ OPTIONS = {
                              "(every robot that could reach it within the step is kept safe from anyway)",
                              "an integer >= 0"),
     "margin": Option(0.0, _nonneg, "added to every combined radius [m]", "a number >= 0"),
-    "clearance": Option(0.0, _nonneg, "added to the combined radius of the intent's CCA pieces only: the pairs "
-                        "plan to pass this far apart, so that their safety rows seldom bind [m]", "a number >= 0"),
+    "clearance": Option(CLEARANCE, _nonneg, "the room the intent keeps, as a fraction of the combined radius: the "
+                        "pairs plan to pass this much farther apart, so that their safety rows seldom bind (the "
+                        "safety rows keep the plain radius)", "a number >= 0"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
     "right_of_way": Option(0.1, fraction, "a pair in conflict within a step's reach is stalled when its robot with the "
@@ -364,7 +367,8 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     # the intent plans to pass a clearance beyond the radius, and beyond the robot's error bound on the neighbour
     # (and the neighbour's reach since it was observed), so that the safety rows seldom bind
     late_intent = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
-    margin = opts["margin"] + opts["clearance"] + opts["delta_p"] + late_intent + extra
+    margin = opts["margin"] + opts["clearance"] * (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["delta_p"] + \
+        late_intent + extra  # fmt: skip
     rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
     pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal), seen)
     rel = p_j - fleet.positions[i_idx]

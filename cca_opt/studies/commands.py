@@ -145,6 +145,10 @@ def add_crowd_bench_parser(sub) -> None:
                    help="circles of 2-64 robots, 3 jittered seeds (default)")
     g.add_argument("--full", dest="preset", action="store_const", const="full",
                    help="circles of 2-250 robots, 10 jittered seeds (an hour or more on 2 cores)")
+    p.add_argument("--noise", action="store_true", help="the noisy benchmark: the circles, a random swap, a crossing, "
+                   "the doorway and the Robotarium under the paper's noise, a fixed sensor, one period of latency and "
+                   "unsynchronised clocks, each beside its noise-free run (quick: circles of 16 and 32, 3 seeds; "
+                   "--full: up to 64, 10 seeds)")
     _executor_arguments(p, "fleets")
     p.add_argument("--json", default=None, metavar="FILE.json", help="also write every run's metrics to this file")
     p.set_defaults(func=_crowd_bench, check=_check_crowd_bench, preset="quick")
@@ -152,8 +156,12 @@ def add_crowd_bench_parser(sub) -> None:
 
 def _crowd_bench(args) -> int:
     from .._jsonio import jsonable
-    from .crowd import format_tables, run
     from .executor import Executor
+
+    if args.noise:
+        from .crowd_noise import format_tables, run
+    else:
+        from .crowd import format_tables, run
 
     with Executor(workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress) as ex:
         res = run(args.preset, ex)

@@ -19,6 +19,8 @@ CROWD_JSON, CROWD_PAGE = "docs/crowd_bench.json", "docs/crowds.md"
 #: The full preset's results and page (``cca-opt crowd-bench --full --json docs/crowd_bench_full.json``).
 CROWD_FULL_JSON, CROWD_FULL_PAGE = "docs/crowd_bench_full.json", "docs/crowds_full.md"
 BENCH_JSON, BENCH_PAGE = "docs/bench.json", "docs/performance.md"
+#: The noisy benchmark's results and page (``cca-opt crowd-bench --noise --json docs/crowd_noise.json``).
+NOISE_JSON, NOISE_PAGE = "docs/crowd_noise.json", "docs/crowds_noise.md"
 
 
 def _load(root: Path, name: str):
@@ -113,6 +115,58 @@ def performance_page(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def noise_page(res: dict) -> str:
+    """``docs/crowds_noise.md`` from the noisy benchmark's results."""
+    lines = ["# Crowds under noise, delay and unsynchronised clocks", "",
+             f"Rendered by `cca-opt pages` from `{NOISE_JSON}`, which `cca-opt crowd-bench --noise --json "
+             f"{NOISE_JSON}` wrote. Every scenario runs under each condition and noise-free; contacts are judged in "
+             "continuous time from the TRUE positions, for every pair; success is the share of robots home before "
+             "the timeout (4x the ideal makespan); the makespan is over the ideal straight-line time (`never`: not "
+             "every robot arrived); decision: the median time per agent-step. Several runs (seeds): success "
+             "averaged, contacts summed, the worst penetration, separation and makespan. What is guaranteed and "
+             "what is only measured: [formulations/decentralised.md](../formulations/decentralised.md).", ""]
+    lines += provenance_line(res) + ["## Targets", ""]
+    lines += _target_lines(res["targets"])
+    lines += ["", "## Conditions", "", "| condition | simulator's arguments |", "| --- | --- |"]
+    lines += [f"| {c} | {', '.join(f'`{k}={v}`' for k, v in args.items()) or 'none'} |"
+              for c, args in res["conditions"].items()]  # fmt: skip
+    lines += ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |"]
+    lines += [f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items()]
+    for fam, sizes in res["summary"].items():
+        lines += ["", f"## {fam}", "", "| N | condition | method | runs | success | contacts | max penetration "
+                  "| min separation | makespan / ideal | decision |",
+                  "| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+        for n, conds in sizes.items():
+            for cond, methods in conds.items():
+                for label, a in methods.items():
+                    lines.append(f"| {n} | {cond} | `{label}` | {a['runs']} | {_pct(a['success_rate'])} | "
+                                 f"{a['collisions']} | {_pct(a['max_penetration'])} | {_num(a['min_separation'])} | "
+                                 f"{_num(a['makespan_ratio'])} | {_us(a['decision_time_median'])} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def noise_summary(res: dict) -> str:
+    """The README's noisy summary: per condition, CCA beside ORCA (contacts summed, worst success and makespan)."""
+    labels = [k for k in ("fcca/dual", "orca/pyrvo", "barrier-decentralised")
+              if any(k in m for s in res["summary"].values() for c in s.values() for m in c.values())]  # fmt: skip
+    lines = ["| condition | " + " | ".join(f"`{k}`" for k in labels) + " |", "| --- |" + " --- |" * len(labels)]
+    conds = list(res["conditions"])
+    for cond in conds:
+        cells = []
+        for k in labels:
+            aggs = [c[cond][k] for s in res["summary"].values() for c in s.values() if cond in c and k in c[cond]]
+            if not aggs:
+                cells.append("-")
+                continue
+            cells.append(f"{sum(a['collisions'] for a in aggs)}, {_pct(min(a['success_rate'] for a in aggs))}, "
+                         f"{_num(max(a['makespan_ratio'] for a in aggs))}")  # fmt: skip
+        lines.append(f"| {cond} | " + " | ".join(cells) + " |")
+    met = sum(t["met"] for t in res["targets"])
+    lines += ["", f"Contacts, the worst success, the worst makespan over the ideal. Targets met: {met} of "
+              f"{len(res['targets'])}: [docs/crowds_noise.md](docs/crowds_noise.md)."]  # fmt: skip
+    return "\n".join(lines)
+
+
 def crowd_summary(res: dict) -> str:
     """The README's crowd summary: per family, CCA beside the baselines (worst success, contacts, worst makespan)."""
     labels = [k for k in ("fcca/dual", "orca/pyrvo", "barrier/clarabel") if any(k in m for s in res["summary"].values()
@@ -138,10 +192,10 @@ def crowd_summary(res: dict) -> str:
 
 
 #: README blocks: marker -> (the JSON they come from, the renderer).
-README_BLOCKS = {"crowd-summary": (CROWD_JSON, crowd_summary)}
+README_BLOCKS = {"crowd-summary": (CROWD_JSON, crowd_summary), "noise-summary": (NOISE_JSON, noise_summary)}
 #: Pages: path -> (the JSON they come from, the renderer).
 PAGES = {CROWD_PAGE: (CROWD_JSON, crowds_page), CROWD_FULL_PAGE: (CROWD_FULL_JSON, lambda r: crowds_page(r, True)),
-         BENCH_PAGE: (BENCH_JSON, performance_page)}
+         BENCH_PAGE: (BENCH_JSON, performance_page), NOISE_PAGE: (NOISE_JSON, noise_page)}
 
 
 def render(root) -> dict:

@@ -103,7 +103,7 @@ def fleet_task(args: dict) -> dict:
     roadmap = options.pop("roadmap", a.pop("roadmap", None))
     res = simulate_fleet(a.pop("scenario"), a.pop("method"), a.pop("backend", "auto"), seed=a.pop("seed", 0),
                          n=a.pop("n", None), noise=a.pop("noise", 0.0), scenario_seed=a.pop("scenario_seed", None),
-                         margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"), risk=a.pop("risk", 0.0),
+                         margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"), risk=a.pop("risk", None),
                          roadmap=roadmap, **options)  # fmt: skip
     out = {"metrics": res.metrics, "scenario": res.scenario.name, "steps": res.metrics["steps"],
            "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"]}  # fmt: skip
