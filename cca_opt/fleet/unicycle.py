@@ -129,6 +129,58 @@ def as_points(fleet, dt):
                          omega_max=None, pref_speed=np.minimum(fleet.pref_speed, v_point))  # fmt: skip
 
 
+#: How a robot executes wheel commands ``(v, omega)`` held over a step: exactly, along an arc (a real robot), or
+#: by one Euler step (``p += v dt e(theta)``, then ``theta += omega dt``: IR-SIM's ``differential_kinematics``).
+INTEGRATIONS = ("arc", "euler")
+
+
+def default_look_ahead(v_max, omega_max):
+    """The :class:`~cca_opt.Controller`'s look-ahead: ``v_max / omega_max``.
+
+    The least distance at which the point's sideways speed ``l omega_max`` reaches the robot's
+    speed limit: the point can then move at nearly the robot's full speed in every direction
+    (:func:`point_limits`: 0.998 ``v_max`` at 1 m/s, 2 rad/s and 0.1 s), and no farther ahead,
+    since every metre of look-ahead widens the robot's disc in the decision by as much.
+    """
+    return np.asarray(v_max, dtype=float) / np.asarray(omega_max, dtype=float)
+
+
+def euler_point_limits(v_max, look_ahead, omega_max, dt):
+    """The point's speed limit when the commands are executed by one Euler step (:func:`euler_wheel_commands`).
+
+    ``min(Vmax, l sin(min(omega_max dt, pi / 2)) / dt, l / (2 dt))``: at point speed ``s`` the turn
+    is ``asin(s dt sin(beta) / l)``, within ``omega_max dt`` when ``s dt <= l sin(omega_max dt)``, and
+    ``|v| <= s`` when ``s dt <= l / 2`` (then ``1 - cos(phi) <= (s dt sin(beta) / l)^2`` keeps the
+    forward speed below ``s (cos(beta) + sin(beta)^2 / 2) <= s``).
+    """
+    v_max, ahead, w = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (v_max, look_ahead, omega_max))
+    return np.minimum(np.minimum(v_max, ahead * np.sin(np.minimum(w * dt, 0.5 * np.pi)) / dt), 0.5 * ahead / dt)
+
+
+def euler_wheel_commands(velocity, headings, look_ahead, dt):
+    """``(v, omega)`` of each robot that take its point exactly to ``q + V dt`` by one Euler step.
+
+    The step moves the centre by ``v dt e(theta)`` and turns it by ``phi = omega dt``, so the point
+    moves by ``(v dt + l (cos(phi) - 1)) e(theta) + l sin(phi) e_perp(theta)``; with ``(dx, dy)`` the
+    target displacement in the robot's frame, ``phi = asin(dy / l)`` and ``v = (dx + l (1 - cos(phi))) / dt``.
+    """
+    vel = np.asarray(velocity, dtype=float)
+    h = np.asarray(headings, dtype=float)
+    ahead = np.asarray(look_ahead, dtype=float)
+    c, s = np.cos(h), np.sin(h)
+    dx = (vel[:, 0] * c + vel[:, 1] * s) * dt
+    dy = (-vel[:, 0] * s + vel[:, 1] * c) * dt
+    phi = np.arcsin(np.clip(dy / ahead, -1.0, 1.0))
+    return (dx + ahead * (1.0 - np.cos(phi))) / dt, phi / dt
+
+
+def integrate_euler(positions, headings, v, omega, t):
+    """Each unicycle's pose after one Euler step of ``t``: ``p + v t e(theta)``, ``theta + omega t``."""
+    p, h = np.asarray(positions, dtype=float), np.asarray(headings, dtype=float)
+    v, w = np.asarray(v, dtype=float), np.asarray(omega, dtype=float)
+    return p + (v * t)[..., None] * np.stack([np.cos(h), np.sin(h)], axis=-1), h + w * t
+
+
 def check_unicycle(headings, look_ahead, omega_max, n: int):
     """Headings (finite), ``look_ahead`` and ``omega_max`` (> 0), each one or one per robot, as arrays of ``n``."""
     out = []
@@ -144,5 +196,6 @@ def check_unicycle(headings, look_ahead, omega_max, n: int):
     return out
 
 
-__all__ = ["arc_distances", "check_unicycle", "control_points", "grown_radius", "integrate", "point_limits",
+__all__ = ["INTEGRATIONS", "arc_distances", "check_unicycle", "control_points", "default_look_ahead",
+           "euler_point_limits", "euler_wheel_commands", "grown_radius", "integrate", "integrate_euler", "point_limits",
            "point_velocity", "sagitta", "wheel_commands"]
