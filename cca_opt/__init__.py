@@ -11,7 +11,7 @@ Quick use::
 from __future__ import annotations
 
 from .exceptions import BackendNotFound, CCAError, ProblemError, SolverError
-from .fleet.controller import Controller
+from .fleet.controller import Command, Controller
 from .fleet.decision import Decision, decide, decide_many
 from .fleet.joint import FleetSolution, solve_fleet
 from .fleet.obstacles import Obstacle
@@ -34,6 +34,7 @@ __all__ = [
     "SIDES",
     "STATUSES",
     "BackendNotFound",
+    "Command",
     "Controller",
     "Decision",
     "Fleet",

@@ -196,11 +196,11 @@ def test_the_readme_fleet_example_runs_and_says_what_it_shows():
     block = re.search(r"Fleets, jointly or each robot for itself:\n\n```python\n(.*?)```", text, re.S).group(1)
     ns: dict = {"np": np}
     exec(compile(block, "README.md", "exec"), ns)
-    joint, best, d, info, run = ns["joint"], ns["best"], ns["d"], ns["info"], ns["run"]
+    joint, best, d, cmd, run = ns["joint"], ns["best"], ns["d"], ns["cmd"], ns["run"]
     assert (joint.status, joint.extras["certificate"]["scope"]) == ("optimal", "assignment")
     assert (best.status, best.extras["certificate"]["scope"]) == ("optimal", "global")
     assert f"{best.cost:.4f}" == "3.0464" and best.cost <= joint.cost + 1e-9
     assert d.status == "optimal" and ("obstacle", 0) in d.pieces
-    assert (info["status"], info["pieces"]) == ("optimal", {"b": "right"})
+    assert (cmd.status, cmd.pieces) == ("optimal", {"b": "right"}) and cmd.wheels is None
     m = run.metrics
     assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.16")

@@ -283,11 +283,11 @@ def test_controller_in_a_users_loop():
     ctrl = Controller(radius=1.0, v_max=1.0, horizon=10.0, hysteresis=0.05)
     own = {"position": [0, 0], "velocity": [1, 0], "direction": 0.0}
     other = {"position": [6, 0.1], "velocity": [-1, 0], "direction": np.pi, "id": "bob"}
-    v, info = ctrl.step(own, [other])
+    cmd = ctrl.step(own, [other])
     f = Fleet([[0, 0], [6, 0.1]], [[1, 0], [-1, 0]], directions=[0, np.pi])
-    assert np.allclose(v, decide(f, 0, horizon=10.0).velocity)
-    assert info["status"] == "optimal" and info["neighbours"] == ["bob"] and ctrl.memory["bob"] == info["pieces"]["bob"]
-    with pytest.raises(ProblemError, match="exactly one of 'goal' and 'direction'"):
+    assert np.allclose(cmd.velocity, decide(f, 0, horizon=10.0).velocity) and cmd.wheels is None
+    assert cmd.status == "optimal" and cmd.neighbours == ["bob"] and ctrl.memory["bob"] == cmd.pieces["bob"]
+    with pytest.raises(ProblemError, match="exactly one of 'goal'.*and 'direction'"):
         ctrl.step({"position": [0, 0], "velocity": [0, 0]})
     with pytest.raises(ProblemError, match="unknown field"):
         ctrl.step({**own, "colour": "red"})
@@ -389,9 +389,9 @@ def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
     with pytest.raises(ProblemError, match="robot 1 needs exactly one objective"):
         Fleet([[0, 0], [5, 0]], np.zeros((2, 2)), goals=[[8, 3], None])
     ctrl = Controller(radius=0.5, v_max=1.0, dt=0.1)
-    _, info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
-                        [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
-    assert info["status"] == "optimal"
+    cmd = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
+                    [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
+    assert cmd.status == "optimal"
     with pytest.raises(ProblemError, match="same id 'a'"):
         ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
                   [{"position": [3, 0.2], "velocity": [-1, 0], "id": "a", "direction": 0.0},

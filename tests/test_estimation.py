@@ -227,12 +227,12 @@ def test_the_controller_tracks_its_neighbours_by_id():
         z = pb + 0.3 * rng.standard_normal(2)
         own = {"position": [0.0, 0.0], "velocity": [0.0, 0.0], "direction": 0.0}
         nb = {"position": z, "velocity": vb, "direction": math.pi, "id": "b"}
-        v, info = ctrl.step(own, [nb])
-        stds.append(info["estimates"]["b"]["std"])
-        assert np.all(np.isfinite(v)) and "estimates" not in plain.step(own, [nb])[1]
+        cmd = ctrl.step(own, [nb])
+        stds.append(cmd.info["estimates"]["b"]["std"])
+        assert np.all(np.isfinite(cmd.velocity)) and "estimates" not in plain.step(own, [nb]).info
         pb = pb + vb * DT
     assert stds[0] == pytest.approx(0.3) and stds[-1] < 0.15 and np.all(np.diff(stds) < 0)
-    assert np.hypot(*(info["estimates"]["b"]["position"] - (pb - vb * DT))) < 0.3
+    assert np.hypot(*(np.array(cmd.info["estimates"]["b"]["position"]) - (pb - vb * DT))) < 0.3
     ctrl.reset()
     assert not ctrl.tracker.tracks
     with pytest.raises(ProblemError, match="risk"):

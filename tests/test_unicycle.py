@@ -119,10 +119,10 @@ def test_a_unicycle_fleet_runs_through_the_simulator_and_the_controller():
     assert w.shape[1:] == (8, 2) and np.all(np.abs(w[..., 0]) <= 0.2 + 1e-9) and np.all(np.abs(w[..., 1]) <= 3.6 + 1e-9)
     assert run.trajectory.headings.shape == run.trajectory.positions.shape[:2]
     ctrl = Controller(radius=0.085, v_max=0.2, dt=0.033, kinematics="unicycle", look_ahead=0.05, omega_max=3.6)
-    (v, omega), info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "heading": 0.0, "goal": [1, 0]},
-                                 [{"position": [0.4, 0.02], "velocity": [-0.1, 0], "heading": np.pi,
-                                   "goal": [-1, 0]}])  # fmt: skip
-    assert 0 <= v <= 0.2 and abs(omega) <= 3.6 and info["status"] == "optimal"
+    cmd = ctrl.step({"position": [0, 0], "velocity": [0, 0], "heading": 0.0, "goal": [1, 0]},
+                    [{"position": [0.4, 0.02], "velocity": [-0.1, 0], "heading": np.pi, "goal": [-1, 0]}])
+    v, omega = cmd.wheels
+    assert 0 <= v <= 0.2 and abs(omega) <= 3.6 and cmd.status == "optimal"
     with pytest.raises(ProblemError, match="headings"):
         Fleet([[0, 0]], [[0, 0]], goals=[[1, 0]], kinematics="unicycle")
     with pytest.raises(ProblemError, match="kinematics"):
@@ -166,10 +166,10 @@ def test_the_robotariums_map_is_first_order_exact_and_runs_in_the_simulator():
     assert np.allclose(tr.wheels, [0.1, 1.0]) and np.allclose(np.diff(tr.headings, axis=0), 1.0 * sc.dt)
 
 
-def test_a_unicycle_controller_with_a_kalman_estimator_tracks_the_points_ahead():
+def test_a_unicycle_controller_with_a_kalman_estimator_tracks_the_centres():
     """A user's loop: two differential-drive robots head on, each with its own Controller and Kalman estimator,
-    observing the other's centre with noise; the estimates are of the points ahead (centre + l e(theta)), and
-    the robots pass without touching, judged on their arcs."""
+    observing the other's centre with noise; the estimates are of the centres, the decision's points are taken
+    ahead of them (centre + l e(theta)), and the robots pass without touching, judged on their arcs."""
     from cca_opt.fleet.unicycle import arc_distances
 
     dt, ahead = 0.1, 0.25
@@ -178,21 +178,20 @@ def test_a_unicycle_controller_with_a_kalman_estimator_tracks_the_points_ahead()
     ctrls, rng = [make(), make()], np.random.default_rng(7)
     p, h = np.array([[-5.0, 0.0], [5.0, 0.1]]), np.array([0.0, np.pi])
     goals, vel = np.array([[5.0, 0.0], [-5.0, 0.1]]), np.zeros((2, 2))
-    least = np.inf
+    least, tracked = np.inf, 0
     for _ in range(150):
-        cmd, infos = np.zeros((2, 2)), []
+        cmd = np.zeros((2, 2))
         for i in (0, 1):
             j = 1 - i
             seen = p[j] + 0.02 * rng.standard_normal(2)
-            cmd[i], info = ctrls[i].step({"position": p[i], "velocity": vel[i], "heading": h[i], "goal": goals[i]},
-                                         [{"position": seen, "velocity": vel[j], "heading": h[j], "goal": goals[j],
-                                           "id": "other"}])  # fmt: skip
-            infos.append(info)
-        if "other" in infos[0].get("estimates", {}):
-            est = infos[0]["estimates"]["other"]["position"]
-            point = p[1] + ahead * np.array([np.cos(h[1]), np.sin(h[1])])
-            assert np.hypot(*(est - point)) < 0.2  # the point's estimate, not the centre's (0.25 away)
+            c = ctrls[i].step({"position": p[i], "velocity": vel[i], "heading": h[i], "goal": goals[i]},
+                              [{"position": seen, "velocity": vel[j], "heading": h[j], "id": "other"}])
+            cmd[i] = c.wheels
+            if i == 0 and "other" in c.info.get("estimates", {}):
+                est = np.array(c.info["estimates"]["other"]["position"])
+                assert np.hypot(*(est - p[1])) < 0.1  # the centre's estimate (the point is 0.25 ahead)
+                tracked += 1
         least = min(least, arc_distances(p, h, cmd[:, 0], cmd[:, 1], np.array([0]), np.array([1]), dt)[0])
-        vel = np.stack([infos[k]["point_velocity"] for k in (0, 1)])
-        p, h = integrate(p, h, cmd[:, 0], cmd[:, 1], dt)
-    assert least >= 1.0 - 1e-9 and np.hypot(*(p - goals).T).max() < 0.5
+        p1, h = integrate(p, h, cmd[:, 0], cmd[:, 1], dt)
+        vel, p = (p1 - p) / dt, p1
+    assert tracked > 100 and least >= 1.0 - 1e-9 and np.hypot(*(p - goals).T).max() < 0.1
