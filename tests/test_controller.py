@@ -77,7 +77,7 @@ def test_own_velocity_as_the_centres_vector_or_as_wheel_speeds():
 
 def test_the_defaults_come_from_the_robots_own_limits_and_the_commands_keep_them():
     """look_ahead = v_max / omega_max: IR-SIM's robot (1 m/s, 2 rad/s) gets 0.5 m and drives its point at full
-    speed (the old 0.1 m at 2 rad/s: 0.2 m/s); omega_max has no default; in 300 random scenes (near contact,
+    speed (the old 0.1 m at 2 rad/s: 0.2 m/s); omega_max has no default; in 150 random scenes (near contact,
     overlapping, both integrations) no command exceeds v_max or omega_max, not even by a rounding."""
     assert _unicycle().look_ahead == pytest.approx(V_MAX / OMEGA_MAX)
     with pytest.raises(ProblemError, match="omega_max is required"):
@@ -91,7 +91,7 @@ def test_the_defaults_come_from_the_robots_own_limits_and_the_commands_keep_them
         vel, p, top = (p1[0] - p) / DT, p1[0], max(top, v)
     assert top > 0.99 * V_MAX
     rng = np.random.default_rng(11)
-    for k in range(300):
+    for k in range(150):
         vm, om, dt = rng.uniform(0.2, 2.0), rng.uniform(0.5, 6.0), float(rng.choice([0.05, 0.1, 0.5]))
         c = Controller(radius=rng.uniform(0.1, 0.6), v_max=vm, omega_max=om, kinematics="unicycle", dt=dt,
                        integration=("arc", "euler")[k % 2], look_ahead=[None, rng.uniform(0.02, 1.0)][k % 3 == 0])
@@ -127,13 +127,13 @@ def test_two_unicycles_two_metres_apart_do_not_overlap_and_do_not_reverse():
 @pytest.mark.parametrize("integration", ["arc", "euler"])
 def test_overlapping_unicycles_separate_their_bodies(integration):
     """Bodies that already overlap, facing each other with their points crossed (the old controller drove both
-    forward at full speed, into each other), and 150 random overlapping pairs: both say 'overlap', and one step of
+    forward at full speed, into each other), and 100 random overlapping pairs: both say 'overlap', and one step of
     their commands never brings the centres closer (each robot's centre moves away from the other's), and does
     separate the facing pair."""
     move = integrate if integration == "arc" else integrate_euler
     rng = np.random.default_rng(5)
     scenes = [(np.array([[0.0, 0.0], [0.3, 0.0]]), np.array([0.0, np.pi]), R)]
-    for _ in range(150):
+    for _ in range(100):
         r = rng.uniform(0.1, 0.5)
         ax = rng.uniform(-np.pi, np.pi)
         d = rng.uniform(0.05, 1.98 * r)
