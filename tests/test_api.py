@@ -202,5 +202,7 @@ def test_the_readme_fleet_example_runs_and_says_what_it_shows():
     assert f"{best.cost:.4f}" == "3.0464" and best.cost <= joint.cost + 1e-9
     assert d.status == "optimal" and ("obstacle", 0) in d.pieces
     assert (cmd.status, cmd.pieces) == ("optimal", {"b": "right"}) and cmd.wheels is None
+    v, omega = ns["w"]  # the differential-drive robot's wheel speeds, toward a goal straight ahead
+    assert 0.4 < v <= 1.0 and omega == 0.0
     m = run.metrics
     assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.16")

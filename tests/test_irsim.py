@@ -11,49 +11,15 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # headless
 irsim = pytest.importorskip("irsim")
 yaml = pytest.importorskip("yaml")
 
-import cca_opt.sim.irsim_behaviour  # noqa: E402, F401  (registers 'cca')
 from cca_opt import ProblemError  # noqa: E402
+from cca_opt.sim.irsim_behaviour import run_world, swap_world  # noqa: E402  (importing it registers 'cca')
 
-N, CIRCLE, RADIUS, STEP = 10, 4.0, 0.2, 0.1
+N = 10
 
 
-def _swap_world(path, behaviours, vel_min=None):
-    """N robots on a circle, differential drive and omnidirectional in turn, each to the opposite point."""
-    th = np.linspace(0, 2 * np.pi, N, endpoint=False)
-    robots = []
-    for k in range(N):
-        diff = k % 2 == 0
-        x, y = CIRCLE * np.cos(th[k]), CIRCLE * np.sin(th[k])
-        robots.append({"kinematics": {"name": "diff" if diff else "omni"},
-                       "shape": {"name": "circle", "radius": RADIUS},
-                       "state": [float(x), float(y), float(th[k] + np.pi)], "goal": [float(-x), float(-y), 0.0],
-                       "vel_max": [1.0, 2.0] if diff else [1.0, 1.0],
-                       "vel_min": vel_min or ([-1.0, -2.0] if diff else [-1.0, -1.0]),
-                       "behavior": {"name": behaviours[k % len(behaviours)], "vxmax": 1.0, "vymax": 1.0},
-                       "goal_threshold": 0.1, "arrive_mode": "position"})  # fmt: skip
-    world = {"world": {"height": 10, "width": 10, "offset": [-5, -5], "step_time": STEP,
-                       "collision_mode": "unobstructed"}, "robot": robots}  # fmt: skip
+def _write(path, world):
     path.write_text(yaml.safe_dump(world))
     return path
-
-
-def _run(path, steps=300):
-    """What IR-SIM reports: each robot's arrival time (inf: never), and the robots it ever flagged in collision."""
-    env = irsim.make(str(path), display=False, log_level="ERROR")
-    robots = env.robot_list
-    arrived, collided = np.full(len(robots), np.inf), set()
-    for k in range(steps):
-        env.step()
-        for i, r in enumerate(robots):
-            if r.arrive and np.isinf(arrived[i]):
-                arrived[i] = (k + 1) * STEP
-            if r.collision:
-                collided.add(r.name)
-        if np.isfinite(arrived).all():
-            break
-    kinds = {r.kinematics for r in robots}
-    env.end(0)
-    return arrived, collided, kinds
 
 
 def test_a_swap_in_irsim_with_cca_and_with_its_rvo_by_one_word_of_the_world(tmp_path):
@@ -62,23 +28,24 @@ def test_a_swap_in_irsim_with_cca_and_with_its_rvo_by_one_word_of_the_world(tmp_
     headings, radii; not goals). With 'cca' all arrive and none collides; the same world with 'rvo' in its place
     (the behaviour's name, the only change) runs IR-SIM's RVO; and half of each in one world: the cca robots take
     the rvo ones as agents that keep their velocities."""
-    cca = _swap_world(tmp_path / "cca.yaml", ["cca"])
-    arrived, collided, kinds = _run(cca)
-    assert kinds == {"diff", "omni"}
-    assert not collided, sorted(collided)
-    assert np.isfinite(arrived).all(), arrived
+    cca = _write(tmp_path / "cca.yaml", swap_world(N, "cca"))
+    out = run_world(cca)
+    assert set(out["kinematics"]) == {"diff", "omni"}
+    assert not out["collided"], (sorted(out["collided"]), out["least_gap"])
+    assert np.isfinite(out["arrived"]).all(), out["arrived"]
     rvo = tmp_path / "rvo.yaml"
     rvo.write_text(cca.read_text().replace("name: cca", "name: rvo"))
     assert rvo.read_text() != cca.read_text()
-    arrived_rvo, collided_rvo, _ = _run(rvo)
-    assert np.isfinite(arrived_rvo).all() and not collided_rvo  # IR-SIM's RVO also swaps this world
-    mixed, collided_mixed, _ = _run(_swap_world(tmp_path / "mixed.yaml", ["cca", "cca", "rvo", "rvo"]))
-    assert not collided_mixed and np.isfinite(mixed).all()
+    theirs = run_world(rvo)
+    assert np.isfinite(theirs["arrived"]).all() and not theirs["collided"]  # IR-SIM's RVO also swaps this world
+    both = run_world(_write(tmp_path / "both.yaml", swap_world(N, ["cca", "cca", "rvo", "rvo"])))
+    assert not both["collided"] and np.isfinite(both["arrived"]).all()
 
 
 def test_a_robot_that_cannot_reverse_is_refused_by_name(tmp_path):
-    env = irsim.make(str(_swap_world(tmp_path / "w.yaml", ["cca"], vel_min=[0.0, -1.0])), display=False,
-                     log_level="ERROR")  # fmt: skip
+    world = swap_world(N, "cca")
+    world["robot"][0]["vel_min"] = [0.0, -1.0]
+    env = irsim.make(str(_write(tmp_path / "w.yaml", world)), display=False, log_level="ERROR")
     with pytest.raises(ProblemError, match="robot_0.*vel_min"):
         env.step()
     env.end(0)

@@ -76,3 +76,25 @@ def test_the_committed_crowd_results_are_what_the_code_produces():
         for key in ("max_penetration", "min_separation"):
             assert m[key] == pytest.approx(row[key], rel=CHAOTIC_REL), (where, key)
         assert math.isfinite(m["makespan_ratio"]) == math.isfinite(row["makespan_ratio"]), where
+
+
+def test_the_scenario_page_runs_its_example_and_names_every_field():
+    """docs/scenarios.md: its JSON example runs as cca-opt crowd --scenario runs a file, and its tables name exactly the
+    fields a scenario file and its fleet accept."""
+    import re
+
+    from cca_opt.fleet.robots import _FIELDS
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    text = (ROOT / "docs" / "scenarios.md").read_text()
+    example = json.loads(re.search(r"```json\n(.*?)```", text, re.S).group(1))
+    run = simulate_fleet(example, "fcca")
+    assert run.metrics["collisions"] == 0 and run.metrics["arrived"] == 2
+    fleet_table, scenario_table = re.findall(r"\| field \| meaning \| default \|\n\| --- .*?\n((?:\|.*\n)+)", text)
+    named = lambda table: set(re.findall(r"^\| ((?:`\w+`(?:, )?)+) \|", table, re.M))  # noqa: E731
+    fields = lambda table: {f for cell in named(table) for f in re.findall(r"`(\w+)`", cell)}  # noqa: E731
+    assert fields(fleet_table) | {"headings", "look_ahead", "omega_max"} == set(_FIELDS)
+    with pytest.raises(Exception, match="allowed: (.*)") as err:
+        simulate_fleet({**example, "colour": "red"}, "fcca")
+    allowed = set(re.search(r"allowed: (.*)", str(err.value)).group(1).split(", "))
+    assert fields(scenario_table) | {"fleet"} == allowed

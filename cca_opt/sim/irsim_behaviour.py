@@ -214,6 +214,65 @@ class CCABehaviour:
         return np.array([[c * vx + s * vy], [-s * vx + c * vy]])
 
 
+def swap_world(n: int, behaviour="cca", kinds=("diff", "omni"), radius: float = 0.2, circle: float = 4.0,
+               step_time: float = 0.1) -> dict:  # fmt: skip
+    """An IR-SIM world (its YAML as a dict): ``n`` robots on a circle, each bound for the opposite point.
+
+    Robot ``k`` has kinematics ``kinds[k % len(kinds)]`` (``diff``: 1 m/s and 2 rad/s either way;
+    ``omni``: 1 m/s along each axis) and the behaviour ``behaviour`` (a name, or names taken in
+    turn), headed for the centre; IR-SIM judges arrival within 0.1 m and flags every contact
+    (``collision_mode: unobstructed``: robots that touch go on). ``yaml.safe_dump`` it to a file for
+    ``irsim.make``.
+    """
+    names = [behaviour] if isinstance(behaviour, str) else list(behaviour)
+    robots = []
+    for k in range(n):
+        th = 2 * math.pi * k / n
+        diff = kinds[k % len(kinds)] == "diff"
+        x, y = circle * math.cos(th), circle * math.sin(th)
+        robots.append({"kinematics": {"name": "diff" if diff else "omni"},
+                       "shape": {"name": "circle", "radius": radius},
+                       "state": [x, y, th + math.pi], "goal": [-x, -y, 0.0],
+                       "vel_max": [1.0, 2.0] if diff else [1.0, 1.0], "vel_min": [-1.0, -2.0] if diff else [-1.0, -1.0],
+                       "behavior": {"name": names[k % len(names)], "vxmax": 1.0, "vymax": 1.0},
+                       "goal_threshold": 0.1, "arrive_mode": "position"})  # fmt: skip
+    half = circle + 1.0
+    return {"world": {"height": 2 * half, "width": 2 * half, "offset": [-half, -half], "step_time": step_time,
+                      "collision_mode": "unobstructed"}, "robot": robots}  # fmt: skip
+
+
+def run_world(path, steps: int = 300) -> dict:
+    """Run an IR-SIM world headless until every robot has arrived or ``steps``; what IR-SIM reports.
+
+    Returns ``arrived`` (each robot's arrival time [s], inf: never), ``collided`` (the names of the
+    robots IR-SIM ever flagged in collision), ``kinematics`` (of the robots) and ``least_gap`` (the
+    least distance between two robots' circles over the run, from their states [m]).
+    """
+    import irsim
+
+    env = irsim.make(str(path), display=False, log_level="ERROR")
+    robots = env.robot_list
+    dt = env.step_time
+    arrived, collided, least = np.full(len(robots), np.inf), set(), math.inf
+    radii = np.array([float(r.radius) for r in robots])
+    for k in range(steps):
+        env.step()
+        for i, r in enumerate(robots):
+            if r.arrive and np.isinf(arrived[i]):
+                arrived[i] = (k + 1) * dt
+            if r.collision:
+                collided.add(r.name)
+        p = np.array([np.asarray(r.state, dtype=float)[:2, 0] for r in robots])
+        gap = np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1)) - radii[:, None] - radii[None]
+        np.fill_diagonal(gap, np.inf)
+        least = min(least, float(gap.min()))
+        if np.isfinite(arrived).all():
+            break
+    out = {"arrived": arrived, "collided": collided, "kinematics": [r.kinematics for r in robots], "least_gap": least}
+    env.end(0)
+    return out
+
+
 def register() -> None:
     """Register ``cca`` for IR-SIM's ``diff`` and ``omni`` robots (done on import; again, or after a reload, a no-op).
 
@@ -229,4 +288,4 @@ def register() -> None:
 
 register()
 
-__all__ = ["KINEMATICS", "NAME", "CCABehaviour", "register"]
+__all__ = ["KINEMATICS", "NAME", "CCABehaviour", "register", "run_world", "swap_world"]
