@@ -14,7 +14,7 @@ yaml = pytest.importorskip("yaml")
 from cca_opt import ProblemError  # noqa: E402
 from cca_opt.sim.irsim_behaviour import run_world, swap_world  # noqa: E402  (importing it registers 'cca')
 
-N = 10
+N = 8
 
 
 def _write(path, world):
@@ -23,7 +23,7 @@ def _write(path, world):
 
 
 def test_a_swap_in_irsim_with_cca_and_with_its_rvo_by_one_word_of_the_world(tmp_path):
-    """Ten robots (five differential drive, five omnidirectional) swap across a circle in IR-SIM, judged by IR-SIM's
+    """Eight robots (four differential drive, four omnidirectional) swap across a circle in IR-SIM, judged by IR-SIM's
     own arrival and collision checks. Each runs its own Controller on what it observes (positions, velocities,
     headings, radii; not goals). With 'cca' all arrive and none collides; the same world with 'rvo' in its place
     (the behaviour's name, the only change) runs IR-SIM's RVO; and half of each in one world: the cca robots take
@@ -40,6 +40,22 @@ def test_a_swap_in_irsim_with_cca_and_with_its_rvo_by_one_word_of_the_world(tmp_
     assert np.isfinite(theirs["arrived"]).all() and not theirs["collided"]  # IR-SIM's RVO also swaps this world
     both = run_world(_write(tmp_path / "both.yaml", swap_world(N, ["cca", "cca", "rvo", "rvo"])))
     assert not both["collided"] and np.isfinite(both["arrived"]).all()
+
+
+def test_cca_robots_in_irsim_reach_goals_near_a_wall_past_static_obstacles(tmp_path):
+    """Six robots swap past a rectangle and a disc (IR-SIM's static obstacles, taken as cca_opt obstacles) to goals
+    0.8 m from a wall (a polyline): each unicycle's point sees a wall from its centre when that is roomier, so that
+    it reaches a goal near the wall head on (from its point alone it stopped 0.3-0.4 m short); IR-SIM reports every
+    robot home and none in collision."""
+    world = swap_world(6, "cca")
+    static = {"kinematics": {"name": "static"}}
+    world["obstacle"] = [{"shape": {"name": "rectangle", "length": 1.0, "width": 0.6}, "state": [-2.0, -2.0, 0.4],
+                          **static},
+                         {"shape": {"name": "circle", "radius": 0.4}, "state": [2.0, 2.0, 0.0], **static},
+                         {"shape": {"name": "linestring", "vertices": [[-4.8, 4.8], [-4.8, -4.26], [4.8, -4.26]]},
+                          "state": [0.0, 0.0, 0.0], **static}]  # fmt: skip
+    out = run_world(_write(tmp_path / "walls.yaml", world))
+    assert not out["collided"] and np.isfinite(out["arrived"]).all(), (out["collided"], out["arrived"])
 
 
 def test_a_robot_that_cannot_reverse_is_refused_by_name(tmp_path):

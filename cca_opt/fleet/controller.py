@@ -77,7 +77,8 @@ class Command:
         ``constraints`` (``a``, ``beta``, ``tier`` names, ``source`` ids), ``levels``, ``predicted``,
         ``within_reach``, ``pair_gap``, ``residual``, ``time``; ``estimates`` (id -> ``position`` of
         its centre, ``std``) with an estimator; for a unicycle ``point`` and ``point_velocity`` (the
-        point steered and its velocity over the step), ``look_ahead``, ``point_goal``.
+        point steered and its velocity over the step), ``look_ahead``, ``point_goal``, and ``backs_off``
+        (True when its body overlaps something and the commands were replaced by a back-off).
     """
 
     velocity: np.ndarray
@@ -402,27 +403,37 @@ class Controller:
         return np.array(out).reshape(-1, 2), views
 
     def _obstacles(self, me: dict, obstacles) -> list:
-        """The obstacles as the decision sees them from the robot's point, in the same views as the neighbours.
+        """The obstacles as the decision sees them from a unicycle's point.
 
-        An obstacle whose nearest point is farther than the grown radius from the robot's point is
-        as it is; otherwise it is moved so that, seen from the point, it lies as it lies from the
-        centre, at the grown radius (the body clear of it: room 0) or overlapping as deep as the body.
+        An obstacle is static, so each step's row need only be safe for that step, and of two safe
+        views the robot takes the roomier: from its point (the obstacle as it is: clear of the point's
+        grown disc), or from its centre (moved so that, seen from the point, it lies as it lies from
+        the centre: clear of the grown disc round the centre, which holds the body over the step when
+        ``2 l sin(omega_max dt / 2) <= l``, as the centre keeps within ``2 l sin(omega_max dt / 2)`` plus
+        the sagitta of the centre moved at the point's velocity). This lets a robot reach a goal near a
+        wall head on (from its point alone it would stop ``l`` farther off). When neither view is clear,
+        it is moved to the grown radius (room 0); when the body overlaps it, as deep as the body does.
         """
         q0, p0 = me["point"], me["centre"]
         if np.array_equal(q0, p0):
             return list(obstacles)
-        m = self.options["margin"]
+        m, grown, body = self.options["margin"], me["grown"], me["radius"] + self.options["margin"]
+        centres_ok = 2.0 * math.sin(0.5 * min(me["omega_max"] * self.dt, math.pi)) <= 1.0
         out = []
         for obs in obstacles:
-            if math.hypot(*(obs.nearest_point(q0) - q0)) >= me["grown"] + m and not obs.contains(q0):
-                out.append(obs)
-                continue
+            from_point = -math.inf if obs.contains(q0) else math.hypot(*(obs.nearest_point(q0) - q0)) - grown - m
             near = obs.nearest_point(p0)
-            dist = math.hypot(*(near - p0))
+            dist = 0.0 if obs.contains(p0) else math.hypot(*(near - p0))
+            if dist >= body:
+                from_centre = dist - grown - m if centres_ok else -math.inf
+                if from_point >= max(from_centre, 0.0):
+                    out.append(obs)
+                    continue
+                push = grown + m + max(from_centre, 0.0) - dist
+            else:
+                push = grown - me["radius"]  # as deep as the body
             shift = q0 - p0  # the obstacle as seen from the centre
             if dist > 0:
-                body = me["radius"] + m
-                push = max(me["grown"] + m - dist, 0.0) if dist >= body else me["grown"] - me["radius"]
                 shift = shift + (near - p0) / dist * push
             out.append(_moved(obs, shift))
         return out

@@ -27,7 +27,8 @@ A differential-drive robot is commanded ``(v, omega)`` by the Controller's map f
 (``integration="euler"``: IR-SIM's ``differential_kinematics`` moves the centre along the old heading,
 then turns it), within ``min(vel_max, -vel_min)`` of each; an omnidirectional one its velocity in its
 own frame, within the largest disc its ``vel_max`` box holds. Options under ``behavior`` are passed to
-the Controller (``look_ahead``, ``horizon``, ``margin``, ``max_neighbours``, ``reaction_radius``, ...).
+the Controller (``look_ahead``, ``horizon``, ``margin``, ``max_neighbours``, ``reaction_radius``, ...;
+``obstacle_horizon`` is :data:`OBSTACLE_HORIZON` unless given).
 Tests: ``tests/test_irsim.py``.
 """
 
@@ -55,6 +56,9 @@ KINEMATICS = {"diff": "unicycle", "omni": "holonomic"}
 #: Keys of IR-SIM's behaviour dict that are not the Controller's: IR-SIM's own, and its ``rvo``'s (ignored, so
 #: that a world switches between ``rvo`` and ``cca`` by the name alone).
 IRSIM_KEYS = ("name", "target_roles", "vxmax", "vymax", "acce", "factor", "mode", "neighbor_threshold")
+#: The obstacles' horizon of the intent [s] unless the world's ``behavior`` gives ``obstacle_horizon``: with the
+#: paper's cone, a world's boundary wall, however far, shuts every velocity that would reach it some day.
+OBSTACLE_HORIZON = 2.0
 #: A polyline obstacle's segments become rectangles this wide [m].
 SEGMENT_WIDTH = 1e-3
 
@@ -171,7 +175,7 @@ class CCABehaviour:
 
     def _make(self, robot) -> Controller:
         lim = _limits(robot)
-        opts = {"integration": "euler", **self.options}  # how IR-SIM moves its diff robots, this one or others
+        opts = {"integration": "euler", "obstacle_horizon": OBSTACLE_HORIZON, **self.options}
         return Controller(radius=float(robot.radius), dt=float(robot.world_param.step_time), **lim, **opts)
 
     def __call__(self, ego_object=None, external_objects=(), **kwargs) -> np.ndarray:
@@ -288,4 +292,4 @@ def register() -> None:
 
 register()
 
-__all__ = ["KINEMATICS", "NAME", "CCABehaviour", "register", "run_world", "swap_world"]
+__all__ = ["KINEMATICS", "NAME", "OBSTACLE_HORIZON", "CCABehaviour", "register", "run_world", "swap_world"]
