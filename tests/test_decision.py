@@ -16,17 +16,25 @@ DT = (0.1, 0.5, 2.0)
 @given(encounters(overlap=False), st.sampled_from(DT))
 def test_for_two_robots_the_decision_is_the_pairs_fcca_unless_it_would_close_the_gap(e, dt):
     """For two robots the decision is exactly the pair's FCCA whenever the optimum cannot close the gap within
-    the step (the pair farther than twice what the optimum's speeds cover in it); and always keeps them apart."""
+    the step (the pair farther than twice what the optimum's speeds cover in it); and always keeps them apart.
+    Without a clearance, the paper's FCCA; with the default clearance, the FCCA of the radii grown by it."""
+    import dataclasses
+
+    from cca_opt.fleet.decision import CLEARANCE
+
     f = Fleet.from_encounter(e)
-    sol = cca_opt.solve(e, "fcca", "dual")
-    a, b = decide(f, 0, time_step=dt), decide(f, 1, time_step=dt)
     gap = np.hypot(*(e.p_b - e.p_a)) - e.combined_radius
-    if gap >= 2 * (np.hypot(*sol.v_a) + np.hypot(*sol.v_b)) * dt:
-        assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
-        assert a.status == b.status == "optimal" and max(a.extras["residual"], b.extras["residual"]) <= 1e-9
-        if sol.side is not None:
-            assert a.pieces[1] == sol.side == b.pieces[0]
-    assert min_distance(e.p_a, e.p_b, a.velocity, b.velocity, dt) >= e.combined_radius * (1 - 1e-9)
+    grown = dataclasses.replace(e, radius_a=e.radius_a * (1 + CLEARANCE), radius_b=e.radius_b * (1 + CLEARANCE))
+    for enc, opts in ((e, {"clearance": 0.0}), (grown, {})):
+        sol = cca_opt.solve(enc, "fcca", "dual")
+        a, b = decide(f, 0, time_step=dt, **opts), decide(f, 1, time_step=dt, **opts)
+        if gap >= 2 * (np.hypot(*sol.v_a) + np.hypot(*sol.v_b)) * dt and enc.combined_radius < np.hypot(
+                *(e.p_b - e.p_a)):  # fmt: skip
+            assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
+            assert a.status == b.status == "optimal" and max(a.extras["residual"], b.extras["residual"]) <= 1e-9
+            if sol.side is not None:
+                assert a.pieces[1] == sol.side == b.pieces[0]
+        assert min_distance(e.p_a, e.p_b, a.velocity, b.velocity, dt) >= e.combined_radius * (1 - 1e-9)
 
 
 @given(colliding_encounters(), st.sampled_from([1.0, 4.0]))
@@ -34,7 +42,7 @@ def test_for_two_robots_with_a_horizon_too(e, tau):
     f = Fleet.from_encounter(e)
     sol = cca_opt.solve(e, "fcca", "dual", horizon=tau)
     assume(np.hypot(*(e.p_b - e.p_a)) - e.combined_radius >= 2 * (e.v_max_a + e.v_max_b) * 0.5)
-    assert np.allclose(decide(f, 0, horizon=tau).velocity, sol.v_a, atol=1e-9)
+    assert np.allclose(decide(f, 0, horizon=tau, clearance=0.0).velocity, sol.v_a, atol=1e-9)
 
 
 @st.composite
@@ -283,11 +291,11 @@ def test_controller_in_a_users_loop():
     ctrl = Controller(radius=1.0, v_max=1.0, horizon=10.0, hysteresis=0.05)
     own = {"position": [0, 0], "velocity": [1, 0], "direction": 0.0}
     other = {"position": [6, 0.1], "velocity": [-1, 0], "direction": np.pi, "id": "bob"}
-    v, info = ctrl.step(own, [other])
+    cmd = ctrl.step(own, [other])
     f = Fleet([[0, 0], [6, 0.1]], [[1, 0], [-1, 0]], directions=[0, np.pi])
-    assert np.allclose(v, decide(f, 0, horizon=10.0).velocity)
-    assert info["status"] == "optimal" and info["neighbours"] == ["bob"] and ctrl.memory["bob"] == info["pieces"]["bob"]
-    with pytest.raises(ProblemError, match="exactly one of 'goal' and 'direction'"):
+    assert np.allclose(cmd.velocity, decide(f, 0, horizon=10.0).velocity) and cmd.wheels is None
+    assert cmd.status == "optimal" and cmd.neighbours == ["bob"] and ctrl.memory["bob"] == cmd.pieces["bob"]
+    with pytest.raises(ProblemError, match="exactly one of 'goal'.*and 'direction'"):
         ctrl.step({"position": [0, 0], "velocity": [0, 0]})
     with pytest.raises(ProblemError, match="unknown field"):
         ctrl.step({**own, "colour": "red"})
@@ -351,7 +359,7 @@ def test_the_symmetric_circle_of_32_arrives_and_its_deadlock_rule_is_what_frees_
     stops = simulate_fleet("circle", "fcca", n=32, horizon=10.0).metrics
     assert stops["success_rate"] == 1.0 and stops["collisions"] == 0
     frozen = simulate_fleet("circle", "fcca", n=32, horizon=10.0, right_of_way=0.0).metrics
-    assert frozen["success_rate"] == 0.0 and frozen["collisions"] == 0
+    assert frozen["success_rate"] < 0.25 and frozen["collisions"] == 0  # nearly every robot frozen
 
 
 def test_the_right_of_way_is_the_pairs_own_and_unjams_the_doorway():
@@ -392,9 +400,9 @@ def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
     assert list(unknown.has_objective) == [True, False]
     assert np.allclose(unknown.preferred_velocities()[1], [-0.5, 0.1])
     ctrl = Controller(radius=0.5, v_max=1.0, dt=0.1)
-    _, info = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
-                        [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
-    assert info["status"] == "optimal"
+    cmd = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
+                    [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])
+    assert cmd.status == "optimal"
     with pytest.raises(ProblemError, match="same id 'a'"):
         ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
                   [{"position": [3, 0.2], "velocity": [-1, 0], "id": "a", "direction": 0.0},

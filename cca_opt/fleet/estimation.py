@@ -25,6 +25,9 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 
+#: The risk of each pair's contact per step under noisy perception, unless given (the chance constraint of
+#: ``formulations/decentralised.md``): the simulators' and the Controller's default.
+DEFAULT_RISK = 0.01
 #: The estimators: ``"none"`` (the paper) and ``"kalman"``.
 ESTIMATORS = ("none", "kalman")
 

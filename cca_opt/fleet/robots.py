@@ -315,17 +315,39 @@ def robot_costs(fleet: Fleet) -> RobotCosts:
 OBJECTIVES = ("given", "observed")
 
 
-def observed_costs(fleet: Fleet) -> RobotCosts:
-    """Every robot's cost as inferred from its observed motion alone, alike by whoever observes it.
+#: A robot slower than this fraction of its speed limit counts as at rest (:func:`assumed_objectives`).
+AT_REST = 1e-3
 
-    A robot's goal and weights cannot be seen; its motion can. It is taken to prefer the velocity it
-    moves with: ``J_i(V) = (w_v + w_e) |V - v_i|^2 / Vmax_i^2`` (the goal cost of ``formulations/goals.md``
-    with the preferred velocity ``u_i = v_i``), whose own optimum is ``v_i``: the paper's robots know
-    each other's desired directions; a crowd's robots take each other to keep going as they go. Both robots
-    of a pair, observing the same motions, solve the same program.
+
+def assumed_objectives(velocities, v_max, positions, headings=None):
+    """The objectives assumed for robots whose objectives cannot be seen, from their observed motion alone.
+
+    A robot's goal and weights cannot be seen; its motion can. A moving robot is taken to go on the way it
+    goes (the paper's desired direction, its velocity's); one at rest (slower than :data:`AT_REST` of its
+    limit), along its heading if it has one (a differential-drive robot faces where it will go), or else
+    to stay where it is. The one home of this rule: the fleet's inference (:func:`observed_costs`) and the
+    :class:`~cca_opt.Controller`'s both call it. Returns ``(directions, goals)``, NaN where the other holds.
     """
-    vm, v = fleet.v_max, fleet.velocities
-    return RobotCosts((fleet.w_v + fleet.w_e) / (vm * vm), np.array(v, dtype=float), np.zeros(len(fleet)), vm)
+    v = np.asarray(velocities, dtype=float).reshape(-1, 2)
+    n = len(v)
+    vm = np.broadcast_to(np.asarray(v_max, dtype=float), (n,))
+    pos = np.asarray(positions, dtype=float).reshape(n, 2)
+    moving = np.hypot(v[:, 0], v[:, 1]) > AT_REST * vm
+    heads = np.full(n, np.nan) if headings is None else np.asarray(headings, dtype=float).reshape(n)
+    dirs = np.where(moving, np.arctan2(v[:, 1], v[:, 0]), heads)
+    goals = np.where(np.isnan(dirs)[:, None], pos, np.nan)
+    return dirs, goals
+
+
+def observed_costs(fleet: Fleet) -> RobotCosts:
+    """Every robot's cost as inferred from its observed motion alone (:func:`assumed_objectives`), alike by all.
+
+    The costs of the objectives assumed, with the robots' weights; both robots of a pair, observing the
+    same motions, infer the same.
+    """
+    dirs, goals = assumed_objectives(fleet.velocities, fleet.v_max, fleet.positions,
+                                     fleet.headings if fleet.kinematics == "unicycle" else None)  # fmt: skip
+    return robot_costs(fleet.replace(directions=dirs, goals=goals, waypoints=None))
 
 
 def fleet_cost(fleet: Fleet, velocities) -> float:

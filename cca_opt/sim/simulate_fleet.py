@@ -36,6 +36,7 @@ from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..fleet.constraints import CLOCKS
 from ..fleet.decision import check_decide_options, decide_many
 from ..fleet.estimation import (
+    DEFAULT_RISK,
     Tracker,
     check_estimator,
     check_risk,
@@ -57,8 +58,6 @@ from .records import (
 
 #: The methods of the fleet simulator and the backend each runs on.
 FLEET_METHODS = {"fcca": ("dual",), "vo": ("dual",), "orca": ("pyrvo",), "barrier": ("clarabel",)}
-#: The risk of each pair's contact per step under noisy perception, unless given (the chance constraint).
-DEFAULT_RISK = 0.01
 #: Unsynchronised clocks: the period is cut into this many ticks, and each robot decides at one of them.
 PHASE_TICKS = 4
 
