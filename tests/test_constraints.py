@@ -1,4 +1,4 @@
-"""A robot's half-planes (cca_opt.fleet.constraints; formulations/decentralised.md): the theorem's rows, piece by piece."""
+"""A robot's half-planes (cca_opt.fleet.constraints, formulations/decentralised.md), piece by piece."""
 
 import numpy as np
 from hypothesis import given, settings
