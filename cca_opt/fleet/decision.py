@@ -31,7 +31,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError, SolverError
-from ..options import Option, check_all, choice, fraction, horizon, positive
+from ..options import Option, boolean, check_all, choice, fraction, horizon, positive
 from ..pair.geometry import norm
 from ..pair.registry import COMMON_OPTIONS
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
@@ -51,6 +51,7 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import give_way
+from .passages import take_turns
 from .obstacles import check_obstacles
 from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
@@ -98,6 +99,9 @@ OPTIONS = {
     "right_of_way": Option(0.1, fraction, "a pair in conflict within a step's reach is stalled when its robot with the "
                            "right of way (its first by position, unless home) is slower than this fraction of its "
                            "speed limit; the other then yields", "a number in [0, 1); 0: never"),
+    "streams": Option(True, boolean, "a stream's right of way through the narrow passages between obstacles (a "
+                      "door): one direction at a time, the robots that would cross the other way waiting clear of it",
+                      "True or False"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
     "delta_p": Option(0.0, _nonneg, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
@@ -349,6 +353,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`).
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
+    fleet = take_turns(fleet, obstacles, opts)  # a stream's right of way through narrow passages
     fleet = give_way(fleet, opts, opts["margin"])  # the right of way (formulations/decentralised.md)
     costs = robot_costs(fleet)  # each robot's own; a neighbour's objective not given is inferred from its motion
     # the pairs' programs: each robot its own objective, and its neighbour's as given, or as inferred from its motion
