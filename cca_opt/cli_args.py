@@ -56,6 +56,9 @@ def angle(text: str) -> float:
     m = _ANGLE.match(text)
     if m and (m.group(2) or m.group(3)):
         sign, num, pi, den = m.groups()
+        if den is not None and float(den) == 0.0:
+            raise argparse.ArgumentTypeError(f"expected an angle in radians such as 1.57, pi, -pi/2 or 3pi/4, got "
+                                             f"{text!r} (its denominator is 0)")  # fmt: skip
         try:
             value = (float(num) if num else 1.0) * (math.pi if pi else 1.0) / (float(den) if den else 1.0)
         except ValueError:

@@ -15,6 +15,10 @@ BAD = [
     (["solve", "--options", "{resolution: 8}"], "--options"),
     (["solve", "--options", "[1,2]"], "--options"),
     (["solve", "--r-a=pie"], "--r-a"),
+    (["solve", "--r-a", "3pi/0"], "--r-a"),
+    (["solve", "--r-a", "0/0"], "--r-a"),
+    (["solve", "--r-b", "pi/0"], "--r-b"),
+    (["solve", "--r-b=-pi/0.0"], "--r-b"),
     (["solve", "--v-max-a", "0"], "--v-max-a"),
     (["solve", "--radius-b", "-1"], "--radius-b"),
     (["solve", "--v-b=-1.5,0"], "v_b"),
@@ -92,6 +96,14 @@ def test_a_missing_extra_is_named_with_its_pip_line(monkeypatch, capsys):
 )  # fmt: skip
 def test_angles(text, value):
     assert angle(text) == pytest.approx(value)
+
+
+@pytest.mark.parametrize("text", ["3pi/0", "0/0", "pi/0", "-pi/0.0", "1/00"])
+def test_an_angle_over_zero_is_refused_naming_the_denominator(text):
+    import argparse
+
+    with pytest.raises(argparse.ArgumentTypeError, match="denominator"):
+        angle(text)
 
 
 def test_backends_lists_every_method(capsys):
