@@ -127,6 +127,41 @@ def test_each_metric_on_a_hand_built_trajectory():
     assert m["contact_steps"] >= 1 and m["obstacle_collisions"] == 0
 
 
+@pytest.mark.parametrize("method", ["fcca", "vo", "orca", "barrier"])
+def test_a_fleet_that_starts_at_its_goals_is_home_at_step_0(method):
+    """Its ideal makespan is 0: a makespan of 0 is the ideal one (ratio 1), not a division by zero."""
+    home = Fleet([[0.0, 0.0], [5.0, 0.0]], np.zeros((2, 2)), goals=[[0.0, 0.0], [5.0, 0.0]], radius=1.0)
+    m = simulate_fleet(FleetScenario(home), method).metrics
+    assert m["success_rate"] == 1.0 and m["arrived"] == 2 and m["collisions"] == 0
+    assert m["makespan"] == 0.0 and m["makespan_ratio"] == 1.0 and m["mean_time_to_goal_ratio"] == 1.0
+
+
+def test_a_robot_that_starts_at_its_goal_takes_its_ideal_time():
+    """One robot at its goal, one 4 m from it at 1 m/s: the first's time over its ideal (0 over 0) is 1."""
+    import dataclasses
+    import warnings
+
+    sc, tr = _hand_built()
+    home = dataclasses.replace(sc, fleet=sc.fleet.replace(goals=np.array([[2.0, 0.0], [-2.0, 0.0], [50.0, 50.0]])))
+    tr.positions[:, 2] = [50.0, 50.0]
+    tr.arrived[:, 2] = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0 / 0 on the way
+        m = fleet_metrics(tr, home)
+    assert m["arrived"] == 2 and m["mean_time_to_goal_ratio"] == pytest.approx((4.0 / 4.0 + 1.0) / 2)
+
+
+def test_the_crowd_cli_runs_a_fleet_that_starts_at_its_goals(tmp_path, capsys):
+    from cca_opt.cli import main
+
+    path = tmp_path / "at_goal.json"
+    path.write_text(json.dumps({"fleet": {"positions": [[0, 0], [5, 0]], "velocities": [[0, 0], [0, 0]],
+                                          "goals": [[0, 0], [5, 0]], "radius": 1.0}}))  # fmt: skip
+    assert main(["crowd", "--scenario", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "makespan_ratio           1" in out and "success_rate             1" in out
+
+
 def test_obstacle_contacts_are_counted():
     sc = FleetScenario(Fleet([[0.0, 0.0]], [[0.0, 0.0]], goals=[[10.0, 0.0]]), (Obstacle.disc([5.0, 0.0], 1.0),),
                        dt=0.5, duration=5.0)  # fmt: skip

@@ -242,6 +242,12 @@ def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
     return ratio_min, pen_max, len(touching), steps_in_contact, len(obs_hits), obs_pen
 
 
+def _over_ideal(took: np.ndarray, ideal: np.ndarray) -> np.ndarray:
+    """``took / ideal``, elementwise; an ideal of 0 (a robot that starts on its goal) gives 1 for 0 and inf above."""
+    zero = ideal == 0
+    return np.where(zero, np.where(took > 0, math.inf, 1.0), took / np.where(zero, 1.0, ideal))
+
+
 def fleet_metrics(traj: FleetTrajectory, sc) -> dict:
     """The metrics of a fleet run (keys :data:`FLEET_METRIC_KEYS`, ``formulations/fleet_metrics.md``)."""
     f = sc.fleet
@@ -265,6 +271,10 @@ def fleet_metrics(traj: FleetTrajectory, sc) -> dict:
     dv = norm(np.diff(vel, axis=0))
     makespan = float(np.nanmax(arr_time)) if arrived_in_time.all() and has_goal.all() else math.inf
     ideal_span = float(np.nanmax(ideal)) if has_goal.any() else math.nan
+    # a robot that starts on its goal has an ideal time of 0 and is home at step 0: it took its ideal time, ratio 1
+    # (every robot so: a makespan of 0 over an ideal of 0 is 1, and inf, one never home, stays inf)
+    span_ratio = _over_ideal(np.array([makespan]), np.array([ideal_span]))[0] if has_goal.any() else math.nan
+    time_ratio = _over_ideal(arr_time[arrived_in_time], ideal[arrived_in_time])
     t = traj.decision_time[np.isfinite(traj.decision_time)]
     g = has_goal & (straight > 0)
     return {
@@ -280,9 +290,8 @@ def fleet_metrics(traj: FleetTrajectory, sc) -> dict:
         "obstacle_collisions": int(obs_hits),
         "obstacle_penetration": float(obs_pen),
         "makespan": makespan,
-        "makespan_ratio": makespan / ideal_span if has_goal.any() else math.nan,
-        "mean_time_to_goal_ratio": float(np.nanmean(arr_time[arrived_in_time] / ideal[arrived_in_time]))
-        if arrived_in_time.any() else math.nan,
+        "makespan_ratio": float(span_ratio),
+        "mean_time_to_goal_ratio": float(np.mean(time_ratio)) if time_ratio.size else math.nan,
         "path_length_ratio": float(np.mean(path[g] / straight[g])) if g.any() else math.nan,
         "deadlocked": int(deadlocked.sum()),
         "smoothness": float(dv.mean()) if dv.size else 0.0,
