@@ -145,6 +145,17 @@ def test_the_inflation_is_the_quantile_times_the_worst_standard_deviation(std, e
     assert safety_extra(e, kappa, eps) == pytest.approx((kappa + quantile(eps)) * std)
 
 
+@pytest.mark.parametrize("risk", [0.5, 0.6, 0.7, 0.999])
+def test_a_risk_of_a_half_or_more_is_refused_its_margin_would_not_grow(risk):
+    """``z_(1-eps)`` is 0 at eps = 1/2 and negative above: the inflation would shrink the radius."""
+    from cca_opt.fleet.estimation import check_risk
+
+    assert quantile(risk) <= 0.0
+    with pytest.raises(ProblemError, match=r"risk must be a probability in \[0, 0.5\)"):
+        check_risk(risk)
+    assert check_risk(0.49) == 0.49 and quantile(0.49) > 0 and check_risk(0) == 0.0
+
+
 def test_closed_loop_runs_with_the_estimator_reproduce_by_seed():
     kw = {"estimator": "kalman", "risk": 0.01}
     a = simulate("aslant", "fcca", "dual", seed=2, **kw)
@@ -207,6 +218,9 @@ def test_the_estimate_beats_the_latest_sample_in_closed_loop():
      (lambda: simulate("aslant", estimator_options={"q": 1}), "unknown estimator option"),
      (lambda: simulate("aslant", estimator_options={"velocity_noise": 0}), "velocity_noise"),
      (lambda: simulate_fleet("circle", risk=2), "risk must be a probability"),
+     (lambda: simulate("aslant", risk=0.7), r"risk must be a probability in \[0, 0.5\)"),
+     (lambda: simulate_fleet("circle", "orca", n=4, risk=0.6), r"risk must be a probability in \[0, 0.5\)"),
+     (lambda: simulate_fleet("circle", n=4, risk=0.5), r"risk must be a probability in \[0, 0.5\)"),
      (lambda: simulate_fleet("circle", estimator=None), "unknown estimator"),
      (lambda: Tracker("kalman", dt=0), "dt")],
 )  # fmt: skip
@@ -237,5 +251,7 @@ def test_the_controller_tracks_its_neighbours_by_id():
     assert not ctrl.tracker.tracks
     with pytest.raises(ProblemError, match="risk"):
         Controller(risk=1.5)
+    with pytest.raises(ProblemError, match=r"risk must be a probability in \[0, 0.5\)"):  # at construction
+        Controller(risk=0.6, estimator="kalman", sigma=0.3)
     with pytest.raises(ProblemError, match="estimator"):
         Controller(estimator="particle")

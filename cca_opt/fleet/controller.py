@@ -56,7 +56,7 @@ class Controller:
         Kalman filter per ``id`` (:class:`cca_opt.fleet.estimation.Tracker`; its ``velocity`` as
         the observed velocity over the last ``dt``); ``none``: positions are used as given.
     risk : float
-        ``eps`` in ``[0, 1)``: the combined radius with each neighbour grows by
+        ``eps`` in ``[0, 0.5)``: the combined radius with each neighbour grows by
         ``z_(1-eps)`` standard deviations of its estimate (``formulations/perception.md``).
     noise, sigma : float
         The observation noise model: a fixed ``sigma`` [m], or ``noise * l^2`` at distance ``l``.

@@ -41,11 +41,21 @@ def noise_std(distance, noise: float = 0.05, sigma: float = 0.0):
     return np.full_like(d, sigma) if sigma else noise * d**2
 
 
+#: ``risk`` is below this: ``z_(1-eps)`` is 0 at ``eps = 1/2`` and negative above, where the margin would shrink.
+RISK_MAX = 0.5
+
+
 def check_risk(risk) -> float:
-    """``risk`` as a float in ``[0, 1)`` (0: off), or raise :class:`ProblemError`."""
+    """``risk`` as a float in ``[0, 0.5)`` (0: off), or raise :class:`ProblemError`.
+
+    The one check of every entry that takes a risk (``simulate``, ``simulate_fleet``, ``Controller``,
+    ``cca-opt simulate`` and ``crowd --risk``): at ``eps >= 1/2`` the quantile ``z_(1-eps)`` is 0 or
+    negative, and the risk-bounded inflation would leave the radius as it is or shrink it.
+    """
     r = _validate.real("risk", risk, low=0.0, strict=False)
-    if not r < 1.0:
-        raise ProblemError(f"risk must be a probability in [0, 1) (0: off), got {risk!r}")
+    if not r < RISK_MAX:
+        raise ProblemError(f"risk must be a probability in [0, {RISK_MAX:g}) (0: off; at {RISK_MAX:g} and above "
+                           f"z_(1-risk) <= 0 would shrink the radius), got {_validate._show(risk)}")  # fmt: skip
     return r
 
 
@@ -295,5 +305,5 @@ def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float
     return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
 
 
-__all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "noise_std", "quantile", "risk_extra",
-           "safety_extra"]  # fmt: skip
+__all__ = ["ESTIMATORS", "RISK_MAX", "Estimate", "Tracker", "check_estimator", "check_risk", "noise_std", "quantile",
+           "risk_extra", "safety_extra"]  # fmt: skip

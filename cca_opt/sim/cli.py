@@ -7,16 +7,27 @@ import argparse
 from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, positive_float, require
 
 
+def _risk(text: str) -> float:
+    """A risk: :func:`cca_opt.fleet.estimation.check_risk` on the number (an argparse type)."""
+    from ..exceptions import ProblemError
+    from ..fleet.estimation import check_risk
+
+    try:
+        return check_risk(float(text))
+    except (ValueError, ProblemError) as exc:
+        message = str(exc) if isinstance(exc, ProblemError) else f"risk must be a number, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
+_risk.__name__ = "risk"
+
+
 def _perception_arguments(p) -> None:
     p.add_argument("--estimator", default="none", choices=("none", "kalman"),
                    help="none: decide from the latest sample (the paper); kalman: from a Kalman estimate per neighbour")
-    p.add_argument("--risk", type=nonnegative_float, default=0.0,
-                   help="eps in [0, 1): the chance-constrained radius inflation (default 0: off)")
-
-
-def _check_risk(args) -> None:
-    if args.risk >= 1.0:
-        raise UsageError(f"--risk must be a probability in [0, 1), got {args.risk:g}")
+    p.add_argument("--risk", type=_risk, default=0.0,
+                   help="eps in [0, 0.5): the chance-constrained radius inflation, z_(1-eps) standard deviations "
+                   "(default 0: off; from 0.5 on z_(1-eps) <= 0)")
 
 
 def add_simulate_parser(sub) -> None:
@@ -47,7 +58,6 @@ def check(args) -> None:
 
     if args.hysteresis >= 1.0:
         raise UsageError(f"--hysteresis must be a number in [0, 1), got {args.hysteresis:g}")
-    _check_risk(args)
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -139,7 +149,6 @@ def check_crowd(args) -> None:
 
     if args.list:
         return
-    _check_risk(args)
     flags = {"time_step": "--dt", "dt": "--dt", "reaction_radius": "--neighbour-dist", "neighbour_dist":
              "--neighbour-dist", "max_neighbours": "--max-neighbours", "margin": "--margin", "seed": "--seed"}
     taken = sorted(set(args.options) & set(flags))

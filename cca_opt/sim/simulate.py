@@ -202,7 +202,7 @@ def simulate(
         constant-velocity Kalman estimate of the other (:class:`cca_opt.fleet.estimation.Tracker`),
         tracked from when it enters the reaction radius.
     risk : float
-        ``eps`` in ``[0, 1)``: each robot adds ``z_(1-eps)`` standard deviations of its
+        ``eps`` in ``[0, 0.5)``: each robot adds ``z_(1-eps)`` standard deviations of its
         estimate to the combined radius, so that its chosen relative velocity lies in the
         true CVO with probability at most ``eps`` (0: off). With ``margin`` the two add up.
     estimator_options : dict, optional

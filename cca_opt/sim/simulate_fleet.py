@@ -150,7 +150,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         latest observation, or a Kalman filter per neighbour tracked within the neighbour
         distance (``fcca``, ``vo``, ``orca``; the barrier QP is centralised and sees the truth).
     risk : float
-        ``eps`` in ``[0, 1)``: the risk-bounded inflation of each combined radius (ORCA: of
+        ``eps`` in ``[0, 0.5)``: the risk-bounded inflation of each combined radius (ORCA: of
         its own radius, by the largest over its neighbours).
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
