@@ -199,3 +199,21 @@ def test_the_decisions_options_are_listed(capsys):
         assert name in out
     helptext = build_parser()._subparsers._group_actions[0].choices["crowd"].format_help()
     assert "right_of_way" in helptext and "clearance" in helptext
+
+
+@pytest.mark.parametrize("n", ["100000000", "10000000", "3000"])
+def test_a_crowd_too_large_is_refused_before_its_scenario_is_built(n):
+    """In a fresh process: refused in one line within seconds, its peak memory that of the imports alone.
+
+    3000 robots on the circle run 76801 steps: 29 GiB, or hours where that fits.
+    """
+    code = ("import sys; from cca_opt.cli import main; rc = main(['crowd', '--n', sys.argv[1]]); "
+            "peak = [line for line in open('/proc/self/status') if line.startswith('VmHWM')][0].split()[1]; "
+            "print(rc, peak)")  # fmt: skip
+    start = time.perf_counter()
+    res = subprocess.run([sys.executable, "-c", code, n], capture_output=True, text=True, timeout=60)
+    elapsed = time.perf_counter() - start
+    rc, peak_kib = map(int, res.stdout.split())
+    assert rc == 2 and res.stderr.count("\n") == 1 and res.stderr.startswith("cca-opt: error: the circle scenario")
+    assert "of memory" in res.stderr or "would take at least" in res.stderr, res.stderr
+    assert elapsed < 10 and peak_kib < 200 * 1024, (elapsed, peak_kib)  # no array of the scenario was built

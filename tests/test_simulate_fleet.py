@@ -294,3 +294,72 @@ def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
     assert labels == set(crowd.METHODS)
     assert all(isinstance(t["met"], bool) for t in res["targets"])
     json.dumps(res, default=float)
+
+
+def test_a_named_crowd_too_large_is_refused_before_its_scenario_is_built():
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(ProblemError, match="the circle scenario with 100000000 robots .* of memory"):
+        simulate_fleet("circle", n=10**8)
+    assert time.perf_counter() - start < 1.0  # building it alone takes a minute and 1.7 GB
+
+
+@pytest.mark.parametrize("name", ["circle", "circle_jittered", "crossing", "crossing4", "random_swap", "doorway"])
+def test_the_planned_size_of_a_named_scenario_is_that_of_the_built_one(name):
+    """From n alone: the robots, the obstacles, and the steps (to the timeout) at least the built one's, an ulp's step
+    more for the exact ones; random_swap's and the jittered circle's are bounds."""
+    import dataclasses
+
+    from cca_opt.sim.fleet_scenarios import planned_size
+
+    bound = name in ("random_swap", "circle_jittered")
+    for n in (4, 16, 64, 200):
+        for dt in (None, 0.1, 0.3, 1.0):
+            sc = get_fleet_scenario(name, n=n, seed=3)
+            sc = sc if dt is None else dataclasses.replace(sc, dt=dt)
+            robots, steps, obstacles = planned_size(name, n, dt)
+            assert robots == len(sc.fleet) and obstacles == bool(sc.obstacles)
+            assert sc.steps <= steps <= (2 * sc.steps if bound else sc.steps + 1), (n, dt, steps, sc.steps)
+    assert planned_size(name) == planned_size(name, SCENARIOS[name][0].__defaults__[0])
+    assert planned_size("blocks", 100) is None and planned_size({"fleet": {}}) is None
+
+
+_PEAK = """
+import json, sys
+import numpy as np
+from cca_opt import Fleet
+from cca_opt.sim.fleet_scenarios import FleetScenario
+from cca_opt.sim.simulate_fleet import simulate_fleet
+n, k, method = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+pos = np.stack([np.arange(n) * 40.0, np.zeros(n)], 1)  # out of each other's reach, each to a far goal: every step run
+far = Fleet(pos, np.zeros((n, 2)), goals=pos + [0.0, 1e6], radius=1.5, v_max=2.0, pref_speed=1.0)
+res = simulate_fleet(FleetScenario(far, duration=k * 0.25), method)
+peak = [line for line in open("/proc/self/status") if line.startswith("VmHWM")][0].split()[1]
+print(json.dumps({"steps": res.metrics["steps"], "peak": int(peak) * 1024}))
+"""
+
+
+def test_the_memory_estimate_bounds_a_runs_measured_peak():
+    """In a fresh process, a run of 100 robots over 8000 steps (800 000 robot-steps): its peak resident memory is
+    below the estimate, and the estimate within three times it."""
+    import subprocess
+    import sys
+
+    from cca_opt.sim.simulate_fleet import memory_needed
+
+    out = subprocess.run([sys.executable, "-c", _PEAK, "100", "8000", "orca"], capture_output=True, text=True,
+                         timeout=300, check=True)  # fmt: skip
+    run = json.loads(out.stdout)
+    need = memory_needed(100, run["steps"])
+    assert run["steps"] == 8000 and run["peak"] <= need <= 3 * run["peak"], (run, need)
+
+
+def test_a_run_that_would_take_hours_is_refused():
+    from cca_opt.sim.simulate_fleet import TIME_LIMIT, check_time, time_needed
+
+    assert time_needed("fcca", 3000, 76801) > 2 * TIME_LIMIT  # the circle of 3000 to its timeout: hours
+    with pytest.raises(ProblemError, match="would take at least 2.37 h with method 'fcca'.*limit is 1 h"):
+        check_time("fcca", 3000, 76801, "circle_3000")
+    check_time("fcca", 250, 6400)  # the benchmark's largest circle: minutes
+    assert time_needed("orca", 250, 6400) < time_needed("fcca", 250, 6400) < 60

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, positive_float, require
 
@@ -106,7 +107,10 @@ def add_crowd_parser(sub) -> None:
     p = sub.add_parser("crowd", help="run one fleet scenario (CCA, ORCA, barrier certificates or plain VO)")
     p.add_argument("--list", action="store_true", help="list the fleet scenarios and exit")
     p.add_argument("--scenario", default="circle", help="a fleet scenario (--list) or a .json file (default circle)")
-    p.add_argument("--n", type=count(1), default=None, help="the number of robots of a named scenario")
+    p.add_argument("--n", type=count(1), default=None,
+                   help="the number of robots of a named scenario; a run that would not fit in this machine's memory, "
+                   "or would take over an hour even at the least time a robot's decision was measured to take, is "
+                   "refused before its scenario is built")
     p.add_argument("--method", default="fcca", help="fcca, vo, orca or barrier (default fcca)")
     p.add_argument("--backend", default="auto", help="the method's backend (dual, pyrvo, clarabel) or auto")
     p.add_argument("--seed", type=count(0), default=0, help="seed of the perception and of a random scenario")
@@ -170,10 +174,21 @@ def check_crowd(args) -> None:
         require("pyrvo", what="--method orca")
     if args.method == "barrier":
         require("clarabel", "scipy", what="--method barrier")
-    from .simulate_fleet import check_memory
+    from .fleet_scenarios import planned_size
+    from .simulate_fleet import check_memory, check_time
 
+    kinds = {"estimating": args.estimator != "none" or bool(args.risk), "unicycle": args.kinematics == "unicycle"}
+    planned = planned_size(args.scenario, args.n, args.dt)
+    if planned is not None:  # from n and the steps alone, before the scenario's arrays are built
+        robots, steps, obstacles = planned
+        check_memory(robots, steps, f"the {args.scenario} scenario", obstacles=obstacles, **kinds)
+        check_time(args.method, robots, steps, f"the {args.scenario} scenario")
     sc = get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
-    check_memory(len(sc.fleet), sc.steps if args.dt is None else int(sc.steps * sc.dt / args.dt), sc.name)
+    if args.dt is not None:
+        sc = dataclasses.replace(sc, dt=args.dt)
+    kinds["unicycle"] = kinds["unicycle"] or (args.kinematics is None and sc.fleet.kinematics == "unicycle")
+    check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
+    check_time(args.method, len(sc.fleet), sc.steps, sc.name)
 
 
 def run_crowd(args) -> int:

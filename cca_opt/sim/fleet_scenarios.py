@@ -119,7 +119,7 @@ class FleetScenario:
         if self.duration is not None:
             return max(1, int(round(self.duration / self.dt)))
         ideal = np.nanmax(self.ideal_times) if self.fleet.has_goal.any() else 20.0
-        return max(1, int(math.ceil(self.timeout_factor * max(ideal, self.dt) / self.dt)))
+        return _timeout_steps(float(ideal), self.dt, self.timeout_factor)
 
     def to_dict(self) -> dict:
         """Plain-Python view (the form :func:`get_fleet_scenario` reads back)."""
@@ -131,6 +131,11 @@ class FleetScenario:
             "horizon": self.horizon if math.isfinite(self.horizon) else "inf", "timeout_factor": self.timeout_factor,
             "noise": self.noise, "roadmap": self.roadmap, "name": self.name,
         }  # fmt: skip
+
+
+def _timeout_steps(ideal: float, dt: float, timeout_factor: float) -> int:
+    """The steps of a run that ends at its timeout: ``timeout_factor`` times the ideal makespan (at least ``dt``)."""
+    return max(1, int(math.ceil(timeout_factor * max(ideal, dt) / dt)))
 
 
 def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_speed=RVO2["pref_speed"],
@@ -171,13 +176,41 @@ def _jittered(exact: np.ndarray, jitter: float, seed: int, apart: float) -> np.n
     raise ProblemError(f"no jittered start {apart} m apart found for jitter {jitter} m; lower the jitter")
 
 
+def _circle_radius(n: int) -> float:
+    return max(10.0, 0.8 * n)
+
+
+#: The spacing of the crossing's and the doorway's square blocks [m].
+BLOCK_SPACING = 4.0
+
+
+def _block_side(per: int) -> int:
+    """The side of the square block of ``per`` robots (the crossing's groups, the doorway's)."""
+    return int(math.ceil(math.sqrt(per)))
+
+
+def _crossing_dist(side: int) -> float:
+    """How far each crossing group starts from the centre (it ends as far beyond) [m]."""
+    return 20.0 + side * BLOCK_SPACING
+
+
+def _doorway_x0(side: int) -> float:
+    """How far each doorway group starts from the wall (it ends as far beyond) [m]."""
+    return 15.0 + side * BLOCK_SPACING
+
+
+def _swap_side(n: int) -> float:
+    """The side of random_swap's square [m]."""
+    return max(20.0, 3.0 * RVO2["radius"] * math.sqrt(n) * 2)
+
+
 def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
     """N robots evenly spaced on a circle of radius ``max(10, 0.8 N)`` m, each heading for its antipode.
 
     ``jitter``: starts perturbed by a seeded Gaussian of this standard deviation [m] (0: symmetric); a robot whose
     draw would put it within :data:`START_GAP` of another's disc draws again, so no crowd starts touching.
     """
-    radius = max(10.0, 0.8 * n)
+    radius = _circle_radius(n)
     ang = 2 * np.pi * np.arange(n) / n
     exact = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
     starts = _jittered(exact, jitter, seed, 2 * RVO2["radius"] + START_GAP) if jitter else exact
@@ -198,12 +231,11 @@ def crossing(n: int = 32, seed: int = 0, groups: int = 2) -> FleetScenario:
     if groups not in (2, 4):
         raise ProblemError(f"groups must be 2 or 4, got {groups!r}")
     per = _groups_of("crossing" if groups == 2 else "crossing4", n, groups)
-    side = int(math.ceil(math.sqrt(per)))
-    spacing = 4.0
-    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
+    side = _block_side(per)
+    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * BLOCK_SPACING
     block -= block.mean(axis=0)
     starts, goals = [], []
-    dist = 20.0 + side * spacing
+    dist = _crossing_dist(side)
     for g in range(groups):
         th = 2 * np.pi * g / 4  # 0, 90, 180, 270 degrees
         e = np.array([math.cos(th), math.sin(th)])
@@ -219,7 +251,7 @@ def random_swap(n: int = 16, seed: int = 0) -> FleetScenario:
     """CrowdNav-style random starts and goals in a square, at least 2 radii + 1 m apart."""
     rng = np.random.default_rng(seed)
     r = RVO2["radius"]
-    side = max(20.0, 3.0 * r * math.sqrt(n) * 2)
+    side = _swap_side(n)
 
     def sample():
         pts = []
@@ -235,11 +267,10 @@ def random_swap(n: int = 16, seed: int = 0) -> FleetScenario:
 def doorway(n: int = 16, seed: int = 0, gap: float = 6.0) -> FleetScenario:
     """Two groups pass each other through a gap between two polygon walls."""
     per = _groups_of("doorway", n, 2)
-    side = int(math.ceil(math.sqrt(per)))
-    spacing = 4.0
-    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * spacing
+    side = _block_side(per)
+    block = np.array([(i, j) for i in range(side) for j in range(side)][:per], dtype=float) * BLOCK_SPACING
     block -= block.mean(axis=0)
-    x0 = 15.0 + side * spacing
+    x0 = _doorway_x0(side)
     starts = np.concatenate([block + [-x0, 0.0], block + [x0, 0.0]])
     goals = np.concatenate([block + [x0, 0.0], block + [-x0, 0.0]])
     walls = (
@@ -348,6 +379,40 @@ def _from_dict(data: dict) -> FleetScenario:
     if rest.get("horizon") == "inf":
         rest["horizon"] = math.inf
     return FleetScenario(fleet, tuple(Obstacle.from_dict(o) for o in data.get("obstacles", [])), **rest)
+
+
+#: The named scenarios whose size has no bound: name -> (the ideal makespan [s] from n alone, whether it has
+#: obstacles). The largest straight-line distance over RVO2's preferred speed, as ``FleetScenario.ideal_times``: exact
+#: for the circle, the crossings and the doorway; random_swap's square's diagonal, and the jittered circle's diameter
+#: plus ten jitters, bound theirs.
+_IDEAL = {
+    "circle": (lambda n: 2 * _circle_radius(n), False),
+    "circle_jittered": (lambda n: 2 * _circle_radius(n) + 10 * 0.5, False),
+    "crossing": (lambda n: 2 * _crossing_dist(_block_side(_groups_of("crossing", n, 2))), False),
+    "crossing4": (lambda n: 2 * _crossing_dist(_block_side(_groups_of("crossing4", n, 4))), False),
+    "random_swap": (lambda n: math.sqrt(2) * _swap_side(n), False),
+    "doorway": (lambda n: 2 * _doorway_x0(_block_side(_groups_of("doorway", n, 2))), True),
+}
+
+
+def planned_size(scenario, n: int | None = None, dt: float | None = None) -> tuple[int, int, bool] | None:
+    """``(robots, steps, obstacles)`` of a named scenario of unbounded size, from ``n`` alone; else None.
+
+    No array is built: a run's memory and time can be judged before its scenario exists (``cca-opt crowd
+    --n 100000000`` is refused at once). ``steps`` runs to the timeout (``FleetScenario.steps``), with the
+    control period ``dt`` or the scenario's; the other scenarios are bounded in size (or a file's) and cheap to build.
+    """
+    if not isinstance(scenario, str) or scenario not in _IDEAL:
+        return None
+    if n is None:
+        import inspect
+
+        n = inspect.signature(SCENARIOS[scenario][0]).parameters["n"].default
+    n = _validate.integer("n", n, low=1)
+    ideal, obstacles = _IDEAL[scenario]
+    period = RVO2["dt"] if dt is None else _validate.real("dt", dt, low=0.0)
+    span = ideal(n) / RVO2["pref_speed"] * (1 + 1e-9)  # the built one's rounding (cos, sin, hypot) may add an ulp
+    return n, _timeout_steps(span, period, FleetScenario.timeout_factor), obstacles
 
 
 def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetScenario:

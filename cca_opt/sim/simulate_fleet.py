@@ -37,7 +37,7 @@ from ..fleet.decision import check_decide_options, decide_many
 from ..fleet.estimation import Tracker, check_estimator, check_risk, check_tracker_options, noise_std, safety_extra
 from ..fleet.robots import Fleet
 from ..pair.geometry import norm, project_disk
-from .fleet_scenarios import FleetScenario, get_fleet_scenario
+from .fleet_scenarios import FleetScenario, get_fleet_scenario, planned_size
 from .records import (
     FLEET_METRIC_KEYS,
     FleetSimResult,
@@ -172,17 +172,22 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         (default the scenario's horizon), ``perturbation`` (RVO2's Blocks: 1e-4 on each preferred
         velocity; default the scenario's); ``barrier``: ``form``, ``gamma``, ``safety_distance``.
     """
+    estimator, risk = check_estimator(estimator), check_risk(risk)
+    kinds = {"estimating": estimator != "none" or bool(risk), "unicycle": kinematics == "unicycle"}
+    planned = planned_size(scenario, n, dt)
+    if planned is not None:  # a named scenario's size, judged before its arrays are built
+        check_memory(planned[0], planned[1], f"the {scenario} scenario", obstacles=planned[2], **kinds)
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
     changes = {k: v for k, v in (("roadmap", roadmap), ("dt", dt), ("neighbour_dist", neighbour_dist),
                                  ("max_neighbours", max_neighbours)) if v is not None}  # fmt: skip
     if changes:
         sc = dataclasses.replace(sc, **changes)  # checked by the scenario
+    kinds["unicycle"] = kinds["unicycle"] or (kinematics is None and sc.fleet.kinematics == "unicycle")
+    check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
     sc.check_starts()
     if kinematics is not None:
         sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
-    check_memory(len(sc.fleet), sc.steps, sc.name)
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
-    estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
     if sc.fleet.kinematics == "unicycle" and method not in ("fcca", "barrier"):
         raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
@@ -307,27 +312,98 @@ def _guidance(sc: FleetScenario):
     return waypoints
 
 
-def memory_needed(robots: int, steps: int) -> int:
-    """The bytes a run of ``robots`` over ``steps`` steps holds at once, roughly.
+#: The memory model of a run [bytes]: the process (Python, NumPy, SciPy, the compiled kernels), per robot, per
+#: robot and step (the trajectory and its metrics), per robot and step more with obstacles (a unicycle's: its arcs
+#: by 16 chords), per unicycle and step, and per pair of robots (every robot's view of every robot at a step, the
+#: decision's arrays over them; with an estimator or a risk, the perception's too). Upper bounds of the peaks measured
+#: (see :func:`memory_needed`).
+MEMORY = {"process": 256 * 2**20, "robot": 128 * 2**10, "robot_step": 128, "obstacle_step": 64,
+          "unicycle_obstacle_step": 576, "unicycle_step": 32, "pair": 96, "estimating_pair": 640}  # fmt: skip
 
-    The trajectory (positions and velocities, 16 bytes a coordinate pair each), every robot's view
-    of every robot at a step, and the decision's arrays over them.
+
+def memory_needed(robots: int, steps: int, *, estimating: bool = False, unicycle: bool = False,
+                  obstacles: bool = False) -> int:  # fmt: skip
+    """The bytes a run of ``robots`` over ``steps`` steps holds at its peak: an upper bound (:data:`MEMORY`).
+
+    ``process + robot N + (robot_step [+ unicycle_step] [+ (unicycle_)obstacle_step]) N K + pair N^2`` (the
+    ``estimating_pair`` bytes with an estimator or a risk). The trajectory is allocated for the whole timeout (a run
+    that ends earlier touches less of it).
+
+    Measured as the peak resident memory (``VmHWM`` of ``/proc/self/status``) of fresh processes, each importing
+    cca_opt and running one ``simulate_fleet`` (Linux x86-64, Python 3.11, NumPy 2), 25 runs: robots out of each
+    other's reach with every step run (``fcca``: N = 100 over K = 2000, 4000 and 8000, N = 400 over 2000; ``orca``:
+    400 over 6000) give 117 bytes a robot-step, 175 with an obstacle, 142 as unicycles and 705 as unicycles with an
+    obstacle (their arcs' chords); the circles over 3 steps (``fcca`` N = 1000 to 4000; ``vo``, ``orca``,
+    ``barrier`` up to 4000) at most ``65 N^2 + 70 KiB N`` above the process's 185 MiB, and with the Kalman estimator
+    and a risk (40 steps, N = 500 to 2000) about ``570 N^2 + 110 KiB N``. The constants round these up: every run
+    measured is below its estimate, by 1.2 to 1.8 times for ``fcca`` (up to 4.5 for ``orca``, the lightest). Not
+    counted: ``--save`` to ``.json`` (the trajectory as lists of numbers), ``--plot`` and ``--animate``.
     """
-    return int(steps * robots * 40 + 3 * robots * robots * 16)
+    m = MEMORY
+    per_step = m["robot_step"] + (m["unicycle_step"] if unicycle else 0)
+    if obstacles:
+        per_step += m["unicycle_obstacle_step"] if unicycle else m["obstacle_step"]
+    pair = m["estimating_pair"] if estimating else m["pair"]
+    return int(m["process"] + m["robot"] * robots + per_step * robots * steps + pair * robots * robots)
 
 
-def check_memory(robots: int, steps: int, name: str = "the scenario") -> None:
-    """:class:`ProblemError` before any work when a run would need more memory than this machine has."""
+def _memory_available() -> tuple[int, int] | None:
+    """``(available, total)`` bytes of this machine's memory (``MemAvailable`` of ``/proc/meminfo``), or None."""
     import os
 
-    need = memory_needed(robots, steps)
     try:
-        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (AttributeError, ValueError, OSError):  # pragma: no cover - not Linux
-        return
-    if need > 0.8 * have:
+        return None
+    try:
+        with open("/proc/meminfo") as f:
+            info = {line.split(":")[0]: int(line.split()[1]) * 1024 for line in f if line.split()[1:2]}
+        return min(info.get("MemAvailable", total), total), total
+    except (OSError, ValueError):  # pragma: no cover - no /proc
+        return int(0.8 * total), total
+
+
+def check_memory(robots: int, steps: int, name: str = "the scenario", **kinds) -> None:
+    """:class:`ProblemError` before any work when a run would need more memory than this machine has available.
+
+    ``kinds``: :func:`memory_needed`'s ``estimating``, ``unicycle`` and ``obstacles``.
+    """
+    need = memory_needed(robots, steps, **kinds)
+    have = _memory_available()
+    if have is not None and need > have[0]:
         raise ProblemError(f"{name} with {robots} robots over {steps} steps needs about {_size(need)} of memory; "
-                           f"this machine has {_size(have)} (use fewer robots)")  # fmt: skip
+                           f"this machine has {_size(have[0])} available of {_size(have[1])} (use fewer robots or "
+                           "steps)")  # fmt: skip
+
+
+#: The least time a robot's decision takes in a step, per method [s]: about half the fastest measured (robots out of
+#: each other's reach, after the kernels' compilation; 2-core x86-64 VM: fcca 54 us, vo 48, barrier 54, orca 9.1), so
+#: that a machine twice as fast is still not refused wrongly.
+ROBOT_STEP_TIME = {"fcca": 25e-6, "vo": 20e-6, "barrier": 25e-6, "orca": 4e-6}
+#: The least time a pair of robots takes in a step [s] (every robot's view of every robot, the neighbour search
+#: over them; measured: 7 ns with orca, 200 ns with fcca, N = 2000 to 4000).
+PAIR_STEP_TIME = 4e-9
+#: ``cca-opt crowd`` refuses a run that would take longer than this even at those least times [s].
+TIME_LIMIT = 3600.0
+
+
+def time_needed(method: str, robots: int, steps: int) -> float:
+    """A lower bound of the seconds a run of ``steps`` steps takes: ``K (N t_robot + N^2 t_pair)``.
+
+    :data:`ROBOT_STEP_TIME` and :data:`PAIR_STEP_TIME`, about half the least measured: the run takes longer
+    (every robot is near others, an estimator runs, the machine is no faster than twice the one measured on).
+    """
+    return steps * (robots * ROBOT_STEP_TIME.get(method, min(ROBOT_STEP_TIME.values()))
+                    + robots * robots * PAIR_STEP_TIME)  # fmt: skip
+
+
+def check_time(method: str, robots: int, steps: int, name: str = "the scenario", limit: float = TIME_LIMIT) -> None:
+    """:class:`ProblemError` when a run would take more than ``limit`` seconds even at :func:`time_needed`'s rate."""
+    need = time_needed(method, robots, steps)
+    if need > limit:
+        raise ProblemError(f"{name} with {robots} robots over {steps} steps would take at least {need / 3600:.3g} h "
+                           f"with method {method!r} (at least {ROBOT_STEP_TIME.get(method, 0) * 1e6:g} us a robot "
+                           f"and step); the limit is {limit / 3600:g} h (use fewer robots or steps)")  # fmt: skip
 
 
 def _size(b: float) -> str:
