@@ -217,3 +217,34 @@ def test_a_crowd_too_large_is_refused_before_its_scenario_is_built(n):
     assert rc == 2 and res.stderr.count("\n") == 1 and res.stderr.startswith("cca-opt: error: the circle scenario")
     assert "of memory" in res.stderr or "would take at least" in res.stderr, res.stderr
     assert elapsed < 10 and peak_kib < 200 * 1024, (elapsed, peak_kib)  # no array of the scenario was built
+
+
+def test_conflicting_crowd_options_are_refused_in_one_line(tmp_path, capsys):
+    path = tmp_path / "five.json"
+    th = np.linspace(0, 2 * np.pi, 5, endpoint=False)
+    start = (8 * np.stack([np.cos(th), np.sin(th)], 1)).tolist()
+    path.write_text(json.dumps({"fleet": {"positions": start, "velocities": [[0, 0]] * 5,
+                                          "goals": (-np.asarray(start)).tolist()}}))  # fmt: skip
+    for argv, field in [(["crowd", "--scenario", str(path), "--n", "10"], "--n"),
+                        (["crowd", "--n", "4", "--noise", "0.05", "--sigma", "0.1"], "--noise and --sigma"),
+                        (["crowd", "--n", "4", "--dt", "1e6"], "--dt must be at most 3 s"),
+                        (["crowd", "--n", "4", "--dt", "4", "--neighbour-dist", "100"], "--dt must be at most 3 s"),
+                        (["crowd", "--scenario", "robotarium", "--n", "4", "--dt", "1"], "at most 0.85 s")]:
+        start_t = time.perf_counter()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("cca-opt: error: ") and err.count("\n") == 1 and field in err, (argv, err)
+        assert time.perf_counter() - start_t < 5
+    assert main(["crowd", "--scenario", str(path), "--no-progress"]) == 0  # the file's own five robots
+    assert "robots                   5" in capsys.readouterr().out
+
+
+def test_the_crowd_prints_the_noise_model_it_ran(capsys):
+    assert main(["crowd", "--n", "2", "--sigma", "1e9", "--no-progress"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "sigma 1e+09 m" in head and "noise" not in head, head
+    assert main(["crowd", "--n", "2", "--noise", "0.01", "--no-progress"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "noise 0.01" in head and "sigma" not in head, head
+    assert main(["crowd", "--n", "2", "--dt", "0.5", "--no-progress"]) == 0
+    assert "steps                    " in capsys.readouterr().out

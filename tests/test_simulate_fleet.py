@@ -256,7 +256,11 @@ def test_a_scenario_that_starts_in_overlap_is_refused():
      (lambda: simulate_fleet("circle", "barrier", gamma=0), ProblemError, "gamma"),
      (lambda: simulate_fleet("circle", "orca", tau=3), ProblemError, "unknown option"),
      (lambda: simulate_fleet({"fleet": {"positions": [[0, 0]]}}), ProblemError, "fleet"),
-     (lambda: simulate_fleet({"flet": {}}), ProblemError, "unknown fleet scenario field")],
+     (lambda: simulate_fleet({"flet": {}}), ProblemError, "unknown fleet scenario field"),
+     (lambda: simulate_fleet(get_fleet_scenario("circle", n=4), n=8), ProblemError, "n is the number of robots of a"),
+     (lambda: simulate_fleet("circle", n=4, noise=0.05, sigma=0.1), ProblemError, "noise or sigma"),
+     (lambda: simulate_fleet("circle", n=4, dt=1e6), ProblemError, "dt must be at most 3 s"),
+     (lambda: simulate_fleet("orthogonal", dt=3), ProblemError, "dt must be at most 2.5 s")],
 )  # fmt: skip
 def test_bad_scenarios_and_parameters(call, error, match):
     with pytest.raises(error, match=match):
@@ -363,3 +367,12 @@ def test_a_run_that_would_take_hours_is_refused():
         check_time("fcca", 3000, 76801, "circle_3000")
     check_time("fcca", 250, 6400)  # the benchmark's largest circle: minutes
     assert time_needed("orca", 250, 6400) < time_needed("fcca", 250, 6400) < 60
+
+
+def test_every_named_scenarios_own_period_is_within_its_longest():
+    from cca_opt.sim.simulate_fleet import check_dt, max_dt
+
+    for name in SCENARIOS:
+        sc = get_fleet_scenario(name)
+        check_dt(sc)
+        assert sc.dt < max_dt(sc) < 100 * sc.dt, name

@@ -106,7 +106,8 @@ def add_crowd_parser(sub) -> None:
     """Register the ``crowd`` sub-command."""
     p = sub.add_parser("crowd", help="run one fleet scenario (CCA, ORCA, barrier certificates or plain VO)")
     p.add_argument("--list", action="store_true", help="list the fleet scenarios and exit")
-    p.add_argument("--scenario", default="circle", help="a fleet scenario (--list) or a .json file (default circle)")
+    p.add_argument("--scenario", default="circle",
+                   help="a fleet scenario (--list) or a .json file, which has its own robots: no --n (default circle)")
     p.add_argument("--n", type=count(1), default=None,
                    help="the number of robots of a named scenario; a run that would not fit in this machine's memory, "
                    "or would take over an hour even at the least time a robot's decision was measured to take, is "
@@ -115,11 +116,15 @@ def add_crowd_parser(sub) -> None:
     p.add_argument("--backend", default="auto", help="the method's backend (dual, pyrvo, clarabel) or auto")
     p.add_argument("--seed", type=count(0), default=0, help="seed of the perception and of a random scenario")
     p.add_argument("--noise", type=nonnegative_float, default=None,
-                   help="noise coefficient N, sigma = N l^2 (default the scenario's)")
-    p.add_argument("--sigma", type=nonnegative_float, default=0.0, help="a fixed noise standard deviation [m]")
+                   help="noise coefficient N, sigma = N l^2 (default the scenario's); not with --sigma")
+    p.add_argument("--sigma", type=nonnegative_float, default=0.0,
+                   help="a fixed noise standard deviation [m], instead of --noise's model")
     p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
     _perception_arguments(p)
-    p.add_argument("--dt", type=positive_float, default=None, help="the control period [s] (default the scenario's)")
+    p.add_argument("--dt", type=positive_float, default=None,
+                   help="the control period [s] (default the scenario's); at most what keeps two robots at full speed "
+                   "from closing from beyond the neighbour distance to contact in a step, and a goal robot's step "
+                   "within its goal's tolerance (circle: 3 s)")
     p.add_argument("--neighbour-dist", type=positive_float, default=None,
                    help="the neighbour distance [m] (default the scenario's)")
     p.add_argument("--max-neighbours", type=count(0), default=None,
@@ -148,7 +153,7 @@ def decision_options_text() -> str:
 
 def check_crowd(args) -> None:
     """Everything that can be checked before the run."""
-    from .fleet_scenarios import get_fleet_scenario
+    from .fleet_scenarios import SCENARIOS, get_fleet_scenario
     from .simulate_fleet import FLEET_METHODS
 
     if args.list:
@@ -162,6 +167,11 @@ def check_crowd(args) -> None:
         raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
     if args.kinematics == "unicycle" and args.method not in ("fcca", "barrier"):
         raise UsageError(f"--kinematics unicycle runs with --method fcca or barrier, got {args.method!r}")
+    if args.n is not None and args.scenario not in SCENARIOS:
+        raise UsageError(f"--n sizes a named scenario (--list); {args.scenario!r} has its own robots: leave --n out")
+    if args.noise and args.sigma:
+        raise UsageError(f"--noise and --sigma are two noise models (sigma = N l^2, or a fixed sigma): give one, "
+                         f"got --noise {args.noise:g} and --sigma {args.sigma:g}")  # fmt: skip
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -175,7 +185,7 @@ def check_crowd(args) -> None:
     if args.method == "barrier":
         require("clarabel", "scipy", what="--method barrier")
     from .fleet_scenarios import planned_size
-    from .simulate_fleet import check_memory, check_time
+    from .simulate_fleet import check_dt, check_memory, check_time
 
     kinds = {"estimating": args.estimator != "none" or bool(args.risk), "unicycle": args.kinematics == "unicycle"}
     planned = planned_size(args.scenario, args.n, args.dt)
@@ -184,8 +194,11 @@ def check_crowd(args) -> None:
         check_memory(robots, steps, f"the {args.scenario} scenario", obstacles=obstacles, **kinds)
         check_time(args.method, robots, steps, f"the {args.scenario} scenario")
     sc = get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
+    if args.neighbour_dist is not None:
+        sc = dataclasses.replace(sc, neighbour_dist=args.neighbour_dist)
     if args.dt is not None:
         sc = dataclasses.replace(sc, dt=args.dt)
+        check_dt(sc, "--dt")
     kinds["unicycle"] = kinds["unicycle"] or (args.kinematics is None and sc.fleet.kinematics == "unicycle")
     check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
     check_time(args.method, len(sc.fleet), sc.steps, sc.name)
@@ -205,8 +218,9 @@ def run_crowd(args) -> int:
                             dt=args.dt, neighbour_dist=args.neighbour_dist, max_neighbours=args.max_neighbours,
                             progress=not args.no_progress, kinematics=args.kinematics, **args.options)  # fmt: skip
     cfg = result.config
+    noise = f"sigma {cfg['sigma']:g} m" if cfg["sigma"] else f"noise {cfg['noise']:g}"  # the model the run used
     print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
-          f"noise {cfg['noise']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
+          f"{noise}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
     print(format_metrics(result.metrics))
     if args.plot:
         from .animate import plot_fleet

@@ -416,7 +416,13 @@ def planned_size(scenario, n: int | None = None, dt: float | None = None) -> tup
 
 
 def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetScenario:
-    """A :class:`FleetScenario` from itself, a name of :data:`SCENARIOS`, a dict of fields or a ``.json`` file."""
+    """A :class:`FleetScenario` from itself, a name of :data:`SCENARIOS`, a dict of fields or a ``.json`` file.
+
+    ``n`` sizes a named scenario; the others have their own robots, and ``n`` with one of them raises.
+    """
+    if n is not None and not (isinstance(scenario, str) and scenario in SCENARIOS):
+        raise ProblemError(f"n is the number of robots of a named scenario ({', '.join(SCENARIOS)}); a FleetScenario, "
+                           "a dict or a .json file has its own: leave n out")  # fmt: skip
     if isinstance(scenario, FleetScenario):
         return scenario
     if isinstance(scenario, dict):

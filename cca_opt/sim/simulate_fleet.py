@@ -89,8 +89,12 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         raise BackendNotFound(f"method {method!r} runs on backend {allowed[0]!r} (or 'auto'), got {backend!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    given = noise is not None
     noise = scenario.noise if noise is None else _validate.real("noise", noise, low=0.0, strict=False)
     sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
+    if given and noise and sigma:
+        raise ProblemError(f"give noise or sigma, not both: noise={noise:g} (sigma = noise l^2) and sigma={sigma:g} "
+                           "(fixed) are two noise models, and sigma would replace the other")  # fmt: skip
     margin = _validate.real("margin", margin, low=0.0, strict=False)
     if method in ("fcca", "vo"):
         reserved = {"reaction_radius", "max_neighbours", "margin", "time_step"} & set(options)
@@ -184,6 +188,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         sc = dataclasses.replace(sc, **changes)  # checked by the scenario
     kinds["unicycle"] = kinds["unicycle"] or (kinematics is None and sc.fleet.kinematics == "unicycle")
     check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
+    if dt is not None:
+        check_dt(sc)
     sc.check_starts()
     if kinematics is not None:
         sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
@@ -404,6 +410,38 @@ def check_time(method: str, robots: int, steps: int, name: str = "the scenario",
         raise ProblemError(f"{name} with {robots} robots over {steps} steps would take at least {need / 3600:.3g} h "
                            f"with method {method!r} (at least {ROBOT_STEP_TIME.get(method, 0) * 1e6:g} us a robot "
                            f"and step); the limit is {limit / 3600:g} h (use fewer robots or steps)")  # fmt: skip
+
+
+def max_dt(sc: FleetScenario) -> float:
+    """The longest control period a scenario's robots are judged with [s] (inf: no bound).
+
+    Two rules, the least of them: two robots at full speed must not close from beyond the neighbour
+    distance to contact within one step (``(neighbour_dist - 2 R_max) / (2 Vmax_max)``: the decision keeps
+    apart the robots it perceives, over the step), and a goal robot's step at its preferred speed must not be
+    longer than its goal's tolerance disc (``2 goal_tolerance / pref_speed_max``: else it can step over its goal
+    without ever being within it at a step). Every named scenario's own period is within both.
+    """
+    f = sc.fleet
+    out = math.inf
+    reach = sc.neighbour_dist - 2.0 * float(np.max(f.radius))
+    if reach > 0:
+        out = reach / (2.0 * float(np.max(f.v_max)))
+    if f.has_goal.any():
+        out = min(out, 2.0 * sc.goal_tolerance / float(np.max(f.pref_speed[f.has_goal])))
+    return out
+
+
+def check_dt(sc: FleetScenario, option: str = "dt") -> None:
+    """:class:`ProblemError` naming ``option`` when the scenario's period is longer than :func:`max_dt`."""
+    most = max_dt(sc)
+    if sc.dt > most:
+        f = sc.fleet
+        reach = sc.neighbour_dist - 2.0 * float(np.max(f.radius))
+        by_reach = reach > 0 and math.isclose(most, reach / (2.0 * float(np.max(f.v_max))))
+        why = (f"two robots at full speed ({float(np.max(f.v_max)):g} m/s) would close from beyond the neighbour "
+               f"distance ({sc.neighbour_dist:g} m) to contact within a step, unseen" if by_reach else
+               f"a robot at its preferred speed would step over its goal's tolerance ({sc.goal_tolerance:g} m)")
+        raise ProblemError(f"{option} must be at most {most:.3g} s for {sc.name}: {why}; got {sc.dt:g}")
 
 
 def _size(b: float) -> str:
