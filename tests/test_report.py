@@ -13,7 +13,8 @@ from cca_opt.studies.tasks import sim_task
 #: Keys whose values are measured in seconds (or say when and where): everything else must repeat.
 TIME_KEYS = {"median_time", "p90_time", "seconds", "elapsed_seconds", "date", "executor", "fit", "command",
              "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max",
-             "decision_time_p99", "step_time_mean", "seconds_per_step", "exponent", "scaling"}  # fmt: skip
+             "decision_time_p99", "step_time_mean", "step_time_median", "seconds_per_step", "exponent",
+             "scaling"}  # fmt: skip
 
 
 def _untimed_targets(targets):

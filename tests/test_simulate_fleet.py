@@ -376,3 +376,37 @@ def test_every_named_scenarios_own_period_is_within_its_longest():
         sc = get_fleet_scenario(name)
         check_dt(sc)
         assert sc.dt < max_dt(sc) < 100 * sc.dt, name
+
+
+def _timed_rows(times: dict) -> list[dict]:
+    return [{"label": "fcca/dual", "family": "circle" if k == 0 else "circle_jittered", "n": n, "seed": k,
+             "step_time_mean": t, "step_time_median": t} for n, ts in times.items() for k, t in enumerate(ts)]
+
+
+def test_the_scaling_fit_takes_no_single_slow_sample():
+    """The report's preset: circles of 4, 8 and 16, three runs each, t = 0.1 ms N with 2 % noise; its first run of 8
+    robots 50 times slower (a fresh process compiling its kernels): b = -4.47 came from such a sample."""
+    from cca_opt.studies import crowd
+
+    rng = np.random.default_rng(1)
+    times = {n: list(1e-4 * n * (1 + 0.02 * rng.standard_normal(3))) for n in (4, 8, 16)}
+    times[8][0] *= 50.0
+    fit = crowd.scaling(_timed_rows(times))["fcca/dual"]
+    assert fit["exponent"] == pytest.approx(1.0, abs=0.1) and fit["fitted_from"] == 4 and fit["fitted_sizes"] == 3
+    assert fit["residual"] < 0.05 and fit["exponent_se"] < 0.1 and fit["runs"] == [3, 3, 3]
+    assert "b = 1.0" in crowd.fit_text(fit) and "residual" in crowd.fit_text(fit)
+    # the crowd bench's quick preset fits from N = 8: the sizes below do not move it
+    times = {n: [1e-4 * n ** 1.5] * 4 for n in (2, 4, 8, 16, 32, 64)}
+    times[2], times[4] = [1.0] * 4, [1.0] * 4
+    fit = crowd.scaling(_timed_rows(times))["fcca/dual"]
+    assert fit["exponent"] == pytest.approx(1.5) and fit["fitted_from"] == 8 and fit["residual"] == pytest.approx(0)
+    two = crowd.scaling(_timed_rows({4: [1e-3], 8: [2e-3]}))["fcca/dual"]  # a line through two points: no residual
+    assert two["exponent"] == pytest.approx(1.0) and two["residual"] is None and "no residual" in crowd.fit_text(two)
+
+
+def test_a_runs_step_time_leaves_out_its_warm_up_step():
+    from cca_opt.studies.tasks import step_time
+
+    per_agent = [0.25, 1e-3, 1.2e-3, 0.9e-3, np.nan, 50e-3]  # compiling at step 0, one slow step, one undecided
+    assert step_time(per_agent, robots=4) == pytest.approx(4 * 1.1e-3)
+    assert step_time([0.25], robots=2) == pytest.approx(0.5) and np.isnan(step_time([], robots=2))

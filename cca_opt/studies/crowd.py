@@ -118,7 +118,8 @@ def run(preset: str | dict = "quick", executor=None) -> dict:
     finally:
         if own:
             ex.close()
-    rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"]} for r, d in zip(todo, done)]
+    rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"], "step_time_median": d["step_time_median"]}
+            for r, d in zip(todo, done)]  # fmt: skip
     return {"preset": cfg, "parameters": dict(PARAMETERS), "rows": rows, "summary": summary(rows),
             "scaling": scaling(rows), "targets": targets(rows)}
 
@@ -157,23 +158,54 @@ def summary(rows) -> dict:
     return out
 
 
+def power_fit(n, t) -> dict:
+    """``t ~ a N^b`` by least squares on the logs: ``b``, ``a``, the residual and ``b``'s standard error.
+
+    ``residual``: the root mean square of the logs' residuals over the degrees of freedom (``sqrt(SSR / (m - 2))``,
+    a factor ``exp(residual)`` on a time); ``exponent_se`` its standard error of ``b``. Both None from two sizes,
+    which a line passes through whatever their noise.
+    """
+    x, y = np.log(np.asarray(n, dtype=float)), np.log(np.asarray(t, dtype=float))
+    b, a = np.polyfit(x, y, 1)
+    m = len(x)
+    if m < 3:
+        return {"exponent": float(b), "a": float(math.exp(a)), "residual": None, "exponent_se": None}
+    res = math.sqrt(float(np.sum((y - (a + b * x)) ** 2)) / (m - 2))
+    return {"exponent": float(b), "a": float(math.exp(a)), "residual": res,
+            "exponent_se": res / math.sqrt(float(np.sum((x - x.mean()) ** 2)))}  # fmt: skip
+
+
 def scaling(rows) -> dict:
-    """Per method: the mean time of a whole step against N on the circles, and the fitted exponent of ``t ~ N^b``."""
+    """Per method: the time of a whole step against N on the circles, and the fitted exponent of ``t ~ N^b``.
+
+    Robust to a slow sample: each run's time is the median of its steps after the first (``tasks.step_time``), each
+    N's the median of its runs (the symmetric circle and the jittered seeds), and the fit (:func:`power_fit`, with
+    its residual) is from N = 8 where three sizes reach it, else from every size.
+    """
     out = {}
     for label in METHODS:
         pts = {}
         for r in rows:
             if r["label"] == label and r["family"] in ("circle", "circle_jittered") and r["n"] >= 2:
-                pts.setdefault(r["n"], []).append(r["step_time_mean"])
+                pts.setdefault(r["n"], []).append(r.get("step_time_median", r["step_time_mean"]))
         if len(pts) < 2:
             continue
         n = np.array(sorted(pts), dtype=float)
-        t = np.array([np.mean(pts[k]) for k in sorted(pts)])
-        big = n >= 8 if (n >= 8).sum() >= 2 else np.ones_like(n, bool)
-        b, a = np.polyfit(np.log(n[big]), np.log(t[big]), 1)
-        out[label] = {"n": n.tolist(), "seconds_per_step": t.tolist(), "exponent": float(b),
-                      "fitted_from": int(n[big][0])}  # fmt: skip
+        t = np.array([np.median(pts[k]) for k in sorted(pts)])
+        big = n >= 8 if (n >= 8).sum() >= 3 else np.ones_like(n, bool)
+        fit = power_fit(n[big], t[big])
+        out[label] = {"n": n.tolist(), "seconds_per_step": t.tolist(), "runs": [len(pts[k]) for k in sorted(pts)],
+                      "exponent": fit["exponent"], "exponent_se": fit["exponent_se"], "residual": fit["residual"],
+                      "fitted_from": int(n[big][0]), "fitted_sizes": int(big.sum())}  # fmt: skip
     return out
+
+
+def fit_text(s: dict) -> str:
+    """A scaling fit in words: ``b = 1.02 +- 0.04 (residual 0.03, from N = 8, 4 sizes)``."""
+    if s.get("residual") is None:
+        return f"b = {s['exponent']:.2f} (from N = {s['fitted_from']}; {s.get('fitted_sizes', 2)} sizes: no residual)"
+    return (f"b = {s['exponent']:.2f} +- {s['exponent_se']:.2f} (residual {s['residual']:.3f} in log t, from "
+            f"N = {s['fitted_from']}, {s['fitted_sizes']} sizes)")
 
 
 def _judge(name, measured, limit, op, unit=""):
@@ -255,10 +287,12 @@ def format_tables(res: dict) -> str:
                     f"{_fmt(a['decision_time_median'], 'us'):>10}"
                 )
     lines += ["", "Parameters"] + [f"  {label:<{w}} {text}" for label, text in res.get("parameters", {}).items()]
-    lines += ["", "Time of a whole step against N on the circles (every robot's decision), fit t ~ N^b from N >= 8"]
+    lines += ["", "Time of a whole step against N on the circles (every robot's decision; each N the median of its "
+              "runs, each run's the median of its steps), fit t ~ N^b from N >= 8 (from the smallest below three "
+              "sizes)"]  # fmt: skip
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
-        lines.append(f"  {label:<{w}} b = {s['exponent']:.2f}   ({pts})")
+        lines.append(f"  {label:<{w}} {fit_text(s)}   ({pts})")
     lines += ["", "Targets"]
     for t in res["targets"]:
         kind = "us" if t["unit"] == "s" else "f"

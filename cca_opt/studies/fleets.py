@@ -105,12 +105,13 @@ def render(part: dict) -> str:
         *_sentences(part),
         "",
         *table(part["summary"]),
-        "Time of a whole step (every robot's decision) against N on the circles, fit t ~ N^b:",
+        "Time of a whole step (every robot's decision) against N on the circles, fit t ~ N^b (each N the median "
+        "of its runs, each run's the median of its steps after the first):",
         "",
     ]
     for lab, s in part["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
-        lines.append(f"- {lab}: b = {s['exponent']:.2f} (from N = {s['fitted_from']}; {pts})")
+        lines.append(f"- {lab}: {crowd.fit_text(s)}; {pts}")
     lines += ["", "Targets (measured in this run):", ""]
     for t in part["targets"]:
         scale = 1e6 if t["unit"] == "s" else 1.0

@@ -90,7 +90,8 @@ def crowds_page(res: dict, full: bool = False) -> str:
               "time per step at each N |", "| --- | ---: | --- |"]  # fmt: skip
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
-        lines.append(f"| `{label}` | {s['exponent']:.2f} | {pts} |")
+        se = f" +- {s['exponent_se']:.2f}" if s.get("exponent_se") is not None else ""  # results from before: none
+        lines.append(f"| `{label}` | {s['exponent']:.2f}{se} | {pts} |")
     return "\n".join(lines) + "\n"
 
 

@@ -93,6 +93,19 @@ def sim_task(args: dict) -> dict:
     return res.metrics
 
 
+def step_time(decision_time, robots: int) -> float:
+    """A run's time of a whole step [s]: the median over its steps, the first one (the warm-up) left out.
+
+    ``decision_time`` is each step's time per agent-step. The first step compiles the kernels and fills the caches of
+    a fresh process (a tenth of a second against a millisecond), and one slow step elsewhere (a kernel compiled when
+    it is first needed, the machine busy) moves a mean but not the median; a run of one step keeps that step.
+    """
+    t = np.asarray(decision_time, dtype=float)
+    t = t[1:] if len(t) > 1 else t
+    t = t[np.isfinite(t)]
+    return float(np.median(t)) * robots if t.size else float("nan")
+
+
 def fleet_task(args: dict) -> dict:
     """Run one fleet simulation; its metrics (and, with ``picture``, the trajectory's positions for a figure)."""
     from ..sim.simulate_fleet import simulate_fleet
@@ -106,7 +119,8 @@ def fleet_task(args: dict) -> dict:
                          margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"), risk=a.pop("risk", 0.0),
                          roadmap=roadmap, **options)  # fmt: skip
     out = {"metrics": res.metrics, "scenario": res.scenario.name, "steps": res.metrics["steps"],
-           "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"]}  # fmt: skip
+           "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"],
+           "step_time_median": step_time(res.trajectory.decision_time, res.metrics["robots"])}  # fmt: skip
     if picture:
         out["result"] = res
     return out
