@@ -15,6 +15,10 @@ BAD = [
     (["solve", "--options", "{resolution: 8}"], "--options"),
     (["solve", "--options", "[1,2]"], "--options"),
     (["solve", "--r-a=pie"], "--r-a"),
+    (["solve", "--r-a", "3pi/0"], "--r-a"),
+    (["solve", "--r-a", "0/0"], "--r-a"),
+    (["solve", "--r-b", "pi/0"], "--r-b"),
+    (["solve", "--r-b=-pi/0.0"], "--r-b"),
     (["solve", "--v-max-a", "0"], "--v-max-a"),
     (["solve", "--radius-b", "-1"], "--radius-b"),
     (["solve", "--v-b=-1.5,0"], "v_b"),
@@ -27,6 +31,10 @@ BAD = [
     (["simulate", "--risk", "-0.1"], "--risk"),
     (["simulate", "--estimator", "ekf"], "--estimator"),
     (["crowd", "--risk", "2"], "--risk"),
+    (["crowd", "--n", "4", "--risk", "0.6"], "--risk: risk must be a probability in [0, 0.5)"),
+    (["crowd", "--n", "4", "--risk", "0.5"], "--risk: risk must be a probability in [0, 0.5)"),
+    (["simulate", "--risk", "0.7"], "--risk: risk must be a probability in [0, 0.5)"),
+    (["simulate", "--risk", "nan"], "--risk"),
     (["crowd", "--estimator", "particle"], "--estimator"),
     (["perception", "--json", "out.txt"], "--json"),
     (["perception", "--workers", "0"], "--workers"),
@@ -92,6 +100,14 @@ def test_a_missing_extra_is_named_with_its_pip_line(monkeypatch, capsys):
 )  # fmt: skip
 def test_angles(text, value):
     assert angle(text) == pytest.approx(value)
+
+
+@pytest.mark.parametrize("text", ["3pi/0", "0/0", "pi/0", "-pi/0.0", "1/00"])
+def test_an_angle_over_zero_is_refused_naming_the_denominator(text):
+    import argparse
+
+    with pytest.raises(argparse.ArgumentTypeError, match="denominator"):
+        angle(text)
 
 
 def test_backends_lists_every_method(capsys):
@@ -183,3 +199,52 @@ def test_the_decisions_options_are_listed(capsys):
         assert name in out
     helptext = build_parser()._subparsers._group_actions[0].choices["crowd"].format_help()
     assert "right_of_way" in helptext and "clearance" in helptext
+
+
+@pytest.mark.parametrize("n", ["100000000", "10000000", "3000"])
+def test_a_crowd_too_large_is_refused_before_its_scenario_is_built(n):
+    """In a fresh process: refused in one line within seconds, its peak memory that of the imports alone.
+
+    3000 robots on the circle run 76801 steps: 29 GiB, or hours where that fits.
+    """
+    code = ("import sys; from cca_opt.cli import main; rc = main(['crowd', '--n', sys.argv[1]]); "
+            "peak = [line for line in open('/proc/self/status') if line.startswith('VmHWM')][0].split()[1]; "
+            "print(rc, peak)")  # fmt: skip
+    start = time.perf_counter()
+    res = subprocess.run([sys.executable, "-c", code, n], capture_output=True, text=True, timeout=60)
+    elapsed = time.perf_counter() - start
+    rc, peak_kib = map(int, res.stdout.split())
+    assert rc == 2 and res.stderr.count("\n") == 1 and res.stderr.startswith("cca-opt: error: the circle scenario")
+    assert "of memory" in res.stderr or "would take at least" in res.stderr, res.stderr
+    assert elapsed < 10 and peak_kib < 200 * 1024, (elapsed, peak_kib)  # no array of the scenario was built
+
+
+def test_conflicting_crowd_options_are_refused_in_one_line(tmp_path, capsys):
+    path = tmp_path / "five.json"
+    th = np.linspace(0, 2 * np.pi, 5, endpoint=False)
+    start = (8 * np.stack([np.cos(th), np.sin(th)], 1)).tolist()
+    path.write_text(json.dumps({"fleet": {"positions": start, "velocities": [[0, 0]] * 5,
+                                          "goals": (-np.asarray(start)).tolist()}}))  # fmt: skip
+    for argv, field in [(["crowd", "--scenario", str(path), "--n", "10"], "--n"),
+                        (["crowd", "--n", "4", "--noise", "0.05", "--sigma", "0.1"], "--noise and --sigma"),
+                        (["crowd", "--n", "4", "--dt", "1e6"], "--dt must be at most 3 s"),
+                        (["crowd", "--n", "4", "--dt", "4", "--neighbour-dist", "100"], "--dt must be at most 3 s"),
+                        (["crowd", "--scenario", "robotarium", "--n", "4", "--dt", "1"], "at most 0.85 s")]:
+        start_t = time.perf_counter()
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("cca-opt: error: ") and err.count("\n") == 1 and field in err, (argv, err)
+        assert time.perf_counter() - start_t < 5
+    assert main(["crowd", "--scenario", str(path), "--no-progress"]) == 0  # the file's own five robots
+    assert "robots                   5" in capsys.readouterr().out
+
+
+def test_the_crowd_prints_the_noise_model_it_ran(capsys):
+    assert main(["crowd", "--n", "2", "--sigma", "1e9", "--no-progress"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "sigma 1e+09 m" in head and "noise" not in head, head
+    assert main(["crowd", "--n", "2", "--noise", "0.01", "--no-progress"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "noise 0.01" in head and "sigma" not in head, head
+    assert main(["crowd", "--n", "2", "--dt", "0.5", "--no-progress"]) == 0
+    assert "steps                    " in capsys.readouterr().out

@@ -429,7 +429,7 @@ def test_rotated_symmetric_head_on_pairs_take_the_pairs_side():
         e = cca_opt.Encounter(-5 * u, 5 * u, u, -u, th, th + np.pi)
         sol = cca_opt.solve(e, "fcca", "dual")
         f = Fleet.from_encounter(e)
-        a, b = decide(f, 0), decide(f, 1)
+        a, b = decide(f, 0, clearance=0.0), decide(f, 1, clearance=0.0)  # the paper's program: no clearance
         agree += a.pieces[1] == b.pieces[0] == sol.side == "right"
         assert np.allclose(a.velocity, sol.v_a, atol=1e-9) and np.allclose(b.velocity, sol.v_b, atol=1e-9)
     assert agree == 300
@@ -440,6 +440,8 @@ def test_rotated_symmetric_head_on_pairs_take_the_pairs_side():
 def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
     """Robot i keeps n . V_i <= beta_i and robot j keeps -n . V_j <= beta_j against each other: together exactly
     the pair's piece n . (V_i - V_j) <= b (the slack shared, no more), b from the pair's CVO geometry alone."""
+    from cca_opt.fleet.decision import CLEARANCE
+
     ds = decide_many(fleet, horizon=tau)
     rows = {}
     for i, d in enumerate(ds):
@@ -451,7 +453,8 @@ def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
     for (i, j), (a, beta) in rows.items():
         if i < j and (j, i) in rows:
             a2, beta2 = rows[(j, i)]
-            g = pair_geometry(fleet.positions[j] - fleet.positions[i], fleet.radius[i] + fleet.radius[j], tau)
+            rr = (fleet.radius[i] + fleet.radius[j]) * (1 + CLEARANCE)  # the intent keeps its clearance
+            g = pair_geometry(fleet.positions[j] - fleet.positions[i], rr, tau)
             b = g.offsets[ds[i].pieces[j]]
             assert np.allclose(a, -a2, atol=1e-12) and beta + beta2 == pytest.approx(b, abs=1e-9)
             checked += 1
@@ -554,7 +557,8 @@ def test_the_bounded_theorem_fails_without_its_inflation(monkeypatch):
         for seed in range(30):
             fleet, obstacles, dt = dense_scene(seed)
             views = _observed_with_errors(fleet, 0.25, kind, np.random.default_rng(seed))
-            ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **told)
+            # no clearance: the intent then keeps no more room than the rows, which alone keep the pairs apart
+            ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, clearance=0.0, **told)
             count += len(_pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt))
         return count
 

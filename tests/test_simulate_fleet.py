@@ -128,6 +128,41 @@ def test_each_metric_on_a_hand_built_trajectory():
     assert m["contact_steps"] >= 1 and m["obstacle_collisions"] == 0
 
 
+@pytest.mark.parametrize("method", ["fcca", "vo", "orca", "barrier"])
+def test_a_fleet_that_starts_at_its_goals_is_home_at_step_0(method):
+    """Its ideal makespan is 0: a makespan of 0 is the ideal one (ratio 1), not a division by zero."""
+    home = Fleet([[0.0, 0.0], [5.0, 0.0]], np.zeros((2, 2)), goals=[[0.0, 0.0], [5.0, 0.0]], radius=1.0)
+    m = simulate_fleet(FleetScenario(home), method).metrics
+    assert m["success_rate"] == 1.0 and m["arrived"] == 2 and m["collisions"] == 0
+    assert m["makespan"] == 0.0 and m["makespan_ratio"] == 1.0 and m["mean_time_to_goal_ratio"] == 1.0
+
+
+def test_a_robot_that_starts_at_its_goal_takes_its_ideal_time():
+    """One robot at its goal, one 4 m from it at 1 m/s: the first's time over its ideal (0 over 0) is 1."""
+    import dataclasses
+    import warnings
+
+    sc, tr = _hand_built()
+    home = dataclasses.replace(sc, fleet=sc.fleet.replace(goals=np.array([[2.0, 0.0], [-2.0, 0.0], [50.0, 50.0]])))
+    tr.positions[:, 2] = [50.0, 50.0]
+    tr.arrived[:, 2] = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no 0 / 0 on the way
+        m = fleet_metrics(tr, home)
+    assert m["arrived"] == 2 and m["mean_time_to_goal_ratio"] == pytest.approx((4.0 / 4.0 + 1.0) / 2)
+
+
+def test_the_crowd_cli_runs_a_fleet_that_starts_at_its_goals(tmp_path, capsys):
+    from cca_opt.cli import main
+
+    path = tmp_path / "at_goal.json"
+    path.write_text(json.dumps({"fleet": {"positions": [[0, 0], [5, 0]], "velocities": [[0, 0], [0, 0]],
+                                          "goals": [[0, 0], [5, 0]], "radius": 1.0}}))  # fmt: skip
+    assert main(["crowd", "--scenario", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "makespan_ratio           1" in out and "success_rate             1" in out
+
+
 def test_obstacle_contacts_are_counted():
     sc = FleetScenario(Fleet([[0.0, 0.0]], [[0.0, 0.0]], goals=[[10.0, 0.0]]), (Obstacle.disc([5.0, 0.0], 1.0),),
                        dt=0.5, duration=5.0)  # fmt: skip
@@ -222,7 +257,11 @@ def test_a_scenario_that_starts_in_overlap_is_refused():
      (lambda: simulate_fleet("circle", "barrier", gamma=0), ProblemError, "gamma"),
      (lambda: simulate_fleet("circle", "orca", tau=3), ProblemError, "unknown option"),
      (lambda: simulate_fleet({"fleet": {"positions": [[0, 0]]}}), ProblemError, "fleet"),
-     (lambda: simulate_fleet({"flet": {}}), ProblemError, "unknown fleet scenario field")],
+     (lambda: simulate_fleet({"flet": {}}), ProblemError, "unknown fleet scenario field"),
+     (lambda: simulate_fleet(get_fleet_scenario("circle", n=4), n=8), ProblemError, "n is the number of robots of a"),
+     (lambda: simulate_fleet("circle", n=4, noise=0.05, sigma=0.1), ProblemError, "noise or sigma"),
+     (lambda: simulate_fleet("circle", n=4, dt=1e6), ProblemError, "dt must be at most 3 s"),
+     (lambda: simulate_fleet("orthogonal", dt=3), ProblemError, "dt must be at most 2.5 s")],
 )  # fmt: skip
 def test_bad_scenarios_and_parameters(call, error, match):
     with pytest.raises(error, match=match):
@@ -260,3 +299,115 @@ def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
     assert labels == set(crowd.METHODS)
     assert all(isinstance(t["met"], bool) for t in res["targets"])
     json.dumps(res, default=float)
+
+
+def test_a_named_crowd_too_large_is_refused_before_its_scenario_is_built():
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(ProblemError, match="the circle scenario with 100000000 robots .* of memory"):
+        simulate_fleet("circle", n=10**8)
+    assert time.perf_counter() - start < 1.0  # building it alone takes a minute and 1.7 GB
+
+
+@pytest.mark.parametrize("name", ["circle", "circle_jittered", "crossing", "crossing4", "random_swap", "doorway"])
+def test_the_planned_size_of_a_named_scenario_is_that_of_the_built_one(name):
+    """From n alone: the robots, the obstacles, and the steps (to the timeout) at least the built one's, an ulp's step
+    more for the exact ones; random_swap's and the jittered circle's are bounds."""
+    import dataclasses
+
+    from cca_opt.sim.fleet_scenarios import planned_size
+
+    bound = name in ("random_swap", "circle_jittered")
+    for n in (4, 16, 64, 200):
+        for dt in (None, 0.1, 0.3, 1.0):
+            sc = get_fleet_scenario(name, n=n, seed=3)
+            sc = sc if dt is None else dataclasses.replace(sc, dt=dt)
+            robots, steps, obstacles = planned_size(name, n, dt)
+            assert robots == len(sc.fleet) and obstacles == bool(sc.obstacles)
+            assert sc.steps <= steps <= (2 * sc.steps if bound else sc.steps + 1), (n, dt, steps, sc.steps)
+    assert planned_size(name) == planned_size(name, SCENARIOS[name][0].__defaults__[0])
+    assert planned_size("blocks", 100) is None and planned_size({"fleet": {}}) is None
+
+
+_PEAK = """
+import json, sys
+import numpy as np
+from cca_opt import Fleet
+from cca_opt.sim.fleet_scenarios import FleetScenario
+from cca_opt.sim.simulate_fleet import simulate_fleet
+n, k, method = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+pos = np.stack([np.arange(n) * 40.0, np.zeros(n)], 1)  # out of each other's reach, each to a far goal: every step run
+far = Fleet(pos, np.zeros((n, 2)), goals=pos + [0.0, 1e6], radius=1.5, v_max=2.0, pref_speed=1.0)
+res = simulate_fleet(FleetScenario(far, duration=k * 0.25), method)
+peak = [line for line in open("/proc/self/status") if line.startswith("VmHWM")][0].split()[1]
+print(json.dumps({"steps": res.metrics["steps"], "peak": int(peak) * 1024}))
+"""
+
+
+def test_the_memory_estimate_bounds_a_runs_measured_peak():
+    """In a fresh process, a run of 100 robots over 8000 steps (800 000 robot-steps): its peak resident memory is
+    below the estimate, and the estimate within three times it."""
+    import subprocess
+    import sys
+
+    from cca_opt.sim.simulate_fleet import memory_needed
+
+    out = subprocess.run([sys.executable, "-c", _PEAK, "100", "8000", "orca"], capture_output=True, text=True,
+                         timeout=300, check=True)  # fmt: skip
+    run = json.loads(out.stdout)
+    need = memory_needed(100, run["steps"])
+    assert run["steps"] == 8000 and run["peak"] <= need <= 3 * run["peak"], (run, need)
+
+
+def test_a_run_that_would_take_hours_is_refused():
+    from cca_opt.sim.simulate_fleet import TIME_LIMIT, check_time, time_needed
+
+    assert time_needed("fcca", 3000, 76801) > 2 * TIME_LIMIT  # the circle of 3000 to its timeout: hours
+    with pytest.raises(ProblemError, match="would take at least 2.37 h with method 'fcca'.*limit is 1 h"):
+        check_time("fcca", 3000, 76801, "circle_3000")
+    check_time("fcca", 250, 6400)  # the benchmark's largest circle: minutes
+    assert time_needed("orca", 250, 6400) < time_needed("fcca", 250, 6400) < 60
+
+
+def test_every_named_scenarios_own_period_is_within_its_longest():
+    from cca_opt.sim.simulate_fleet import check_dt, max_dt
+
+    for name in SCENARIOS:
+        sc = get_fleet_scenario(name)
+        check_dt(sc)
+        assert sc.dt < max_dt(sc) < 100 * sc.dt, name
+
+
+def _timed_rows(times: dict) -> list[dict]:
+    return [{"label": "fcca/dual", "family": "circle" if k == 0 else "circle_jittered", "n": n, "seed": k,
+             "step_time_mean": t, "step_time_median": t} for n, ts in times.items() for k, t in enumerate(ts)]
+
+
+def test_the_scaling_fit_takes_no_single_slow_sample():
+    """The report's preset: circles of 4, 8 and 16, three runs each, t = 0.1 ms N with 2 % noise; its first run of 8
+    robots 50 times slower (a fresh process compiling its kernels): b = -4.47 came from such a sample."""
+    from cca_opt.studies import crowd
+
+    rng = np.random.default_rng(1)
+    times = {n: list(1e-4 * n * (1 + 0.02 * rng.standard_normal(3))) for n in (4, 8, 16)}
+    times[8][0] *= 50.0
+    fit = crowd.scaling(_timed_rows(times))["fcca/dual"]
+    assert fit["exponent"] == pytest.approx(1.0, abs=0.1) and fit["fitted_from"] == 4 and fit["fitted_sizes"] == 3
+    assert fit["residual"] < 0.05 and fit["exponent_se"] < 0.1 and fit["runs"] == [3, 3, 3]
+    assert "b = 1.0" in crowd.fit_text(fit) and "residual" in crowd.fit_text(fit)
+    # the crowd bench's quick preset fits from N = 8: the sizes below do not move it
+    times = {n: [1e-4 * n ** 1.5] * 4 for n in (2, 4, 8, 16, 32, 64)}
+    times[2], times[4] = [1.0] * 4, [1.0] * 4
+    fit = crowd.scaling(_timed_rows(times))["fcca/dual"]
+    assert fit["exponent"] == pytest.approx(1.5) and fit["fitted_from"] == 8 and fit["residual"] == pytest.approx(0)
+    two = crowd.scaling(_timed_rows({4: [1e-3], 8: [2e-3]}))["fcca/dual"]  # a line through two points: no residual
+    assert two["exponent"] == pytest.approx(1.0) and two["residual"] is None and "no residual" in crowd.fit_text(two)
+
+
+def test_a_runs_step_time_leaves_out_its_warm_up_step():
+    from cca_opt.studies.tasks import step_time
+
+    per_agent = [0.25, 1e-3, 1.2e-3, 0.9e-3, np.nan, 50e-3]  # compiling at step 0, one slow step, one undecided
+    assert step_time(per_agent, robots=4) == pytest.approx(4 * 1.1e-3)
+    assert step_time([0.25], robots=2) == pytest.approx(0.5) and np.isnan(step_time([], robots=2))

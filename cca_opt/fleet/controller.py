@@ -177,7 +177,7 @@ class Controller:
         filter per ``id`` (:class:`cca_opt.fleet.estimation.Tracker`; its ``velocity`` as the
         observed velocity over the last ``dt``); ``none``: positions are used as given.
     risk : float, optional
-        ``eps``: each neighbour's estimate is taken to be within the radius that holds the truth with
+        ``eps`` in ``[0, 0.5)``: each neighbour's estimate is taken to be within the radius that holds the truth with
         probability ``1 - eps/2`` (should the neighbour be near enough to touch within the step), so that
         each pair's contact probability over a step is at most ``eps`` (the chance constraint of
         ``formulations/decentralised.md``). Default :data:`~cca_opt.fleet.estimation.DEFAULT_RISK` under

@@ -51,8 +51,8 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import give_way
-from .passages import take_turns
 from .obstacles import check_obstacles
+from .passages import take_turns
 from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
 from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs

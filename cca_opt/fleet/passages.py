@@ -33,8 +33,10 @@ APPROACH = 4.0
 
 @dataclass(frozen=True)
 class Passage:
-    """A narrow passage between two obstacles: its middle ``m``, its direction ``n`` (unit), its width across
-    ``t``, its half length along ``n`` and its half width."""
+    """A narrow passage between two obstacles.
+
+    Its middle ``m``, its direction ``n`` (unit), across it ``t``, its half length along ``n`` and its half width.
+    """
 
     m: np.ndarray
     n: np.ndarray
@@ -52,8 +54,10 @@ def _outline(obstacle, k: int = 16) -> np.ndarray:
 
 
 def _closest(a_pts, b_pts):
-    """The least distance between two closed polylines (each a polygon's boundary), and the midpoints of every pair
-    of boundary points that attains it (vertex to edge), to rounding."""
+    """The least distance between two closed polylines (each a polygon's boundary), and the pairs attaining it.
+
+    Every pair of boundary points (vertex to edge) that attains it, to rounding.
+    """
     pairs = []
     for src, dst in ((a_pts, b_pts), (b_pts, a_pts)):
         p0, p1 = dst, np.roll(dst, -1, axis=0)

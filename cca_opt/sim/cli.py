@@ -3,20 +3,33 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 from ..cli_args import UsageError, count, json_object, nonnegative_float, output_file, positive_float, require
+
+
+def _risk(text: str) -> float:
+    """A risk: :func:`cca_opt.fleet.estimation.check_risk` on the number (an argparse type)."""
+    from ..exceptions import ProblemError
+    from ..fleet.estimation import check_risk
+
+    try:
+        return check_risk(float(text))
+    except (ValueError, ProblemError) as exc:
+        message = str(exc) if isinstance(exc, ProblemError) else f"risk must be a number, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
+
+
+_risk.__name__ = "risk"
 
 
 def _perception_arguments(p) -> None:
     p.add_argument("--estimator", default="none", choices=("none", "kalman"),
                    help="none: decide from the latest sample (the paper); kalman: from a Kalman estimate per neighbour")
-    p.add_argument("--risk", type=nonnegative_float, default=0.0,
-                   help="eps in [0, 1): the chance-constrained radius inflation (default 0: off)")
-
-
-def _check_risk(args) -> None:
-    if args.risk >= 1.0:
-        raise UsageError(f"--risk must be a probability in [0, 1), got {args.risk:g}")
+    p.add_argument("--risk", type=_risk, default=None,
+                   help="eps in [0, 0.5): the chance constraint's risk per pair and step (simulate: the radius "
+                   "grown by z_(1-eps) standard deviations, default 0: off; crowd: each estimate's error bound, "
+                   "default 0.01 under noise, 0 without)")
 
 
 def add_simulate_parser(sub) -> None:
@@ -47,7 +60,6 @@ def check(args) -> None:
 
     if args.hysteresis >= 1.0:
         raise UsageError(f"--hysteresis must be a number in [0, 1), got {args.hysteresis:g}")
-    _check_risk(args)
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -73,8 +85,8 @@ def run(args) -> int:
     from .simulate import simulate
 
     result = simulate(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                      margin=args.margin, hysteresis=args.hysteresis, estimator=args.estimator, risk=args.risk,
-                      **args.options)  # fmt: skip
+                      margin=args.margin, hysteresis=args.hysteresis, estimator=args.estimator,
+                      risk=args.risk or 0.0, **args.options)  # fmt: skip
     cfg = result.config
     print(
         f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
@@ -95,17 +107,25 @@ def add_crowd_parser(sub) -> None:
     """Register the ``crowd`` sub-command."""
     p = sub.add_parser("crowd", help="run one fleet scenario (CCA, ORCA, barrier certificates or plain VO)")
     p.add_argument("--list", action="store_true", help="list the fleet scenarios and exit")
-    p.add_argument("--scenario", default="circle", help="a fleet scenario (--list) or a .json file (default circle)")
-    p.add_argument("--n", type=count(1), default=None, help="the number of robots of a named scenario")
+    p.add_argument("--scenario", default="circle",
+                   help="a fleet scenario (--list) or a .json file, which has its own robots: no --n (default circle)")
+    p.add_argument("--n", type=count(1), default=None,
+                   help="the number of robots of a named scenario; a run that would not fit in this machine's memory, "
+                   "or would take over an hour even at the least time a robot's decision was measured to take, is "
+                   "refused before its scenario is built")
     p.add_argument("--method", default="fcca", help="fcca, vo, orca or barrier (default fcca)")
     p.add_argument("--backend", default="auto", help="the method's backend (dual, pyrvo, clarabel) or auto")
     p.add_argument("--seed", type=count(0), default=0, help="seed of the perception and of a random scenario")
     p.add_argument("--noise", type=nonnegative_float, default=None,
-                   help="noise coefficient N, sigma = N l^2 (default the scenario's)")
-    p.add_argument("--sigma", type=nonnegative_float, default=0.0, help="a fixed noise standard deviation [m]")
+                   help="noise coefficient N, sigma = N l^2 (default the scenario's); not with --sigma")
+    p.add_argument("--sigma", type=nonnegative_float, default=0.0,
+                   help="a fixed noise standard deviation [m], instead of --noise's model")
     p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
     _perception_arguments(p)
-    p.add_argument("--dt", type=positive_float, default=None, help="the control period [s] (default the scenario's)")
+    p.add_argument("--dt", type=positive_float, default=None,
+                   help="the control period [s] (default the scenario's); at most what keeps two robots at full speed "
+                   "from closing from beyond the neighbour distance to contact in a step, and a goal robot's step "
+                   "within its goal's tolerance (circle: 3 s)")
     p.add_argument("--neighbour-dist", type=positive_float, default=None,
                    help="the neighbour distance [m] (default the scenario's)")
     p.add_argument("--max-neighbours", type=count(0), default=None,
@@ -134,12 +154,11 @@ def decision_options_text() -> str:
 
 def check_crowd(args) -> None:
     """Everything that can be checked before the run."""
-    from .fleet_scenarios import get_fleet_scenario
+    from .fleet_scenarios import SCENARIOS, get_fleet_scenario
     from .simulate_fleet import FLEET_METHODS
 
     if args.list:
         return
-    _check_risk(args)
     flags = {"time_step": "--dt", "dt": "--dt", "reaction_radius": "--neighbour-dist", "neighbour_dist":
              "--neighbour-dist", "max_neighbours": "--max-neighbours", "margin": "--margin", "seed": "--seed"}
     taken = sorted(set(args.options) & set(flags))
@@ -149,6 +168,11 @@ def check_crowd(args) -> None:
         raise UsageError(f"--method must be one of {', '.join(FLEET_METHODS)}, got {args.method!r}")
     if args.kinematics == "unicycle" and args.method not in ("fcca", "barrier"):
         raise UsageError(f"--kinematics unicycle runs with --method fcca or barrier, got {args.method!r}")
+    if args.n is not None and args.scenario not in SCENARIOS:
+        raise UsageError(f"--n sizes a named scenario (--list); {args.scenario!r} has its own robots: leave --n out")
+    if args.noise and args.sigma:
+        raise UsageError(f"--noise and --sigma are two noise models (sigma = N l^2, or a fixed sigma): give one, "
+                         f"got --noise {args.noise:g} and --sigma {args.sigma:g}")  # fmt: skip
     if args.plot:
         output_file(args.plot, "--plot", (".png",))
         require("matplotlib", what="--plot")
@@ -161,10 +185,24 @@ def check_crowd(args) -> None:
         require("pyrvo", what="--method orca")
     if args.method == "barrier":
         require("clarabel", "scipy", what="--method barrier")
-    from .simulate_fleet import check_memory
+    from .fleet_scenarios import planned_size
+    from .simulate_fleet import check_dt, check_memory, check_time
 
+    kinds = {"estimating": args.estimator != "none" or bool(args.risk), "unicycle": args.kinematics == "unicycle"}
+    planned = planned_size(args.scenario, args.n, args.dt)
+    if planned is not None:  # from n and the steps alone, before the scenario's arrays are built
+        robots, steps, obstacles = planned
+        check_memory(robots, steps, f"the {args.scenario} scenario", obstacles=obstacles, **kinds)
+        check_time(args.method, robots, steps, f"the {args.scenario} scenario")
     sc = get_fleet_scenario(args.scenario, n=args.n, seed=args.seed)
-    check_memory(len(sc.fleet), sc.steps if args.dt is None else int(sc.steps * sc.dt / args.dt), sc.name)
+    if args.neighbour_dist is not None:
+        sc = dataclasses.replace(sc, neighbour_dist=args.neighbour_dist)
+    if args.dt is not None:
+        sc = dataclasses.replace(sc, dt=args.dt)
+        check_dt(sc, "--dt")
+    kinds["unicycle"] = kinds["unicycle"] or (args.kinematics is None and sc.fleet.kinematics == "unicycle")
+    check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
+    check_time(args.method, len(sc.fleet), sc.steps, sc.name)
 
 
 def run_crowd(args) -> int:
@@ -181,8 +219,9 @@ def run_crowd(args) -> int:
                             dt=args.dt, neighbour_dist=args.neighbour_dist, max_neighbours=args.max_neighbours,
                             progress=not args.no_progress, kinematics=args.kinematics, **args.options)  # fmt: skip
     cfg = result.config
+    noise = f"sigma {cfg['sigma']:g} m" if cfg["sigma"] else f"noise {cfg['noise']:g}"  # the model the run used
     print(f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, seed {cfg['seed']}, "
-          f"noise {cfg['noise']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
+          f"{noise}, estimator {cfg['estimator']}, risk {cfg['risk']:g}")  # fmt: skip
     print(format_metrics(result.metrics))
     if args.plot:
         from .animate import plot_fleet

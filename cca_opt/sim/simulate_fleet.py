@@ -47,7 +47,7 @@ from ..fleet.estimation import (
 )
 from ..fleet.robots import Fleet
 from ..pair.geometry import norm, project_disk
-from .fleet_scenarios import FleetScenario, get_fleet_scenario
+from .fleet_scenarios import FleetScenario, get_fleet_scenario, planned_size
 from .records import (
     FLEET_METRIC_KEYS,
     FleetSimResult,
@@ -109,8 +109,12 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         raise BackendNotFound(f"method {method!r} runs on backend {allowed[0]!r} (or 'auto'), got {backend!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    given = noise is not None
     noise = scenario.noise if noise is None else _validate.real("noise", noise, low=0.0, strict=False)
     sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
+    if given and noise and sigma:
+        raise ProblemError(f"give noise or sigma, not both: noise={noise:g} (sigma = noise l^2) and sigma={sigma:g} "
+                           "(fixed) are two noise models, and sigma would replace the other")  # fmt: skip
     margin = _validate.real("margin", margin, low=0.0, strict=False)
     if method in ("fcca", "vo"):
         reserved = {"reaction_radius", "max_neighbours", "margin", "time_step", "latency", "clocks"} & set(options)
@@ -171,7 +175,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         latest observation, or a Kalman filter per neighbour tracked within the neighbour
         distance (``fcca``, ``vo``, ``orca``; the barrier QP is centralised and sees the truth).
     risk : float, optional
-        ``eps``: the risk-bounded inflation of each combined radius (ORCA: of its own radius, by
+        ``eps`` in ``[0, 0.5)``: the risk-bounded inflation of each combined radius (ORCA: of its own radius, by
         the largest over its neighbours); for ``fcca`` and ``vo`` each robot's estimate of each
         neighbour is taken to be within the radius that holds the truth with probability
         ``1 - eps/2`` (``formulations/decentralised.md``, the chance constraint). Default
@@ -203,15 +207,24 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         (default the scenario's horizon), ``perturbation`` (RVO2's Blocks: 1e-4 on each preferred
         velocity; default the scenario's); ``barrier``: ``form``, ``gamma``, ``safety_distance``.
     """
+    estimator, risk = check_estimator(estimator), None if risk is None else check_risk(risk)
+    kinds = {"estimating": estimator != "none" or bool(risk) or bool(noise) or bool(sigma),
+             "unicycle": kinematics == "unicycle"}  # fmt: skip
+    planned = planned_size(scenario, n, dt)
+    if planned is not None:  # a named scenario's size, judged before its arrays are built
+        check_memory(planned[0], planned[1], f"the {scenario} scenario", obstacles=planned[2], **kinds)
     sc = get_fleet_scenario(scenario, n=n, seed=seed if scenario_seed is None else scenario_seed)
     changes = {k: v for k, v in (("roadmap", roadmap), ("dt", dt), ("neighbour_dist", neighbour_dist),
                                  ("max_neighbours", max_neighbours)) if v is not None}  # fmt: skip
     if changes:
         sc = dataclasses.replace(sc, **changes)  # checked by the scenario
+    kinds["unicycle"] = kinds["unicycle"] or (kinematics is None and sc.fleet.kinematics == "unicycle")
+    check_memory(len(sc.fleet), sc.steps, sc.name, obstacles=bool(sc.obstacles), **kinds)
+    if dt is not None:
+        check_dt(sc)
     sc.check_starts()
     if kinematics is not None:
         sc = _with_kinematics(sc, kinematics, look_ahead, omega_max)
-    check_memory(len(sc.fleet), sc.steps, sc.name)
     latency = _validate.integer("latency", latency, low=0)
     clocks = _validate.choice("clocks", clocks, CLOCKS)
     if clocks != "synchronous" and sc.fleet.kinematics == "unicycle":
@@ -219,9 +232,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
     if method in ("fcca", "vo"):  # the decision is told how old its observations are, and how its clocks run
         opts = {**opts, "latency": latency * sc.dt, "clocks": clocks}
-    if risk is None:
+    if risk is None:  # the chance constraint's default under noise
         risk = DEFAULT_RISK if (noise or sigma) else 0.0
-    estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
     if sc.fleet.kinematics == "unicycle" and method not in ("fcca", "barrier"):
         raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
@@ -373,27 +385,130 @@ def _guidance(sc: FleetScenario):
     return waypoints
 
 
-def memory_needed(robots: int, steps: int) -> int:
-    """The bytes a run of ``robots`` over ``steps`` steps holds at once, roughly.
+#: The memory model of a run [bytes]: the process (Python, NumPy, SciPy, the compiled kernels), per robot, per
+#: robot and step (the trajectory and its metrics), per robot and step more with obstacles (a unicycle's: its arcs
+#: by 16 chords), per unicycle and step, and per pair of robots (every robot's view of every robot at a step, the
+#: decision's arrays over them; with an estimator or a risk, the perception's too). Upper bounds of the peaks measured
+#: (see :func:`memory_needed`).
+MEMORY = {"process": 256 * 2**20, "robot": 128 * 2**10, "robot_step": 128, "obstacle_step": 64,
+          "unicycle_obstacle_step": 576, "unicycle_step": 32, "pair": 96, "estimating_pair": 640}  # fmt: skip
 
-    The trajectory (positions and velocities, 16 bytes a coordinate pair each), every robot's view
-    of every robot at a step, and the decision's arrays over them.
+
+def memory_needed(robots: int, steps: int, *, estimating: bool = False, unicycle: bool = False,
+                  obstacles: bool = False) -> int:  # fmt: skip
+    """The bytes a run of ``robots`` over ``steps`` steps holds at its peak: an upper bound (:data:`MEMORY`).
+
+    ``process + robot N + (robot_step [+ unicycle_step] [+ (unicycle_)obstacle_step]) N K + pair N^2`` (the
+    ``estimating_pair`` bytes with an estimator or a risk). The trajectory is allocated for the whole timeout (a run
+    that ends earlier touches less of it).
+
+    Measured as the peak resident memory (``VmHWM`` of ``/proc/self/status``) of fresh processes, each importing
+    cca_opt and running one ``simulate_fleet`` (Linux x86-64, Python 3.11, NumPy 2), 25 runs: robots out of each
+    other's reach with every step run (``fcca``: N = 100 over K = 2000, 4000 and 8000, N = 400 over 2000; ``orca``:
+    400 over 6000) give 117 bytes a robot-step, 175 with an obstacle, 142 as unicycles and 705 as unicycles with an
+    obstacle (their arcs' chords); the circles over 3 steps (``fcca`` N = 1000 to 4000; ``vo``, ``orca``,
+    ``barrier`` up to 4000) at most ``65 N^2 + 70 KiB N`` above the process's 185 MiB, and with the Kalman estimator
+    and a risk (40 steps, N = 500 to 2000) about ``570 N^2 + 110 KiB N``. The constants round these up: every run
+    measured is below its estimate, by 1.2 to 1.8 times for ``fcca`` (up to 4.5 for ``orca``, the lightest). Not
+    counted: ``--save`` to ``.json`` (the trajectory as lists of numbers), ``--plot`` and ``--animate``.
     """
-    return int(steps * robots * 40 + 3 * robots * robots * 16)
+    m = MEMORY
+    per_step = m["robot_step"] + (m["unicycle_step"] if unicycle else 0)
+    if obstacles:
+        per_step += m["unicycle_obstacle_step"] if unicycle else m["obstacle_step"]
+    pair = m["estimating_pair"] if estimating else m["pair"]
+    return int(m["process"] + m["robot"] * robots + per_step * robots * steps + pair * robots * robots)
 
 
-def check_memory(robots: int, steps: int, name: str = "the scenario") -> None:
-    """:class:`ProblemError` before any work when a run would need more memory than this machine has."""
+def _memory_available() -> tuple[int, int] | None:
+    """``(available, total)`` bytes of this machine's memory (``MemAvailable`` of ``/proc/meminfo``), or None."""
     import os
 
-    need = memory_needed(robots, steps)
     try:
-        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (AttributeError, ValueError, OSError):  # pragma: no cover - not Linux
-        return
-    if need > 0.8 * have:
+        return None
+    try:
+        with open("/proc/meminfo") as f:
+            info = {line.split(":")[0]: int(line.split()[1]) * 1024 for line in f if line.split()[1:2]}
+        return min(info.get("MemAvailable", total), total), total
+    except (OSError, ValueError):  # pragma: no cover - no /proc
+        return int(0.8 * total), total
+
+
+def check_memory(robots: int, steps: int, name: str = "the scenario", **kinds) -> None:
+    """:class:`ProblemError` before any work when a run would need more memory than this machine has available.
+
+    ``kinds``: :func:`memory_needed`'s ``estimating``, ``unicycle`` and ``obstacles``.
+    """
+    need = memory_needed(robots, steps, **kinds)
+    have = _memory_available()
+    if have is not None and need > have[0]:
         raise ProblemError(f"{name} with {robots} robots over {steps} steps needs about {_size(need)} of memory; "
-                           f"this machine has {_size(have)} (use fewer robots)")  # fmt: skip
+                           f"this machine has {_size(have[0])} available of {_size(have[1])} (use fewer robots or "
+                           "steps)")  # fmt: skip
+
+
+#: The least time a robot's decision takes in a step, per method [s]: about half the fastest measured (robots out of
+#: each other's reach, after the kernels' compilation; 2-core x86-64 VM: fcca 54 us, vo 48, barrier 54, orca 9.1), so
+#: that a machine twice as fast is still not refused wrongly.
+ROBOT_STEP_TIME = {"fcca": 25e-6, "vo": 20e-6, "barrier": 25e-6, "orca": 4e-6}
+#: The least time a pair of robots takes in a step [s] (every robot's view of every robot, the neighbour search
+#: over them; measured: 7 ns with orca, 200 ns with fcca, N = 2000 to 4000).
+PAIR_STEP_TIME = 4e-9
+#: ``cca-opt crowd`` refuses a run that would take longer than this even at those least times [s].
+TIME_LIMIT = 3600.0
+
+
+def time_needed(method: str, robots: int, steps: int) -> float:
+    """A lower bound of the seconds a run of ``steps`` steps takes: ``K (N t_robot + N^2 t_pair)``.
+
+    :data:`ROBOT_STEP_TIME` and :data:`PAIR_STEP_TIME`, about half the least measured: the run takes longer
+    (every robot is near others, an estimator runs, the machine is no faster than twice the one measured on).
+    """
+    return steps * (robots * ROBOT_STEP_TIME.get(method, min(ROBOT_STEP_TIME.values()))
+                    + robots * robots * PAIR_STEP_TIME)  # fmt: skip
+
+
+def check_time(method: str, robots: int, steps: int, name: str = "the scenario", limit: float = TIME_LIMIT) -> None:
+    """:class:`ProblemError` when a run would take more than ``limit`` seconds even at :func:`time_needed`'s rate."""
+    need = time_needed(method, robots, steps)
+    if need > limit:
+        raise ProblemError(f"{name} with {robots} robots over {steps} steps would take at least {need / 3600:.3g} h "
+                           f"with method {method!r} (at least {ROBOT_STEP_TIME.get(method, 0) * 1e6:g} us a robot "
+                           f"and step); the limit is {limit / 3600:g} h (use fewer robots or steps)")  # fmt: skip
+
+
+def max_dt(sc: FleetScenario) -> float:
+    """The longest control period a scenario's robots are judged with [s] (inf: no bound).
+
+    Two rules, the least of them: two robots at full speed must not close from beyond the neighbour
+    distance to contact within one step (``(neighbour_dist - 2 R_max) / (2 Vmax_max)``: the decision keeps
+    apart the robots it perceives, over the step), and a goal robot's step at its preferred speed must not be
+    longer than its goal's tolerance disc (``2 goal_tolerance / pref_speed_max``: else it can step over its goal
+    without ever being within it at a step). Every named scenario's own period is within both.
+    """
+    f = sc.fleet
+    out = math.inf
+    reach = sc.neighbour_dist - 2.0 * float(np.max(f.radius))
+    if reach > 0:
+        out = reach / (2.0 * float(np.max(f.v_max)))
+    if f.has_goal.any():
+        out = min(out, 2.0 * sc.goal_tolerance / float(np.max(f.pref_speed[f.has_goal])))
+    return out
+
+
+def check_dt(sc: FleetScenario, option: str = "dt") -> None:
+    """:class:`ProblemError` naming ``option`` when the scenario's period is longer than :func:`max_dt`."""
+    most = max_dt(sc)
+    if sc.dt > most:
+        f = sc.fleet
+        reach = sc.neighbour_dist - 2.0 * float(np.max(f.radius))
+        by_reach = reach > 0 and math.isclose(most, reach / (2.0 * float(np.max(f.v_max))))
+        why = (f"two robots at full speed ({float(np.max(f.v_max)):g} m/s) would close from beyond the neighbour "
+               f"distance ({sc.neighbour_dist:g} m) to contact within a step, unseen" if by_reach else
+               f"a robot at its preferred speed would step over its goal's tolerance ({sc.goal_tolerance:g} m)")
+        raise ProblemError(f"{option} must be at most {most:.3g} s for {sc.name}: {why}; got {sc.dt:g}")
 
 
 def _size(b: float) -> str:

@@ -256,12 +256,14 @@ def plot(part: dict, outdir) -> dict:
     fig, ax = plt.subplots(figsize=(7.5, 5))
     markers = {"none": "o", "kalman": "s"}
     fronts = {ml: frontier(_points(part, ml)) for ml in part["results"]}
-    left = min(p[3] for fr in fronts.values() for p in fr) - 0.01
+    # a configuration whose robots never came within the reaction radius has no progress (NaN): counted as hidden
+    finite = [p[3] for fr in fronts.values() for p in fr if np.isfinite(p[3])]
+    left = (min(finite) if finite else 0.0) - 0.01
     hidden = 0
     for c, ml in enumerate(part["results"]):
         colour = f"C{c}"
         for e, _s, rate, prog in _points(part, ml):
-            if prog < left:
+            if not prog >= left:
                 hidden += 1
                 continue
             ax.plot(prog, rate * 100, markers[e], color=colour, ms=5, alpha=0.7, mfc="none" if e == "none" else colour)
