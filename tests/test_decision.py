@@ -362,7 +362,7 @@ def test_the_symmetric_circle_of_32_arrives_and_its_deadlock_rule_is_what_frees_
     assert frozen["success_rate"] < 0.25 and frozen["collisions"] == 0  # nearly every robot frozen
 
 
-def test_the_right_of_way_is_the_pairs_own_and_unjams_the_doorway():
+def test_the_right_of_way_and_the_streams_rule_unjam_the_doorway():
     """Two goal robots at rest nose to nose: the pair's first robot (by position) keeps its way and the other heads
     away, whichever order the fleet lists them in; a robot at home makes way for one that is not. In the doorway,
     where the two groups jam in the gap, the rule gets most robots through; without it none."""
@@ -381,10 +381,13 @@ def test_the_right_of_way_is_the_pairs_own_and_unjams_the_doorway():
     home = f.replace(goals=[[-1.05, 0.0], [-8.0, 0.0]])  # ... and robot 0, home, makes way though it comes first
     assert give_way(home, opts).waypoints[0][0] < -1.05
     assert give_way(f, {**opts, "right_of_way": 0.0}) is f
-    with_rule = simulate_fleet("doorway", "fcca", n=16).metrics
+    with_rules = simulate_fleet("doorway", "fcca", n=16).metrics
     without = simulate_fleet("doorway", "fcca", n=16, right_of_way=0.0).metrics
-    assert with_rule["collisions"] == without["collisions"] == 0 and with_rule["obstacle_collisions"] == 0
-    assert without["success_rate"] == 0.0 and with_rule["success_rate"] >= 0.5
+    no_streams = simulate_fleet("doorway", "fcca", n=16, streams=False).metrics
+    assert with_rules["collisions"] == without["collisions"] == no_streams["collisions"] == 0
+    assert with_rules["obstacle_collisions"] == 0 and with_rules["success_rate"] == 1.0
+    # each rule is needed: the stream's right of way through the door, and the pairs' (a robot home makes way)
+    assert without["success_rate"] <= 0.25 and no_streams["success_rate"] <= 0.25
 
 
 def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
@@ -398,7 +401,10 @@ def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
         Fleet([[0, 0], [5, 0]], np.zeros((2, 2)), goals=[[8, 3], [1, 1]], directions=[None, 0.5])
     unknown = Fleet([[0, 0], [5, 0]], [[0, 0], [-0.5, 0.1]], goals=[[8, 3], None])  # robot 1: inferred from its motion
     assert list(unknown.has_objective) == [True, False]
-    assert np.allclose(unknown.preferred_velocities()[1], [-0.5, 0.1])
+    from cca_opt.fleet.robots import observed_costs, robot_costs
+
+    assert np.allclose(robot_costs(unknown).c[1], observed_costs(unknown).c[1])  # the way it goes (its direction)
+    assert observed_costs(unknown).own_optima()[1] @ np.array([-0.5, 0.1]) > 0.5
     ctrl = Controller(radius=0.5, v_max=1.0, dt=0.1)
     cmd = ctrl.step({"position": [0, 0], "velocity": [0, 0], "goal": [10, 0]},
                     [{"position": [3, 0.2], "velocity": [-1, 0], "cooperative": False, "id": "walker"}])

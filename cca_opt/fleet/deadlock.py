@@ -39,7 +39,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
     home = pref <= theta * fleet.v_max
     slow = fleet.cooperative & fleet.has_goal & (speed <= theta * fleet.v_max) & ~home
     idx = np.flatnonzero(fleet.cooperative & fleet.has_goal)
-    if not slow.any() or idx.size < 2:
+    if not (slow.any() or (home[idx].any() and not home[idx].all())) or idx.size < 2:
         return fleet
     from scipy.spatial import cKDTree
 
@@ -54,7 +54,9 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
     # the pair's first robot has the right of way, unless it is home and the other is not
     i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
     # the robot with the right of way is stuck, and the two are within a step's reach
-    keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & np.where(i_first, slow[i], slow[j])
+    # (a robot at its goal makes way for one that is not, however fast that one still goes)
+    keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
+                                                                       (home[i] != home[j]))  # fmt: skip
     i, j, p, rr, i_first = i[keep], j[keep], p[keep], rr[keep], i_first[keep]
     if not len(i):
         return fleet
