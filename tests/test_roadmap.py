@@ -53,3 +53,14 @@ def test_a_robot_in_a_cup_gets_home_with_the_guidance_and_not_without():
     straight = simulate_fleet(FleetScenario(fleet, wall, dt=0.25), "fcca").metrics
     assert guided["success_rate"] == 1.0 and guided["obstacle_collisions"] == 0
     assert straight["success_rate"] == 0.0 and straight["obstacle_collisions"] == 0
+
+
+def test_a_disc_that_the_straight_path_clears_by_less_than_the_radius_blocks_it():
+    """The straight path to the goal passes 0.3 m off a disc: a robot of radius 0.5 cannot take it, so its waypoint
+    is a corner round the disc (one of radius 0.2 can, and heads straight for its goal)."""
+    disc = Obstacle.disc([5.0, 1.3], 1.0)
+    goal = np.array([[10.0, 0.0]])
+    wide = Roadmap([disc], 0.5, goal).waypoints(np.zeros((1, 2)), goal)
+    assert not np.allclose(wide, goal) and np.hypot(*(wide[0] - disc.centre)) >= 1.0 + 0.5
+    thin = Roadmap([disc], 0.2, goal).waypoints(np.zeros((1, 2)), goal)
+    assert np.allclose(thin, goal)

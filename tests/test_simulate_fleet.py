@@ -411,3 +411,17 @@ def test_a_runs_step_time_leaves_out_its_warm_up_step():
     per_agent = [0.25, 1e-3, 1.2e-3, 0.9e-3, np.nan, 50e-3]  # compiling at step 0, one slow step, one undecided
     assert step_time(per_agent, robots=4) == pytest.approx(4 * 1.1e-3)
     assert step_time([0.25], robots=2) == pytest.approx(0.5) and np.isnan(step_time([], robots=2))
+
+
+def test_the_contact_judge_takes_each_steps_own_velocity():
+    """Two robots that swap places within one step pass through each other in the middle of it: a contact, judged
+    from the velocity executed over that step (velocities[k + 1] over [t_k, t_k+1]), not from the one before (0)."""
+    dt = 1.0
+    fleet = Fleet([[0.0, 0.0], [3.0, 0.0]], np.zeros((2, 2)), goals=[[3.0, 0.0], [0.0, 0.0]], radius=0.5)
+    sc = FleetScenario(fleet, (), dt=dt, duration=2.0)
+    pos = np.array([[[0.0, 0.0], [3.0, 0.0]], [[3.0, 0.0], [0.0, 0.0]], [[3.0, 0.0], [0.0, 0.0]]])
+    vel = np.array([[[0.0, 0.0], [0.0, 0.0]], [[3.0, 0.0], [-3.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]]])
+    traj = FleetTrajectory(np.arange(3) * dt, pos, vel, np.array([[False] * 2, [True] * 2, [True] * 2]),
+                           np.full((2, 2), ""), np.full((2, 2), ""), np.zeros(2))  # fmt: skip
+    m = fleet_metrics(traj, sc)
+    assert m["collisions"] == 1 and m["max_penetration"] == pytest.approx(1.0) and m["min_separation"] == 0.0
