@@ -133,7 +133,7 @@ class BarrierCertificates:
         return project_disk(np.asarray(sol.x, dtype=float).reshape(n, 2), self.v_max)
 
 
-class DecentralisedBarrier:
+class DecentralisedBarrier(BarrierCertificates):
     """The barrier certificates decentralised (Wang, Ames & Egerstedt 2017, section V): each robot its own QP.
 
     Robot i, from its own view of the others (``views[i]``), keeps its share of every pair's barrier,
@@ -144,17 +144,8 @@ class DecentralisedBarrier:
     estimate of ``dx_ij`` and the safety distance grown by its error bound on j (``extra``), as the fleet's CCA
     is given. A disk cut by half-planes: solved exactly by the robot's program of the decentralised decision
     (:func:`cca_opt.fleet.robot_program.solve_tiers`); when the rows leave no velocity (an estimate closer than
-    the safety distance), their least largest violation (counted in ``relaxed``).
+    the safety distance), their least largest violation (counted in ``relaxed``). Built as the centralised one.
     """
-
-    def __init__(self, radius, v_max, gamma: float | None = None, safety_distance: float | None = None,
-                 form: str = "discrete", dt: float = 0.25):  # fmt: skip
-        self.radius = np.asarray(radius, dtype=float)
-        self.v_max = np.asarray(v_max, dtype=float)
-        self.power = FORMS[form]
-        self.gamma = float(gamma if gamma is not None else (1.0 / dt if form == "discrete" else GAMMA))
-        self.safety = safety_distance
-        self.relaxed = 0
 
     def step(self, views, preferred, extra=None, robots=None) -> np.ndarray:
         """The velocities of ``robots`` (default all), each robot's QP from its own ``views[r]`` (R, N, 2)."""

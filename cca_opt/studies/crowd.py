@@ -105,21 +105,26 @@ def _task(run: dict) -> dict:
     return fleet_task({k: run[k] for k in ("scenario", "n", "seed", "method", "backend", "options") if k in run})
 
 
-def run(preset: str | dict = "quick", executor=None) -> dict:
-    """Every run of the preset, then the tables' rows, the targets and the scaling fits."""
+def run_all(todo: list[dict], task, executor=None, desc: str = "crowd-bench: fleet runs") -> list[dict]:
+    """Every run of ``todo`` through ``task`` (on ``executor``, or two local processes): its rows, metrics merged in."""
     from .executor import Executor
 
-    cfg = PRESETS[preset] if isinstance(preset, str) else preset
-    todo = runs(cfg)
     own = executor is None
     ex = Executor(workers=None, progress=True) if own else executor
     try:
-        done = ex.map(_task, todo, desc="crowd-bench: fleet runs")
+        done = ex.map(task, todo, desc=desc)
     finally:
         if own:
             ex.close()
-    rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"], "step_time_median": d["step_time_median"]}
+    return [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"], "step_time_median": d["step_time_median"]}
             for r, d in zip(todo, done)]  # fmt: skip
+
+
+def run(preset: str | dict = "quick", executor=None) -> dict:
+    """Every run of the preset, then the tables' rows, the targets and the scaling fits."""
+    cfg = PRESETS[preset] if isinstance(preset, str) else preset
+    todo = runs(cfg)
+    rows = run_all(todo, _task, executor)
     return {"preset": cfg, "parameters": dict(PARAMETERS), "rows": rows, "summary": summary(rows),
             "scaling": scaling(rows), "targets": targets(rows)}
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .crowd import _agg, _fmt
+from .crowd import _agg, _fmt, run_all
 from .targets import judge
 from .tasks import fleet_task
 
@@ -97,18 +97,8 @@ def _task(run: dict) -> dict:
 
 def run(preset: str | dict = "quick", executor=None) -> dict:
     """Every run of the preset, then the tables' rows and the targets."""
-    from .executor import Executor
-
     cfg = PRESETS[preset] if isinstance(preset, str) else preset
-    todo = runs(cfg)
-    own = executor is None
-    ex = Executor(workers=None, progress=True) if own else executor
-    try:
-        done = ex.map(_task, todo, desc="crowd-bench --noise: fleet runs")
-    finally:
-        if own:
-            ex.close()
-    rows = [{**r, **d["metrics"], "step_time_mean": d["step_time_mean"]} for r, d in zip(todo, done)]
+    rows = run_all(runs(cfg), _task, executor, "crowd-bench --noise: fleet runs")
     return {"preset": cfg, "conditions": CONDITIONS, "parameters": dict(PARAMETERS), "rows": rows,
             "summary": summary(rows), "targets": targets(rows)}  # fmt: skip
 
