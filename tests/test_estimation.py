@@ -99,6 +99,105 @@ def test_a_track_starts_within_the_reaction_radius_and_is_lost_outside_it():
     assert not tr.tracks
 
 
+def _reference(track, own, z, v, within, var, walk, dt, radius, window=30, passes=3):
+    """The known-velocity filter restated in plain NumPy (``formulations/perception.md`` §2): one observation.
+
+    ``track``: ``{"obs": [(z, own, step), ...], "p": estimate}`` or None. Returns the track (None: none kept) and
+    the estimate ``(position, P, measurements, within_std)`` (None: beyond the radius).
+    """
+    if track is not None:
+        obs = (track["obs"] + [(z, own, v * dt)])[-window:]
+        zs, os_, st = (np.array(a) for a in zip(*obs))
+        d = np.cumsum(st, axis=0) - st[0]  # the known displacement from the first observation
+        after = d[-1] - d
+        guess = track["p"] - d[-2] + d  # the previous estimate carried back along the track
+        for _ in range(passes):  # each observation's variance at the estimate of where it was made
+            r = var(np.hypot(*(guess - os_).T))
+            g, P = [1.0], r[0]
+            for rk in r[1:]:
+                P += walk
+                g.append(P / (P + rk))
+                P *= 1.0 - g[-1]
+            g = np.array(g)
+            w = g * np.append(np.cumprod((1.0 - g[1:])[::-1])[::-1], 1.0)  # each observation's weight
+            p = w @ (zs + after)
+            guess = p - after
+        if np.hypot(*(p - own)) <= radius:
+            moved = np.hypot(*((own - os_) - after).T)
+            before = np.cumsum(w)[:-1]
+            std = math.sqrt(np.sum(w * w * var(within + moved)) + walk * np.sum(before**2))
+            return {"obs": obs, "p": p}, (p, P, len(obs), std)
+    l_obs = float(np.hypot(*(z - own)))
+    if l_obs > radius:
+        return None, None
+    return {"obs": [(z, own, np.zeros(2))], "p": z}, (z, float(var(l_obs)), 1, math.sqrt(var(within)))
+
+
+@pytest.mark.parametrize("noise,sigma,q", [(0.05, 0.0, 0.01), (0.05, 0.0, 0.0), (0.0, 0.2, 0.1)])
+def test_the_compiled_known_velocity_filter_equals_its_plain_statement(noise, sigma, q):
+    """Many neighbours at once, coming, going and staying past a full window: the compiled tracker
+    (``observe_many``, and ``observe`` one at a time) gives the plain recursion's estimates, to rounding."""
+    rng = np.random.default_rng(17)
+    radius, m = 8.0, 12
+    opts = {"process_noise": q, "velocity_noise": 2e-3}
+    many, one = (Tracker("kalman", dt=DT, noise=noise, sigma=sigma, reaction_radius=radius, options=opts)
+                 for _ in range(2))  # fmt: skip
+    walk = many.walk
+    assert walk == pytest.approx((2e-3 * DT) ** 2 + q * DT**3 / 3)
+
+    def var(distance):
+        d = np.asarray(distance, float)
+        return np.maximum((np.full_like(d, sigma) if sigma else noise * d**2) ** 2, 1e-24)
+
+    tracks = [None] * m
+    p = rng.uniform(-radius - 2, radius + 2, (m, 2))
+    own = np.zeros(2)
+    compared, longest = 0, 0
+    for k in range(70):
+        v = rng.uniform(-0.6, 0.6, (m, 2)) - 0.1 * (p - own)  # wandering round the robot, in and out of range
+        p, own = p + v * DT, own + rng.uniform(-0.2, 0.2, 2)
+        l_true = np.hypot(*(p - own).T)
+        z = p + (sigma if sigma else noise * l_true[:, None] ** 2) * rng.standard_normal((m, 2))
+        within = rng.uniform(0.5, 3.0, m)
+        keys = [j for j in rng.permutation(m).tolist() if j < 3 or rng.random() < 0.9]  # some unobserved: lost
+        got = many.observe_many(keys, own, z[keys], v[keys], within[keys])
+        for t, j in enumerate(keys):
+            e1 = one.observe(j, own, z[j], v[j], float(within[j]))
+            tracks[j], want = _reference(tracks[j], own, z[j], v[j], within[j], var, walk, DT, radius)
+            e = got[t]
+            assert (e is None) == (want is None) == (e1 is None) == (not got.seen[t]), (k, j)
+            if want is None:
+                continue
+            assert np.array_equal(e.position, e1.position) and e.within_std == e1.within_std  # one, or many at once
+            assert e.measurements == want[2] == got.measurements[t] and np.array_equal(e.velocity, v[j])
+            assert np.allclose(e.position, want[0], rtol=1e-12, atol=1e-12 * radius), (k, j)
+            assert np.allclose(e.cov, want[1] * np.eye(2), rtol=1e-12, atol=0), (k, j)
+            assert e.within_std == pytest.approx(want[3], rel=1e-12) and got.within_std[t] == e.within_std
+            assert got.std[t] == pytest.approx(e.std, rel=1e-15)
+            compared, longest = compared + (want[2] > 1), max(longest, want[2])
+        for j in set(range(m)) - set(keys):  # not observed this step: lost
+            tracks[j] = None
+        many.forget(keys)
+        one.forget(keys)
+        assert set(many.tracks) == set(one.tracks) == {j for j in range(m) if tracks[j] is not None}
+    assert compared > 200 and longest == 30  # the window filled, and moved on
+
+
+def test_observe_many_without_velocities_or_kalman_is_observe_one_by_one():
+    """The four-state filter and the estimator ``none`` take each key in turn; ``within_std`` only where asked."""
+    for est, vs in (("kalman", None), ("none", [[0.1, 0.0], [0.0, 0.2]])):
+        a, b = Tracker(est, sigma=0.1, reaction_radius=5.0), Tracker(est, sigma=0.1, reaction_radius=5.0)
+        for z in ([[1.0, 2.0], [6.0, 0.0]], [[1.1, 2.0], [4.0, 0.0]]):
+            got = a.observe_many(["x", "y"], [0.0, 0.0], z, vs, [1.0, 1.0])
+            want = [b.observe(k, [0.0, 0.0], z[t], None if vs is None else vs[t], 1.0) for t, k in enumerate("xy")]
+            assert got.seen.tolist() == [w is not None for w in want]
+            for t, w in enumerate(want):
+                if w is not None:
+                    assert np.array_equal(got[t].position, w.position) and got[t].std == w.std
+                    assert got.within_std[t] == w.within_std == got[t].within_std
+    assert Tracker("kalman").observe_many(["x"], [0, 0], [[1.0, 0.0]], [[0.0, 0.0]]).within_std is None
+
+
 @pytest.mark.parametrize(
     "p_hat,cov,radius,eps",
     [((3.0, 0.0), 0.05**2 * np.eye(2), 1.0, 0.01),

@@ -91,6 +91,56 @@ class Estimate:
         return float(math.sqrt(max(0.0, np.linalg.eigvalsh(self.cov)[-1])))
 
 
+@dataclass
+class Estimates:
+    """What a robot believes about many neighbours at once (:meth:`Tracker.observe_many`), as arrays.
+
+    Row ``t`` is the estimate of the ``t``-th neighbour asked for, where ``seen[t]``; the other rows are NaN
+    (the neighbour beyond range).
+    """
+
+    seen: np.ndarray  # (m,) bool: an estimate (False: what Tracker.observe returns as None)
+    position: np.ndarray  # (m, 2) the estimated positions
+    velocity: np.ndarray | None  # (m, 2) the estimated velocities (NaN, or None: not estimated)
+    cov: np.ndarray  # (m, 2, 2) the positions' covariances
+    measurements: np.ndarray  # (m,) int: the observations fused into each (0: none)
+    std: np.ndarray  # (m,) each estimate's Estimate.std
+    within_std: np.ndarray | None = None  # (m,) each Estimate.within_std, where it was asked for
+    items: list | None = None  # the Estimate objects themselves, when they were made one by one
+
+    @classmethod
+    def of(cls, items: list) -> Estimates:
+        """The estimates of a list of :class:`Estimate` (None: not seen)."""
+        m = len(items)
+        seen = np.array([e is not None for e in items], dtype=bool)
+        pos, cov, std = np.full((m, 2), np.nan), np.full((m, 2, 2), np.nan), np.full(m, np.nan)
+        vel, n = np.full((m, 2), np.nan), np.zeros(m, dtype=np.int64)
+        asked = any(e is not None and e.within_std is not None for e in items)
+        within = np.full(m, np.nan) if asked else None
+        for t, e in enumerate(items):
+            if e is None:
+                continue
+            pos[t], cov[t], std[t], n[t] = e.position, e.cov, e.std, e.measurements
+            if e.velocity is not None:
+                vel[t] = e.velocity
+            if asked and e.within_std is not None:
+                within[t] = e.within_std
+        return cls(seen, pos, vel, cov, n, std, within, list(items))
+
+    def __len__(self) -> int:
+        return len(self.seen)
+
+    def __getitem__(self, t: int) -> Estimate | None:
+        """The estimate of the ``t``-th neighbour, or None where not seen."""
+        if self.items is not None:
+            return self.items[t]
+        if not self.seen[t]:
+            return None
+        return Estimate(self.position[t].copy(), None if self.velocity is None else self.velocity[t].copy(),
+                        self.cov[t].copy(), int(self.measurements[t]),
+                        within_std=None if self.within_std is None else float(self.within_std[t]))  # fmt: skip
+
+
 class _Track:
     """A constant-velocity Kalman filter on one neighbour whose velocity is not observed: state ``(p, v)``, ``P``."""
 
@@ -125,6 +175,42 @@ class _Track:
         return Estimate(self.x[:2].copy(), self.x[2:].copy(), self.P[:2, :2].copy(), self.n)
 
 
+_EYE = np.eye(2)
+
+
+class _Windows:
+    """The known-velocity tracks of one :class:`Tracker`, in arrays: one row (slot) per track.
+
+    ``win[s, :count[s]]`` is track ``s``'s window, oldest first, each observation as ``(zx, zy, ox, oy, sx,
+    sy)``: the observed position, the observer's position and the known displacement into it (the observed
+    velocity times ``dt``); ``est[s]`` its estimate ``(px, py, P)`` and its latest observed velocity ``(vx, vy)``.
+    The compiled kernel (:mod:`cca_opt.fleet._track_kernel`) updates them in place.
+    """
+
+    def __init__(self, window: int, capacity: int = 8):
+        self.win = np.zeros((capacity, window, 6))
+        self.count = np.zeros(capacity, dtype=np.int64)
+        self.est = np.zeros((capacity, 5))
+        self.free = list(range(capacity - 1, -1, -1))
+
+    def take(self) -> int:
+        """A free slot without observations (the arrays doubled when none is left)."""
+        if not self.free:
+            cap = len(self.count)
+            self.win = np.concatenate([self.win, np.zeros_like(self.win)])
+            self.count = np.concatenate([self.count, np.zeros_like(self.count)])
+            self.est = np.concatenate([self.est, np.zeros_like(self.est)])
+            self.free = list(range(2 * cap - 1, cap - 1, -1))
+        slot = self.free.pop()
+        self.count[slot] = 0
+        return slot
+
+    def give(self, slot: int) -> None:
+        """Free ``slot``."""
+        self.count[slot] = 0
+        self.free.append(slot)
+
+
 class _KnownVelocityTrack:
     """The constant-velocity filter when the neighbour's velocity over each interval is observed.
 
@@ -135,66 +221,22 @@ class _KnownVelocityTrack:
     re-run over the track's observations (at most :data:`WINDOW`) with each variance
     evaluated at the current estimate of that past position (``ITERATIONS`` passes): the
     early, far and noisy observations are then weighted by their true worth.
+
+    The track is its slot in the tracker's :class:`_Windows`; the recursion, the track's loss and
+    :attr:`Estimate.within_std` are compiled (:func:`cca_opt.fleet._track_kernel.observe_known`).
     """
 
     WINDOW = 30
     ITERATIONS = 3
+    __slots__ = ("windows", "slot")
 
-    def __init__(self, z, own, velocity):
-        self.z = [np.asarray(z, float)]
-        self.own = [np.asarray(own, float)]
-        self.step = [np.zeros(2)]  # the known displacement into each observation
-        self.velocity = np.asarray(velocity, float)
-        self.p = self.z[0].copy()
-        self.P = 0.0
-
-    def add(self, z, own, velocity, dt: float) -> None:
-        self.velocity = np.asarray(velocity, float)
-        self.z.append(np.asarray(z, float))
-        self.own.append(np.asarray(own, float))
-        self.step.append(self.velocity * dt)
-        if len(self.z) > self.WINDOW:
-            del self.z[0], self.own[0], self.step[0]
-
-    def solve(self, var, walk: float) -> None:
-        """Re-run the filter over the stored observations; ``var(distance)`` is an observation's variance."""
-        z, own, step = np.array(self.z), np.array(self.own), np.array(self.step)
-        d = np.cumsum(step, axis=0) - step[0]  # displacement from the first observation to each
-        after = d[-1] - d  # from each observation to the last
-        guess = self.p - d[-2] + d  # the previous estimate (at the one before last), moved along the track
-        for _ in range(self.ITERATIONS):
-            r = var(np.hypot(*(guess - own).T)).tolist()
-            gains = [1.0]  # the scalar recursion of the gains; the estimate is linear in the observations
-            P = r[0]
-            for rk in r[1:]:
-                P += walk
-                g = P / (P + rk)
-                gains.append(g)
-                P *= 1.0 - g
-            g = np.array(gains)
-            keep = np.concatenate([np.cumprod((1.0 - g[1:])[::-1])[::-1], [1.0]])  # prod_{m > k} (1 - g_m)
-            p = (g * keep) @ (z + after)  # every observation carried to the last one's time
-            guess = p - after
-        self.p, self.P, self.weights, self.walk = p, float(P), g * keep, walk
-        self.moved = (own[-1] - own) - after  # the pair's known relative displacement from each observation to now
-
-    def std_within(self, var, within: float) -> float:
-        """The estimate's error std should the neighbour be within ``within`` now (the filter's weights, kept).
-
-        The estimate is ``sum_k w_k (z_k + after_k)``, linear in the observations. Were the neighbour within
-        ``within`` now, it was within ``within + |m_k|`` at observation k, ``m_k`` the pair's relative
-        displacement since (known: both robots' velocities are), so that observation's noise has at most
-        the variance ``var`` there; the known displacements add ``walk`` per step to every observation
-        before them. This holds whatever distances the filter itself assumed.
-        """
-        w = getattr(self, "weights", np.ones(1))
-        moved = getattr(self, "moved", np.zeros((1, 2)))
-        total = float(np.sum(w * w * var(within + np.hypot(moved[:, 0], moved[:, 1]))))
-        before = np.cumsum(w)[:-1]  # the weight of the observations before each displacement
-        return math.sqrt(total + getattr(self, "walk", 0.0) * float(np.sum(before * before)))
+    def __init__(self, windows: _Windows, slot: int):
+        self.windows, self.slot = windows, slot
 
     def estimate(self) -> Estimate:
-        return Estimate(self.p.copy(), self.velocity.copy(), self.P * np.eye(2), len(self.z))
+        """The track's estimate."""
+        w, s = self.windows, self.slot
+        return Estimate(w.est[s, :2].copy(), w.est[s, 3:].copy(), float(w.est[s, 2]) * np.eye(2), int(w.count[s]))
 
 
 class Tracker:
@@ -231,6 +273,7 @@ class Tracker:
         self.v_scale = _validate.real("v_scale", v_scale, low=0.0)
         self.options = check_tracker_options(options)
         self.tracks: dict = {}
+        self._windows: _Windows | None = None  # the known-velocity tracks' arrays, made with the first
 
     def _vars(self, distance):
         """The observations' variances at these distances (floored, so that exact ones stay invertible)."""
@@ -238,6 +281,12 @@ class Tracker:
 
     def _var(self, distance: float) -> float:
         return float(self._vars(distance))
+
+    @property
+    def walk(self) -> float:
+        """The known-velocity track's random walk per step: ``(velocity_noise dt)^2 + q dt^3 / 3``."""
+        o = self.options
+        return (o["velocity_noise"] * self.dt) ** 2 + o["process_noise"] * self.dt**3 / 3
 
     def observe(self, key, own_position, measured, velocity=None, within: float | None = None) -> Estimate | None:
         """Fuse one observation of neighbour ``key`` made from ``own_position``; its estimate, or None beyond range.
@@ -250,57 +299,119 @@ class Tracker:
         distance) an estimate's own std, taken at the estimated distance, is too small when a far
         neighbour's observations happened to land near.
         """
+        if self.estimator == "kalman" and velocity is not None:  # the known-velocity filter: compiled
+            return self.observe_many([key], own_position, [measured], [velocity],
+                                     None if within is None else [within])[0]  # fmt: skip
         est = self._observe(key, own_position, measured, velocity)
         if est is not None and within is not None:
-            tr = self.tracks.get(key)
-            if isinstance(tr, _KnownVelocityTrack):
-                est.within_std = tr.std_within(self._vars, float(within))
-            elif tr is None:  # estimator "none": one observation
+            if self.tracks.get(key) is None:  # estimator "none": one observation
                 est.within_std = float(noise_std(within, self.noise, self.sigma))
             else:  # the four-state filter: its own covariance
                 est.within_std = est.std
         return est
 
+    def observe_many(self, keys, own_position, measured, velocities=None, within=None) -> Estimates:
+        """Fuse one observation of each neighbour of ``keys``, all made from ``own_position``: as :meth:`observe`.
+
+        The known-velocity filter (``kalman`` with ``velocities``) runs every track in one compiled call;
+        otherwise each key goes through :meth:`observe` in turn.
+
+        Parameters
+        ----------
+        keys : sequence
+            The neighbours.
+        own_position : (2,) array_like
+            Where the observing robot is.
+        measured : (m, 2) array_like
+            The observed positions.
+        velocities : (m, 2) array_like, optional
+            The neighbours' observed velocities over the last interval (None: not observed).
+        within : (m,) array_like, optional
+            Also each error's std should the neighbour be within this distance now (``within_std``).
+
+        Returns
+        -------
+        Estimates
+            The estimates, ``seen`` False where :meth:`observe` would return None.
+        """
+        keys = list(keys)
+        m = len(keys)
+        z = np.array(measured, dtype=float).reshape(m, 2)
+        if self.estimator != "kalman" or velocities is None:
+            vs = [None] * m if velocities is None else np.array(velocities, dtype=float).reshape(m, 2)
+            ws = [None] * m if within is None else np.asarray(within, dtype=float).reshape(m).tolist()
+            return Estimates.of([self.observe(key, own_position, z[t], vs[t], ws[t]) for t, key in enumerate(keys)])
+        from ._track_kernel import observe_known
+
+        own = np.array(own_position, dtype=float).reshape(2)
+        v = np.array(velocities, dtype=float).reshape(m, 2)
+        wn = np.full(m, np.nan) if within is None else np.array(within, dtype=float).reshape(m)
+        if self._windows is None:
+            self._windows = _Windows(_KnownVelocityTrack.WINDOW)
+        pool, tracks = self._windows, self.tracks
+        get, known = tracks.get, _KnownVelocityTrack
+        slots = np.array([tr.slot if (tr := get(key)).__class__ is known else self._known(key).slot for key in keys],
+                         dtype=np.int64)  # fmt: skip
+        out, n = np.empty((m, 4)), np.empty(m, dtype=np.int64)
+        observe_known(slots, z, own, v, wn, self.dt, self.walk, self.noise, self.sigma, self.reaction_radius,
+                      _KnownVelocityTrack.ITERATIONS, pool.win, pool.count, pool.est, out, n)  # fmt: skip
+        seen = n > 0
+        if not seen.all():
+            for t in np.flatnonzero(~seen).tolist():  # beyond the radius, and no track kept
+                if pool.count[slots[t]] == 0:
+                    self._drop(keys[t])
+        var = out[:, 2]
+        return Estimates(seen, out[:, :2], v, var[:, None, None] * _EYE, n, np.sqrt(var),
+                         None if within is None else out[:, 3])  # fmt: skip
+
+    def _known(self, key) -> _KnownVelocityTrack:
+        """The known-velocity track of ``key``, a new one (without observations) if it has none."""
+        tr = self.tracks.get(key)
+        if tr.__class__ is not _KnownVelocityTrack:
+            self._drop(key)
+            pool = self._windows
+            tr = self.tracks[key] = _KnownVelocityTrack(pool, pool.take())
+        return tr
+
+    def _drop(self, key) -> None:
+        """Lose the track of ``key`` (if any)."""
+        tr = self.tracks.pop(key, None)
+        if tr.__class__ is _KnownVelocityTrack:
+            tr.windows.give(tr.slot)
+            tr.windows = None
+
     def _observe(self, key, own_position, measured, velocity=None) -> Estimate | None:
+        """:meth:`observe` without ``within``, for the estimator ``none`` and the four-state filter."""
         own = np.asarray(own_position, dtype=float)
         z = np.asarray(measured, dtype=float)
         v = None if velocity is None else np.asarray(velocity, dtype=float)
         d_obs = float(np.hypot(*(z - own)))
         if self.estimator == "none":
-            self.tracks.pop(key, None)
+            self._drop(key)
             if d_obs > self.reaction_radius:
                 return None
             s = float(noise_std(d_obs, self.noise, self.sigma))
             return Estimate(z.copy(), v, max(s * s, 1e-24) * np.eye(2), 1, s)
-        o = self.options
         tr = self.tracks.get(key)
-        if tr is not None and (v is None) != isinstance(tr, _Track):
-            tr = None  # the velocity stopped (or started) being observed: a new track
+        if not isinstance(tr, _Track):
+            tr = None  # the velocity stopped being observed: a new track
         if tr is not None:
-            if v is None:
-                tr.predict(self.dt, o["process_noise"])
-                tr.update(z, self._var(float(np.hypot(*(tr.x[:2] - own)))))
-            else:
-                tr.add(z, own, v, self.dt)
-                walk = (o["velocity_noise"] * self.dt) ** 2 + o["process_noise"] * self.dt**3 / 3
-                tr.solve(self._vars, walk)
+            tr.predict(self.dt, self.options["process_noise"])
+            tr.update(z, self._var(float(np.hypot(*(tr.x[:2] - own)))))
             if float(np.hypot(*(tr.estimate().position - own))) > self.reaction_radius:  # the track is lost
                 tr = None
         if tr is None:
-            self.tracks.pop(key, None)
+            self._drop(key)
             if d_obs > self.reaction_radius:
                 return None
-            tr = _Track(z, self._var(d_obs), self.v_scale) if v is None else _KnownVelocityTrack(z, own, v)
-            if v is not None:
-                tr.P = self._var(d_obs)
-            self.tracks[key] = tr
+            tr = self.tracks[key] = _Track(z, self._var(d_obs), self.v_scale)
         return tr.estimate()
 
     def forget(self, keep=()) -> None:
         """Drop every track but those of ``keep`` (the neighbours not observed this step are lost)."""
         keep = set(keep)
         for key in [k for k in self.tracks if k not in keep]:
-            del self.tracks[key]
+            self._drop(key)
 
 
 def quantile(epsilon: float) -> float:
@@ -331,6 +442,13 @@ def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float
     return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
 
 
+def safety_extras(est: Estimates, margin: float = 0.0, risk: float = 0.0) -> np.ndarray:
+    """:func:`safety_extra` of every estimate of ``est`` at once (NaN where not seen)."""
+    if not (margin or risk):
+        return np.zeros(len(est))
+    return (margin * est.std if margin else 0.0) + (quantile(risk) * est.std if risk else 0.0)
+
+
 def disc_quantile(epsilon: float) -> float:
     """``sqrt(2 ln(2 / eps))``: a 2-D Gaussian error lies beyond this many standard deviations w.p. at most ``eps/2``.
 
@@ -356,5 +474,14 @@ def error_bound(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
     return (margin * std if margin else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
 
 
-__all__ = ["ESTIMATORS", "Estimate", "Tracker", "check_estimator", "check_risk", "disc_quantile", "error_bound",
-           "noise_std", "quantile", "risk_extra", "safety_extra"]  # fmt: skip
+def error_bounds(est: Estimates, margin: float = 0.0, risk: float = 0.0) -> np.ndarray:
+    """:func:`error_bound` of every estimate of ``est`` at once (NaN where not seen)."""
+    if not (margin or risk):
+        return np.zeros(len(est))
+    std = est.std if est.within_std is None else np.maximum(est.within_std, 0.0)
+    return (margin * std if margin else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
+
+
+__all__ = ["ESTIMATORS", "Estimate", "Estimates", "Tracker", "check_estimator", "check_risk", "disc_quantile",
+           "error_bound", "error_bounds", "noise_std", "quantile", "risk_extra", "safety_extra",
+           "safety_extras"]  # fmt: skip
