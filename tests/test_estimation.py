@@ -198,6 +198,39 @@ def test_observe_many_without_velocities_or_kalman_is_observe_one_by_one():
     assert Tracker("kalman").observe_many(["x"], [0, 0], [[1.0, 0.0]], [[0.0, 0.0]]).within_std is None
 
 
+def test_the_fleet_perception_fuses_each_neighbour_as_the_tracker_does():
+    """``Perception`` batches each robot's neighbours into one call: the same estimates and margins as
+    ``Tracker.observe`` and ``error_bound`` one neighbour at a time."""
+    from cca_opt.fleet.estimation import check_tracker_options, error_bound
+    from cca_opt.sim.fleet_scenarios import get_fleet_scenario
+    from cca_opt.sim.simulate_fleet import Perception
+
+    sc = get_fleet_scenario("circle", n=6, seed=0)
+    opts = check_tracker_options(None)
+    per = Perception(sc, "kalman", 0.05, 0.0, 0.5, 0.01, opts, bound="disc")
+    ref = [Tracker("kalman", dt=sc.dt, noise=0.05, reaction_radius=sc.neighbour_dist,
+                   v_scale=float(np.max(sc.fleet.v_max)), options=opts) for _ in range(6)]  # fmt: skip
+    rng = np.random.default_rng(2)
+    pos, vel = sc.fleet.positions.copy(), sc.fleet.velocities.copy()
+    for _ in range(12):
+        vel = rng.uniform(-0.5, 0.5, vel.shape)
+        pos = pos + 0.5 * (vel - 0.2 * pos) * sc.dt
+        d = np.hypot(*(pos[None] - pos[:, None]).transpose(2, 0, 1))
+        views = pos[None] + 0.05 * d[..., None] ** 2 * rng.standard_normal((6, 6, 2))
+        views[np.arange(6), np.arange(6)] = pos
+        out, extra = per(views, pos, vel)
+        for i in range(6):
+            seen = []
+            for j in range(6):
+                e = None if j == i else ref[i].observe(j, pos[i], views[i, j], vel[j], per.within[i, j])
+                assert (e is None) == (extra[i, j] == 0 and np.array_equal(out[i, j], views[i, j]) and j not in
+                                       per.trackers[i].tracks)  # fmt: skip
+                if e is not None:
+                    seen.append(j)
+                    assert np.array_equal(out[i, j], e.position) and extra[i, j] == error_bound(e, 0.5, 0.01)
+            ref[i].forget(seen)
+
+
 @pytest.mark.parametrize(
     "p_hat,cov,radius,eps",
     [((3.0, 0.0), 0.05**2 * np.eye(2), 1.0, 0.01),

@@ -40,9 +40,9 @@ from ..fleet.estimation import (
     check_estimator,
     check_risk,
     check_tracker_options,
-    error_bound,
+    error_bounds,
     noise_std,
-    safety_extra,
+    safety_extras,
 )
 from ..fleet.robots import Fleet
 from ..pair.geometry import norm, project_disk
@@ -422,6 +422,10 @@ class Perception:
     The paper's path (no estimator, no risk) computes the margin from the views directly, unless
     ``keep``: then every step's raw ``views`` and its ``estimates`` (``(i, j) -> Estimate``, the
     neighbours each robot perceives within reach) are kept for the runner and the record.
+
+    Each robot's neighbours (those it observes within reach, and those it tracks beyond) are fused in one call,
+    :meth:`cca_opt.fleet.estimation.Tracker.observe_many` (the known-velocity filter compiled), and their radii
+    taken at once (:func:`~cca_opt.fleet.estimation.error_bounds`, :func:`~cca_opt.fleet.estimation.safety_extras`).
     """
 
     def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False, bound: str = "cone",
@@ -455,21 +459,26 @@ class Perception:
         d = norm(views - pos[:, None, :])
         if self.keep:
             self.raw, self.estimates = views, {}
-        bound = error_bound if self.bound == "disc" else safety_extra
+        disc, reach = self.bound == "disc", self.reach
+        bounds = error_bounds if disc else safety_extras
         for i in range(n) if robots is None else robots.tolist():
             tr = self.trackers[i]
-            seen = []
-            for j in np.flatnonzero(d[i] <= self.reach).tolist() + [j for j in tr.tracks if d[i, j] > self.reach]:
-                if j == i:
-                    continue
-                est = tr.observe(j, pos[i], views[i, j], vel[j], self.within[i, j] if self.bound == "disc" else None)
-                if est is not None:
-                    seen.append(j)
-                    if self.keep:
-                        self.estimates[i, j] = est
-                    out[i, j] = est.position
-                    extra[i, j] = bound(est, self.margin, self.risk)
-            tr.forget(seen)
+            row = d[i].tolist()
+            # the neighbours observed within reach, and those tracked beyond it: each fused once (in one call)
+            js = [j for j, x in enumerate(row) if x <= reach and j != i] + [j for j in tr.tracks if row[j] > reach]
+            if not js:
+                continue
+            at = np.array(js, dtype=np.int64)
+            est = tr.observe_many(js, pos[i], views[i, at], vel[at], self.within[i, at] if disc else None)
+            ok = est.seen
+            seen = at[ok]
+            out[i, seen] = est.position[ok]
+            extra[i, seen] = bounds(est, self.margin, self.risk)[ok]
+            if self.keep:
+                for t in np.flatnonzero(ok).tolist():
+                    self.estimates[i, js[t]] = est[t]
+            if len(tr.tracks) > len(seen):  # a neighbour tracked but not seen now is lost
+                tr.forget(seen.tolist())
         return out, extra
 
 
