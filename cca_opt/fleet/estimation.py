@@ -95,8 +95,8 @@ class Estimate:
 class Estimates:
     """What a robot believes about many neighbours at once (:meth:`Tracker.observe_many`), as arrays.
 
-    Row ``t`` is the estimate of the ``t``-th neighbour asked for, where ``seen[t]``; the other rows are NaN
-    (the neighbour beyond range).
+    Row ``t`` is the estimate of the ``t``-th neighbour asked for, where ``seen[t]``; elsewhere (the neighbour
+    beyond range, no track kept) the positions, covariances and stds are NaN.
     """
 
     seen: np.ndarray  # (m,) bool: an estimate (False: what Tracker.observe returns as None)
@@ -222,8 +222,14 @@ class _KnownVelocityTrack:
     evaluated at the current estimate of that past position (``ITERATIONS`` passes): the
     early, far and noisy observations are then weighted by their true worth.
 
+    ``within_std``: the estimate is ``sum_k w_k (z_k + after_k)``, linear in the observations (``after_k`` the
+    known displacement from observation k to the last). Were the neighbour within ``within`` now, it was within
+    ``within + |m_k|`` at observation k, ``m_k`` the pair's relative displacement since (known: both robots'
+    velocities are), so that observation's noise has at most the variance there; the known displacements add
+    ``walk`` per step to every observation before them. This holds whatever distances the filter itself assumed.
+
     The track is its slot in the tracker's :class:`_Windows`; the recursion, the track's loss and
-    :attr:`Estimate.within_std` are compiled (:func:`cca_opt.fleet._track_kernel.observe_known`).
+    ``within_std`` are compiled (:func:`cca_opt.fleet._track_kernel.observe_known`).
     """
 
     WINDOW = 30
@@ -325,7 +331,8 @@ class Tracker:
         measured : (m, 2) array_like
             The observed positions.
         velocities : (m, 2) array_like, optional
-            The neighbours' observed velocities over the last interval (None: not observed).
+            The neighbours' observed velocities over the last interval (None: none observed; a mix of
+            observed and unobserved ones goes through :meth:`observe`, one at a time).
         within : (m,) array_like, optional
             Also each error's std should the neighbour be within this distance now (``within_std``).
 
