@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cca_opt import ProblemError
-from cca_opt.fleet.estimation import Tracker, quantile, risk_extra, safety_extra
+from cca_opt.fleet.estimation import Tracker, check_tracker_options, quantile, risk_extra, safety_extra
 from cca_opt.sim import simulate
 from cca_opt.sim.simulate_fleet import simulate_fleet
 
@@ -305,19 +305,24 @@ def test_closed_loop_runs_with_the_estimator_reproduce_by_seed():
 
 
 @pytest.mark.parametrize("name", ["orthogonal", "face_to_face"])
-def test_a_fleet_of_two_with_the_estimator_equals_the_pair_simulator_until_within_reach(name):
-    """Both simulators run the same estimator: without a risk bound, the same decisions until a robot's estimate comes
-    within reach of a step (then the fleet decision's safety rows may bind). With the fleet's default risk bound
-    (the chance constraint): no contact in the paper's noise."""
-    from test_simulate_fleet import steps_beyond_reach
+def test_a_fleet_of_two_under_the_papers_noise_never_touches_and_tracks_its_neighbour_throughout(name):
+    """With the fleet's default risk bound (the chance constraint), no contact in the paper's noise; and each robot of
+    the fleet tracks the other from the first step (a fleet knows its members: no track starts again from one wild
+    observation), where the pair simulator starts its track within the reaction radius."""
+    from cca_opt.sim.fleet_scenarios import get_fleet_scenario
+    from cca_opt.sim.simulate_fleet import Perception
 
-    pair = simulate(name, "fcca", "dual", estimator="kalman", seed=4)
-    fleet = simulate_fleet(name, "fcca", estimator="kalman", seed=4, risk=0.0, clearance=0.0)
-    k = steps_beyond_reach(pair.trajectory)
-    assert k >= 1
-    assert np.allclose(pair.trajectory.positions[: k + 1], fleet.trajectory.positions[: k + 1], atol=1e-9)
     for seed in range(4):
         assert not simulate_fleet(name, "fcca", estimator="kalman", seed=seed).paper_metrics["collided"]
+    sc = get_fleet_scenario(name)
+    fleet_view = Perception(sc, "kalman", 0.05, 0.0, 0.0, 0.01, check_tracker_options(None), bound="disc",
+                            track_all=True)  # fmt: skip
+    pair_view = Perception(sc, "kalman", 0.05, 0.0, 0.0, 0.01, check_tracker_options(None))
+    pos, vel = sc.fleet.positions, sc.fleet.velocities
+    views = np.broadcast_to(pos, (2, 2, 2)).copy()
+    fleet_view(views, pos, vel)
+    pair_view(views, pos, vel)
+    assert len(fleet_view.trackers[0].tracks) == 1 and len(pair_view.trackers[0].tracks) == 0  # 20 m apart
 
 
 def test_orca_in_both_simulators_sees_the_same_estimates():

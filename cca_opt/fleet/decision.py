@@ -50,7 +50,7 @@ from .constraints import (
     safety_rows,
     walker_rows,
 )
-from .deadlock import give_way
+from .deadlock import ROUNDS, give_way
 from .obstacles import check_obstacles
 from .passages import take_turns
 from .pieces import obstacle_pieces, pair_pieces
@@ -353,8 +353,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`).
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
-    fleet = take_turns(fleet, obstacles, opts)  # a stream's right of way through narrow passages
-    fleet = give_way(fleet, opts, opts["margin"])  # the right of way (formulations/decentralised.md)
+    fleet = _ways(fleet, robots, obstacles, opts, perceived, pair_margin)
     costs = robot_costs(fleet)  # each robot's own; a neighbour's objective not given is inferred from its motion
     # the pairs' programs: each robot its own objective, and its neighbour's as given, or as inferred from its motion
     seen = observed_costs(fleet) if opts["objectives"] == "observed" else None
@@ -417,6 +416,43 @@ def _split_weight(opts, pair_margin) -> float:
     if opts["split"] != "auto":
         return 1.0 if opts["split"] == "motion" else 0.0
     return 0.0 if opts["latency"] > 0 else 1.0
+
+
+def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
+    """The fleet with each deciding robot's waypoint as the liveness rules set it, from the robot's own view.
+
+    The stream's right of way through narrow passages (:func:`~cca_opt.fleet.passages.take_turns`), then the
+    pairs' right of way (:func:`~cca_opt.fleet.deadlock.give_way`), with the intent's room (the clearance, and a
+    robot's error bounds) counted in who is within reach. Without a view of its own (identical perception) one
+    pass for all; with one, each robot's own waypoint from its own view (itself exact): a rule a robot applies
+    reads only what it perceives.
+    """
+    room = opts["margin"] + opts["clearance"] * 2.0 * float(fleet.radius.max())
+    same = perceived is None or (pair_margin is None or not np.any(pair_margin)) and all(
+        np.array_equal(np.delete(perceived[r], i, axis=0), np.delete(fleet.positions, i, axis=0))
+        for r, i in enumerate(robots.tolist()))  # fmt: skip
+    if same:  # every robot sees the fleet as it is: one pass serves all
+        return give_way(take_turns(fleet, obstacles, opts), opts, room)
+    way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
+    changed = False
+    step = 2.0 * float(fleet.radius.max()) + 2.0 * float(fleet.v_max.max()) * opts["time_step"]  # a pair's reach
+    for r, i in enumerate(robots.tolist()):
+        if not (fleet.cooperative[i] and fleet.has_goal[i]):
+            continue
+        seen = perceived[r].copy()
+        seen[i] = fleet.positions[i]
+        extra = 0.0 if pair_margin is None else float(np.max(pair_margin[r], initial=0.0))
+        # only the robots a few reaches away can make it yield, in the rules' rounds (and the passages near it)
+        dist = norm(seen - seen[i])
+        near = np.flatnonzero(dist <= (step + room + extra) * (ROUNDS + 1))
+        if len(near) < 2 and not obstacles:
+            continue
+        sub = fleet.subset(near).replace(positions=seen[near])
+        mine = give_way(take_turns(sub, obstacles, opts), opts, room + extra)
+        k = int(np.flatnonzero(near == i)[0])
+        if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
+            way[i], changed = mine.waypoints[k], True
+    return fleet.replace(waypoints=way) if changed else fleet
 
 
 def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> np.ndarray:

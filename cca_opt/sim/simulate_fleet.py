@@ -240,7 +240,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     runner = _runner(method, sc, opts)
     perception = Perception(sc, estimator, noise, sigma, margin, risk, tracking,
                             bound="disc" if method in ("fcca", "vo") or opts.get("scope") == "decentralised" else
-                            "cone", latency=latency)  # fmt: skip
+                            "cone", latency=latency, track_all=True)  # fmt: skip
     ticks, phases = 1, None
     if clocks == "unsynchronised":  # each robot's phase from its own stream of the seed
         ticks = PHASE_TICKS
@@ -543,7 +543,7 @@ class Perception:
     """
 
     def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False, bound: str = "cone",
-                 latency: int = 0):  # fmt: skip
+                 latency: int = 0, track_all: bool = False):  # fmt: skip
         self.plain = estimator == "none" and not risk and not keep
         self.keep, self.raw, self.estimates = keep, None, {}
         self.noise, self.sigma, self.margin, self.risk = noise, sigma, margin, risk
@@ -555,9 +555,12 @@ class Perception:
         f = sc.fleet
         self.within = f.radius[:, None] + f.radius[None, :] + (f.v_max[:, None] + f.v_max[None, :]) * sc.dt * (
             1 + latency)  # fmt: skip
-        self.reach = sc.neighbour_dist
+        # ``track_all``: every robot tracks every other (a fleet knows its members), so that no track starts again from
+        # one observation: under the paper's noise a far robot's observation that lands near would start a track there,
+        # with the small variance of the distance it was seen at (a phantom neighbour)
+        self.reach = math.inf if track_all and estimator == "kalman" else sc.neighbour_dist
         n = len(sc.fleet)
-        self.trackers = [Tracker(estimator, dt=sc.dt, noise=noise, sigma=sigma, reaction_radius=sc.neighbour_dist,
+        self.trackers = [Tracker(estimator, dt=sc.dt, noise=noise, sigma=sigma, reaction_radius=self.reach,
                                  v_scale=float(np.max(sc.fleet.v_max)), options=tracking)
                          for _ in range(n)]  # fmt: skip
 
