@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 import cca_opt
 from cca_opt import Controller, Fleet, Obstacle, ProblemError, decide, decide_many
 from cca_opt.pair.geometry import min_distance, pair_geometry
+from cca_opt.studies.disagreement import dense_scene, observed_with_errors, pair_overlaps
 
 DT = (0.1, 0.5, 2.0)
 
@@ -63,42 +64,6 @@ def fleets(draw, n_max=8, noncooperative=False, goals=False, crowded=False):
     kw = {"goals": rng.uniform(-8, 8, (n, 2))} if goals else {"directions": rng.uniform(-np.pi, np.pi, n)}
     coop = rng.uniform(size=n) > 0.3 if noncooperative else True
     return Fleet(np.array(pos), vel, cooperative=coop, **kw)
-
-
-def dense_scene(seed):
-    """A dense random scene: 8-32 robots packed 0-0.6 m apart (mixed radii and speed limits, goals or directions),
-    a few walkers, and convex obstacles, none overlapping at the start."""
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(8, 33))
-    radius = rng.uniform(0.2, 1.0, n)
-    v_max = rng.uniform(0.5, 2.0, n)
-    pos = [np.zeros(2)]
-    while len(pos) < n:  # each new robot 0-0.6 m from one already placed, clear of every other
-        k = int(rng.integers(len(pos)))
-        th = rng.uniform(0, 2 * np.pi)
-        p = pos[k] + (radius[k] + radius[len(pos)] + rng.uniform(1e-3, 0.6)) * np.array([np.cos(th), np.sin(th)])
-        if all(np.hypot(*(p - q)) > radius[m] + radius[len(pos)] + 1e-3 for m, q in enumerate(pos)):
-            pos.append(p)
-    pos = np.array(pos)
-    th = rng.uniform(-np.pi, np.pi, n)
-    vel = np.stack([np.cos(th), np.sin(th)], 1) * (v_max * rng.uniform(0, 1, n))[:, None]
-    coop = rng.uniform(size=n) > 0.12
-    goals = np.where((rng.uniform(size=n) < 0.5)[:, None], pos + rng.uniform(-10, 10, (n, 2)), np.nan)
-    dirs = np.where(np.isnan(goals[:, 0]), rng.uniform(-np.pi, np.pi, n), np.nan)
-    obstacles = []
-    centre = pos.mean(axis=0)
-    for _ in range(int(rng.integers(0, 3))):  # a disc or a square beyond the crowd's edge, 0-0.6 m off it
-        th = rng.uniform(0, 2 * np.pi)
-        e = np.array([np.cos(th), np.sin(th)])
-        edge = np.max((pos - centre) @ e + radius)
-        size = rng.uniform(0.3, 2.0)
-        c = centre + (edge + size + rng.uniform(0.01, 0.6)) * e
-        obs = Obstacle.disc(c, size) if rng.uniform() < 0.5 else Obstacle.polygon(
-            c + size / np.sqrt(2) * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]))  # fmt: skip
-        if all(_obstacle_distance(obs, p, np.zeros(2), 0.0) > r for p, r in zip(pos, radius)):
-            obstacles.append(obs)
-    fleet = Fleet(pos, vel, directions=dirs, goals=goals, radius=radius, v_max=v_max, cooperative=coop)
-    return fleet, obstacles, float(rng.choice([0.1, 0.25, 0.5, 1.0]))
 
 
 def _segment_distance(a0, a1, b0, b1):
@@ -486,46 +451,6 @@ def test_obstacles_beyond_their_horizon_leave_the_intent_alone():
     assert np.allclose(near.velocity, own) and np.hypot(*cone.velocity) < 0.5 * np.hypot(*own)
 
 
-def _observed_with_errors(fleet, delta, kind, rng):
-    """Each robot's view of every other robot with its own error of size ``delta``, in the worst directions.
-
-    ``kind``: 0 every neighbour seen nearer, 1 farther, 2 sideways (each observer its own side), 3 the two robots
-    of a pair err in opposite senses about each other, 4 random within the bound."""
-    n = len(fleet)
-    views = np.broadcast_to(fleet.positions, (n, n, 2)).copy()
-    for i in range(n):
-        rel = fleet.positions - fleet.positions[i]
-        u = rel / np.maximum(np.hypot(*rel.T), 1e-12)[:, None]
-        side = np.stack([-u[:, 1], u[:, 0]], axis=1)
-        if kind == 0:
-            e = -u * delta
-        elif kind == 1:
-            e = u * delta
-        elif kind == 2:
-            e = side * delta * rng.choice([-1.0, 1.0])
-        elif kind == 3:
-            e = side * delta * np.where(np.arange(n) > i, 1.0, -1.0)[:, None]
-        else:
-            th = rng.uniform(0, 2 * np.pi, n)
-            e = delta * rng.uniform(0, 1, (n, 1)) * np.stack([np.cos(th), np.sin(th)], axis=1)
-        e[i] = 0.0
-        views[i] = fleet.positions + e
-    return views
-
-
-def _pair_overlaps(fleet, velocities, dt, rr_extra=0.0):
-    """The cooperative pairs closer than their combined radius at some time of the step, from the true positions."""
-    out = []
-    for i in range(len(fleet)):
-        for j in range(i + 1, len(fleet)):
-            if fleet.cooperative[i] and fleet.cooperative[j]:
-                rr = fleet.radius[i] + fleet.radius[j] + rr_extra
-                if min_distance(fleet.positions[i], fleet.positions[j], velocities[i], velocities[j], dt) < rr * (
-                        1 - 1e-9):  # fmt: skip
-                    out.append((i, j))
-    return out
-
-
 @settings(max_examples=150, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(0, 4), st.sampled_from(["delta_p", "margin"]))
 def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(seed, kind, how):
@@ -539,14 +464,14 @@ def test_the_bounded_disagreement_theorem_every_cooperative_pair_stays_clear(see
     gaps = [np.hypot(*(fleet.positions[j] - fleet.positions[i])) - fleet.radius[i] - fleet.radius[j]
             for i in range(len(fleet)) for j in range(i + 1, len(fleet))]  # fmt: skip
     delta = float(rng.uniform(0.02, 0.3)) * (1.0 if kind != 4 else 1.0)
-    views = _observed_with_errors(fleet, delta, kind, rng)
+    views = observed_with_errors(fleet, delta, kind, rng)
     n = len(fleet)
     told = {"delta_p": delta, "split": "motion"} if how == "delta_p" else {"pair_margin": np.full((n, n), delta),
                                                                               "split": "speed"}  # fmt: skip
     ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, **told)
     v = np.array([d.velocity for d in ds])
     assert all(d.status in ("optimal", "relaxed", "exposed", "passive") for d in ds), min(gaps)
-    assert _pair_overlaps(fleet, v, dt) == []
+    assert pair_overlaps(fleet, v, dt) == []
     for i in range(n):
         if fleet.cooperative[i]:
             for o in obstacles:
@@ -562,10 +487,10 @@ def test_the_bounded_theorem_fails_without_its_inflation(monkeypatch):
         count = 0
         for seed in range(30):
             fleet, obstacles, dt = dense_scene(seed)
-            views = _observed_with_errors(fleet, 0.25, kind, np.random.default_rng(seed))
+            views = observed_with_errors(fleet, 0.25, kind, np.random.default_rng(seed))
             # no clearance: the intent then keeps no more room than the rows, which alone keep the pairs apart
             ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, clearance=0.0, **told)
-            count += len(_pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt))
+            count += len(pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt))
         return count
 
     assert overlaps(1) > 0  # every neighbour seen farther than it is, and the rows not told
@@ -596,4 +521,4 @@ def test_latency_keeps_every_pair_apart_whatever_the_neighbours_did_since(seed, 
         views[i] = fleet.positions - moved * (speed * tau)[:, None]  # where it was when observed
         views[i, i] = fleet.positions[i]
     ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, latency=tau)
-    assert _pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []
+    assert pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []

@@ -56,11 +56,11 @@ PARAMETERS = {
 #: The presets: scenarios (family -> sizes), seeds per scenario and condition.
 PRESETS = {
     "quick": {"circle": [16, 32], "circle_jittered": [16, 32], "random_swap": [16], "crossing": [16],
-              "doorway": [16], "robotarium": [24], "seeds": 3},
+              "doorway": [16], "robotarium": [24], "seeds": 3, "scenes": 300},
     "full": {"circle": [16, 32, 64], "circle_jittered": [16, 32, 64], "random_swap": [16], "crossing": [16],
-             "doorway": [16], "robotarium": [24], "seeds": 10},
+             "doorway": [16], "robotarium": [24], "seeds": 10, "scenes": 1000},
     "tiny": {"circle": [4], "circle_jittered": [], "random_swap": [], "crossing": [], "doorway": [],
-             "robotarium": [4], "seeds": 1},
+             "robotarium": [4], "seeds": 1, "scenes": 10},
 }  # fmt: skip
 CCA = "fcca/dual"
 #: The noisy decision's time per agent-step over pyrvo's may be at most this factor of the noise-free one's.
@@ -97,10 +97,13 @@ def _task(run: dict) -> dict:
 
 def run(preset: str | dict = "quick", executor=None) -> dict:
     """Every run of the preset, then the tables' rows and the targets."""
+    from . import disagreement
+
     cfg = PRESETS[preset] if isinstance(preset, str) else preset
     rows = run_all(runs(cfg), _task, executor, "crowd-bench --noise: fleet runs")
+    one_step = disagreement.run(cfg.get("scenes", 300))
     return {"preset": cfg, "conditions": CONDITIONS, "parameters": dict(PARAMETERS), "rows": rows,
-            "summary": summary(rows), "targets": targets(rows)}  # fmt: skip
+            "summary": summary(rows), "disagreement": one_step, "targets": targets(rows, one_step)}  # fmt: skip
 
 
 def summary(rows) -> dict:
@@ -121,9 +124,13 @@ def _worst(rows, key, pick=max):
     return pick(rows, key=lambda r: r[key]) if rows else None
 
 
-def targets(rows) -> list[dict]:
-    """The noisy benchmark's targets (the issue "Safe on real robots", §3)."""
+def targets(rows, one_step: dict | None = None) -> list[dict]:
+    """The noisy benchmark's targets (the issue "Safe on real robots", §3); ``one_step``: the disagreement study's."""
     out = []
+    if one_step is not None:
+        out.append(judge(f"one step of {one_step['scenes']} dense random fleets, every robot's errors of its bound's "
+                         "size in the worst directions: overlaps (true positions, continuous time)",
+                         one_step["overlaps"], "", 0, "=="))  # fmt: skip
     cca = [r for r in rows if r["label"] == CCA and r["condition"] != "noise-free"]
     if not cca:
         return out

@@ -128,6 +128,11 @@ def noise_page(res: dict) -> str:
              "what is only measured: [formulations/decentralised.md](../formulations/decentralised.md).", ""]
     lines += provenance_line(res) + ["## Targets", ""]
     lines += _target_lines(res["targets"])
+    if res.get("disagreement"):
+        d = res["disagreement"]
+        lines += ["", f"One decision step under bounded disagreement (`cca_opt.studies.disagreement`): {d['scenes']} "
+                  f"dense random fleets, {d['pairs']} cooperative pairs, every robot's errors of its bound's size "
+                  f"({', '.join(d['kinds'])}), each robot told its bound: {d['overlaps']} overlaps."]  # fmt: skip
     lines += ["", "## Conditions", "", "| condition | simulator's arguments |", "| --- | --- |"]
     lines += [f"| {c} | {', '.join(f'`{k}={v}`' for k, v in args.items()) or 'none'} |"
               for c, args in res["conditions"].items()]  # fmt: skip
