@@ -291,7 +291,9 @@ def test_crowd_bench_tables_and_targets_on_a_tiny_preset():
         res = crowd.run("tiny", ex)
     text = crowd.format_tables(res)
     assert "Targets" in text and "robotarium" in text and "fit t ~ N^b" in text and "Parameters" in text
-    assert {t["target"].split(":")[0] for t in res["targets"]} >= {"robotarium N=4", "every CCA run", "circles"}
+    names = {t["target"].split(":")[0] for t in res["targets"]}
+    assert {"every CCA run", "circles", "every unicycle CCA run (Robotarium swap, circles)"} <= names
+    assert any(n.startswith("every CCA run that starts farther apart") for n in names)  # the clearance target
     contacts = next(t for t in res["targets"] if t["target"].startswith("every CCA run: contacts"))
     assert contacts["measured"] == sum(r["collisions"] + r["obstacle_collisions"] for r in res["rows"]
                                        if r["label"] == crowd.CCA) and contacts["met"] == (contacts["measured"] == 0)

@@ -428,9 +428,11 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
     reads only what it perceives.
     """
     room = opts["margin"] + opts["clearance"] * 2.0 * float(fleet.radius.max())
-    same = perceived is None or (pair_margin is None or not np.any(pair_margin)) and all(
-        np.array_equal(np.delete(perceived[r], i, axis=0), np.delete(fleet.positions, i, axis=0))
-        for r, i in enumerate(robots.tolist()))  # fmt: skip
+    same = perceived is None
+    if not same and (pair_margin is None or not np.any(pair_margin)):  # every view the fleet as it is (but its own)
+        others = np.ones(perceived.shape[:2], dtype=bool)
+        others[np.arange(len(robots)), robots] = False
+        same = bool(np.array_equal(perceived[others], np.broadcast_to(fleet.positions, perceived.shape)[others]))
     if same:  # every robot sees the fleet as it is: one pass serves all
         return give_way(take_turns(fleet, obstacles, opts), opts, room)
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)

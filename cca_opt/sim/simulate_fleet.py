@@ -613,8 +613,9 @@ def _runner(method, sc: FleetScenario, opts):
             if robots is not None:
                 nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
                 extra = None if extra is None else extra[robots]
-            ds = decide_many(fleet, robots, sc.obstacles, perceived=views, neighbour_lists=nbrs, pair_margin=extra,
-                             reciprocal=method == "fcca", **opts)  # fmt: skip
+            # nothing hides the fleet (no noise, no delay): every view is the fleet as it is, read once
+            ds = decide_many(fleet, robots, sc.obstacles, perceived=views if noisy else None, neighbour_lists=nbrs,
+                             pair_margin=extra, reciprocal=method == "fcca", **opts)  # fmt: skip
             pair = len(fleet) == 2
             sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
             return np.array([d.velocity for d in ds]), [d.status for d in ds], sides

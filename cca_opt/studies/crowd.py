@@ -217,13 +217,28 @@ def _judge(name, measured, limit, op, unit=""):
     return judge(name, measured, unit, limit, op)
 
 
-#: The decision time per agent-step over pyrvo's that the quick benchmark measured before the safety theorem
-#: (docs/crowd_bench.txt of that version: 23.9x); the target allows 1.2x of it.
-TIME_BEFORE = 23.9
+#: The decision time per agent-step over pyrvo's that the quick benchmark measured at the start of the flows' work
+#: (docs/crowd_bench.json of commit c44e8d3: 13.9x); the target allows 1.2x of it.
+TIME_BEFORE = 13.9
+#: The closest pair of every CCA run, at least this share of its combined radius (unless the run starts closer).
+CLEARANCE_TARGET = 1.05
+#: Every circle's makespan, at most this many times the ideal.
+CIRCLE_MAKESPAN = 1.5
+
+
+def start_separation(row) -> float:
+    """The closest pair at a run's start, over its combined radius (the scenario as the run built it)."""
+    from ..sim.fleet_scenarios import get_fleet_scenario
+
+    f = get_fleet_scenario(row["scenario"], n=row["n"], seed=row["seed"]).fleet
+    p, r = f.positions, f.radius
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1)) / (r[:, None] + r[None, :])
+    np.fill_diagonal(d, np.inf)
+    return float(d.min()) if len(f) > 1 else math.inf
 
 
 def targets(rows) -> list[dict]:
-    """The targets of the crowd benchmark (the issue "Crowds that never touch and never freeze", §5)."""
+    """The targets of the crowd benchmark (the issue "Flows"): contacts, success, clearance, makespan, time."""
     out = []
     cca = [r for r in rows if r["label"] == CCA]
     if not cca:
@@ -233,25 +248,25 @@ def targets(rows) -> list[dict]:
     worst = min(cca, key=lambda r: r["success_rate"])
     out.append(_judge(f"every CCA run: success rate (worst: {worst['family']} N={worst['n']} seed {worst['seed']})",
                       worst["success_rate"], 1.0, ">="))  # fmt: skip
+    judged = [r for r in cca if start_separation(r) >= CLEARANCE_TARGET]  # a run that starts closer is not judged
+    if judged:
+        w = min(judged, key=lambda r: r["min_separation"])
+        out.append(_judge(f"every CCA run that starts farther apart: the closest pair over its combined radius "
+                          f"(worst: {w['family']} N={w['n']} seed {w['seed']})", w["min_separation"],
+                          CLEARANCE_TARGET, ">="))  # fmt: skip
     circ = [r for r in cca if r["family"] in ("circle", "circle_jittered")]
     if circ:
         w = max(circ, key=lambda r: r["makespan_ratio"])
         out.append(_judge(f"circles: makespan over ideal (worst: {w['family']} N={w['n']} seed {w['seed']})",
-                          w["makespan_ratio"], 1.5, "<=", "x"))  # fmt: skip
+                          w["makespan_ratio"], CIRCLE_MAKESPAN, "<=", "x"))  # fmt: skip
     for fam in ("blocks", "doorway"):
         for n in sorted({r["n"] for r in cca if r["family"] == fam}):
             mine = [r for r in cca if r["family"] == fam and r["n"] == n]
-            orca = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == "orca/pyrvo"]
-            if mine and orca:  # a run that does not finish is within nobody's
-                t = _judge(f"{fam} N={n}: makespan within ORCA's", mine[0]["makespan_ratio"],
-                           orca[0]["makespan_ratio"], "<=", "x")
+            ref = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == "barrier/clarabel"]
+            if mine and ref:  # a run that does not finish is within nobody's
+                t = _judge(f"{fam} N={n}: makespan within the centralised barrier QP's", mine[0]["makespan_ratio"],
+                           ref[0]["makespan_ratio"], "<=", "x")
                 out.append({**t, "met": bool(t["met"] and np.isfinite(mine[0]["makespan_ratio"]))})
-    for n in sorted({r["n"] for r in cca if r["family"] == "robotarium"}):
-        mine = [r for r in cca if r["family"] == "robotarium" and r["n"] == n]
-        bar = [r for r in rows if r["family"] == "robotarium" and r["n"] == n and r["label"] == "barrier/clarabel"]
-        if mine and bar:
-            out.append(_judge(f"robotarium N={n}: makespan below the barrier certificates' (gamma = 1/dt)",
-                              mine[0]["makespan_ratio"], bar[0]["makespan_ratio"], "<=", "x"))  # fmt: skip
     uni = [r for r in rows if r["label"] == "fcca-unicycle/dual"]
     if uni:
         out.append(_judge("every unicycle CCA run (Robotarium swap, circles): contacts on the arcs",
