@@ -98,8 +98,8 @@ BACKENDS: dict[str, Backend] = {
 
 #: Order in which ``backend="auto"`` tries the backends of each method: the exact solver
 #: formulations first (the toolkit's programs), then the solver-free exact ``dual``, the
-#: local NLP, the reference searches last. ``dual`` needs only NumPy, so ``auto`` is exact
-#: on any install.
+#: local NLP, the reference searches last. ``dual`` needs only the core dependencies (NumPy and
+#: numba), so ``auto`` is exact on any install.
 AUTO_ORDER = {
     "fcca": ("clarabel", "cvxpy", "dual", "ipopt", "grid"),
     "dcca": ("clarabel", "cvxpy", "dual", "grid"),
@@ -133,7 +133,7 @@ def resolve_backend(method: str, backend: str = "auto") -> Backend:
         return spec  # the hot path: a named, installed backend
     installed = available_backends()[method]
     if backend == "auto":
-        return BACKENDS[installed[0]]  # dual, grid and analytic need only NumPy
+        return BACKENDS[installed[0]]  # dual, grid and analytic need only the core dependencies
     known = AUTO_ORDER[method]
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise BackendNotFound(

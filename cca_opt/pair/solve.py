@@ -135,7 +135,7 @@ def solve(
         A keyword of :data:`cca_opt.pair.registry.BACKENDS` or ``"auto"`` (the first
         installed of :data:`cca_opt.pair.registry.AUTO_ORDER`: clarabel, cvxpy, dual, ipopt,
         grid for fcca; clarabel, cvxpy, dual, grid for dcca; analytic for scca; on a
-        base install ``dual``, exact with NumPy alone).
+        base install ``dual``, exact with the core dependencies alone, NumPy and numba).
     **options
         ``tie_break`` ("right" or "left"), ``tie_tol``, ``tol``, ``gap_tol``, ``horizon``
         and ``separation`` for every backend, and the backend's own

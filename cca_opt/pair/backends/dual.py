@@ -1,4 +1,4 @@
-"""``dual``: the per-piece programs solved exactly without an optimisation solver (NumPy only).
+"""``dual``: the per-piece programs solved exactly without an optimisation solver (NumPy and numba only).
 
 FCCA: each piece's program by its one-multiplier dual (:mod:`cca_opt.pair.duality`), the
 best piece by the tie-break rule; vectorised over encounters and pieces in ``solve_batch``,
