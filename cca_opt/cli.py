@@ -115,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="backend options as a JSON object, e.g. '{\"resolution\": 32}'")
     p.set_defaults(func=_cmd_solve)
 
-    from .sim.cli import add_crowd_parser, add_simulate_parser
+    from .sim.commands import add_crowd_parser, add_simulate_parser
     from .studies.commands import (
         add_bench_parser,
         add_crowd_bench_parser,

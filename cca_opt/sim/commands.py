@@ -1,4 +1,4 @@
-"""``cca-opt simulate``."""
+"""The ``simulate`` and ``crowd`` sub-commands of ``cca-opt`` (the closed loops)."""
 
 from __future__ import annotations
 
