@@ -2,8 +2,9 @@
 
 Robot i, with itself as A:
 
-1. takes its neighbours: the nearest ``max_neighbours`` within the reaction radius (its intent), and
-   every robot that could reach it within the step ``time_step`` (its safety), whatever their count;
+1. takes its neighbours: the nearest ``max_neighbours`` within the reaction radius (its intent,
+   :mod:`cca_opt.fleet.neighbours`), and every robot that could reach it within the step ``time_step``
+   (its safety, :func:`within_reach`), whatever their count;
 2. solves each neighbour pair's FCCA exactly (:func:`cca_opt.fleet.pieces.pair_pieces`), in the
    pair's own orientation, so that both robots of a pair compute the same;
 3. stacks its half-planes (:mod:`cca_opt.fleet.constraints`), one function per kind: the pairs'
@@ -51,6 +52,7 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import ROUNDS, give_way
+from .neighbours import neighbours
 from .obstacles import check_obstacles
 from .passages import take_turns
 from .pieces import obstacle_pieces, pair_pieces
@@ -127,29 +129,6 @@ OPTIONS = {
 def check_decide_options(options: dict) -> dict:
     """The options completed with defaults, or :class:`ProblemError` naming a bad one."""
     return check_all(options, OPTIONS, "decide")
-
-
-def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
-    """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
-
-    A k-d tree (``scipy.spatial.cKDTree``) over the positions; one query for all robots.
-    """
-    positions = np.asarray(positions, dtype=float)
-    robots = np.asarray(robots, dtype=int)
-    n = len(positions)
-    k = min(max_neighbours + 1, n)
-    if max_neighbours == 0 or n == 1:
-        return [np.zeros(0, dtype=int) for _ in robots]
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(positions)
-    bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
-    dist, idx = tree.query(positions[robots], k=k, distance_upper_bound=bound * (1 + 1e-12))
-    idx = np.atleast_2d(idx)
-    keep = (idx < n) & (idx != robots[:, None])  # found within the radius, and not the robot itself
-    keep &= np.cumsum(keep, axis=1) <= max_neighbours  # the nearest max_neighbours of them
-    flat, ends = idx[keep], np.cumsum(keep.sum(axis=1)).tolist()
-    return [flat[a:b] for a, b in zip([0, *ends[:-1]], ends)]
 
 
 def within_reach(fleet, robots, perceived, pair_margin, opts):

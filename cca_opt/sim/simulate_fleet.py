@@ -45,6 +45,7 @@ from ..fleet.estimation import (
     noise_std,
     safety_extras,
 )
+from ..fleet.neighbours import perceived_neighbours
 from ..fleet.robots import Fleet
 from ..pair.geometry import norm, project_disk
 from .fleet_scenarios import FleetScenario, get_fleet_scenario, planned_size
@@ -80,25 +81,6 @@ def _views(rngs, pos, noise, sigma, robots=None, own=None):
         s = noise_std(dist, noise, sigma)
         out[i, others] = pos[others] + s[..., None] * rngs[i].standard_normal((n - 1, 2)) if n > 1 else pos[others]
     return out
-
-
-def _neighbour_lists(views, reaction: float, max_n: int, cooperative):
-    """Each robot's neighbours as it perceives them: within ``reaction``, nearest first, at most ``max_n``.
-
-    Its own entry of its row of ``views`` is where it is.
-    """
-    n = len(views)
-    if max_n == 0 or n == 0:
-        return [np.zeros(0, int) for _ in range(n)]
-    own = np.arange(n)
-    d = norm(views - views[own, own][:, None, :])  # (n, n): row i as robot i sees the others
-    d[own, own] = np.inf
-    rows, cols = np.nonzero(d <= reaction)  # row by row, each row's by index
-    order = np.lexsort((d[rows, cols], rows))  # by row, then nearest first, ties by index (a stable sort)
-    cols = cols[order]
-    ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
-    return [cols[a : min(b, a + max_n)] if cooperative[i] else np.zeros(0, int)
-            for i, (a, b) in enumerate(zip([0, *ends[:-1]], ends))]  # fmt: skip
 
 
 def _check(method, backend, seed, noise, sigma, margin, options, scenario):
@@ -609,7 +591,7 @@ def _runner(method, sc: FleetScenario, opts):
     if method in ("fcca", "vo"):
 
         def run(fleet, views, noisy, extra, robots=None):
-            nbrs = _neighbour_lists(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
+            nbrs = perceived_neighbours(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
             if robots is not None:
                 nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
                 extra = None if extra is None else extra[robots]

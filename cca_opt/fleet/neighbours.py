@@ -1,0 +1,66 @@
+"""The neighbours of a robot's intent: the nearest ``max_neighbours`` within the reaction radius, nearest first.
+
+One rule, from two views (``formulations/decentralised.md``, step 1 of the decision):
+
+- :func:`neighbours`: from the positions as they are (identical perception), one k-d tree query
+  (``scipy.spatial.cKDTree``) for every deciding robot; the decision's default;
+- :func:`perceived_neighbours`: from each robot's own view of the fleet (its own row of the views), as the
+  fleet simulator's robots take them (:func:`cca_opt.sim.simulate_fleet.simulate_fleet`).
+
+Tests: ``tests/test_decision.py``, ``tests/test_simulate_fleet.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..pair.geometry import norm
+
+
+def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
+    """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
+
+    A k-d tree (``scipy.spatial.cKDTree``) over the positions; one query for all robots.
+    """
+    positions = np.asarray(positions, dtype=float)
+    robots = np.asarray(robots, dtype=int)
+    n = len(positions)
+    k = min(max_neighbours + 1, n)
+    if max_neighbours == 0 or n == 1:
+        return [np.zeros(0, dtype=int) for _ in robots]
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(positions)
+    bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
+    dist, idx = tree.query(positions[robots], k=k, distance_upper_bound=bound * (1 + 1e-12))
+    idx = np.atleast_2d(idx)
+    keep = (idx < n) & (idx != robots[:, None])  # found within the radius, and not the robot itself
+    keep &= np.cumsum(keep, axis=1) <= max_neighbours  # the nearest max_neighbours of them
+    flat, ends = idx[keep], np.cumsum(keep.sum(axis=1)).tolist()
+    return [flat[a:b] for a, b in zip([0, *ends[:-1]], ends)]
+
+
+def perceived_neighbours(views, reaction_radius: float, max_neighbours: int, cooperative) -> list[np.ndarray]:
+    """Each robot's neighbours as it perceives them: :func:`neighbours`' rule, from its own row of ``views``.
+
+    ``views`` (N, N, 2): row i is where robot i perceives every robot, its own entry where it is. Its
+    neighbours lie within ``reaction_radius``, nearest first (ties by index), at most ``max_neighbours``;
+    a non-cooperative robot (``cooperative[i]`` False) takes none.
+    """
+    n = len(views)
+    if max_neighbours == 0 or n == 0:
+        return [np.zeros(0, int) for _ in range(n)]
+    own = np.arange(n)
+    d = norm(views - views[own, own][:, None, :])  # (n, n): row i as robot i sees the others
+    d[own, own] = np.inf
+    rows, cols = np.nonzero(d <= reaction_radius)  # row by row, each row's by index
+    order = np.lexsort((d[rows, cols], rows))  # by row, then nearest first, ties by index (a stable sort)
+    cols = cols[order]
+    ends = np.cumsum(np.bincount(rows, minlength=n)).tolist()
+    return [cols[a : min(b, a + max_neighbours)] if cooperative[i] else np.zeros(0, int)
+            for i, (a, b) in enumerate(zip([0, *ends[:-1]], ends))]  # fmt: skip
+
+
+__all__ = ["neighbours", "perceived_neighbours"]
