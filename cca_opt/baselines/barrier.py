@@ -30,6 +30,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import SolverError
 from ..pair.geometry import project_disk
+from .orca import RVO2
 
 #: The Robotarium's barrier gain (its cubic form).
 GAMMA = 100.0
@@ -74,7 +75,7 @@ class BarrierCertificates:
     """The barrier-certificate QP of a fleet: ``step(positions, preferred) -> velocities``."""
 
     def __init__(self, radius, v_max, gamma: float | None = None, safety_distance: float | None = None,
-                 form: str = "discrete", dt: float = 0.25):  # fmt: skip
+                 form: str = "discrete", dt: float = RVO2["dt"]):  # fmt: skip
         self.radius = np.asarray(radius, dtype=float)
         self.v_max = np.asarray(v_max, dtype=float)
         self.power = FORMS[form]

@@ -14,6 +14,11 @@ import numpy as np
 from ..exceptions import BackendNotFound, ProblemError
 from ..options import Option, positive
 
+#: RVO2's example parameters (its Circle and Blocks): the units of the fleet scenarios
+#: (:mod:`cca_opt.sim.fleet_scenarios`) and the baselines' defaults.
+RVO2 = {"radius": 1.5, "v_max": 2.0, "pref_speed": 1.0, "dt": 0.25, "neighbour_dist": 15.0, "max_neighbours": 10,
+        "horizon": 10.0}  # fmt: skip
+
 
 def _positive_or_none(name, value):
     return None if value is None else positive(name, value)

@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
+from ..pair.encounter import TIME_STEP
 from ..status import OVERLAP
 from .constraints import TIERS
 from .decision import check_decide_options, decide_many
@@ -219,7 +220,7 @@ class Controller:
     def __init__(self, radius: float = 1.0, v_max: float = 1.0, w_v: float = 1.0, w_e: float = 1.0,
                  pref_speed: float | None = None, arrival: float = 1.0, estimator: str = "none",
                  risk: float | None = None,
-                 noise: float = 0.0, sigma: float = 0.0, dt: float = 0.5, estimator_options: dict | None = None,
+                 noise: float = 0.0, sigma: float = 0.0, dt: float = TIME_STEP, estimator_options: dict | None = None,
                  kinematics: str = "holonomic", look_ahead: float | None = None, omega_max: float | None = None,
                  integration: str = "arc", **options):  # fmt: skip
         self.params = {

@@ -33,6 +33,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError, SolverError
 from ..options import Option, boolean, check_all, choice, fraction, horizon, positive
+from ..pair.encounter import TIME_STEP
 from ..pair.geometry import norm
 from ..pair.registry import COMMON_OPTIONS
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
@@ -59,8 +60,6 @@ from .pieces import obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
 from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
 
-#: The control period of the paper's experiments (Table 1) [s]: the default step.
-TIME_STEP = 0.5
 #: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
 OVERLAP_TOL = 1e-9
 #: The intent's default room beyond the combined radius, as a fraction of it.

@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
+from ..pair.encounter import TIME_STEP
 
 #: The risk of each pair's contact per step under noisy perception, unless given (the chance constraint of
 #: ``formulations/decentralised.md``): the simulators' and the Controller's default.
@@ -280,7 +281,7 @@ class Tracker:
         :data:`TRACKER_OPTIONS`: ``process_noise`` and ``velocity_noise``.
     """
 
-    def __init__(self, estimator: str = "none", *, dt: float = 0.5, noise: float = 0.05, sigma: float = 0.0,
+    def __init__(self, estimator: str = "none", *, dt: float = TIME_STEP, noise: float = 0.05, sigma: float = 0.0,
                  reaction_radius: float = math.inf, v_scale: float = 1.0, options: dict | None = None):  # fmt: skip
         self.estimator = check_estimator(estimator)
         self.dt = _validate.real("dt", dt, low=0.0)

@@ -28,7 +28,7 @@ import numpy as np
 from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..options import Option, check_all, choice, settings_dict
 from ..pair import registry
-from ..pair.geometry import PIECES, norm, pair_geometry
+from ..pair.geometry import PIECES, SEPARATION, norm, pair_geometry
 from ..pair.programs import FleetProgram, fleet_program
 from ..pair.registry import COMMON_OPTIONS
 from ..status import INACCURATE, INFEASIBLE, OPTIMAL
@@ -103,7 +103,7 @@ class FleetSolution:
     solve_time: float = 0.0
     extras: dict = field(default_factory=dict)
 
-    def residuals(self, fleet: Fleet, obstacles=(), horizon: float = math.inf, separation: float = 0.1) -> dict:
+    def residuals(self, fleet: Fleet, obstacles=(), horizon: float = math.inf, separation: float = SEPARATION) -> dict:
         """Relative residuals: per robot (speed), per pair and per robot-obstacle pair (distance to the pieces)."""
         return fleet_residuals(fleet, self.velocities, check_obstacles(obstacles), horizon, separation)
 

@@ -9,8 +9,11 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 
+#: The control period of the paper's experiments (Table 1) [s]: the default step of a decision, a
+#: :class:`~cca_opt.Controller` and an estimator.
+TIME_STEP = 0.5
 #: Paper Table 1 defaults.
-TABLE1 = {"radius": 1.0, "v_max": 1.0, "dt": 0.5, "reaction_radius": 7.0, "noise": 0.05}
+TABLE1 = {"radius": 1.0, "v_max": 1.0, "dt": TIME_STEP, "reaction_radius": 7.0, "noise": 0.05}
 
 #: A previous velocity may exceed its robot's speed limit by this fraction at most (the
 #: feasibility check's default tolerance): a robot cannot have moved faster than it can.

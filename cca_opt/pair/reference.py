@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .duality import solve_pieces
-from .geometry import CVO, choose_piece, dot, norm, project_disk
+from .geometry import CVO, DEFAULT_SIDE, TIE_TOL, choose_piece, dot, norm, project_disk
 from .programs import RELATIVE_PIECES, QuadraticPair, RelativeProgram, quadratic_pair, relative_program
 
 
@@ -41,7 +41,7 @@ def fcca_pieces(q: QuadraticPair, geometry: CVO, pieces=None) -> dict:
     }
 
 
-def fcca(encounter, geometry: CVO, tie_break: str = "right", tie_tol: float = 1e-7):
+def fcca(encounter, geometry: CVO, tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL):
     """The exact FCCA answer: ``(V_A, V_B, piece, per-piece costs, lower bound)``."""
     q = quadratic_pair(encounter)
     per = fcca_pieces(q, geometry)
@@ -116,7 +116,7 @@ def relative_programs(encounter, geometry: CVO, kind: str) -> dict:
     }
 
 
-def dcca(encounter, geometry: CVO, relative: str = "paper", tie_break: str = "right", tie_tol: float = 1e-7):
+def dcca(encounter, geometry: CVO, relative: str = "paper", tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL):
     """The exact DCCA answer: ``(V_A, V_B, piece, v*, per-piece stage-1 values)``."""
     progs = relative_programs(encounter, geometry, relative)
     per = {p: relative_side(prog) for p, prog in progs.items()}

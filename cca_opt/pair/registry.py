@@ -18,12 +18,12 @@ from dataclasses import dataclass
 from ..exceptions import BackendNotFound, ProblemError
 from ..options import Option, choice, fraction, horizon, positive
 from .certificate import GAP_TOL
-from .geometry import SEPARATION, SIDES, TIE_TOL
+from .geometry import DEFAULT_SIDE, SEPARATION, SIDES, TIE_TOL
 from .solution import FEASIBILITY_TOL
 
 #: Options that every method and backend accepts.
 COMMON_OPTIONS = {
-    "tie_break": Option("right", choice(*SIDES), "side taken when two pieces are equally good (keep-right)",
+    "tie_break": Option(DEFAULT_SIDE, choice(*SIDES), "side taken when two pieces are equally good (keep-right)",
                         "'left' or 'right'"),
     "tie_tol": Option(TIE_TOL, fraction, "relative tolerance under which two pieces tie", "a number in [0, 1)"),
     "tol": Option(FEASIBILITY_TOL, positive, "tolerance of the final feasibility check, relative to the speeds",

@@ -17,14 +17,11 @@ import numpy as np
 
 from .. import _validate
 from .._jsonio import read_object
+from ..baselines.orca import RVO2
 from ..exceptions import ProblemError
 from ..fleet.obstacles import Obstacle, check_obstacles
 from ..fleet.robots import Fleet
 from .scenario import PAPER_SCENARIOS
-
-#: RVO2's example parameters.
-RVO2 = {"radius": 1.5, "v_max": 2.0, "pref_speed": 1.0, "dt": 0.25, "neighbour_dist": 15.0, "max_neighbours": 10,
-        "horizon": 10.0}  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)

@@ -604,9 +604,9 @@ def _runner(method, sc: FleetScenario, opts):
 
         return run
     if method == "orca":
-        from ..baselines.orca import OrcaFleet
+        from ..baselines.orca import RVO2, OrcaFleet
 
-        t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else 10.0)
+        t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else RVO2["horizon"])
         orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
                          opts.get("time_horizon_obst", t_h))  # fmt: skip
 

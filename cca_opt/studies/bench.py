@@ -415,6 +415,7 @@ def _snapshot(n: int, t: float):
 def fleets(repeats: int) -> dict:
     """The fleet layer's decision times beside ORCA's and the barrier certificates', on the same states."""
     from ..baselines.barrier import BarrierCertificates
+    from ..baselines.orca import RVO2, OrcaFleet
     from ..fleet.decision import decide_many, neighbours
     from ..fleet.joint import solve_fleet
     from ..fleet.robot_program import solve_tiers
@@ -430,10 +431,9 @@ def fleets(repeats: int) -> dict:
     th = rng.uniform(-np.pi, np.pi, 11)
     ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
                  v_max=2.0, pref_speed=1.0)  # fmt: skip
-    opts = {"reaction_radius": 15.0, "max_neighbours": 10}
-    from ..baselines.orca import OrcaFleet
+    opts = {"reaction_radius": RVO2["neighbour_dist"], "max_neighbours": RVO2["max_neighbours"]}
 
-    orca11 = OrcaFleet(ring, (), 0.25, 15.0, 10, 10.0)
+    orca11 = OrcaFleet(ring, (), RVO2["dt"], RVO2["neighbour_dist"], RVO2["max_neighbours"], RVO2["horizon"])
     pref = preferred_velocities(ring)
     t = _median_times({"decide": lambda: decide_many(ring, [0], **opts),
                        "orca": lambda: orca11.step(ring.positions, ring.velocities, pref)}, 20 * repeats)  # fmt: skip
@@ -444,8 +444,9 @@ def fleets(repeats: int) -> dict:
     from ..fleet.pieces import pair_pieces
 
     o = check_decide_options(opts)
-    nb = neighbours(ring.positions, [0], 15.0, 10)
-    t_nb = _median_time(lambda: neighbours(ring.positions, [0], 15.0, 10), 20 * repeats)
+    nb = neighbours(ring.positions, [0], opts["reaction_radius"], opts["max_neighbours"])
+    t_nb = _median_time(lambda: neighbours(ring.positions, [0], opts["reaction_radius"], opts["max_neighbours"]),
+                        20 * repeats)  # fmt: skip
     i_idx, j_idx = np.zeros(len(nb[0]), int), nb[0]
     t_pairs = _median_time(lambda: pair_pieces(ring, costs, own, i_idx, j_idx, ring.positions[j_idx], o), 20 * repeats)
     t_rows = _median_time(lambda: robot_rows(ring, np.array([0]), (), o, None, nb), 20 * repeats)
@@ -462,11 +463,10 @@ def fleets(repeats: int) -> dict:
     # a whole fleet step: RVO2's circle of 250 mid-run (ORCA's state at 100 s)
     sc, crowd, orca = _snapshot(250, 100.0)
     pref = preferred_velocities(crowd)
-    t = _median_times({"cca": lambda: decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10,
-                                                  time_step=sc.dt),
+    t = _median_times({"cca": lambda: decide_many(crowd, None, **opts, time_step=sc.dt),
                        "orca": lambda: orca.step(crowd.positions, crowd.velocities, pref)}, 2 * repeats)  # fmt: skip
     fleet_step, rvo_step = t["cca"], t["orca"]
-    ds = decide_many(crowd, None, reaction_radius=15.0, max_neighbours=10, time_step=sc.dt)
+    ds = decide_many(crowd, None, **opts, time_step=sc.dt)
     out["fleet_step"] = {"robots": 250, "decide_many": fleet_step, "pyrvo_do_step": rvo_step,
                          "ratio_to_orca": fleet_step / rvo_step,
                          "statuses": {s: sum(d.status == s for d in ds) for s in STATUSES},
@@ -512,17 +512,17 @@ def scaling(repeats: int, sizes=SCALING_SIZES) -> dict:
 
     The fitted exponent ``b`` of ``t ~ N^b`` (least squares on the logs, N >= 64) of each.
     """
-    from ..baselines.orca import OrcaFleet
+    from ..baselines.orca import RVO2, OrcaFleet
     from ..fleet.decision import decide_many
     from ..sim.simulate_fleet import preferred_velocities
 
     def time_both(n):
         f = uniform_crowd(n)
-        orca = OrcaFleet(f, (), 0.25, 15.0, 10, 10.0)
+        orca = OrcaFleet(f, (), RVO2["dt"], RVO2["neighbour_dist"], RVO2["max_neighbours"], RVO2["horizon"])
         pref = preferred_velocities(f)
         reps = repeats if n <= 250 else max(2, repeats // 2)
-        t = _median_times({"cca": lambda: decide_many(f, None, reaction_radius=15.0, max_neighbours=10,
-                                                      time_step=0.25),
+        t = _median_times({"cca": lambda: decide_many(f, None, reaction_radius=RVO2["neighbour_dist"],
+                                                      max_neighbours=RVO2["max_neighbours"], time_step=RVO2["dt"]),
                            "orca": lambda: orca.step(f.positions, f.velocities, pref)}, 2 * reps)  # fmt: skip
         cca, rvo = t["cca"], t["orca"]
         return {"robots": n, "decide_many": cca, "pyrvo_do_step": rvo, "ratio": cca / rvo}
