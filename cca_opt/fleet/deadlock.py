@@ -65,9 +65,11 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
     away = np.where(i_first[:, None], p, -p)  # from the first robot to the second
     away = away / np.maximum(norm(away), 1e-12)[:, None]
     out, gives = fleet, np.zeros(len(i), dtype=bool)
+    ids = np.unique(np.concatenate([i, j]))  # the robots of the pairs: each one's own optimum is its own data
+    at_i, at_j = np.searchsorted(ids, i), np.searchsorted(ids, j)
     for _ in range(ROUNDS):
-        own = robot_costs(out).own_optima()
-        rel = own[i] - own[j]
+        own = robot_costs(out._moved(ids)).own_optima()
+        rel = own[at_i] - own[at_j]
         conflict = ~(valid & (dot(nn, rel[:, None, :]) <= b)).any(axis=1)
         if np.array_equal(conflict | gives, gives):
             break
@@ -77,5 +79,5 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
         back = np.flatnonzero(norm(retreat) > 0)
         way = np.full((n, 2), np.nan) if fleet.waypoints is None else fleet.waypoints.copy()
         way[back] = fleet.positions[back] + 1e3 * (fleet.radius[back] / norm(retreat[back]))[:, None] * retreat[back]
-        out = fleet.replace(waypoints=way)
+        out = fleet._moved(waypoints=way)
     return out

@@ -199,6 +199,46 @@ class Decision:
     extras: dict = field(default_factory=dict)
 
 
+class _Decided(Decision):
+    """A :class:`Decision` of a batch whose ``pieces`` and ``extras`` are made when first read.
+
+    A simulator reads the velocities and statuses of every step's decisions, and their rows seldom:
+    each decision's dictionaries are cut from the batch's arrays (:class:`_Batch`) on demand.
+    """
+
+    def __init__(self, velocity, status, neighbours, batch, slot):
+        self.velocity, self.status, self.neighbours = velocity, status, neighbours
+        self._batch, self._slot = batch, slot
+
+    def _unpack(self):
+        pieces, extras = self._batch.unpack(self._slot)
+        self.__dict__.update(pieces=pieces, extras=extras)
+
+    def __getattr__(self, name):  # pieces and extras, on the first read
+        if name in ("pieces", "extras") and "_batch" in self.__dict__:
+            self._unpack()
+            return self.__dict__[name]
+        raise AttributeError(name)
+
+    def __repr__(self):
+        return (f"Decision(velocity={self.velocity!r}, status={self.status!r}, neighbours={self.neighbours!r}, "
+                f"pieces={self.pieces!r}, extras={self.extras!r})")
+
+    def __eq__(self, other):
+        if not isinstance(other, Decision):
+            return NotImplemented
+        return all(_same(getattr(self, k), getattr(other, k)) for k in ("velocity", "status", "neighbours", "pieces",
+                                                                         "extras"))  # fmt: skip
+
+    __hash__ = None
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b)
+    return a == b
+
+
 def _rows_of(nbrs, reach_r, reach_j, n):
     """The (decider slot, robot) pairs of the intent and of the reach, once each: ``r, j, is_intent, is_reach``."""
     counts = [len(js) for js in nbrs]
@@ -297,15 +337,13 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
                                np.where(level[:, OBSTACLE:].max(axis=1) > 0, RELAXED, OPTIMAL))).astype(object)
     coop = fleet.cooperative[robots]
     residual = _verify(v, v_max, st, beta_kept, level, overlapping, coop, opts["tol"], robots)
-    out = _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start)
-    if unicycle:
+    wheels = None
+    if unicycle:  # each robot's wheel commands for its point's velocity (a passive robot's: the one it keeps)
         from .unicycle import wheel_commands
 
-        vw, om = wheel_commands(np.array([d.velocity for d in out]).reshape(-1, 2), headings[robots], ahead[robots],
-                                opts["time_step"])  # fmt: skip
-        for d, a, b in zip(out, vw.tolist(), om.tolist()):
-            d.extras["wheels"] = (a, b)
-    return out
+        executed = np.where(coop[:, None], v, fleet.velocities[robots]).reshape(-1, 2)
+        wheels = wheel_commands(executed, headings[robots], ahead[robots], opts["time_step"])
+    return _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start, wheels)
 
 
 @dataclass
@@ -427,12 +465,12 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
         near = np.flatnonzero(dist <= (step + room + extra) * (ROUNDS + 1))
         if len(near) < 2 and not obstacles:
             continue
-        sub = fleet.subset(near).replace(positions=seen[near])
+        sub = fleet._moved(near, positions=seen[near])
         mine = give_way(take_turns(sub, obstacles, opts), opts, room + extra)
         k = int(np.flatnonzero(near == i)[0])
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
-    return fleet.replace(waypoints=way) if changed else fleet
+    return fleet._moved(waypoints=way) if changed else fleet
 
 
 def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> np.ndarray:
@@ -481,45 +519,67 @@ class KeptRows(Mapping):
         return 4
 
 
-def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start) -> list[Decision]:
-    """The decisions as objects, each with its own rows (in tier order) and its pieces."""
-    pp, intent, r_idx, j_idx = built.pp, built.intent, built.r_idx, built.j_idx
-    coop, nbrs, rows = fleet.cooperative[robots], built.nbrs, built.rows
-    R = len(robots)
+def _decisions(fleet, robots, v, status, st, built, beta_kept, level, residual, start, wheels=None) -> list[Decision]:
+    """The decisions as objects; each one's rows (in tier order) and pieces are cut from the batch when read."""
+    batch = _Batch(fleet, robots, status, st, built, beta_kept, level, residual, wheels)
+    coop = fleet.cooperative[robots].tolist()
+    status_list = status.tolist()
+    v_out, nbrs = v.copy(), built.nbrs
+    none = np.zeros(0, int)
+    out = [_Decided(v_out[r], status_list[r], nbrs[r], batch, r) if coop[r] else
+           _Decided(fleet.velocities[i].copy(), PASSIVE, none, batch, r) for r, i in enumerate(robots.tolist())]
+    batch.time = (time.perf_counter() - start) / max(len(out), 1)
+    return out
 
-    def by_robot(r_of, *columns):  # each column's entries per decider slot, in their order (a stable sort)
-        order = np.argsort(r_of, kind="stable")
-        bounds = np.searchsorted(r_of[order], np.arange(R + 1)).tolist()
-        cols = [np.asarray(c)[order].tolist() for c in columns]
-        return [[c[a:b] for c in cols] for a, b in zip(bounds[:-1], bounds[1:])]
 
-    intent_of = by_robot(r_idx[intent], j_idx[intent], chosen_pieces(pp)[intent], ~pp["safe"][intent])
-    reach = by_robot(built.reach_r, built.reach_j)
-    pair_gap = float(np.max(pp["gap"], initial=0.0))
-    status_list, res_list, levels, counts = status.tolist(), residual.tolist(), level.tolist(), st.counts.tolist()
-    worst = level.max(axis=1, initial=0.0).tolist()
-    v_out, coop = v.copy(), coop.tolist()
-    out = []
-    for r, i in enumerate(robots.tolist()):
-        w = counts[r]
+class _Batch:
+    """What a batch's decisions report beyond their velocities and statuses, per decider slot, on demand."""
+
+    def __init__(self, fleet, robots, status, st, built, beta_kept, level, residual, wheels):
+        self.fleet, self.robots, self.status, self.st, self.built = fleet, robots, status, st, built
+        self.beta_kept, self.level, self.residual, self.wheels = beta_kept, level, residual, wheels
+        self.time, self._grouped = 0.0, None
+
+    def _group(self):
+        built, R = self.built, len(self.robots)
+        pp, intent, r_idx, j_idx = built.pp, built.intent, built.r_idx, built.j_idx
+
+        def by_robot(r_of, *columns):  # each column's entries per decider slot, in their order (a stable sort)
+            order = np.argsort(r_of, kind="stable")
+            bounds = np.searchsorted(r_of[order], np.arange(R + 1)).tolist()
+            cols = [np.asarray(c)[order].tolist() for c in columns]
+            return [[c[a:b] for c in cols] for a, b in zip(bounds[:-1], bounds[1:])]
+
+        self._grouped = (by_robot(r_idx[intent], j_idx[intent], chosen_pieces(pp)[intent], ~pp["safe"][intent]),
+                         by_robot(built.reach_r, built.reach_j), float(np.max(pp["gap"], initial=0.0)))  # fmt: skip
+        return self._grouped
+
+    def unpack(self, r: int):
+        """Robot slot ``r``'s ``pieces`` and ``extras``."""
+        intent_of, reach, pair_gap = self._grouped or self._group()
+        st, built = self.st, self.built
+        w = int(st.counts[r])
         js, names, hits = intent_of[r]
-        extras = {"constraints": KeptRows(st, r, w, rows.source), "levels": dict(zip(TIERS, levels[r])),
-                  "pair_gap": pair_gap, "predicted": [j for j, hit in zip(js, hits) if hit],
-                  "within_reach": reach[r][0], "residual": res_list[r]}  # fmt: skip
-        if not coop[r]:
-            out.append(Decision(fleet.velocities[i].copy(), PASSIVE, np.zeros(0, int), {}, extras))
-            continue
+        extras = {"constraints": KeptRows(st, r, w, built.rows.source),
+                  "levels": dict(zip(TIERS, self.level[r].tolist())), "pair_gap": pair_gap,
+                  "predicted": [j for j, hit in zip(js, hits) if hit], "within_reach": reach[r][0],
+                  "residual": float(self.residual[r])}  # fmt: skip
+        if not self.fleet.cooperative[self.robots[r]]:
+            extras["time"] = self.time
+            return {}, self._wheels(r, extras)
         pcs = dict(zip(js, names))
         for k, names_k in enumerate(built.obstacle_pieces):
             pcs[("obstacle", k)] = names_k[r]
-        if status_list[r] != OPTIMAL:
-            extras["violation"] = worst[r]
-            extras["kept_beta"] = beta_kept[r, :w]
-        out.append(Decision(v_out[r], status_list[r], nbrs[r], pcs, extras))
-    elapsed = time.perf_counter() - start
-    for d in out:
-        d.extras["time"] = elapsed / max(len(out), 1)
-    return out
+        if self.status[r] != OPTIMAL:
+            extras["violation"] = float(self.level[r].max(initial=0.0))
+            extras["kept_beta"] = self.beta_kept[r, :w]
+        extras["time"] = self.time
+        return pcs, self._wheels(r, extras)
+
+    def _wheels(self, r, extras):
+        if self.wheels is not None:
+            extras["wheels"] = (float(self.wheels[0][r]), float(self.wheels[1][r]))
+        return extras
 
 
 def decide(fleet: Fleet, i: int, obstacles=(), **options) -> Decision:

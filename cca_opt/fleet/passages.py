@@ -158,7 +158,7 @@ def take_turns(fleet, obstacles, opts):
         behind = np.sum((pos[wait] - spot) * face, axis=1) < 0
         way[wait] = np.where(behind[:, None], pos[wait], spot)
         changed = True
-    return fleet.replace(waypoints=way) if changed else fleet
+    return fleet._moved(waypoints=way) if changed else fleet
 
 
 __all__ = ["APPROACH", "LANES", "Passage", "passages", "take_turns"]

@@ -9,6 +9,7 @@ cost to one convex quadratic, ``J_i(V) = k_i |V - c_i|^2 + J_i(c_i)``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -176,20 +177,21 @@ class Fleet:
     def __len__(self) -> int:
         return len(self.positions)
 
-    @property
+    @cached_property
     def has_objective(self) -> np.ndarray:
         """Per robot: whether its objective (a goal or a desired direction) is given; else it is inferred."""
         out = self.has_goal.copy()
         if self.directions is not None:
             out |= ~np.isnan(self.directions)
+        out.setflags(write=False)
         return out
 
-    @property
+    @cached_property
     def has_goal(self) -> np.ndarray:
         """Per robot: whether its objective is a goal (else the paper's desired direction)."""
-        if self.goals is None:
-            return np.zeros(len(self), dtype=bool)
-        return ~np.isnan(self.goals).any(axis=1)
+        out = np.zeros(len(self), dtype=bool) if self.goals is None else ~np.isnan(self.goals).any(axis=1)
+        out.setflags(write=False)
+        return out
 
     def preferred_velocities(self) -> np.ndarray:
         """Each goal robot's preferred velocity: ``pref_speed (g - p) / max(|g - p|, arrival)``.
@@ -227,6 +229,31 @@ class Fleet:
         index = np.asarray(index)
         return Fleet(**{k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in
                         ((k, getattr(self, k)) for k in _FIELDS)})  # fmt: skip
+
+    def _moved(self, index=None, **arrays) -> Fleet:
+        """The robots at ``index`` (default all), with new ``positions``, ``velocities`` or ``waypoints``, unchecked.
+
+        For the decision's own copies within a step (each robot's view, the liveness rules' waypoints): every
+        field was checked when this fleet was made, and the new arrays are the package's own, of the right
+        shape and finite (a waypoint's row NaN where there is none), the velocities within the limits.
+        """
+        if not set(arrays) <= {"positions", "velocities", "waypoints"}:
+            raise ValueError(f"_moved changes positions, velocities and waypoints only, got {sorted(arrays)}")
+        out = object.__new__(Fleet)
+        state = out.__dict__
+        state.update(self.__dict__)
+        if index is not None:
+            index = np.asarray(index)
+            for k, v in self.__dict__.items():
+                if isinstance(v, np.ndarray):
+                    state[k] = v[index]
+                    state[k].setflags(write=False)
+        for k, v in arrays.items():
+            arr = None if v is None else np.array(v, dtype=float)
+            if arr is not None:
+                arr.setflags(write=False)
+            state[k] = arr
+        return out
 
     @classmethod
     def from_encounter(cls, encounter: Encounter) -> Fleet:
@@ -294,10 +321,13 @@ def robot_costs(fleet: Fleet) -> RobotCosts:
     """
     g = fleet.has_goal
     vm, w_v, w_e, v = fleet.v_max, fleet.w_v, fleet.w_e, fleet.velocities
-    k = np.where(g, (w_v + w_e) / (vm * vm), curvature_of(vm, w_e))
-    r = np.where(g, 0.0, np.nan_to_num(fleet.directions if fleet.directions is not None else np.zeros(len(fleet))))
-    c = direction_centre(v, r, vm, w_v, w_e)
-    const = w_v * (-dot(c, unit(r)) / vm) + w_e * dot(c - v, c - v) / (vm * vm)
+    if g.all():  # goals alone (the crowds' usual case): the goal's form below sets every entry
+        k, c, const = (w_v + w_e) / (vm * vm), np.empty((len(fleet), 2)), np.empty(len(fleet))
+    else:
+        k = np.where(g, (w_v + w_e) / (vm * vm), curvature_of(vm, w_e))
+        r = np.where(g, 0.0, np.nan_to_num(fleet.directions if fleet.directions is not None else np.zeros(len(fleet))))
+        c = direction_centre(v, r, vm, w_v, w_e)
+        const = w_v * (-dot(c, unit(r)) / vm) + w_e * dot(c - v, c - v) / (vm * vm)
     if g.any():
         u = fleet.preferred_velocities()[g]
         cg = (w_v[g, None] * u + w_e[g, None] * v[g]) / (w_v[g] + w_e[g])[:, None]
