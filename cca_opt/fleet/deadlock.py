@@ -24,11 +24,13 @@ from .robots import robot_costs
 ROUNDS = 4
 
 
-def give_way(fleet, opts, radius_margin: float = 0.0):
+def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     """The fleet with every yielding robot heading away from those it yields to (its waypoint), from its own data.
 
     The rule is applied in rounds: a robot that yields heads away, which can put it in conflict
     with the robots behind it, which then yield to it if it is stuck; at most :data:`ROUNDS`.
+    ``only``: the one robot whose waypoint the caller reads (a robot applying the rule from its own view); the
+    fleet is returned as it is when that robot yields to nobody, as only a robot that yields gets a waypoint.
     """
     n = len(fleet)
     theta = opts["right_of_way"]
@@ -41,27 +43,28 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
     idx = np.flatnonzero(fleet.cooperative & fleet.has_goal)
     if not (slow.any() or (home[idx].any() and not home[idx].all())) or idx.size < 2:
         return fleet
+    dt = opts["time_step"]
+    if only is not None:  # the one robot read gets a waypoint only if it yields within some pair: else nothing to do
+        if not (fleet.cooperative[only] and fleet.has_goal[only]):
+            return fleet
+        others = idx[idx != only]
+        lo, hi = np.minimum(others, only), np.maximum(others, only)  # each pair in the order of the rule below
+        keep, _, _, lo_first = _stalled(fleet, lo, hi, home, slow, radius_margin, dt)
+        if not np.any(keep & (np.where(lo_first, hi, lo) == only)):
+            return fleet
     from scipy.spatial import cKDTree
 
-    dt = opts["time_step"]
     reach = 2 * float(fleet.radius.max()) + radius_margin + 2 * float(fleet.v_max.max()) * dt
     pairs = np.array(sorted(cKDTree(fleet.positions[idx]).query_pairs(reach)), dtype=int).reshape(-1, 2)
     if not len(pairs):
         return fleet
     i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
-    p = fleet.positions[j] - fleet.positions[i]
-    rr = fleet.radius[i] + fleet.radius[j] + radius_margin
-    # the pair's first robot has the right of way, unless it is home and the other is not
-    i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
-    # the robot with the right of way is stuck, and the two are within a step's reach
-    # (a robot at its goal makes way for one that is not, however fast that one still goes)
-    keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
-                                                                       (home[i] != home[j]))  # fmt: skip
+    keep, p, rr, i_first = _stalled(fleet, i, j, home, slow, radius_margin, dt)
     i, j, p, rr, i_first = i[keep], j[keep], p[keep], rr[keep], i_first[keep]
     if not len(i):
         return fleet
-    nn, valid, b = stacked(pair_geometry(p, rr, opts["horizon"]))
     giver = np.where(i_first, j, i)  # the second robot yields to the first
+    nn, valid, b = stacked(pair_geometry(p, rr, opts["horizon"]))
     away = np.where(i_first[:, None], p, -p)  # from the first robot to the second
     away = away / np.maximum(norm(away), 1e-12)[:, None]
     out, gives = fleet, np.zeros(len(i), dtype=bool)
@@ -81,3 +84,18 @@ def give_way(fleet, opts, radius_margin: float = 0.0):
         way[back] = fleet.positions[back] + 1e3 * (fleet.radius[back] / norm(retreat[back]))[:, None] * retreat[back]
         out = fleet._moved(waypoints=way)
     return out
+
+
+def _stalled(fleet, i, j, home, slow, radius_margin, dt):
+    """The pairs ``(i, j)`` (``i < j``) whose robot with the right of way is stuck: ``keep, p, rr, i_first``.
+
+    The pair's first robot has the right of way, unless it is home and the other is not; the pair is kept
+    when that robot is stuck (or one robot is home and the other not: a robot at its goal makes way for one
+    that is not, however fast that one still goes), and the two are within a step's reach.
+    """
+    p = fleet.positions[j] - fleet.positions[i]
+    rr = fleet.radius[i] + fleet.radius[j] + radius_margin
+    i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
+    keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
+                                                                       (home[i] != home[j]))  # fmt: skip
+    return keep, p, rr, i_first

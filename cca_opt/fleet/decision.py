@@ -466,8 +466,8 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
         if len(near) < 2 and not obstacles:
             continue
         sub = fleet._moved(near, positions=seen[near])
-        mine = give_way(take_turns(sub, obstacles, opts), opts, room + extra)
         k = int(np.flatnonzero(near == i)[0])
+        mine = give_way(take_turns(sub, obstacles, opts), opts, room + extra, only=k)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
     return fleet._moved(waypoints=way) if changed else fleet

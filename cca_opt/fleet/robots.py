@@ -203,10 +203,13 @@ class Fleet:
         instead. NaN for a robot with a desired direction; a robot whose objective is not given prefers its
         observed velocity (:func:`observed_costs`).
         """
+        g = self.has_goal
+        if self.waypoints is None and g.all():  # goals alone, no waypoint: the general form below, at once
+            to_goal = self.goals - self.positions
+            return (self.pref_speed / np.maximum(norm(to_goal), self.arrival))[:, None] * to_goal
         out = np.full((len(self), 2), np.nan)
         unknown = ~self.has_objective
         out[unknown] = self.velocities[unknown]
-        g = self.has_goal
         if g.any():
             to_goal = self.goals[g] - self.positions[g]
             dist = norm(to_goal)
