@@ -464,11 +464,15 @@ class Controller:
                                    "neighbour needs its own (the controller remembers each by its id)")  # fmt: skip
             seen[i] = k
         assumed = {}
-        for i, r in zip(ids, others):
-            if r["cooperative"] and "goal" not in r and "direction" not in r:
-                guess = assumed_objective(r["velocity"], r["v_max"], r["position"], r.get("heading"))
-                r.update(guess)
-                assumed[i] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in guess.items()}
+        blind = [k for k, r in enumerate(others) if r["cooperative"] and "goal" not in r and "direction" not in r]
+        if blind:  # one call for every neighbour whose objective is not given (the rule is per robot)
+            heads = [others[k].get("heading", np.nan) for k in blind]
+            dirs, goals = assumed_objectives([others[k]["velocity"] for k in blind], [others[k]["v_max"] for k in blind],
+                                             [others[k]["position"] for k in blind], heads)  # fmt: skip
+            for k, d, g in zip(blind, dirs.tolist(), goals):
+                guess = {"direction": d} if not math.isnan(d) else {"goal": g.copy()}
+                others[k].update(guess)
+                assumed[ids[k]] = {key: (v.tolist() if isinstance(v, np.ndarray) else v) for key, v in guess.items()}
         obstacles = check_obstacles(obstacles)
         centres, stds, margin = self._estimates(me, others, ids)
         me["key"] = _OWN
