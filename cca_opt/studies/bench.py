@@ -324,6 +324,11 @@ def ratios(res: dict) -> dict:
         out["decide, 10 neighbours / ORCA agent-step"] = (f["one_robot"]["ratio_to_orca"], True)
         out["250-robot step / pyrvo do_step"] = (f["fleet_step"]["ratio_to_orca"], True)
         out["solve_fleet N=20 / barrier QP"] = (f["joint_20"]["ratio"], True)
+        for kin in ("holonomic", "unicycle"):
+            c = f.get("controller", {}).get(kin)
+            if c:
+                out[f"Controller.step ({kin}) / decide"] = (c["ratio_to_decide"], True)
+                out[f"Controller.step ({kin}) / ORCA agent-step"] = (c["ratio_to_orca"], True)
     return out
 
 
@@ -336,7 +341,9 @@ def targets(res: dict) -> list[dict]:
              "<")]  # fmt: skip
     for name, limit in (("fcca/clarabel / ORCA query", 10.0), ("fcca/dual / ORCA query", 10.0),
                         ("scca/analytic / ORCA query", 2.0), ("decide, 10 neighbours / ORCA agent-step", 20.0),
-                        ("250-robot step / pyrvo do_step", 3.0), ("solve_fleet N=20 / barrier QP", 1.0)):  # fmt: skip
+                        ("250-robot step / pyrvo do_step", 3.0), ("solve_fleet N=20 / barrier QP", 1.0),
+                        ("Controller.step (holonomic) / decide", 1.0),
+                        ("Controller.step (unicycle) / decide", 1.0)):  # fmt: skip
         if name in r:
             rows.append((f"{name} <= {limit:g}", r[name][0], "x", limit, "<="))
     return [judge(*row) for row in rows]
@@ -481,6 +488,66 @@ def fleets(repeats: int) -> dict:
     out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
                        "ratio": joint / barrier, "rows": sol.extras["items"],
                        "solver_time": float(sum(c["time"] for c in sol.extras["solver_calls"]))}  # fmt: skip
+    out["controller"] = controller_loop(repeats)
+    return out
+
+
+def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
+    """``Controller.step`` in a user's loop: ``n`` robots swapping on a circle, each its own Controller.
+
+    Every step each robot's Controller is given its own state and its neighbours as observed (their
+    centres, velocities, radii and ids; no goal), and, on the same state, ``decide`` is timed for that
+    robot with the fleet as given and one pyrvo ``do_step`` for the fleet (per agent). Holonomic robots
+    and differential drive (omega_max 2 rad/s, IR-SIM's); the first step (the caches' warm-up) is not counted.
+    """
+    from ..baselines.orca import OrcaFleet
+    from ..fleet.controller import Controller
+    from ..fleet.decision import decide
+    from ..fleet.robots import Fleet
+
+    steps = max(10, 8 * repeats)
+    ang = 2 * np.pi * np.arange(n) / n
+    out = {"robots": n, "steps": steps, "dt": dt}
+    for kin in ("holonomic", "unicycle"):
+        pos = 8.0 * np.stack([np.cos(ang), np.sin(ang)], 1)
+        goals, head, vel = -pos, ang + np.pi, np.zeros((n, 2))
+        kw = {"radius": 0.5, "v_max": 1.0, "dt": dt}
+        if kin == "unicycle":
+            kw.update(kinematics="unicycle", omega_max=2.0)
+        ctrls = [Controller(**kw) for _ in range(n)]
+        t_ctrl, t_dec, t_orca = [], [], []
+        for k in range(steps + 1):
+            fleet = Fleet(pos, vel, goals=goals, radius=0.5, v_max=1.0)
+            orca = OrcaFleet(fleet, (), dt, 15.0, 10, 10.0)
+            start = time.perf_counter()
+            orca.step(fleet.positions, fleet.velocities, fleet.preferred_velocities())
+            t_orca.append((time.perf_counter() - start) / n)
+            cmds = []
+            for i in range(n):
+                own = {"position": pos[i], "velocity": vel[i], "goal": goals[i]}
+                if kin == "unicycle":
+                    own["heading"] = head[i]
+                nbrs = [{"position": pos[j], "velocity": vel[j], "radius": 0.5, "id": j,
+                         **({"heading": head[j]} if kin == "unicycle" else {})} for j in range(n) if j != i]  # fmt: skip
+                start = time.perf_counter()
+                cmds.append(ctrls[i].step(own, nbrs))
+                t_ctrl.append(time.perf_counter() - start)
+                start = time.perf_counter()
+                decide(fleet, i, time_step=dt)
+                t_dec.append(time.perf_counter() - start)
+            if k == 0:  # the first step warms the caches
+                t_ctrl, t_dec, t_orca = [], [], []
+            for i, c in enumerate(cmds):
+                if kin == "unicycle":
+                    v, w = c.wheels
+                    head[i] += w * dt
+                    vel[i] = v * np.array([math.cos(head[i]), math.sin(head[i])])
+                else:
+                    vel[i] = c.velocity
+                pos[i] = pos[i] + vel[i] * dt
+        step, dec, agent = (float(np.median(t)) for t in (t_ctrl, t_dec, t_orca))
+        out[kin] = {"step": step, "decide": dec, "orca_agent_step": agent, "ratio_to_decide": step / dec,
+                    "ratio_to_orca": step / agent}  # fmt: skip
     return out
 
 
@@ -679,6 +746,16 @@ def format_tables(res: dict) -> str:
             f"{_fmt_time(j['solve_fleet_clarabel']).strip()} (Clarabel {_fmt_time(j['solver_time']).strip()}), "
             f"barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
         ]  # fmt: skip
+        c = f.get("controller")
+        if c:
+            lines.append(f"  Controller.step in a user's loop ({c['robots']} robots swapping on a circle, {c['steps']} steps, "
+                         "each robot given its neighbours as observed), per robot and step, beside decide for the same "
+                         "robot on the same state and one pyrvo agent-step:")  # fmt: skip
+            for kin in ("holonomic", "unicycle"):
+                k = c[kin]
+                lines.append(f"    {kin:<10} step {_fmt_time(k['step']).strip()}, decide {_fmt_time(k['decide']).strip()} "
+                             f"({k['ratio_to_decide']:.2f}x), ORCA agent-step {_fmt_time(k['orca_agent_step']).strip()} "
+                             f"({k['ratio_to_orca']:.0f}x)")  # fmt: skip
     if "scaling" in res:
         sc = res["scaling"]
         lines += ["", f"Scaling: one crowd step against N at a fixed density ({sc['spacing']:g} m grid, 15 m neighbour "
