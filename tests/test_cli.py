@@ -248,3 +248,18 @@ def test_the_crowd_prints_the_noise_model_it_ran(capsys):
     assert "noise 0.01" in head and "sigma" not in head, head
     assert main(["crowd", "--n", "2", "--dt", "0.5", "--no-progress"]) == 0
     assert "steps                    " in capsys.readouterr().out
+
+
+def test_a_closed_output_pipe_ends_quietly():
+    """``cca-opt ... | head``: when the reader goes away, the command stops with 141 (as a filter killed by
+    SIGPIPE does) and no traceback."""
+    import os
+
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first line
+    try:
+        p = subprocess.run([sys.executable, "-m", "cca_opt", "backends", "--options"], stdout=write,
+                           stderr=subprocess.PIPE, text=True, timeout=120)  # fmt: skip
+    finally:
+        os.close(write)
+    assert p.returncode == 141 and "Traceback" not in p.stderr, p.stderr
