@@ -190,3 +190,40 @@ def test_a_neighbour_without_goal_or_direction_is_taken_from_its_motion():
                      {"position": [0, 3], "velocity": [0, -1], "cooperative": False, "id": "walker"}])  # fmt: skip
     assert cmd.info["assumed"] == {"moving": {"direction": pytest.approx(math.pi)}, "resting": {"direction": 2.0},
                                    "omni": {"goal": [-3.0, 0.0]}}  # fmt: skip
+
+
+def _noisy_swap(seed=11, **ctrl):
+    """Eight robots swapping on a circle, each its own Controller, told of each neighbour only what a sensor gives:
+    its position with a 5 cm Gaussian error (a new draw for every observer), its velocity and its radius, never its
+    goal. Returns the closest approach over the combined radius, from the true positions in continuous time (the
+    discs move straight within a step), and each robot's distance to its goal at the end."""
+    from cca_opt.pair.geometry import min_distance
+
+    n, radius, dt, sigma = 8, 0.3, 0.25, 0.05
+    rng = np.random.default_rng(seed)
+    ang = 2 * np.pi * np.arange(n) / n
+    pos = 4.0 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    goals, vel = -pos, np.zeros((n, 2))
+    ctrls = [Controller(radius=radius, v_max=1.0, estimator="kalman", sigma=sigma, dt=dt, **ctrl) for _ in range(n)]
+    closest = np.inf
+    for _ in range(240):
+        new = np.array([ctrls[i].step({"position": pos[i], "velocity": vel[i], "goal": goals[i]},
+                                      [{"position": pos[j] + sigma * rng.standard_normal(2), "velocity": vel[j],
+                                        "radius": radius, "id": j} for j in range(n) if j != i]).velocity
+                        for i in range(n)])  # fmt: skip
+        assert np.all(np.hypot(*new.T) <= 1.0 + 1e-9)
+        i, j = np.triu_indices(n, 1)
+        closest = min(closest, float(np.min(min_distance(pos[i], pos[j], new[i], new[j], dt))))
+        pos, vel = pos + new * dt, new
+        if np.all(np.hypot(*(pos - goals).T) < 0.1):
+            break
+    return closest / (2 * radius), np.hypot(*(pos - goals).T)
+
+
+def test_controllers_fed_only_noisy_observations_keep_apart_judged_from_the_truth():
+    """A user's loop under noise, with the Controller's default risk (0.01 per pair and step): no two robots touch,
+    judged from the truth, and every robot arrives. Without the chance constraint (risk 0: each estimate taken as
+    the truth) the same loop touches."""
+    closest, left = _noisy_swap()
+    assert closest >= 1.0 and np.all(left < 0.1), (closest, left)
+    assert _noisy_swap(risk=0.0)[0] < 1.0  # the inflation is what keeps them apart
