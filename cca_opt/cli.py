@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cca-opt: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader of the output went away (``cca-opt ... | head``): stop quietly, as a filter does
+    except BrokenPipeError:  # the reader went away (``cca-opt ... | head``): stop quietly, as a filter does
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # the interpreter's last flush must not fail again
         return 141

@@ -467,7 +467,8 @@ class Controller:
         blind = [k for k, r in enumerate(others) if r["cooperative"] and "goal" not in r and "direction" not in r]
         if blind:  # one call for every neighbour whose objective is not given (the rule is per robot)
             heads = [others[k].get("heading", np.nan) for k in blind]
-            dirs, goals = assumed_objectives([others[k]["velocity"] for k in blind], [others[k]["v_max"] for k in blind],
+            dirs, goals = assumed_objectives([others[k]["velocity"] for k in blind],
+                                             [others[k]["v_max"] for k in blind],
                                              [others[k]["position"] for k in blind], heads)  # fmt: skip
             for k, d, g in zip(blind, dirs.tolist(), goals):
                 guess = {"direction": d} if not math.isnan(d) else {"goal": g.copy()}

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import norm
+from ..pair.geometry import norm, unit
 
 #: A passage narrower than this many robot diameters (with the intent's clearance) holds one stream at a time.
 LANES = 2.0
@@ -49,7 +49,7 @@ def _outline(obstacle, k: int = 16) -> np.ndarray:
     """An obstacle's boundary as points: a polygon's vertices, a disc's circle at ``k`` points."""
     if obstacle.kind == "disc":
         a = 2 * np.pi * np.arange(k) / k
-        return obstacle.centre + obstacle.radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+        return obstacle.centre + obstacle.radius * unit(a)
     return np.asarray(obstacle.vertices, dtype=float)
 
 

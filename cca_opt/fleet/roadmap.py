@@ -18,7 +18,7 @@ import heapq
 
 import numpy as np
 
-from ..pair.geometry import norm
+from ..pair.geometry import norm, unit
 from .obstacles import check_obstacles, segment_distance
 
 #: A disc obstacle's corners: this many points on a circle around it.
@@ -33,7 +33,7 @@ def _corners(obstacle, offset: float) -> np.ndarray:
         k = DISC_CORNERS
         ang = 2 * np.pi * (np.arange(k) + 0.5) / k
         r = (obstacle.radius + offset) / np.cos(np.pi / k)  # the polygon's edges clear the inflated disc
-        return obstacle.centre + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        return obstacle.centre + r * unit(ang)
     v = obstacle.vertices  # counter-clockwise
     e_in = v - np.roll(v, 1, axis=0)
     e_out = np.roll(v, -1, axis=0) - v

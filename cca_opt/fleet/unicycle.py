@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
+from ..pair.geometry import unit
 
 
 def _sinc(x):
@@ -178,7 +179,7 @@ def integrate_euler(positions, headings, v, omega, t):
     """Each unicycle's pose after one Euler step of ``t``: ``p + v t e(theta)``, ``theta + omega t``."""
     p, h = np.asarray(positions, dtype=float), np.asarray(headings, dtype=float)
     v, w = np.asarray(v, dtype=float), np.asarray(omega, dtype=float)
-    return p + (v * t)[..., None] * np.stack([np.cos(h), np.sin(h)], axis=-1), h + w * t
+    return p + (v * t)[..., None] * unit(h), h + w * t
 
 
 def check_unicycle(headings, look_ahead, omega_max, n: int):

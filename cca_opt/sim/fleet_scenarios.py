@@ -21,6 +21,7 @@ from ..baselines.orca import RVO2
 from ..exceptions import ProblemError
 from ..fleet.obstacles import Obstacle, check_obstacles
 from ..fleet.robots import Fleet
+from ..pair.geometry import unit
 from .scenario import PAPER_SCENARIOS
 
 
@@ -209,7 +210,7 @@ def circle(n: int = 250, seed: int = 0, jitter: float = 0.0) -> FleetScenario:
     """
     radius = _circle_radius(n)
     ang = 2 * np.pi * np.arange(n) / n
-    exact = radius * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    exact = radius * unit(ang)
     starts = _jittered(exact, jitter, seed, 2 * RVO2["radius"] + START_GAP) if jitter else exact
     name = f"circle_{n}" + (f"_jittered_{seed}" if jitter else "")
     return FleetScenario(_goal_fleet(starts, -exact), name=name, meta={"circle_radius": radius, "jitter": jitter})
@@ -313,7 +314,7 @@ def robotarium(n: int = 8, seed: int = 0) -> FleetScenario:
     if not 2 <= n <= 24:
         raise ProblemError(f"the robotarium scenario takes n in 2..24, got {n}")
     ang = 2 * np.pi * np.arange(n) / n
-    starts = ROBOTARIUM["circle"] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    starts = ROBOTARIUM["circle"] * unit(ang)
     fleet = _goal_fleet(starts, -starts, radius=ROBOTARIUM["radius"], v_max=ROBOTARIUM["v_max"],
                         pref_speed=ROBOTARIUM["pref_speed"], arrival=ROBOTARIUM["arrival"])  # fmt: skip
     return FleetScenario(fleet, dt=ROBOTARIUM["dt"], goal_tolerance=ROBOTARIUM["radius"], neighbour_dist=1.0,

@@ -9,6 +9,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 from ..pair.encounter import TABLE1
+from ..pair.geometry import unit
 
 #: The paper's three geometries: crossing angle beta between the desired directions.
 PAPER_SCENARIOS = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4}
@@ -109,7 +110,7 @@ class Scenario:
         beta = _validate.real("beta", beta)
         distance = _validate.real("distance", distance, low=0.0)
         dirs = np.array([0.0, beta])
-        e = np.stack([np.cos(dirs), np.sin(dirs)], axis=1)
+        e = unit(dirs)
         v_max_arr = _pair("v_max", v_max, low=0.0)
         return cls(
             positions=-distance * e,

@@ -47,7 +47,7 @@ from ..fleet.estimation import (
 )
 from ..fleet.neighbours import perceived_neighbours
 from ..fleet.robots import Fleet
-from ..pair.geometry import norm, project_disk
+from ..pair.geometry import norm, project_disk, unit
 from .fleet_scenarios import FleetScenario, get_fleet_scenario, planned_size
 from .records import (
     FLEET_METRIC_KEYS,
@@ -494,9 +494,9 @@ def check_dt(sc: FleetScenario, option: str = "dt") -> None:
 
 
 def _size(b: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if b < 1024 or unit == "PiB":
-            return f"{b:.3g} {unit}"
+    for prefix in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if b < 1024 or prefix == "PiB":
+            return f"{b:.3g} {prefix}"
         b /= 1024
     return f"{b:.3g} PiB"  # pragma: no cover
 
@@ -624,7 +624,7 @@ def _runner(method, sc: FleetScenario, opts):
             pref = preferred_velocities(fleet)
             if shake:
                 ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
-                pref = pref + mag[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+                pref = pref + mag[:, None] * unit(ang)
             blank = [""] * len(fleet)
             if not noisy:
                 return project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max), np.array(blank), \
@@ -679,7 +679,7 @@ def preferred_velocities(fleet: Fleet) -> np.ndarray:
     d = ~fleet.has_goal & fleet.has_objective  # a robot whose objective is not given keeps its velocity
     if d.any():
         th = fleet.directions[d]
-        pref[d] = fleet.v_max[d, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+        pref[d] = fleet.v_max[d, None] * unit(th)
     return pref
 
 

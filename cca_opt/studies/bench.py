@@ -20,7 +20,7 @@ import tracemalloc
 
 import numpy as np
 
-from ..pair.geometry import project_disk
+from ..pair.geometry import project_disk, unit
 from ..pair.sampling import random_encounter
 from ..pair.solve import solve, solve_many
 from ..status import STATUSES
@@ -433,10 +433,10 @@ def fleets(repeats: int) -> dict:
     # one robot with 10 neighbours: a crowded ring, robot 0 at its centre
     rng = np.random.default_rng(5)
     ang = rng.uniform(0, 2 * np.pi, 10)
-    ring = (4.0 + rng.uniform(0, 6, 10))[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)
+    ring = (4.0 + rng.uniform(0, 6, 10))[:, None] * unit(ang)
     pos = np.concatenate([[[0.0, 0.0]], ring])
     th = rng.uniform(-np.pi, np.pi, 11)
-    ring = Fleet(pos, 1.5 * np.stack([np.cos(th), np.sin(th)], 1), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
+    ring = Fleet(pos, 1.5 * unit(th), goals=-pos + rng.normal(0, 1, (11, 2)), radius=1.5,
                  v_max=2.0, pref_speed=1.0)  # fmt: skip
     opts = {"reaction_radius": RVO2["neighbour_dist"], "max_neighbours": RVO2["max_neighbours"]}
 
@@ -509,7 +509,7 @@ def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
     ang = 2 * np.pi * np.arange(n) / n
     out = {"robots": n, "steps": steps, "dt": dt}
     for kin in ("holonomic", "unicycle"):
-        pos = 8.0 * np.stack([np.cos(ang), np.sin(ang)], 1)
+        pos = 8.0 * unit(ang)
         goals, head, vel = -pos, ang + np.pi, np.zeros((n, 2))
         kw = {"radius": 0.5, "v_max": 1.0, "dt": dt}
         if kin == "unicycle":
@@ -527,8 +527,10 @@ def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
                 own = {"position": pos[i], "velocity": vel[i], "goal": goals[i]}
                 if kin == "unicycle":
                     own["heading"] = head[i]
-                nbrs = [{"position": pos[j], "velocity": vel[j], "radius": 0.5, "id": j,
-                         **({"heading": head[j]} if kin == "unicycle" else {})} for j in range(n) if j != i]  # fmt: skip
+                nbrs = [{"position": pos[j], "velocity": vel[j], "radius": 0.5, "id": j} for j in range(n) if j != i]
+                if kin == "unicycle":
+                    for nb in nbrs:
+                        nb["heading"] = head[nb["id"]]
                 start = time.perf_counter()
                 cmds.append(ctrls[i].step(own, nbrs))
                 t_ctrl.append(time.perf_counter() - start)
@@ -568,9 +570,9 @@ def uniform_crowd(n: int, seed: int = 0):
     grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:n] * SCALING_SPACING
     pos = grid + rng.uniform(-0.4, 0.4, grid.shape)
     th, speed = rng.uniform(-np.pi, np.pi, n), rng.uniform(0.0, 1.0, n)
-    vel = speed[:, None] * np.stack([np.cos(th), np.sin(th)], 1)
+    vel = speed[:, None] * unit(th)
     goal_th = rng.uniform(-np.pi, np.pi, n)
-    goals = pos + 50.0 * np.stack([np.cos(goal_th), np.sin(goal_th)], 1)
+    goals = pos + 50.0 * unit(goal_th)
     return Fleet(pos, vel, goals=goals, radius=1.5, v_max=2.0, pref_speed=1.0)
 
 
@@ -748,13 +750,13 @@ def format_tables(res: dict) -> str:
         ]  # fmt: skip
         c = f.get("controller")
         if c:
-            lines.append(f"  Controller.step in a user's loop ({c['robots']} robots swapping on a circle, {c['steps']} steps, "
-                         "each robot given its neighbours as observed), per robot and step, beside decide for the same "
-                         "robot on the same state and one pyrvo agent-step:")  # fmt: skip
+            lines.append(f"  Controller.step in a user's loop ({c['robots']} robots swapping on a circle, {c['steps']} "
+                         "steps, each robot given its neighbours as observed), per robot and step, beside decide for "
+                         "the same robot on the same state and one pyrvo agent-step:")  # fmt: skip
             for kin in ("holonomic", "unicycle"):
-                k = c[kin]
-                lines.append(f"    {kin:<10} step {_fmt_time(k['step']).strip()}, decide {_fmt_time(k['decide']).strip()} "
-                             f"({k['ratio_to_decide']:.2f}x), ORCA agent-step {_fmt_time(k['orca_agent_step']).strip()} "
+                k, t = c[kin], lambda x: _fmt_time(x).strip()  # noqa: E731
+                lines.append(f"    {kin:<10} step {t(k['step'])}, decide {t(k['decide'])} "
+                             f"({k['ratio_to_decide']:.2f}x), ORCA agent-step {t(k['orca_agent_step'])} "
                              f"({k['ratio_to_orca']:.0f}x)")  # fmt: skip
     if "scaling" in res:
         sc = res["scaling"]

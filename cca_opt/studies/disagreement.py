@@ -15,7 +15,7 @@ import numpy as np
 from ..fleet.decision import decide_many
 from ..fleet.obstacles import Obstacle
 from ..fleet.robots import Fleet
-from ..pair.geometry import min_distance
+from ..pair.geometry import min_distance, unit
 
 #: The error patterns: every neighbour seen nearer, farther, sideways (each observer its own side), the two robots
 #: of a pair erring in opposite senses, or at random within the bound.
@@ -41,7 +41,7 @@ def dense_scene(seed: int):
             pos.append(p)
     pos = np.array(pos)
     th = rng.uniform(-np.pi, np.pi, n)
-    vel = np.stack([np.cos(th), np.sin(th)], 1) * (v_max * rng.uniform(0, 1, n))[:, None]
+    vel = unit(th) * (v_max * rng.uniform(0, 1, n))[:, None]
     coop = rng.uniform(size=n) > 0.12
     goals = np.where((rng.uniform(size=n) < 0.5)[:, None], pos + rng.uniform(-10, 10, (n, 2)), np.nan)
     dirs = np.where(np.isnan(goals[:, 0]), rng.uniform(-np.pi, np.pi, n), np.nan)
@@ -82,7 +82,7 @@ def observed_with_errors(fleet, delta: float, kind: int, rng) -> np.ndarray:
             e = side * delta * np.where(np.arange(n) > i, 1.0, -1.0)[:, None]
         else:
             th = rng.uniform(0, 2 * np.pi, n)
-            e = delta * rng.uniform(0, 1, (n, 1)) * np.stack([np.cos(th), np.sin(th)], axis=1)
+            e = delta * rng.uniform(0, 1, (n, 1)) * unit(th)
         e[i] = 0.0
         views[i] = fleet.positions + e
     return views
