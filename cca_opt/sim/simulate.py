@@ -51,8 +51,7 @@ def _controller(method, backend, options):
 
 
 def _check_arguments(seed, noise, margin, hysteresis, options):
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = _validate.integer("seed", seed, low=0)
     noise = _validate.real("noise", noise, low=0.0, strict=False)
     margin = _validate.real("margin", margin, low=0.0, strict=False)
     hysteresis = _validate.real("hysteresis", hysteresis, low=0.0, strict=False)

@@ -89,8 +89,7 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
     allowed = FLEET_METHODS[method]
     if backend not in ("auto", *allowed):
         raise BackendNotFound(f"method {method!r} runs on backend {allowed[0]!r} (or 'auto'), got {backend!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ProblemError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = _validate.integer("seed", seed, low=0)
     given = noise is not None
     noise = scenario.noise if noise is None else _validate.real("noise", noise, low=0.0, strict=False)
     sigma = _validate.real("sigma", sigma, low=0.0, strict=False)
