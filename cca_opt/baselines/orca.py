@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import BackendNotFound, ProblemError
-from ..options import Option, positive
+from .. import _validate
+from ..exceptions import BackendNotFound
+from ..options import Option, check_all, positive
 
 #: RVO2's example parameters (its Circle and Blocks): the units of the fleet scenarios
 #: (:mod:`cca_opt.sim.fleet_scenarios`) and the baselines' defaults.
@@ -33,15 +34,28 @@ ORCA_OPTIONS = {
 }  # fmt: skip
 
 
-def check_options(options: dict) -> dict:
-    """Validate ORCA options (a :class:`~cca_opt.ProblemError` names an unknown one)."""
-    unknown = sorted(set(options) - set(ORCA_OPTIONS))
-    if unknown:
-        raise ProblemError(
-            f"unknown option(s) {', '.join(map(repr, unknown))} for method 'orca'; "
-            f"allowed: {', '.join(sorted(ORCA_OPTIONS))}"
-        )
-    return {name: opt.check(name, options.get(name, opt.default)) for name, opt in ORCA_OPTIONS.items()}
+def _nonnegative_or_none(name, value):
+    return None if value is None else _validate.real(name, value, low=0.0, strict=False)
+
+
+#: ORCA options accepted by ``simulate_fleet(..., method="orca")``: None (the default) takes the scenario's own.
+ORCA_FLEET_OPTIONS = {
+    "time_horizon": Option(None, _positive_or_none, "ORCA's tau [s]; None: the scenario's horizon (RVO2's examples)",
+                           "None or a number > 0"),
+    "time_horizon_obst": Option(None, _positive_or_none, "tau for the obstacles [s]; None: time_horizon",
+                                "None or a number > 0"),
+    "perturbation": Option(None, _nonnegative_or_none, "the largest random change of each preferred velocity [m/s] "
+                           "(RVO2's Blocks: 1e-4, against perfect symmetry); None: the scenario's",
+                           "None or a number >= 0"),
+}  # fmt: skip
+
+
+def check_options(options: dict, table: dict = ORCA_OPTIONS) -> dict:
+    """ORCA's options checked against ``table`` (the pair's by default) and completed with its defaults.
+
+    A :class:`~cca_opt.ProblemError` names an unknown option.
+    """
+    return check_all(options, table, "method 'orca'")
 
 
 def load_pyrvo():

@@ -107,12 +107,9 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         # the obstacles' horizon is the scenario's (RVO2's timeHorizonObst): a wall beyond it does not bind the intent
         opts = check_decide_options({"time_step": scenario.dt, "obstacle_horizon": scenario.horizon, **options})
     elif method == "orca":
-        unknown = sorted(set(options) - {"time_horizon", "time_horizon_obst", "perturbation"})
-        if unknown:
-            raise ProblemError(f"unknown option(s) {', '.join(unknown)} for method 'orca'; allowed: perturbation, "
-                               "time_horizon, time_horizon_obst")  # fmt: skip
-        opts = {k: _validate.real(k, v, low=0.0, strict=k != "perturbation") for k, v in options.items()}
-        from ..baselines.orca import load_pyrvo
+        from ..baselines.orca import ORCA_FLEET_OPTIONS, check_options, load_pyrvo
+
+        opts = {k: v for k, v in check_options(options, ORCA_FLEET_OPTIONS).items() if v is not None}
 
         load_pyrvo()
     else:
