@@ -167,11 +167,11 @@ def intent_rows(pp, rows, robot, j_idx, weight_of) -> HalfPlanes:
     keeps ``-n . V_j <= -n . V_j* + s / 2``, so both together keep the piece). A non-cooperative
     one: the robot's own piece against it, whole.
     """
-    k = np.arange(len(pp["pick"]))[rows]
-    n, b = pp["n"][k, pp["pick"][k]], pp["b"][k, pp["pick"][k]]
-    vi, vj = pp["vi_star"][k], pp["vj_star"][k]
+    k = np.arange(len(pp.pick))[rows]
+    n, b = pp.n[k, pp.pick[k]], pp.b[k, pp.pick[k]]
+    vi, vj = pp.vi_star[k], pp.vj_star[k]
     slack = b - dot(n, vi - vj)
-    beta = np.where(pp["coop"][k], dot(n, vi) + SHARE * np.maximum(slack, 0.0), b)
+    beta = np.where(pp.coop[k], dot(n, vi) + SHARE * np.maximum(slack, 0.0), b)
     return HalfPlanes.of(robot[rows], n, beta, INTENT, weight_of(k), j_idx[rows])
 
 
@@ -343,9 +343,9 @@ def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, rr, extra=0.0) -> HalfPlan
 
     ``rr`` and ``extra`` as in :func:`safety_rows`.
     """
-    k = np.arange(len(pp["pick"]))[rows]
+    k = np.arange(len(pp.pick))[rows]
     rr = rr[k]
-    n, g = separating_line(rel[rows], pp["vi_star"][k], v_j[rows], rr + (extra[k] if np.ndim(extra) else extra), dt,
+    n, g = separating_line(rel[rows], pp.vi_star[k], v_j[rows], rr + (extra[k] if np.ndim(extra) else extra), dt,
                            responsible=True, contact=rr)  # fmt: skip
     return HalfPlanes.of(robot[rows], n, g + dot(n, v_j[rows]), WALKER, 1.0, j_idx[rows])
 
@@ -360,14 +360,14 @@ def obstacle_rows(op, k: int, robots_slots, vm, dt, horizon: float = np.inf) -> 
     ``axis . V <= clear / dt``: the obstacle lies beyond it, and the robot does not reach it
     within the step. It is kept only by robots that could reach the obstacle within the step.
     """
-    rows = np.flatnonzero(~(op["clear"] > vm * horizon))
-    piece = HalfPlanes.of(robots_slots[rows], op["n"][rows, op["pick"][rows]], op["b"][rows, op["pick"][rows]],
+    rows = np.flatnonzero(~(op.clear > vm * horizon))
+    piece = HalfPlanes.of(robots_slots[rows], op.n[rows, op.pick[rows]], op.b[rows, op.pick[rows]],
                           OBSTACLE, 1.0, ("obstacle", k))  # fmt: skip
-    near = op["clear"] < vm * dt
-    safe = HalfPlanes.of(robots_slots[near], op["axis"][near], op["clear"][near] / dt, SAFETY, 1.0, ("obstacle", k))
+    near = op.clear < vm * dt
+    safe = HalfPlanes.of(robots_slots[near], op.axis[near], op.clear[near] / dt, SAFETY, 1.0, ("obstacle", k))
     return HalfPlanes.concat([piece, safe])
 
 
 def chosen_pieces(pp) -> np.ndarray:
     """The chosen piece's name of each row of the pair pieces ``pp``."""
-    return np.array(PIECES, dtype=object)[pp["pick"]]
+    return np.array(PIECES, dtype=object)[pp.pick]

@@ -22,6 +22,7 @@ is one robot. Tests: ``tests/test_decision.py``.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -56,7 +57,7 @@ from .deadlock import ROUNDS, give_way
 from .neighbours import neighbours
 from .obstacles import check_obstacles
 from .passages import take_turns
-from .pieces import obstacle_pieces, pair_pieces
+from .pieces import PairPieces, obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
 from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
 
@@ -259,7 +260,7 @@ def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, pr
     """Hysteresis: the intent rows whose last piece is within ``hysteresis`` of the chosen one keep it."""
     want = np.array([(prefer[r] or {}).get(int(j)) for r, j in zip(r_idx[rows], j_idx[rows])], dtype=object)
     names = chosen_pieces(pp)[rows]
-    out = dict(pp)
+    kept = {}
     for side in ("left", "right"):
         sel = rows[(want == side) & (names != side)]
         if not sel.size:
@@ -267,9 +268,9 @@ def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, pr
         alt = pair_pieces(fleet, costs, own, i_idx[sel], j_idx[sel], p_j[sel], {**opts, "tie_break": side,
                           "tie_tol": opts["hysteresis"]}, margin[sel] if np.ndim(margin) else margin, reciprocal, seen)
         for key in ("n", "b", "pick", "vi_star", "vj_star"):
-            out[key] = out[key].copy()
-            out[key][sel] = alt[key]
-    return out
+            kept[key] = kept.get(key, getattr(pp, key)).copy()
+            kept[key][sel] = getattr(alt, key)
+    return dataclasses.replace(pp, **kept) if kept else pp
 
 
 def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neighbour_lists=None, prefer=None,
@@ -353,7 +354,7 @@ class Rows:
     rows: HalfPlanes
     costs: object  # RobotCosts
     nbrs: list  # each decider's intent neighbours
-    pp: dict  # the intent rows' pair pieces
+    pp: PairPieces  # the intent rows' pair pieces
     intent: np.ndarray  # the rows of pp that are intent rows
     r_idx: np.ndarray
     j_idx: np.ndarray
@@ -397,18 +398,18 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     if prefer is not None and opts["hysteresis"] > 0 and intent.size:
         pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx,
                                       intent, bool(reciprocal), seen)  # fmt: skip
-    gap_rows = norm(rel) - pp["rr"]
-    weight = lambda k: np.clip(gap_rows[k] / pp["rr"][k], WEIGHT_FLOOR, 1.0)  # noqa: E731 - the nearer, the harder
+    gap_rows = norm(rel) - pp.rr
+    weight = lambda k: np.clip(gap_rows[k] / pp.rr[k], WEIGHT_FLOOR, 1.0)  # noqa: E731 - the nearer, the harder
     # what robot i allows for its errors in robot j: the bound delta_p, its own perception margin, and how far j may
     # have moved since it was observed (latency)
     late = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
     delta = opts["delta_p"] + late + extra
     lam = _split_weight(opts, pair_margin)
     parts = [intent_rows(pp_intent, intent, r_idx, j_idx, weight),
-             safety_rows(np.flatnonzero(is_reach & pp["coop"]), r_idx, j_idx, rel, dt, rr, fleet.velocities[i_idx],
+             safety_rows(np.flatnonzero(is_reach & pp.coop), r_idx, j_idx, rel, dt, rr, fleet.velocities[i_idx],
                          fleet.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta, opts["delta_v"], lam,
                          scale=1.0 if opts["clocks"] == "synchronous" else UNSYNCHRONISED_SHARE),
-             walker_rows(pp, np.flatnonzero(is_reach & ~pp["coop"]), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
+             walker_rows(pp, np.flatnonzero(is_reach & ~pp.coop), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
                          rr, delta + opts["delta_v"] * dt)]
     slots = np.flatnonzero(coop)
     obstacle_names = []
@@ -550,8 +551,8 @@ class _Batch:
             cols = [np.asarray(c)[order].tolist() for c in columns]
             return [[c[a:b] for c in cols] for a, b in zip(bounds[:-1], bounds[1:])]
 
-        self._grouped = (by_robot(r_idx[intent], j_idx[intent], chosen_pieces(pp)[intent], ~pp["safe"][intent]),
-                         by_robot(built.reach_r, built.reach_j), float(np.max(pp["gap"], initial=0.0)))  # fmt: skip
+        self._grouped = (by_robot(r_idx[intent], j_idx[intent], chosen_pieces(pp)[intent], ~pp.safe[intent]),
+                         by_robot(built.reach_r, built.reach_j), float(np.max(pp.gap, initial=0.0)))  # fmt: skip
         return self._grouped
 
     def unpack(self, r: int):

@@ -152,11 +152,11 @@ def _items(fleet: Fleet, obstacles, costs, own, opts) -> list[Item]:
     i_idx, j_idx = i_idx[keep], j_idx[keep]
     if len(i_idx):
         pp = pair_pieces(fleet, costs, own, i_idx, j_idx, fleet.positions[j_idx], opts)
-        valids, offsets, picks = pp["valid"].tolist(), pp["b"].tolist(), pp["pick"].tolist()
+        valids, offsets, picks = pp.valid.tolist(), pp.b.tolist(), pp.pick.tolist()
         v_max, coop_list = fleet.v_max.tolist(), coop.tolist()
         for r, (i, j) in enumerate(zip(i_idx.tolist(), j_idx.tolist())):
             valid = [k for k in range(len(PIECES)) if valids[r][k]]
-            pieces = [(PIECES[k], pp["n"][r, k], offsets[r][k]) for k in valid]
+            pieces = [(PIECES[k], pp.n[r, k], offsets[r][k]) for k in valid]
             kind = "pair" if coop_list[j] else "agent"
             v_other = np.zeros(2) if kind == "pair" else fleet.velocities[j]
             # an agent's b already holds n . v_j (pair_pieces); keep b as the piece's own offset
@@ -170,9 +170,9 @@ def _items(fleet: Fleet, obstacles, costs, own, opts) -> list[Item]:
             break
         op = obstacle_pieces(fleet, costs, own, robots, obs, opts)
         for r, i in enumerate(robots):
-            valid = [m for m in range(len(PIECES)) if op["valid"][r, m]]
-            pieces = [(PIECES[m], op["n"][r, m], float(op["b"][r, m])) for m in valid]
-            items.append(Item("obstacle", int(i), k, pieces, valid.index(int(op["pick"][r])), np.zeros(2),
+            valid = [m for m in range(len(PIECES)) if op.valid[r, m]]
+            pieces = [(PIECES[m], op.n[r, m], float(op.b[r, m])) for m in valid]
+            items.append(Item("obstacle", int(i), k, pieces, valid.index(int(op.pick[r])), np.zeros(2),
                               float(fleet.v_max[i])))  # fmt: skip
     return items
 

@@ -16,10 +16,11 @@ their shares of the pair's constraints add up exactly (the safety theorem's spli
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.core import fcca_pieces, stacked
+from ..pair.core import PiecePrograms, fcca_pieces, stacked
 from ..pair.geometry import PIECES, pair_geometry, tie_order
 from .obstacles import obstacle_geometry
 
@@ -28,13 +29,47 @@ from .obstacles import obstacle_geometry
 CONTACT_SLACK = 1e-9
 
 
+@dataclass(frozen=True)
+class PairPieces:
+    """Each (robot i, neighbour j) pair's pieces and its own FCCA's choice, in i's frame: arrays over M pairs.
+
+    The relative velocity is ``V_i - V_j``; a non-cooperative j's offsets hold ``n . v_j``.
+    """
+
+    n: np.ndarray  # (M, 4, 2) the pieces' normals, in the order of PIECES
+    b: np.ndarray  # (M, 4) their offsets
+    valid: np.ndarray  # (M, 4) bool
+    values: np.ndarray  # (M, 4) each solved program's value (inf: not solved, or no feasible point)
+    lowers: np.ndarray  # (M, 4) its dual lower bound
+    pick: np.ndarray  # (M,) the chosen piece's index
+    safe: np.ndarray  # (M,) bool: the pair's own optima already lay in a piece
+    gap: np.ndarray  # (M,) the chosen program's gap to its dual bound
+    vi_star: np.ndarray  # (M, 2) the pair's optimum: i's velocity (its own optimum where safe)
+    vj_star: np.ndarray  # (M, 2) j's
+    coop: np.ndarray  # (M,) bool: j cooperates (and the decision is reciprocal)
+    rr: np.ndarray  # (M,) the combined radius, with the margin
+    flip: np.ndarray  # (M,) bool: j is the pair's A
+
+
+@dataclass(frozen=True)
+class ObstaclePieces(PiecePrograms):
+    """Each robot's pieces of an obstacle's velocity obstacle, with its step-safety row against it.
+
+    Its own program's choice (:class:`~cca_opt.pair.core.PiecePrograms`, B the obstacle at rest), and ``axis``
+    and ``clear``, the safety row's direction and room.
+    """
+
+    axis: np.ndarray = None  # (M, 2) the unit direction from the robot's centre to the obstacle's nearest point
+    clear: np.ndarray = None  # (M,) the distance left before contact along it (negative on overlap)
+
+
 def first_is_a(p_i, p_j) -> np.ndarray:
     """Per pair: whether robot i is A of the pair's program (its position first by x, then y)."""
     return (p_i[:, 0] < p_j[:, 0]) | ((p_i[:, 0] == p_j[:, 0]) & (p_i[:, 1] <= p_j[:, 1]))
 
 
 def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciprocal: bool = True,
-                neighbour_costs=None) -> dict:  # fmt: skip
+                neighbour_costs=None) -> PairPieces:  # fmt: skip
     """Each pair's piece by the pair's own FCCA, exactly (arrays over the pairs ``(i_idx, j_idx)``).
 
     ``p_j`` are the positions of the j's as i perceives them. A cooperative j: the pair's FCCA on
@@ -66,14 +101,11 @@ def pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin=0.0, reciproc
         i_idx, j_idx, flip, coop, costs.k, costs.c, costs.const, own, nb.k, nb.c, nb.const, own_n, fleet.v_max,
         fleet.velocities, np.ascontiguousarray(n), valid, np.ascontiguousarray(b), order,
         float(opts["tie_tol"]))  # fmt: skip
-    out = {"n": n_i, "b": b, "valid": valid, "values": values, "lowers": lowers, "pick": pick, "safe": safe,
-           "gap": gap, "vi_star": vi, "vj_star": vj}  # fmt: skip
-    out["coop"], out["rr"], out["flip"] = coop, rr, flip
-    return out
+    return PairPieces(n_i, b, valid, values, lowers, pick, safe, gap, vi, vj, coop, rr, flip)
 
 
 
-def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0.0) -> dict:
+def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0.0) -> ObstaclePieces:
     """Each robot's piece of an obstacle's velocity obstacle: its own program against the static obstacle.
 
     Also returns ``axis``, the unit direction from each robot's centre to the obstacle's nearest point, and
@@ -91,5 +123,4 @@ def obstacle_pieces(fleet, costs, own, robots, obstacle, opts, margin: float = 0
     gap = geo.distance - geo.combined_radius  # to the surface
     gap = np.where(geo.overlap & (gap > 0), -(geo.distance + r), gap)  # a centre inside a polygon: as deep as can be
     gap = np.where((gap <= 0) & (gap > -CONTACT_SLACK * r), 0.0, gap)  # at contact up to rounding: room 0
-    out["axis"], out["clear"] = geo.axis, gap
-    return out
+    return ObstaclePieces(**vars(out), axis=geo.axis, clear=gap)

@@ -11,6 +11,8 @@ encounter is a batch of one. Tests: ``tests/test_dual.py``, ``tests/test_decisio
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .duality import as_floats
@@ -25,7 +27,23 @@ def stacked(geo):
     return n, valid, b
 
 
-def fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, opts, const=0.0) -> dict:
+@dataclass(frozen=True)
+class PiecePrograms:
+    """Every pair's FCCA on each piece of its CVO's complement, and the chosen piece: arrays over M pairs."""
+
+    n: np.ndarray  # (M, 4, 2) the pieces' normals, in the order of PIECES
+    b: np.ndarray  # (M, 4) their offsets (0 where invalid)
+    valid: np.ndarray  # (M, 4) bool
+    values: np.ndarray  # (M, 4) each solved program's value (inf: not solved, or no feasible point)
+    lowers: np.ndarray  # (M, 4) its dual lower bound
+    pick: np.ndarray  # (M,) the chosen piece's index
+    safe: np.ndarray  # (M,) bool: the own optima already lay in a piece
+    gap: np.ndarray  # (M,) the chosen program's gap to its dual bound
+    v_a: np.ndarray  # (M, 2) the chosen program's optimum: A's velocity (zero where safe)
+    v_b: np.ndarray  # (M, 2) B's
+
+
+def fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, opts, const=0.0) -> PiecePrograms:
     """Every pair's FCCA on its valid pieces, solved exactly, and its best piece.
 
     Arrays over M pairs: curvatures ``k`` and centres ``c`` of A and B, speed limits ``r``, the pieces
@@ -36,7 +54,7 @@ def fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, opts,
 
     The piece of each row is the first in the tie order holding the own optima, else the best
     program by the tie-break rule (:func:`cca_opt.pair.geometry.choose_piece`), else (no piece has a
-    feasible point) its first valid piece. Returns the pieces' normals ``n``, offsets ``b`` and
+    feasible point) its first valid piece. Returns (:class:`PiecePrograms`) the pieces' normals ``n``, offsets ``b`` and
     ``valid`` (M, 4), each solved program's ``values`` and dual ``lowers`` (M, 4; inf where not
     solved or infeasible), the chosen index ``pick``, whether the own optima were ``safe``, the chosen
     program's ``gap`` to its dual bound, and its optimum ``(v_a, v_b)`` (zero where safe). Compiled,
@@ -51,5 +69,4 @@ def fcca_pieces(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, opts,
         f(k_a), f(k_b), v(c_a), v(c_b), f(r_a), f(r_b), np.ascontiguousarray(n, dtype=float),
         np.ascontiguousarray(b, dtype=float), np.ascontiguousarray(valid, dtype=np.bool_), v(rel_own), f(scale),
         f(const), order, float(opts["tie_tol"]))  # fmt: skip
-    return {"n": n, "b": b, "valid": valid, "values": values, "lowers": lowers, "pick": pick, "safe": safe,
-            "gap": gap, "v_a": v_a, "v_b": v_b}  # fmt: skip
+    return PiecePrograms(n, b, valid, values, lowers, pick, safe, gap, v_a, v_b)

@@ -57,10 +57,10 @@ def solve_batch(method: str, encounters: list, options: dict):
     # (NaN: no piece holds them)
     out = fcca_pieces(k_a, k_b, c_a, c_b, E.v_max_a, E.v_max_b, n, b, valid, np.full((len(encounters), 2), np.nan),
                       E.v_max_a + E.v_max_b, options, cost(E, c_a, c_b))  # fmt: skip
-    values, lower = out["values"], np.min(out["lowers"], axis=1)
-    names = [PIECES[k] for k in out["pick"]]
+    values, lower = out.values, np.min(out.lowers, axis=1)
+    names = [PIECES[k] for k in out.pick]
     rows = np.arange(len(encounters))
-    v_a, v_b = out["v_a"], out["v_b"]
+    v_a, v_b = out.v_a, out.v_b
     j = cost(E, v_a, v_b)
     extras = []
     for k in rows:
