@@ -156,12 +156,12 @@ def test_the_robotariums_map_is_first_order_exact_and_runs_in_the_simulator():
                        tr.wheels[..., 1].ravel(), theirs.scenario.dt)  # fmt: skip
     assert np.allclose(p1, tr.positions[1:].reshape(-1, 2), atol=1e-12) and np.allclose(h1, tr.headings[1:].ravel())
     # the loop integrates a runner's own wheel commands, not the exact map of its velocities
-    from cca_opt.sim.simulate_fleet import Perception, _with_kinematics, run
+    from cca_opt.sim.simulate_fleet import Perception, StepResult, _with_kinematics, run
 
     sc = _with_kinematics(theirs.scenario, "unicycle", None, None)
     n = len(sc.fleet)
-    own = lambda fleet, views, noisy, extra, robots=None: (np.zeros((n, 2)), [""] * n, [""] * n,  # noqa: E731
-                                              np.tile([0.1, 1.0], (n, 1)))
+    own = lambda fleet, views, noisy, extra, robots=None: StepResult(np.zeros((n, 2)), [""] * n, [""] * n,  # noqa: E731
+                                                         np.tile([0.1, 1.0], (n, 1)))
     tr = run(dataclasses.replace(sc, duration=0.33), own, Perception(sc, "none", 0.0, 0.0, 0.0, 0.0, {}), 0, 0.0)
     assert np.allclose(tr.wheels, [0.1, 1.0]) and np.allclose(np.diff(tr.headings, axis=0), 1.0 * sc.dt)
 

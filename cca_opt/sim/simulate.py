@@ -34,7 +34,7 @@ from ..pair.solve import solve
 from .fleet_scenarios import pair_scenario
 from .records import CONTACT_TOL, METRIC_KEYS, Result, SimResult, Trajectory, metrics
 from .scenario import Scenario, get_scenario
-from .simulate_fleet import Perception, run
+from .simulate_fleet import Perception, StepResult, run
 
 
 def _controller(method, backend, options):
@@ -111,9 +111,10 @@ def orca_step(robot, enc: Encounter, extra: float) -> _Step:
 class _PairRunner:
     """The pair's methods in the simulator's loop: each robot solves the pair's encounter with itself as A.
 
-    From its perception of the other (the latest sample or its estimate, with the radius it adds for
-    safety): beyond the reaction radius its own optimum, else :func:`cca_step` or :func:`orca_step`;
-    it executes its half, clipped to its speed disk. Records what the pair's :class:`Trajectory` holds.
+    A :class:`~cca_opt.sim.simulate_fleet.Runner`. From its perception of the other (the latest sample or its
+    estimate, with the radius it adds for safety): beyond the reaction radius its own optimum, else
+    :func:`cca_step` or :func:`orca_step`; it executes its half, clipped to its speed disk. Records what the
+    pair's :class:`Trajectory` holds.
     """
 
     def __init__(self, sc: Scenario, method, backend, opts, orca, hysteresis, perception):
@@ -128,7 +129,7 @@ class _PairRunner:
         self.last_side = [None, None]
         self.k = 0
 
-    def __call__(self, fleet, views, noisy, extra, robots=None):
+    def __call__(self, fleet, views, noisy, extra, robots=None) -> StepResult:
         k, sc, seen_by = self.k, self.sc, self.perception
         pos, vel = fleet.positions, fleet.velocities
         out = np.empty((2, 2))
@@ -151,7 +152,7 @@ class _PairRunner:
             self.mode[k, i], self.sides[k, i], self.status[k, i], self.times[k, i] = (step.mode, step.side,
                                                                                      step.status, step.time)
         self.k += 1
-        return out, list(self.status[k]), list(self.sides[k])
+        return StepResult(out, list(self.status[k]), list(self.sides[k]))
 
     def trajectory(self, ft) -> Trajectory:
         """The pair's record of the loop's trajectory ``ft``."""

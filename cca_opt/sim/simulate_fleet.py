@@ -28,6 +28,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -235,17 +238,49 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     return FleetSimResult(fleet_metrics(traj, framed), traj, sc, config, paper)
 
 
-def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress: bool = False, latency: int = 0,
-        phases=None, ticks: int = 1) -> FleetTrajectory:  # fmt: skip
+@dataclass(frozen=True)
+class StepResult:
+    """What a method decided at one step for the deciding robots (what a :class:`Runner` returns).
+
+    Attributes
+    ----------
+    velocities : ndarray, shape (R, 2)
+        Each deciding robot's velocity, within its speed limit (a unicycle's: its point's).
+    statuses, sides : sequence of str
+        Each one's status and, for a pair, the piece it chose ("" where the method has none).
+    wheels : ndarray, shape (R, 2), optional
+        A unicycle's own wheel commands ``(v, omega)``; None: the loop turns the point velocities into those that
+        end the point's arc there.
+    """
+
+    velocities: np.ndarray
+    statuses: Sequence[str]
+    sides: Sequence[str]
+    wheels: np.ndarray | None = None
+
+
+class Runner(Protocol):
+    """A method in the simulator's loop (:func:`run`): ``runner(fleet, views, noisy, extra, robots) -> StepResult``."""
+
+    def __call__(self, fleet: Fleet, views: np.ndarray, noisy, extra, robots=None) -> StepResult:
+        """The deciding ``robots``' step (None: all), each from its row of ``views`` and its ``extra`` radii.
+
+        ``noisy``: whether anything hides the truth from the robots (noise, delay); ``extra`` (N, N) or None: the
+        radius each robot adds for each other robot (:class:`Perception`).
+        """
+
+
+def run(sc: FleetScenario, runner: Runner, perception, seed: int, noisy: float, progress: bool = False,
+        latency: int = 0, phases=None, ticks: int = 1) -> FleetTrajectory:  # fmt: skip
     """The simulator's loop: the trajectory of ``sc`` with the method ``runner``.
 
     At every step each robot perceives the others (from its own random stream), estimates them
     (``perception``) and decides (``runner``); every robot executes its velocity and all move at once.
 
-    ``runner(fleet, views, noisy, extra, robots) -> (velocities, statuses, sides)`` is the method, for the
-    deciding ``robots`` (None: all), its velocities within the robots' speed limits (a unicycle's: its
-    point's, turned into wheel commands that end the point's arc there, unless the runner returns its own
-    wheel commands fourth); ``perception`` a :class:`Perception`.
+    ``runner`` (a :class:`Runner`) is the method, its :class:`StepResult` for the deciding ``robots`` (None:
+    all), its velocities within the robots' speed limits (a unicycle's: its point's, turned into wheel commands
+    that end the point's arc there, unless the runner returns its own wheel commands); ``perception`` a
+    :class:`Perception`.
     ``latency``: the robots perceive the others as they were this many periods before (their own
     state exact). ``ticks`` > 1 with ``phases`` (one tick in ``0..ticks-1`` per robot): unsynchronised
     clocks, the period cut into ``ticks`` ticks, each robot deciding at its own tick of every period and
@@ -297,15 +332,16 @@ def run(sc: FleetScenario, runner, perception, seed: int, noisy: float, progress
         views = _views(rngs, seen, perception.noise, perception.sigma, deciding, None if seen_at == k else here)
         start = time.perf_counter()
         views, extra = perception(views, here, vel[seen_at], deciding)
-        v, st, sd, *own = runner(fleet, views, noisy, extra, deciding)
+        res = runner(fleet, views, noisy, extra, deciding)
         who = slice(None) if deciding is None else deciding
         dtime[k] = (time.perf_counter() - start) / (N if deciding is None else len(deciding))
-        sides[k, who] = sd
+        sides[k, who] = res.sides
         vel[k + 1] = vel[k]
-        vel[k + 1, who] = np.where(f0.cooperative[who, None], v, vel[k, who])
-        status[k, who] = st
+        vel[k + 1, who] = np.where(f0.cooperative[who, None], res.velocities, vel[k, who])
+        status[k, who] = res.statuses
+        own = res.wheels is not None  # the runner's own wheel commands
         if uni:
-            vw, om = own[0].T if own else wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
+            vw, om = res.wheels.T if own else wheel_commands(vel[k + 1], heads[k], f0.look_ahead, dt)
             wheels[k] = np.stack([vw, om], axis=1)
             pos[k + 1], heads[k + 1] = integrate(pos[k], heads[k], vw, om, dt)
             if own:  # the points' velocities are their chords over the step
@@ -577,61 +613,70 @@ class Perception:
         return out, extra
 
 
-def _runner(method, sc: FleetScenario, opts):
-    """A function ``(fleet, views, noisy, extra, robots) -> (velocities, statuses, sides)`` for ``method``.
-
-    ``robots``: the deciding robots (None: all); the velocities, statuses and sides are theirs.
+def _runner(method, sc: FleetScenario, opts) -> Runner:
+    """The :class:`Runner` of ``method`` on ``sc``: the decentralised decision, ORCA or the barrier certificates.
 
     The decisions are checked within their speed limits; the baselines' answers are clipped to them.
     """
     if method in ("fcca", "vo"):
-
-        def run(fleet, views, noisy, extra, robots=None):
-            nbrs = perceived_neighbours(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
-            if robots is not None:
-                nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
-                extra = None if extra is None else extra[robots]
-            # nothing hides the fleet (no noise, no delay): every view is the fleet as it is, read once
-            ds = decide_many(fleet, robots, sc.obstacles, perceived=views if noisy else None, neighbour_lists=nbrs,
-                             pair_margin=extra, reciprocal=method == "fcca", **opts)  # fmt: skip
-            pair = len(fleet) == 2
-            sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
-            return np.array([d.velocity for d in ds]), [d.status for d in ds], sides
-
-        return run
+        return _decision_runner(sc, opts, reciprocal=method == "fcca")
     if method == "orca":
-        from ..baselines.orca import RVO2, OrcaFleet
+        return _orca_runner(sc, opts)
+    return _barrier_runner(sc, opts)
 
-        t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else RVO2["horizon"])
-        orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
-                         opts.get("time_horizon_obst", t_h))  # fmt: skip
 
-        # RVO2's Blocks example perturbs each preferred velocity by up to 1e-4 "to avoid deadlocks due to perfect
-        # symmetry" (a random angle and magnitude); its Circle example does not
-        shake = opts.get("perturbation", sc.meta.get("perturbation", 0.0))
-        rng = np.random.default_rng(0)
+def _decision_runner(sc: FleetScenario, opts, reciprocal: bool) -> Runner:
+    """Every deciding robot's decentralised decision from its own view (``fcca``; ``vo``: not ``reciprocal``)."""
 
-        def run(fleet, views, noisy, extra, robots=None):
-            who = slice(None) if robots is None else robots
-            v, st, sd = _orca(fleet, views, noisy, extra)
-            return v[who], st[who], sd[who]
+    def decide(fleet, views, noisy, extra, robots=None) -> StepResult:
+        nbrs = perceived_neighbours(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
+        if robots is not None:
+            nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
+            extra = None if extra is None else extra[robots]
+        # nothing hides the fleet (no noise, no delay): every view is the fleet as it is, read once
+        ds = decide_many(fleet, robots, sc.obstacles, perceived=views if noisy else None, neighbour_lists=nbrs,
+                         pair_margin=extra, reciprocal=reciprocal, **opts)  # fmt: skip
+        pair = len(fleet) == 2
+        sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
+        return StepResult(np.array([d.velocity for d in ds]), [d.status for d in ds], sides)
 
-        def _orca(fleet, views, noisy, extra):
-            pref = preferred_velocities(fleet)
-            if shake:
-                ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
-                pref = pref + mag[:, None] * unit(ang)
-            blank = [""] * len(fleet)
-            if not noisy:
-                return project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max), np.array(blank), \
-                    np.array(blank)  # fmt: skip
-            out = np.empty((len(fleet), 2))
-            grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
-            for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
-                out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
-            return project_disk(out, fleet.v_max), np.array(blank), np.array(blank)
+    return decide
 
-        return run
+
+def _orca_runner(sc: FleetScenario, opts) -> Runner:
+    """ORCA through RVO2: one simulator for the fleet, or one query per robot from its own noisy view."""
+    from ..baselines.orca import RVO2, OrcaFleet
+
+    t_h = opts.get("time_horizon", sc.horizon if math.isfinite(sc.horizon) else RVO2["horizon"])
+    orca = OrcaFleet(sc.fleet, sc.obstacles, sc.dt, sc.neighbour_dist, sc.max_neighbours, t_h,
+                     opts.get("time_horizon_obst", t_h))  # fmt: skip
+
+    # RVO2's Blocks example perturbs each preferred velocity by up to 1e-4 "to avoid deadlocks due to perfect
+    # symmetry" (a random angle and magnitude); its Circle example does not
+    shake = opts.get("perturbation", sc.meta.get("perturbation", 0.0))
+    rng = np.random.default_rng(0)
+
+    def orca_step(fleet, views, noisy, extra, robots=None) -> StepResult:
+        who = slice(None) if robots is None else robots
+        pref = preferred_velocities(fleet)
+        if shake:
+            ang, mag = rng.uniform(0, 2 * np.pi, len(fleet)), rng.uniform(0, shake, len(fleet))
+            pref = pref + mag[:, None] * unit(ang)
+        blank = np.array([""] * len(fleet))
+        if not noisy:
+            v = project_disk(orca.step(fleet.positions, fleet.velocities, pref), fleet.v_max)
+            return StepResult(v[who], blank[who], blank[who])
+        out = np.empty((len(fleet), 2))
+        grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
+        for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
+            out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
+        return StepResult(project_disk(out, fleet.v_max)[who], blank[who], blank[who])
+
+    return orca_step
+
+
+def _barrier_runner(sc: FleetScenario, opts) -> Runner:
+    """The barrier certificates: one centralised QP from the truth, or every robot its own from its own view."""
     from ..baselines.barrier import BarrierCertificates, DecentralisedBarrier, robotarium_wheels
 
     uni = sc.fleet.kinematics == "unicycle"
@@ -641,13 +686,13 @@ def _runner(method, sc: FleetScenario, opts):
         qp_i = DecentralisedBarrier(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"],
                                     opts["form"], sc.dt)  # fmt: skip
 
-        def run_each(fleet, views, noisy, extra, robots=None):  # every robot its own QP from its own view
+        def barrier_each(fleet, views, noisy, extra, robots=None) -> StepResult:  # every robot its own QP
             who = np.arange(len(fleet)) if robots is None else robots
             blank = np.full(len(who), "")
-            return qp_i.step(views[who], preferred_velocities(fleet), None if extra is None else extra[who],
-                             who), blank, blank
+            v = qp_i.step(views[who], preferred_velocities(fleet), None if extra is None else extra[who], who)
+            return StepResult(v, blank, blank)
 
-        return run_each
+        return barrier_each
     if uni:  # the certificates on the points ahead, with their radii and speed limits
         from ..fleet.unicycle import as_points
     points = (lambda fleet: as_points(fleet, sc.dt)) if uni else (lambda fleet: fleet)  # noqa: E731
@@ -656,17 +701,17 @@ def _runner(method, sc: FleetScenario, opts):
     radius = sc.fleet.radius + sc.fleet.look_ahead if theirs else f0.radius
     qp = BarrierCertificates(radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
 
-    def run(fleet, views, noisy, extra, robots=None):
+    def barrier_all(fleet, views, noisy, extra, robots=None) -> StepResult:  # one QP for the fleet
         who = slice(None) if robots is None else robots
         blank = np.full(len(fleet), "")
         pts = points(fleet)
         u = qp.step(pts.positions, preferred_velocities(pts))  # within the points' speed limits
         if not theirs:
-            return u[who], blank[who], blank[who]
+            return StepResult(u[who], blank[who], blank[who])
         wheels = robotarium_wheels(u, fleet.headings, fleet.look_ahead, fleet.v_max, fleet.omega_max)
-        return u[who], blank[who], blank[who], wheels[who]
+        return StepResult(u[who], blank[who], blank[who], wheels[who])
 
-    return run
+    return barrier_all
 
 
 def preferred_velocities(fleet: Fleet) -> np.ndarray:
@@ -679,5 +724,5 @@ def preferred_velocities(fleet: Fleet) -> np.ndarray:
     return pref
 
 
-__all__ = ["FLEET_METHODS", "FLEET_METRIC_KEYS", "FleetSimResult", "FleetTrajectory", "SolverError", "fleet_metrics",
-           "simulate_fleet"]  # fmt: skip
+__all__ = ["FLEET_METHODS", "FLEET_METRIC_KEYS", "FleetSimResult", "FleetTrajectory", "Runner", "SolverError",
+           "StepResult", "fleet_metrics", "simulate_fleet"]  # fmt: skip
