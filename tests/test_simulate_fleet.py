@@ -427,3 +427,18 @@ def test_the_contact_judge_takes_each_steps_own_velocity():
                            np.full((2, 2), ""), np.full((2, 2), ""), np.zeros(2))  # fmt: skip
     m = fleet_metrics(traj, sc)
     assert m["collisions"] == 1 and m["max_penetration"] == pytest.approx(1.0) and m["min_separation"] == 0.0
+
+
+def test_a_benchmark_task_runs_the_simulation_it_names():
+    """The benchmarks' task passes every field to the simulator (the sensor's sigma included: its runs once ran
+    noise-free), and refuses a field that no simulation reads before any work."""
+    from cca_opt.studies.tasks import fleet_task
+
+    args = {"scenario": "circle", "n": 4, "method": "fcca", "sigma": 0.05, "estimator": "kalman"}
+    direct = simulate_fleet("circle", "fcca", n=4, sigma=0.05, estimator="kalman").metrics
+    plain = simulate_fleet("circle", "fcca", n=4).metrics
+    got = fleet_task(args)["metrics"]
+    assert got["steps"] == direct["steps"] and got["min_separation"] == direct["min_separation"]
+    assert (direct["steps"], direct["min_separation"]) != (plain["steps"], plain["min_separation"])
+    with pytest.raises(ProblemError, match="unknown field"):
+        fleet_task({**args, "sigmaa": 0.05})

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import CCAError
+from ..exceptions import CCAError, ProblemError
 from ..pair.encounter import Encounter, paper_encounter
 from ..pair.sampling import random_encounter
 from ..pair.solve import solve
@@ -114,10 +114,15 @@ def fleet_task(args: dict) -> dict:
     picture = a.pop("picture", False)
     options = dict(a.pop("options", {}))
     roadmap = options.pop("roadmap", a.pop("roadmap", None))
-    res = simulate_fleet(a.pop("scenario"), a.pop("method"), a.pop("backend", "auto"), seed=a.pop("seed", 0),
-                         n=a.pop("n", None), noise=a.pop("noise", 0.0), scenario_seed=a.pop("scenario_seed", None),
-                         margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"), risk=a.pop("risk", None),
-                         roadmap=roadmap, **options)  # fmt: skip
+    given = {"scenario": a.pop("scenario"), "method": a.pop("method"), "backend": a.pop("backend", "auto"),
+             "seed": a.pop("seed", 0), "n": a.pop("n", None), "noise": a.pop("noise", 0.0),
+             "sigma": a.pop("sigma", 0.0),
+             "scenario_seed": a.pop("scenario_seed", None), "margin": a.pop("margin", 0.0),
+             "estimator": a.pop("estimator", "none"), "risk": a.pop("risk", None)}  # fmt: skip
+    if a:  # a field no simulation reads must not pass unnoticed (a sensor's sigma once did)
+        raise ProblemError(f"fleet_task: unknown field(s) {', '.join(sorted(a))}")
+    res = simulate_fleet(given.pop("scenario"), given.pop("method"), given.pop("backend"), roadmap=roadmap, **given,
+                         **options)  # fmt: skip
     out = {"metrics": res.metrics, "scenario": res.scenario.name, "steps": res.metrics["steps"],
            "step_time_mean": float(np.nanmean(res.trajectory.decision_time)) * res.metrics["robots"],
            "step_time_median": step_time(res.trajectory.decision_time, res.metrics["robots"])}  # fmt: skip
