@@ -152,7 +152,7 @@ def noise_page(res: dict) -> str:
 
 
 def noise_summary(res: dict) -> str:
-    """The README's noisy summary: per condition, CCA beside ORCA (contacts summed, worst success and makespan)."""
+    """The README's noisy summary: per condition, CCA beside ORCA (worst success, contacts summed, worst makespan)."""
     labels = [k for k in ("fcca/dual", "orca/pyrvo", "barrier-decentralised")
               if any(k in m for s in res["summary"].values() for c in s.values() for m in c.values())]  # fmt: skip
     lines = ["| condition | " + " | ".join(f"`{k}`" for k in labels) + " |", "| --- |" + " --- |" * len(labels)]
@@ -164,12 +164,11 @@ def noise_summary(res: dict) -> str:
             if not aggs:
                 cells.append("-")
                 continue
-            cells.append(f"{sum(a['collisions'] for a in aggs)}, {_pct(min(a['success_rate'] for a in aggs))}, "
+            cells.append(f"{_pct(min(a['success_rate'] for a in aggs))}, {sum(a['collisions'] for a in aggs)}, "
                          f"{_num(max(a['makespan_ratio'] for a in aggs))}")  # fmt: skip
         lines.append(f"| {cond} | " + " | ".join(cells) + " |")
     met = sum(t["met"] for t in res["targets"])
-    lines += ["", f"Contacts, the worst success, the worst makespan over the ideal. Targets met: {met} of "
-              f"{len(res['targets'])}: [docs/crowds_noise.md](docs/crowds_noise.md)."]  # fmt: skip
+    lines += ["", f"Targets met: {met} of {len(res['targets'])}: [docs/crowds_noise.md](docs/crowds_noise.md)."]
     return "\n".join(lines)
 
 
