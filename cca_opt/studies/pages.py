@@ -42,6 +42,12 @@ def _us(x) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x * 1e6:.0f} us"
 
 
+def _parameter_lines(res: dict) -> list[str]:
+    """A benchmark page's table of its methods and the parameters each runs with."""
+    return ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |",
+            *(f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items())]
+
+
 def provenance_line(res: dict) -> list[str]:
     """Where the JSON came from (its ``meta`` block: the command, the CPU, the versions), as page lines."""
     meta = res.get("meta")
@@ -77,8 +83,7 @@ def crowds_page(res: dict, full: bool = False) -> str:
              "the worst penetration, separation and makespan.", ""]  # fmt: skip
     lines += provenance_line(res) + ["## Targets", ""]
     lines += _target_lines(res["targets"])
-    lines += ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |"]
-    lines += [f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items()]
+    lines += _parameter_lines(res)
     for fam, sizes in res["summary"].items():
         lines += ["", f"## {fam}", "", "| N | method | runs | success | deadlocked | contacts | max penetration "
                   "| min separation | makespan / ideal | decision |",
@@ -136,8 +141,7 @@ def noise_page(res: dict) -> str:
     lines += ["", "## Conditions", "", "| condition | simulator's arguments |", "| --- | --- |"]
     lines += [f"| {c} | {', '.join(f'`{k}={v}`' for k, v in args.items()) or 'none'} |"
               for c, args in res["conditions"].items()]  # fmt: skip
-    lines += ["", "## Methods and their parameters", "", "| method | parameters |", "| --- | --- |"]
-    lines += [f"| `{k}` | {v} |" for k, v in res.get("parameters", {}).items()]
+    lines += _parameter_lines(res)
     for fam, sizes in res["summary"].items():
         lines += ["", f"## {fam}", "", "| N | condition | method | runs | success | contacts | max penetration "
                   "| min separation | makespan / ideal | decision |",
