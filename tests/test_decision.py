@@ -411,6 +411,7 @@ def test_rotated_symmetric_head_on_pairs_take_the_pairs_side():
 def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
     """Robot i keeps n . V_i <= beta_i and robot j keeps -n . V_j <= beta_j against each other: together exactly
     the pair's piece n . (V_i - V_j) <= b (the slack shared, no more), b from the pair's CVO geometry alone."""
+    from cca_opt.fleet.constraints import INTENT
     from cca_opt.fleet.decision import CLEARANCE
 
     ds = decide_many(fleet, horizon=tau)
@@ -418,7 +419,7 @@ def test_the_two_intent_rows_of_a_pair_add_up_to_its_piece(fleet, tau):
     for i, d in enumerate(ds):
         c = d.extras["constraints"]
         for a, beta, tier, src in zip(c["a"], c["beta"], c["tier"], c["source"]):
-            if tier == 3 and isinstance(src, (int, np.integer)):
+            if tier == INTENT and isinstance(src, (int, np.integer)):
                 rows[(i, int(src))] = (a, beta)
     checked = 0
     for (i, j), (a, beta) in rows.items():
@@ -522,3 +523,39 @@ def test_latency_keeps_every_pair_apart_whatever_the_neighbours_did_since(seed, 
         views[i, i] = fleet.positions[i]
     ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, latency=tau)
     assert pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []
+
+
+def _room_kept(seed, **opts):
+    """One step of a dense scene: the cooperative pairs that start beyond their grown radius and end within it, of
+    those whose two robots both kept their room rows whole; and how many pairs were judged."""
+    from cca_opt.fleet.decision import CLEARANCE
+
+    fleet, obstacles, dt = dense_scene(seed)
+    ds = decide_many(fleet, None, obstacles, time_step=dt, **opts)
+    v = np.array([d.velocity for d in ds])
+    kept = [d.extras["levels"].get("room", 0.0) == 0 for d in ds]
+    broken, judged = 0, 0
+    for i in range(len(fleet)):
+        for j in range(i + 1, len(fleet)):
+            grown = (fleet.radius[i] + fleet.radius[j]) * (1 + CLEARANCE)
+            if not (fleet.cooperative[i] and fleet.cooperative[j] and kept[i] and kept[j]):
+                continue
+            if np.hypot(*(fleet.positions[j] - fleet.positions[i])) < grown:
+                continue
+            judged += 1
+            broken += min_distance(fleet.positions[i], fleet.positions[j], v[i], v[j], dt) < grown * (1 - 1e-9)
+    return broken, judged
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_kept_room_rows_keep_every_pair_beyond_its_grown_radius(seed):
+    """formulations/decentralised.md, the room tier (keep_clearance): the safety theorem at the combined radius
+    grown by the clearance. A pair beyond it whose two robots both keep their room rows stays beyond it over the
+    step, judged from the positions in continuous time."""
+    assert _room_kept(seed, keep_clearance=True)[0] == 0
+
+
+def test_without_the_room_rows_pairs_pass_within_the_clearance():
+    """The room tier's test can fail: without it (the default), the same scenes bring pairs within the clearance."""
+    assert sum(_room_kept(seed)[0] for seed in range(20)) > 0

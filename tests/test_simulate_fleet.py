@@ -442,3 +442,14 @@ def test_a_benchmark_task_runs_the_simulation_it_names():
     assert (direct["steps"], direct["min_separation"]) != (plain["steps"], plain["min_separation"])
     with pytest.raises(ProblemError, match="unknown field"):
         fleet_task({**args, "sigmaa": 0.05})
+
+
+def test_keep_clearance_passes_a_crossing_with_room():
+    """The room tier in a whole run (formulations/decentralised.md, measured): the crossing of 16 passes with every
+    pair at least 1.05 of its combined radius apart (continuous time, true positions); without it, at contact."""
+    from cca_opt.fleet.decision import CLEARANCE
+
+    kept = simulate_fleet("crossing", "fcca", n=16, keep_clearance=True).metrics
+    plain = simulate_fleet("crossing", "fcca", n=16).metrics
+    assert kept["collisions"] == plain["collisions"] == 0 and kept["success_rate"] == 1.0
+    assert kept["min_separation"] >= (1 + CLEARANCE) * (1 - 1e-9) > plain["min_separation"]

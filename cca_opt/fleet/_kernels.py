@@ -282,8 +282,10 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
             trial = rows[:n]
         else:
             trial = np.empty(nf + nc, dtype=np.int64)
-            trial[:nf] = fixed[:nf]
-            trial[nf:] = cur[:nc]
+            for q in range(nf):  # element by element: an array's slice assignment compiles numba's shape errors
+                trial[q] = fixed[q]
+            for q in range(nc):
+                trial[nf + q] = cur[q]
         zero = True  # V = 0 keeps every row of the trial: feasible without a projection
         for q in range(nf + nc):
             if out_beta[trial[q]] < 0.0:
@@ -311,7 +313,8 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
                         break
                 relaxed[k] = shifted = True
             done = full
-        fixed[nf : nf + nc] = cur[:nc]
+        for q in range(nc):
+            fixed[nf + q] = cur[q]
         nf += nc
     if not done:
         _project_one(cx, cy, vm, a, out_beta, rows, n, best)

@@ -1,6 +1,6 @@
 """A robot's half-planes, one function per kind, stacked once (``formulations/decentralised.md``).
 
-Robot i keeps rows ``a . V_i <= beta`` of four tiers, kept in this order (:mod:`cca_opt.fleet.robot_program`):
+Robot i keeps rows ``a . V_i <= beta`` of five tiers, kept in this order (:mod:`cca_opt.fleet.robot_program`):
 
 ``SAFETY``
     against every cooperative robot that could reach it within the step, and every static
@@ -14,6 +14,10 @@ Robot i keeps rows ``a . V_i <= beta`` of four tiers, kept in this order (:mod:`
 ``OBSTACLE``
     the piece of each obstacle's velocity obstacle that the robot's own program chose (the intent
     of going round it).
+``ROOM``
+    with the decision's ``keep_clearance``: the safety rows again, for the combined radius grown by the
+    clearance (:func:`safety_rows` with ``tier=ROOM``), kept whenever they can be, so that pairs pass
+    with room; where they cannot, the largest shortfall is least, and the safety rows still hold.
 ``INTENT``
     against each neighbour, the piece of the pair's CVO complement that the pair's FCCA chose,
     pinned at the pair's optimum with the pair's slack shared half each (:func:`intent_rows`):
@@ -29,9 +33,9 @@ import numpy as np
 from ..pair.geometry import PIECES, dot
 from .pieces import CONTACT_SLACK
 
-SAFETY, WALKER, OBSTACLE, INTENT = 0, 1, 2, 3
+SAFETY, WALKER, OBSTACLE, ROOM, INTENT = 0, 1, 2, 3, 4
 #: The tiers' names, in the order the robot's program keeps them.
-TIERS = ("safety", "walker", "obstacle", "intent")
+TIERS = ("safety", "walker", "obstacle", "room", "intent")
 #: The share of a pair's slack that each robot may use in its intent row.
 SHARE = 0.5
 
@@ -261,7 +265,7 @@ def _chords(u, e, beta, vm):
 
 
 def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0, delta_v=0.0, lam=1.0,
-                contact=None, scale=1.0) -> HalfPlanes:  # fmt: skip
+                contact=None, scale=1.0, tier=SAFETY) -> HalfPlanes:  # fmt: skip
     """Each robot's share of the room of each cooperative pair at ``rows``, from what both robots observe.
 
     The theorem's rows (``formulations/decentralised.md``): positions, observed velocities, radii and speed
@@ -283,6 +287,7 @@ def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0
       true data's split) plus ``1 - lam`` times the speed split ``G Vmax_i / (Vmax_i + Vmax_j)``.
 
     ``scale`` (in ``(0, 1]``): each robot keeps only this fraction of its share (unsynchronised clocks).
+    ``tier``: :data:`SAFETY`, or :data:`ROOM` for the same rows at a grown ``rr`` (the clearance).
     Every share lies in ``[0, G]``, so ``V = 0`` keeps every row. A pair known to overlap (``delta`` 0,
     nearer than ``contact``, default ``rr`` less the rounding slack) separates, each its speed share of
     the overlap; under an error an estimate within it of contact has room 0.
@@ -312,7 +317,7 @@ def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0
     keep = np.arange(3)[None, :] < count[:, None]
     src = np.repeat(j_idx[rows][:, None], 3, axis=1)
     rob = np.repeat(robot[rows][:, None], 3, axis=1)
-    return HalfPlanes.of(rob[keep], a_all[keep], b_all[keep], SAFETY, 1.0, src[keep])
+    return HalfPlanes.of(rob[keep], a_all[keep], b_all[keep], tier, 1.0, src[keep])
 
 
 def _robust_rows(rel, rr, contact, dt, v_i, v_j, vm_i, vm_j, delta, dv, lam, scale=1.0):

@@ -41,6 +41,7 @@ from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
 from .constraints import (
     CLOCKS,
     OBSTACLE,
+    ROOM,
     SAFETY,
     SPLITS,
     TIERS,
@@ -96,6 +97,10 @@ OPTIONS = {
     "clearance": Option(CLEARANCE, _nonneg, "the room the intent keeps, as a fraction of the combined radius: the "
                         "pairs plan to pass this much farther apart, so that their safety rows seldom bind (the "
                         "safety rows keep the plain radius)", "a number >= 0"),
+    "keep_clearance": Option(False, boolean, "keep the clearance in rows of its own too, a tier above the intent: "
+                             "the safety rows again at the combined radius grown by the clearance, kept whenever "
+                             "they can be (measured: every pair passes that far apart, and the flows are slower; "
+                             "formulations/decentralised.md)", "True or False"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),
     "right_of_way": Option(0.1, fraction, "a pair in conflict within a step's reach is stalled when its robot with the "
@@ -135,18 +140,19 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
     """Every (decider slot, robot) pair that could meet within the step, as two index arrays.
 
     Robot j can reach robot i within ``time_step`` when their gap ``|p_j - p_i| - (R_i + R_j)``
-    (with the option ``margin``, and the perception margin ``pair_margin`` up to the size of the
-    step's reach) is below ``(Vmax_i + s_j) dt``, ``s_j`` its speed limit (a cooperative robot) or
+    (with the option ``margin``, the clearance where ``keep_clearance``, and the perception margin
+    ``pair_margin`` up to the size of the step's reach) is below ``(Vmax_i + s_j) dt``, ``s_j`` its speed limit (a cooperative robot) or
     its speed (a non-cooperative agent keeps its velocity). As robot i perceives it.
     """
     n, dt = len(fleet), opts["time_step"]
     speed = np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))
     p_i = fleet.positions[robots]
     late = opts["latency"] * speed  # how far each robot may have moved since it was observed
+    grow = 1.0 + (opts["clearance"] if opts["keep_clearance"] else 0.0)  # the room rows' radius, if kept
     if perceived is None:  # one k-d tree query, then the exact test
         from scipy.spatial import cKDTree
 
-        reach = 2 * float(fleet.radius.max()) + opts["margin"] + opts["delta_p"] + float(late.max()) + \
+        reach = 2 * grow * float(fleet.radius.max()) + opts["margin"] + opts["delta_p"] + float(late.max()) + \
             2 * float(max(speed.max(), fleet.v_max.max())) * dt  # fmt: skip
         lists = cKDTree(fleet.positions).query_ball_point(p_i, reach * (1 + 1e-9) + 1e-12)
         counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
@@ -159,7 +165,7 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
     i_idx = robots[r_idx]
     reach = (fleet.v_max[i_idx] + speed[j_idx]) * dt
     extra = opts["margin"] + opts["delta_p"] + late[j_idx] + (0.0 if pair_margin is None else pair_margin[r_idx, j_idx])
-    gap = norm(p_j - p_i[r_idx]) - (fleet.radius[i_idx] + fleet.radius[j_idx]) - extra
+    gap = norm(p_j - p_i[r_idx]) - grow * (fleet.radius[i_idx] + fleet.radius[j_idx]) - extra
     keep = (j_idx != i_idx) & (gap < reach)
     return r_idx[keep], j_idx[keep]
 
@@ -405,10 +411,13 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     late = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
     delta = opts["delta_p"] + late + extra
     lam = _split_weight(opts, pair_margin)
+    safe = np.flatnonzero(is_reach & pp.coop)
+    scale = 1.0 if opts["clocks"] == "synchronous" else UNSYNCHRONISED_SHARE
+    row_args = (r_idx, j_idx, rel, dt)
+    motion = (fleet.velocities[i_idx], fleet.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta,
+              opts["delta_v"], lam)  # fmt: skip
     parts = [intent_rows(pp_intent, intent, r_idx, j_idx, weight),
-             safety_rows(np.flatnonzero(is_reach & pp.coop), r_idx, j_idx, rel, dt, rr, fleet.velocities[i_idx],
-                         fleet.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta, opts["delta_v"], lam,
-                         scale=1.0 if opts["clocks"] == "synchronous" else UNSYNCHRONISED_SHARE),
+             safety_rows(safe, *row_args, rr, *motion, scale=scale),
              walker_rows(pp, np.flatnonzero(is_reach & ~pp.coop), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
                          rr, delta + opts["delta_v"] * dt)]
     slots = np.flatnonzero(coop)
@@ -420,6 +429,9 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         parts.append(obstacle_rows(op, k, slots, fleet.v_max[robots[slots]], dt,
                                    min(opts["horizon"], opts["obstacle_horizon"])))
         obstacle_names.append(dict(zip(slots.tolist(), chosen_pieces(op).tolist())))
+    if opts["keep_clearance"] and opts["clearance"] > 0 and safe.size:  # the same rows with room: kept if they can be
+        grown = rr + opts["clearance"] * (fleet.radius[i_idx] + fleet.radius[j_idx])
+        parts.append(safety_rows(safe, *row_args, grown, *motion, scale=scale, tier=ROOM))
     return Rows(HalfPlanes.concat(parts), costs, nbrs, pp_intent, intent, r_idx, j_idx, reach_r, reach_j,
                 obstacle_names)
 
