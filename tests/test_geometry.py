@@ -234,3 +234,39 @@ def test_one_pair_in_plain_floats_equals_the_array_path():
                     assert one.offsets[piece] == pytest.approx(float(many.offsets[piece][k]), abs=1e-15)
             v = rng.normal(size=2)
             assert one.contains(v) == bool(many.contains(v[None].repeat(len(p), 0))[k])
+
+
+@given(st.integers(0, 2**32 - 1))
+def test_the_nearest_point_of_a_segment_is_no_farther_than_any_of_its_points(seed):
+    """nearest_on_segments: on the segment, and no farther from p than 200 points along it (nor than its ends); a
+    segment of zero length is its end."""
+    from cca_opt.pair.geometry import nearest_on_segments
+
+    rng = np.random.default_rng(seed)
+    p, a, b = rng.normal(0, 3, (3, 5, 2))
+    b[0] = a[0]  # one degenerate
+    q = nearest_on_segments(p, a, b)
+    s = np.linspace(0.0, 1.0, 201)
+    pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
+    brute = np.min(np.hypot(*(pts - p[:, None, :]).transpose(2, 0, 1)), axis=1)
+    assert np.all(np.hypot(*(q - p).T) <= brute + 1e-12)
+    assert np.allclose(q[0], a[0])
+    assert np.allclose(cross(q - a, b - a), 0.0, atol=1e-9)  # on the line, between its ends
+    assert np.all(np.sum((q - a) * (q - b), axis=1) <= 1e-9)
+
+
+@given(st.integers(0, 2**32 - 1))
+def test_inside_a_convex_polygon_agrees_with_its_hull_inequalities(seed):
+    """inside_convex against scipy's convex hull (its facets' inequalities), on a random counter-clockwise hull."""
+    from scipy.spatial import ConvexHull
+
+    from cca_opt.pair.geometry import inside_convex
+
+    rng = np.random.default_rng(seed)
+    hull = ConvexHull(rng.normal(0, 2, (12, 2)))
+    v = hull.points[hull.vertices]  # counter-clockwise in 2-D
+    p = rng.normal(0, 2.5, (300, 2))
+    slack = p @ hull.equations[:, :2].T + hull.equations[:, 2]
+    clear = np.abs(slack).min(axis=1) > 1e-9  # not on an edge, to rounding
+    assert np.array_equal(inside_convex(p[clear], v), np.all(slack[clear] <= 0, axis=1))
+    assert inside_convex(v, v).all()  # the vertices themselves: closed

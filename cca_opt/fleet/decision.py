@@ -141,8 +141,9 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
 
     Robot j can reach robot i within ``time_step`` when their gap ``|p_j - p_i| - (R_i + R_j)``
     (with the option ``margin``, the clearance where ``keep_clearance``, and the perception margin
-    ``pair_margin`` up to the size of the step's reach) is below ``(Vmax_i + s_j) dt``, ``s_j`` its speed limit (a cooperative robot) or
-    its speed (a non-cooperative agent keeps its velocity). As robot i perceives it.
+    ``pair_margin`` up to the size of the step's reach) is below ``(Vmax_i + s_j) dt``, ``s_j`` its speed
+    limit (a cooperative robot) or its speed (a non-cooperative agent keeps its velocity). As robot i
+    perceives it.
     """
     n, dt = len(fleet), opts["time_step"]
     speed = np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
-from ..pair.geometry import CVO, cone_pieces, dot, norm, pair_geometry, wrap
+from ..pair.geometry import CVO, cone_pieces, dot, inside_convex, nearest_on_segments, norm, pair_geometry, wrap
 
 
 @dataclass(frozen=True)
@@ -72,10 +72,7 @@ class Obstacle:
         v = self.vertices
         if self.contains(p):
             return p.copy()
-        a, b = v, np.roll(v, -1, axis=0)
-        ab = b - a
-        t = np.clip(dot(p - a, ab) / dot(ab, ab), 0.0, 1.0)
-        q = a + t[:, None] * ab
+        q = nearest_on_segments(p, v, np.roll(v, -1, axis=0))
         return q[np.argmin(norm(q - p))]
 
     def contains(self, p) -> bool:
@@ -83,9 +80,7 @@ class Obstacle:
         p = np.asarray(p, dtype=float)
         if self.kind == "disc":
             return bool(norm(p - self.centre) <= self.radius)
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        return bool(np.all(e[:, 0] * (p[1] - v[:, 1]) - e[:, 1] * (p[0] - v[:, 0]) >= 0))
+        return bool(inside_convex(p, self.vertices))
 
     def path_distance(self, start, end) -> np.ndarray:
         """The least distance from each segment ``[start, end]`` (arrays (M, 2)) to the obstacle; 0 where it enters.
@@ -102,10 +97,7 @@ class Obstacle:
         out = np.full(len(a), np.inf)
         for k in range(len(v)):
             out = np.minimum(out, segment_distance(a, b, v[k], v[(k + 1) % len(v)]))
-        e = np.roll(v, -1, axis=0) - v
-        rel = a[:, None, :] - v[None, :, :]
-        inside = np.all(e[None, :, 0] * rel[..., 1] - e[None, :, 1] * rel[..., 0] >= 0, axis=1)
-        return np.where(inside, 0.0, out)
+        return np.where(inside_convex(a, v), 0.0, out)
 
     def to_dict(self) -> dict:
         """Plain-Python view."""
@@ -125,10 +117,7 @@ class Obstacle:
 
 def _point_segment(p, a, b):
     """The distance from points ``p`` to the segments ``[a, b]`` (broadcast over leading axes)."""
-    d = b - a
-    dd = np.sum(d * d, axis=-1)
-    t = np.clip(np.sum((p - a) * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    return norm(a + t[..., None] * d - p)
+    return norm(nearest_on_segments(p, a, b) - p)
 
 
 def segment_distance(a, b, p0, p1):
@@ -162,15 +151,9 @@ def check_obstacles(obstacles) -> tuple[Obstacle, ...]:
 
 def _nearest_on_polygon(p: np.ndarray, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each point of ``p`` (M, 2): the nearest point of the polygon's boundary and whether ``p`` is inside."""
-    a = vertices[None, :, :]
-    ab = np.roll(vertices, -1, axis=0)[None, :, :] - a
-    ap = p[:, None, :] - a
-    t = np.clip(dot(ap, ab) / dot(ab, ab), 0.0, 1.0)
-    q = a + t[..., None] * ab  # (M, V, 2)
+    q = nearest_on_segments(p[:, None, :], vertices[None, :, :], np.roll(vertices, -1, axis=0)[None, :, :])  # (M, V, 2)
     k = np.argmin(norm(q - p[:, None, :]), axis=1)
-    nearest = q[np.arange(len(p)), k]
-    inside = np.all(ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0] >= 0, axis=1)  # counter-clockwise
-    return nearest, inside
+    return q[np.arange(len(p)), k], inside_convex(p, vertices)
 
 
 def obstacle_geometry(obstacle: Obstacle, positions, radii, horizon: float = math.inf, separation=0.0) -> CVO:

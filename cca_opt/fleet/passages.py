@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import norm, unit
+from ..pair.geometry import nearest_on_segments, norm, unit
 
 #: A passage narrower than this many robot diameters (with the intent's clearance) holds one stream at a time.
 LANES = 2.0
@@ -61,11 +61,8 @@ def _closest(a_pts, b_pts):
     pairs = []
     for src, dst in ((a_pts, b_pts), (b_pts, a_pts)):
         p0, p1 = dst, np.roll(dst, -1, axis=0)
-        d = p1 - p0
-        dd = np.maximum(np.sum(d * d, axis=1), 1e-300)
         for p in src:
-            t = np.clip(np.sum((p - p0) * d, axis=1) / dd, 0.0, 1.0)
-            q = p0 + t[:, None] * d
+            q = nearest_on_segments(p, p0, p1)
             dist = norm(q - p)
             k = int(np.argmin(dist))
             pairs.append((float(dist[k]), p, q[k]))

@@ -18,7 +18,7 @@ import heapq
 
 import numpy as np
 
-from ..pair.geometry import norm, unit
+from ..pair.geometry import inside_convex, nearest_on_segments, norm, unit
 from .obstacles import check_obstacles, segment_distance
 
 #: A disc obstacle's corners: this many points on a circle around it.
@@ -49,22 +49,15 @@ def _blocked(a, b, obstacles, radius) -> np.ndarray:
     """Whether each segment ``[a, b]`` (..., 2) passes within ``radius`` of an obstacle (touching counts)."""
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     out = np.zeros(a.shape[:-1], dtype=bool)
-    d = b - a
-    dd = np.maximum(np.sum(d * d, axis=-1), 1e-300)
     for o in obstacles:
         if o.kind == "disc":
-            t = np.clip(np.sum((o.centre - a) * d, axis=-1) / dd, 0.0, 1.0)
-            out |= norm(a + t[..., None] * d - o.centre) < o.radius + radius
+            out |= norm(nearest_on_segments(o.centre, a, b) - o.centre) < o.radius + radius
             continue
         v = o.vertices
         for k in range(len(v)):  # the segment's distance to each edge, and whether it crosses the polygon
             p0, p1 = v[k], v[(k + 1) % len(v)]
             out |= segment_distance(a, b, p0, p1) < radius
-        inside = np.ones(a.shape[:-1], dtype=bool)
-        for k in range(len(v)):
-            e = v[(k + 1) % len(v)] - v[k]
-            inside &= e[0] * (a[..., 1] - v[k][1]) - e[1] * (a[..., 0] - v[k][0]) >= 0
-        out |= inside
+        out |= inside_convex(a, v)
     return out
 
 

@@ -202,6 +202,25 @@ class CVO:
         return None
 
 
+def nearest_on_segments(p, a, b) -> np.ndarray:
+    """The point of each segment ``[a, b]`` nearest to ``p``, all broadcast over the leading axes.
+
+    A segment of zero length is its end ``a``.
+    """
+    p, a, b = (np.asarray(x, dtype=float) for x in (p, a, b))
+    d = b - a
+    dd = dot(d, d)
+    t = np.clip(dot(p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return a + t[..., None] * d
+
+
+def inside_convex(p, vertices) -> np.ndarray:
+    """Whether each point of ``p`` (..., 2) lies in the closed convex polygon of counter-clockwise ``vertices``."""
+    v = np.asarray(vertices, dtype=float)
+    e = np.roll(v, -1, axis=0) - v
+    return np.all(cross(e, np.asarray(p, dtype=float)[..., None, :] - v) >= 0, axis=-1)
+
+
 def tie_order(prefer: str = DEFAULT_SIDE) -> tuple[str, ...]:
     """The pieces in the order ties are broken: ``prefer``, the other side, front, apart."""
     other = "left" if prefer == "right" else "right"
