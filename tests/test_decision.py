@@ -355,6 +355,38 @@ def test_the_right_of_way_and_the_streams_rule_unjam_the_doorway():
     assert without["success_rate"] <= 0.25 and no_streams["success_rate"] <= 0.5
 
 
+def test_the_robots_waiting_for_a_door_queue_beside_it_each_in_its_own_place():
+    """passages.take_turns: the robots that must wait queue to their right of the mouth, each at its own place
+    (nearest the door first: along its normal, ties by position), every place clear of the zone and of the way out of
+    the mouth; and the doorway of 32,
+    where the waiting group stood in the way out before (69 % home), now gets at least 31 of its 32 home."""
+    from cca_opt.fleet.decision import check_decide_options
+    from cca_opt.fleet.passages import QUEUE_PITCH, passages, take_turns
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    walls = [Obstacle.polygon([[-1, 3], [1, 3], [1, 40], [-1, 40]]), Obstacle.polygon([[-1, -40], [1, -40], [1, -3],
+                                                                                        [-1, -3]])]  # fmt: skip
+    crossing = [[-1.5, 0.0]]  # in the door, heading right: the door is its way
+    waiting = [[7.0 + 3.5 * k, y] for k in range(3) for y in (-4.0, 0.0, 4.0)]  # nine wanting to cross the other way
+    pos = np.array(crossing + waiting)
+    goals = np.array([[30.0, 0.0]] + [[-30.0, p[1]] for p in waiting])
+    f = Fleet(pos, np.zeros_like(pos), goals=goals, radius=1.5, v_max=2.0)
+    opts = check_decide_options({})
+    way = take_turns(f, walls, opts).waypoints
+    assert np.isnan(way[0]).all()  # the robot in the door keeps its way
+    pa = passages(walls, 1.5, opts["clearance"])[0]
+    spots = way[1:]
+    along, across = (spots - pa.m) @ pa.n, (spots - pa.m) @ pa.t
+    assert np.all(along > pa.half_length + 2 * 1.5)  # clear of the zone, on their own side
+    assert np.all(np.abs(across) >= pa.half_width + 2 * 1.5 + QUEUE_PITCH * 3.0 * (1 + opts["clearance"]) - 1e-9)
+    assert len(np.unique(np.round(spots, 9), axis=0)) == len(spots)  # each its own place
+    assert np.all(np.sign(across) == np.sign(across[0]))  # all to the same side: their right
+    first = np.lexsort((pos[1:, 1], pos[1:, 0], np.abs((pos[1:] - pa.m) @ pa.n)))[0]  # nearest along n, then x, y
+    assert np.argmin(np.hypot(*(spots - pa.m).T)) == first  # the nearest robot takes the nearest place
+    m = simulate_fleet("doorway", "fcca", n=32).metrics
+    assert m["collisions"] == m["obstacle_collisions"] == 0 and m["success_rate"] >= 31 / 32
+
+
 def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():
     f = Fleet([[0, 0], [5, 0], [9, 1]], [[0, 0], [0, 0], [-1, 0]], goals=[[8, 3], None, None],
               directions=[None, 0.5, None], cooperative=[True, True, False])  # fmt: skip

@@ -29,6 +29,9 @@ from ..pair.geometry import nearest_on_segments, norm, unit
 LANES = 2.0
 #: How far before a passage's mouth a robot that wants to cross counts as waiting for it, in robot diameters.
 APPROACH = 4.0
+#: The waiting robots' queue beside a mouth: this many places deep (away from the wall), the next row farther
+#: along it, each place this many robot diameters (with the clearance) apart.
+QUEUE_ROWS, QUEUE_PITCH = 3, 1.2
 
 
 @dataclass(frozen=True)
@@ -107,6 +110,17 @@ def _passages_of(obstacles, radius: float, clearance: float):
     return _CACHE[key]
 
 
+def _ranks(pos, wait, side, along) -> np.ndarray:
+    """Each waiting robot's place in its side's queue: nearest the passage first (ties by position), as all see it."""
+    idx = np.flatnonzero(wait)
+    rank = np.zeros(len(idx), dtype=int)
+    for s in (-1.0, 1.0):
+        mine = np.flatnonzero(side[idx] == s)
+        order = np.lexsort((pos[idx[mine], 1], pos[idx[mine], 0], np.abs(along[idx[mine]])))
+        rank[mine[order]] = np.arange(len(mine))
+    return rank
+
+
 def take_turns(fleet, obstacles, opts):
     """The fleet with every robot that must wait for a passage heading for its waiting point (its waypoint).
 
@@ -147,13 +161,14 @@ def take_turns(fleet, obstacles, opts):
         wait = crossing & (heading != go) & ~inside
         if not wait.any():
             continue
-        # each waits clear of the zone, to its right of the mouth (facing the passage), leaving the mouth free
+        # each waits clear of the zone, to its right of the mouth (facing the passage), in a queue that leaves the
+        # mouth and the way out of it free
         face = -side[wait][:, None] * pa.n  # toward the passage
         right = np.stack([face[:, 1], -face[:, 0]], axis=1)
-        spot = pa.m - face * (depth + fleet.radius[wait][:, None]) + right * (pa.half_width + 2 * r_max)
-        # a robot already beyond its waiting spot (farther from the mouth) holds where it is
-        behind = np.sum((pos[wait] - spot) * face, axis=1) < 0
-        way[wait] = np.where(behind[:, None], pos[wait], spot)
+        col, row = np.divmod(_ranks(pos, wait, side, along), QUEUE_ROWS)[::-1]
+        pitch = QUEUE_PITCH * 2 * r_max * (1 + opts.get("clearance", 0.0))
+        way[wait] = pa.m - face * (depth + fleet.radius[wait][:, None] + (col * pitch)[:, None]) + \
+            right * (pa.half_width + 2 * r_max + ((row + 1) * pitch)[:, None])  # fmt: skip
         changed = True
     return fleet._moved(waypoints=way) if changed else fleet
 
