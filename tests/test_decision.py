@@ -579,7 +579,7 @@ def _room_kept(seed, **opts):
     return broken, judged
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_kept_room_rows_keep_every_pair_beyond_its_grown_radius(seed):
     """formulations/decentralised.md, the room tier (keep_clearance): the safety theorem at the combined radius

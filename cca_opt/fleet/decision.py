@@ -99,7 +99,7 @@ OPTIONS = {
                         "safety rows keep the plain radius)", "a number >= 0"),
     "keep_clearance": Option(False, boolean, "keep the clearance in rows of its own too, a tier above the intent: "
                              "the safety rows again at the combined radius grown by the clearance, kept whenever "
-                             "they can be (measured: every pair passes that far apart, and the flows are slower; "
+                             "they can be (measured: every pair passes that far apart, and most flows are slower; "
                              "formulations/decentralised.md)", "True or False"),
     "hysteresis": Option(0.0, fraction, "keep a neighbour's last piece unless another is better by more than this "
                          "(relative)", "a number in [0, 1)"),

@@ -12,7 +12,8 @@ side they head for), which direction has the passage:
    along the passage's normal ``n``.
 
 A robot that wants to cross the other way yields: it waits clear of the zone, to its right of the
-mouth, so that the stream comes out past it. Everything in the rule is what every robot near the
+mouth, in a queue (nearest the passage first, each robot its own place), so that the stream comes
+out past it and finds its way out of the mouth free. Everything in the rule is what every robot near the
 passage sees alike, so the robots of a stream agree on who goes; and it changes only where robots
 head (their waypoints), never their safety rows: the safety theorem is untouched.
 """
