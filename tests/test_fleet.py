@@ -146,3 +146,20 @@ def test_a_paths_distance_to_an_obstacle_is_exact():
             sampled = min(0.0 if o.contains(x) else np.hypot(*(o.nearest_point(x) - x)) for x in pts)
             step = np.hypot(*(b[k] - a[k])) / 600
             assert exact[k] <= sampled + 1e-12 and sampled <= exact[k] + step
+
+
+def test_a_discs_outline_lies_on_its_circle_or_holds_it():
+    """Obstacle.outline: a polygon's vertices; a disc's k-gon on its circle, or (outside) the k-gon whose edges
+    touch it, which holds the disc (what RVO2, taking polygons, is given)."""
+    from cca_opt.pair.geometry import nearest_on_segments
+
+    square = Obstacle.polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert np.array_equal(square.outline(), square.vertices)
+    disc = Obstacle.disc([2.0, -1.0], 0.5)
+    on = disc.outline(12)
+    assert on.shape == (12, 2) and np.allclose(np.hypot(*(on - disc.centre).T), 0.5)
+    out = disc.outline(16, outside=True)
+    edges = nearest_on_segments(disc.centre, out, np.roll(out, -1, axis=0))
+    assert np.allclose(np.hypot(*(edges - disc.centre).T), 0.5)  # every edge touches the circle
+    assert all(Obstacle.polygon(out).contains(disc.centre + 0.5 * np.array([np.cos(a), np.sin(a)]))
+               for a in np.linspace(0, 2 * np.pi, 50))  # fmt: skip

@@ -11,15 +11,13 @@ from cca_opt.studies.paper_figures import verdict
 from cca_opt.studies.tasks import sim_task
 
 #: Keys whose values are measured in seconds (or say when and where): everything else must repeat.
+#: The tests of this file on one worker of pytest-xdist (``--dist loadgroup``): the tiny report is built once.
+pytestmark = pytest.mark.xdist_group("report")
+
 TIME_KEYS = {"median_time", "p90_time", "seconds", "elapsed_seconds", "date", "executor", "fit", "command",
              "decision_time_mean", "decision_time_median", "decision_time_p90", "decision_time_max",
              "decision_time_p99", "step_time_mean", "step_time_median", "seconds_per_step", "exponent",
              "scaling"}  # fmt: skip
-
-
-def _untimed_targets(targets):
-    """The targets whose measurements are not times (a time target's verdict depends on the machine)."""
-    return [t for t in targets if t["unit"] != "s" and "time" not in t["target"]]
 
 
 def strip_times(obj, path=()):
@@ -167,14 +165,21 @@ def test_every_figure_is_a_non_empty_png(built):
 
 
 def test_same_seeds_same_numbers(built, tmp_path):
+    """The report again, in one process: the same numbers, times aside. The crowd part is left out of the second
+    build (the crowd runs are compared with the committed benchmark's, exactly, in
+    tests/test_pages.py::test_the_committed_crowd_results_are_what_the_code_produces); the perception part is
+    run again alone."""
     _, first = built
-    again = report.build(tmp_path, "tiny", workers=1, progress=False, command="test")
+    again = report.build(tmp_path, config={**report.PRESETS["tiny"], "fleets": None, "perception": None}, workers=1,
+                         progress=False, command="test")  # fmt: skip
+    with Executor(workers=1, progress=False) as ex:
+        again["perception"] = perception.run(report.PRESETS["tiny"]["perception"], ex, False)
     a, b = strip_times(first), strip_times(again)
     assert a["agreement"]["backends"] and a["agreement"]["backends"] == b["agreement"]["backends"]
-    for r in (a, b):
-        r["fleets"]["targets"] = _untimed_targets(r["fleets"]["targets"])
-    assert a["fleets"]["rows"]
-    assert json.dumps(a, sort_keys=True, default=str) == json.dumps(b, sort_keys=True, default=str)  # NaN == NaN
+    parts = [k for k in a if k not in ("meta", "fleets")]
+    assert "perception" in parts and a["fleets"]["rows"]
+    dump = lambda r: json.dumps({k: r[k] for k in parts}, sort_keys=True, default=str)  # noqa: E731 - NaN == NaN
+    assert dump(a) == dump(b)
 
 
 def test_closed_loop_on_a_dask_local_cluster_equals_the_local_run():

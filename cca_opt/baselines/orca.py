@@ -126,13 +126,8 @@ class OrcaFleet:
             self.sim.set_agent_radius(i, float(fleet.radius[i]))
             self.sim.set_agent_max_speed(i, float(fleet.v_max[i]))
         for o in obstacles:
-            if o.kind == "polygon":
-                self.sim.add_obstacle([tuple(map(float, v)) for v in o.vertices])
-            else:  # a disc as a 16-gon around it (RVO2 takes polygons)
-                th = 2 * np.pi * np.arange(16) / 16
-                r = o.radius / np.cos(np.pi / 16)
-                self.sim.add_obstacle([(float(o.centre[0] + r * np.cos(t)), float(o.centre[1] + r * np.sin(t)))
-                                       for t in th])  # fmt: skip
+            # a disc as the 16-gon that holds it (RVO2 takes polygons)
+            self.sim.add_obstacle([tuple(map(float, v)) for v in o.outline(16, outside=True)])
         if obstacles:
             self.sim.process_obstacles()
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
-from ..pair.geometry import CVO, cone_pieces, dot, inside_convex, nearest_on_segments, norm, pair_geometry, wrap
+from ..pair.geometry import CVO, cone_pieces, dot, inside_convex, nearest_on_segments, norm, pair_geometry, unit, wrap
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,17 @@ class Obstacle:
             v = v[::-1].copy()  # counter-clockwise
         v.setflags(write=False)
         return cls("polygon", v.mean(axis=0), 0.0, v)
+
+    def outline(self, k: int = 16, outside: bool = False) -> np.ndarray:
+        """The boundary as points: a polygon's vertices; a disc's ``k``-gon, on its circle, or ``outside`` it.
+
+        ``outside``: the ``k``-gon whose edges touch the circle, so that it holds the disc (a map that takes
+        polygons only, as RVO2's, keeps a robot off the disc with it).
+        """
+        if self.kind != "disc":
+            return np.asarray(self.vertices, dtype=float)
+        r = self.radius / np.cos(np.pi / k) if outside else self.radius
+        return self.centre + r * unit(2 * np.pi * np.arange(k) / k)
 
     def nearest_point(self, p) -> np.ndarray:
         """The obstacle's point nearest to ``p`` (shape (2,)); ``p`` itself if inside."""

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import nearest_on_segments, norm, unit
+from ..pair.geometry import nearest_on_segments, norm
 
 #: A passage narrower than this many robot diameters (with the intent's clearance) holds one stream at a time.
 LANES = 2.0
@@ -47,14 +47,6 @@ class Passage:
     t: np.ndarray
     half_length: float
     half_width: float
-
-
-def _outline(obstacle, k: int = 16) -> np.ndarray:
-    """An obstacle's boundary as points: a polygon's vertices, a disc's circle at ``k`` points."""
-    if obstacle.kind == "disc":
-        a = 2 * np.pi * np.arange(k) / k
-        return obstacle.centre + obstacle.radius * unit(a)
-    return np.asarray(obstacle.vertices, dtype=float)
 
 
 def _closest(a_pts, b_pts):
@@ -86,7 +78,7 @@ def passages(obstacles, radius: float, clearance: float = 0.0) -> tuple[Passage,
     obstacles = tuple(obstacles)
     for a in range(len(obstacles)):
         for b in range(a + 1, len(obstacles)):
-            w, close = _closest(_outline(obstacles[a]), _outline(obstacles[b]))
+            w, close = _closest(obstacles[a].outline(), obstacles[b].outline())
             if not 2 * radius < w < LANES * 2 * radius * (1 + clearance):
                 continue
             mids = np.array([(p + q) / 2 for p, q in close])
