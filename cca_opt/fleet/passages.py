@@ -13,9 +13,9 @@ side they head for), which direction has the passage:
 
 A robot that wants to cross the other way yields: it waits clear of the zone, to its right of the
 mouth, in a queue (nearest the passage first, each robot its own place), so that the stream comes
-out past it and finds its way out of the mouth free. Everything in the rule is what every robot near the
-passage sees alike, so the robots of a stream agree on who goes; and it changes only where robots
-head (their waypoints), never their safety rows: the safety theorem is untouched.
+out past it and finds its way out of the mouth free. Everything in the rule is what every robot
+near the passage sees alike, so the robots of a stream agree on who goes; and it changes only where
+robots head (their waypoints), never their safety rows: the safety theorem is untouched.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from ..pair.geometry import nearest_on_segments, norm
 LANES = 2.0
 #: How far before a passage's mouth a robot that wants to cross counts as waiting for it, in robot diameters.
 APPROACH = 4.0
-#: The waiting robots' queue beside a mouth: this many places deep (away from the wall), the next row farther
-#: along it, each place this many robot diameters (with the clearance) apart.
-QUEUE_ROWS, QUEUE_PITCH = 3, 1.2
+#: The waiting robots' queue beside a mouth: rows of this many places, one behind the other away from the wall,
+#: the next row farther along the wall; the places this many robot diameters (with the clearance) apart.
+QUEUE_DEPTH, QUEUE_PITCH = 3, 1.2
 
 
 @dataclass(frozen=True)
@@ -158,7 +158,7 @@ def take_turns(fleet, obstacles, opts):
         # mouth and the way out of it free
         face = -side[wait][:, None] * pa.n  # toward the passage
         right = np.stack([face[:, 1], -face[:, 0]], axis=1)
-        col, row = np.divmod(_ranks(pos, wait, side, along), QUEUE_ROWS)[::-1]
+        row, col = np.divmod(_ranks(pos, wait, side, along), QUEUE_DEPTH)  # col: away from the wall; row: along it
         pitch = QUEUE_PITCH * 2 * r_max * (1 + opts.get("clearance", 0.0))
         way[wait] = pa.m - face * (depth + fleet.radius[wait][:, None] + (col * pitch)[:, None]) + \
             right * (pa.half_width + 2 * r_max + ((row + 1) * pitch)[:, None])  # fmt: skip
@@ -166,4 +166,4 @@ def take_turns(fleet, obstacles, opts):
     return fleet._moved(waypoints=way) if changed else fleet
 
 
-__all__ = ["APPROACH", "LANES", "Passage", "passages", "take_turns"]
+__all__ = ["APPROACH", "LANES", "QUEUE_DEPTH", "QUEUE_PITCH", "Passage", "passages", "take_turns"]
