@@ -339,7 +339,7 @@ def test_the_estimate_beats_the_latest_sample_in_closed_loop():
     """In the paper's runs, the estimate is nearer the truth than the sample it is made from, near the other robot."""
     raw, est = [], []
     for seed in range(6):
-        tr = simulate("face_to_face", "fcca", "dual", seed=seed, estimator="kalman", margin=1.0).trajectory
+        tr = simulate("face_to_face", "fcca", "dual", seed=seed, estimator="kalman", kappa=1.0).trajectory
         true = tr.positions[:-1, ::-1]
         near = np.isfinite(tr.estimate_std) & (tr.distance[:, None] < 4.0)
         raw.append(np.sum((tr.perceived - true) ** 2, axis=-1)[near])

@@ -130,7 +130,7 @@ def test_perception_part_tables_what_its_runs_measured(built):
     cell = part["results"]["orca/pyrvo"]["kalman"]["risk 0.01"]["face_to_face"]
     assert cell["contacts"] == sum(m["collided"] for m in orca)
     assert cell["progress"] == pytest.approx(np.mean([m["progress"] for m in orca]), rel=1e-12)
-    cca = [simulate_fleet("aslant", "fcca", seed=s, noise=0.05, margin=1.0, risk=0.0).paper_metrics
+    cca = [simulate_fleet("aslant", "fcca", seed=s, noise=0.05, kappa=1.0, risk=0.0).paper_metrics
            for s in range(cfg["seeds"])]  # fmt: skip
     cell = part["results"]["fcca/dual"]["none"]["margin 1"]["aslant"]
     assert cell["contacts"] == sum(m["collided"] for m in cca)
@@ -203,7 +203,7 @@ def test_executor_preserves_order_in_every_mode():
         b = procs.map(sim_task, tasks)
     keys = [k for k in a[0] if not k.startswith("decision_time")]
     assert [[m[k] for k in keys] for m in a] == [[m[k] for k in keys] for m in b]
-    assert len({m["min_separation"] for m in a}) > 1
+    assert len({m["min_distance"] for m in a}) > 1
 
 
 def test_local_executor_without_distributed(monkeypatch):
@@ -269,7 +269,7 @@ def test_cli_validate_and_report_entry_points(tmp_path, capsys):
 
 def test_noise_free_sentence_comes_from_the_data():
     paper = ("orthogonal", "face_to_face", "aslant")
-    part = {"a/x": {sc: {"contact": 2.0, "min_separation": 2.0 + 1e-9} for sc in paper},
-            "b/y": {sc: {"contact": 2.0, "min_separation": 2.3} for sc in paper}}
+    part = {"a/x": {sc: {"contact": 2.0, "min_distance": 2.0 + 1e-9} for sc in paper},
+            "b/y": {sc: {"contact": 2.0, "min_distance": 2.3} for sc in paper}}
     text = render._noise_free_sentence(part)
     assert "a/x pass within 1e-6 m of contact" in text and "b/y keeps at least 0.300 m" in text

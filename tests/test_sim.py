@@ -19,7 +19,7 @@ def test_noise_free_paper_runs_avoid_and_recover(run, scenario):
     method, backend, opts = run
     res = simulate(scenario, method, backend, seed=0, noise=0.0, **opts)
     m = res.metrics
-    assert m["min_separation"] >= 2.0 - CONTACT_TOL and not m["collided"]
+    assert m["min_distance"] >= 2.0 - CONTACT_TOL and not m["collided"]
     assert m["solver_failures"] == 0 and m["inconsistent_steps"] == 0 and m["unilateral_steps"] == 0
     # both robots end at full speed along their desired directions
     assert m["final_speed_a"] == pytest.approx(1.0, abs=1e-3)
@@ -38,7 +38,7 @@ def test_orca_face_to_face_reaches_contact():
     """Measured, not wished: RVO2 at dt = 0.5 s lets the head-on pair touch when their
     centres are exactly R_A + R_B apart (ORCA's legs degenerate at contact)."""
     m = simulate("face_to_face", "orca", seed=0, noise=0.0).metrics
-    assert 1.8 < m["min_separation"] <= 2.0 + 1e-6
+    assert 1.8 < m["min_distance"] <= 2.0 + 1e-6
 
 
 @pytest.mark.parametrize("run", SIM_RUNS, ids=run_id)
@@ -101,14 +101,14 @@ def test_metrics_by_hand():
     assert m["progress"] == pytest.approx(along[near].mean())
     jumps = np.linalg.norm(np.diff(tr.velocities, axis=0), axis=2).sum(axis=0)
     assert m["impulse"] == pytest.approx(jumps.mean())
-    assert m["min_separation"] <= tr.distance.min() + 1e-12
+    assert m["min_distance"] <= tr.distance.min() + 1e-12
     assert set(m) == set(METRIC_KEYS) and m["steps"] == 40
 
 
 def test_margin_and_hysteresis_change_the_run():
     base = simulate("face_to_face", "fcca", "clarabel", seed=5)
-    wide = simulate("face_to_face", "fcca", "clarabel", seed=5, margin=2.0)
-    assert wide.metrics["min_separation"] > base.metrics["min_separation"]
+    wide = simulate("face_to_face", "fcca", "clarabel", seed=5, kappa=2.0)
+    assert wide.metrics["min_distance"] > base.metrics["min_distance"]
     base1 = simulate("face_to_face", "fcca", "clarabel", seed=1)
     hyst = simulate("face_to_face", "fcca", "clarabel", seed=1, hysteresis=0.5)
     assert not np.array_equal(hyst.trajectory.sides, base1.trajectory.sides)
@@ -153,7 +153,7 @@ def test_inconsistent_and_unilateral_steps_on_a_hand_built_trajectory():
     )  # fmt: skip
     m = metrics(traj, sc)
     assert m["inconsistent_steps"] == 2 and m["unilateral_steps"] == 2
-    assert m["min_separation"] == 20.0 and not m["collided"] and m["decisions"] == 0
+    assert m["min_distance"] == 20.0 and not m["collided"] and m["decisions"] == 0
 
 
 def test_hysteresis_keeps_each_robots_side():
@@ -279,7 +279,7 @@ def test_save_npz_and_json(tmp_path):
     assert js["config"]["backend"] == "clarabel"
     data = np.load(res.save(tmp_path / "run.npz"))
     assert np.array_equal(data["positions"], res.trajectory.positions)
-    assert json.loads(str(data["meta"]))["metrics"]["min_separation"] == res.metrics["min_separation"]
+    assert json.loads(str(data["meta"]))["metrics"]["min_distance"] == res.metrics["min_distance"]
     with pytest.raises(ProblemError, match="npz"):
         res.save(tmp_path / "run.csv")
 
@@ -309,7 +309,7 @@ def test_cli_simulate_prints_metrics_and_writes_plot(tmp_path, capsys):
         == 0
     )
     out = capsys.readouterr().out
-    assert "min_separation" in out and "inconsistent_steps" in out
+    assert "min_distance" in out and "inconsistent_steps" in out
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert npz.exists()
     assert main(["simulate", "--method", "orca", "--scenario", "aslant"]) == 0

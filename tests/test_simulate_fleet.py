@@ -58,7 +58,7 @@ def test_the_papers_pairs_as_fleets_of_two_equal_simulate_until_they_come_within
     assert not quiet_fleet.paper_metrics["collided"]
     if name == "face_to_face":  # symmetric: each robot's half alone keeps clear, so the safety rows never bind
         assert np.allclose(quiet_pair.trajectory.positions, quiet_fleet.trajectory.positions, atol=1e-9)
-        for key in ("progress", "impulse", "min_separation", "collided", "inconsistent_steps", "unilateral_steps",
+        for key in ("progress", "impulse", "min_distance", "collided", "inconsistent_steps", "unilateral_steps",
                     "overlap_steps", "steps"):  # fmt: skip
             assert quiet_fleet.paper_metrics[key] == pytest.approx(quiet_pair.metrics[key], abs=1e-9), key
 
@@ -453,3 +453,19 @@ def test_keep_clearance_passes_a_crossing_with_room():
     plain = simulate_fleet("crossing", "fcca", n=16).metrics
     assert kept["collisions"] == plain["collisions"] == 0 and kept["success_rate"] == 1.0
     assert kept["min_separation"] >= (1 + CLEARANCE) * (1 - 1e-9) > plain["min_separation"]
+
+
+def test_kappa_counts_standard_deviations_and_margin_metres():
+    """One name, one unit: ``kappa`` grows each combined radius by that many standard deviations of the estimate,
+    the decision's option ``margin`` by that many metres (told to ``simulate_fleet`` as an option)."""
+    base = simulate_fleet("crossing", n=4, seed=1, noise=0.05, risk=0.0)
+    wide = simulate_fleet("crossing", n=4, seed=1, noise=0.05, risk=0.0, kappa=1.0)
+    metres = simulate_fleet("crossing", n=4, margin=0.3)
+    plain = simulate_fleet("crossing", n=4)
+    assert wide.config["kappa"] == 1.0 and metres.config["options"]["margin"] == 0.3
+    assert not np.array_equal(wide.trajectory.positions, base.trajectory.positions)
+    # 0.3 m on a combined radius of 2 R: every pair at least that far beyond it, where the plain run came closer
+    rr = 2 * float(plain.scenario.fleet.radius[0])
+    assert metres.metrics["min_separation"] >= (rr + 0.3) / rr * (1 - 1e-9) > plain.metrics["min_separation"]
+    with pytest.raises(ProblemError, match="unknown option 'margin'"):
+        simulate("face_to_face", "fcca", margin=1.0)  # the pair's simulator takes kappa

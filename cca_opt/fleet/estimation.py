@@ -8,7 +8,7 @@
   constant-velocity Kalman filter per neighbour, whose measurement noise comes from the
   noise model at the estimated distance, with track start and loss at the reaction radius.
 - :func:`safety_extra` turns an estimate into the radius the deciding robot adds to the
-  pair's combined radius: ``margin * std`` (the fixed margin, ``kappa``) plus the
+  pair's combined radius: ``kappa * std`` (the fixed margin of ``kappa`` standard deviations) plus the
   risk-bounded inflation :func:`risk_extra`, ``z_(1-eps)`` standard deviations of the
   position along its worst direction, which bounds the probability that the chosen
   relative velocity lies in the true CVO by ``eps``.
@@ -455,19 +455,19 @@ def risk_extra(cov, epsilon: float) -> float:
     return quantile(epsilon) * math.sqrt(max(0.0, lam))
 
 
-def safety_extra(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
-    """The radius a robot adds to the pair's combined radius: ``(margin + z_(1-risk)) std`` (:func:`risk_extra`)."""
-    if not (margin or risk):
+def safety_extra(est: Estimate, kappa: float = 0.0, risk: float = 0.0) -> float:
+    """The radius a robot adds to the pair's combined radius: ``(kappa + z_(1-risk)) std`` (:func:`risk_extra`)."""
+    if not (kappa or risk):
         return 0.0
     std = est.std
-    return (margin * std if margin else 0.0) + (quantile(risk) * std if risk else 0.0)
+    return (kappa * std if kappa else 0.0) + (quantile(risk) * std if risk else 0.0)
 
 
-def safety_extras(est: Estimates, margin: float = 0.0, risk: float = 0.0) -> np.ndarray:
+def safety_extras(est: Estimates, kappa: float = 0.0, risk: float = 0.0) -> np.ndarray:
     """:func:`safety_extra` of every estimate of ``est`` at once (NaN where not seen)."""
-    if not (margin or risk):
+    if not (kappa or risk):
         return np.zeros(len(est))
-    return (margin * est.std if margin else 0.0) + (quantile(risk) * est.std if risk else 0.0)
+    return (kappa * est.std if kappa else 0.0) + (quantile(risk) * est.std if risk else 0.0)
 
 
 def disc_quantile(epsilon: float) -> float:
@@ -480,27 +480,27 @@ def disc_quantile(epsilon: float) -> float:
     return math.sqrt(2.0 * math.log(2.0 / epsilon))
 
 
-def error_bound(est: Estimate, margin: float = 0.0, risk: float = 0.0) -> float:
+def error_bound(est: Estimate, kappa: float = 0.0, risk: float = 0.0) -> float:
     """The radius round the estimate that holds the neighbour's true position, as the safety rows take it [m].
 
-    ``(margin + disc_quantile(risk)) std``: with ``risk = eps`` the truth lies within it with probability at
+    ``(kappa + disc_quantile(risk)) std``: with ``risk = eps`` the truth lies within it with probability at
     least ``1 - eps/2`` (:func:`disc_quantile`), so the chance form of the safety theorem
     (``formulations/decentralised.md``) bounds the pair's contact probability over the step by ``eps``.
     ``std`` is the estimate's ``within_std`` where it was asked for (the error should the neighbour be near
     enough to touch within the step: the only case the rows must cover), else its own.
     """
-    if not (margin or risk):
+    if not (kappa or risk):
         return 0.0
     std = est.std if est.within_std is None else max(est.within_std, 0.0)
-    return (margin * std if margin else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
+    return (kappa * std if kappa else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
 
 
-def error_bounds(est: Estimates, margin: float = 0.0, risk: float = 0.0) -> np.ndarray:
+def error_bounds(est: Estimates, kappa: float = 0.0, risk: float = 0.0) -> np.ndarray:
     """:func:`error_bound` of every estimate of ``est`` at once (NaN where not seen)."""
-    if not (margin or risk):
+    if not (kappa or risk):
         return np.zeros(len(est))
     std = est.std if est.within_std is None else np.maximum(est.within_std, 0.0)
-    return (margin * std if margin else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
+    return (kappa * std if kappa else 0.0) + (disc_quantile(risk) * std if risk else 0.0)
 
 
 __all__ = ["ESTIMATORS", "RISK_MAX", "Estimate", "Estimates", "Tracker", "check_estimator", "check_risk",

@@ -42,8 +42,8 @@ def add_simulate_parser(sub) -> None:
     p.add_argument("--seed", type=count(0), default=0, help="seed of the robots' perception (default 0)")
     p.add_argument("--noise", type=nonnegative_float, default=0.05,
                    help="noise coefficient N, sigma = N l^2 (default 0.05, the paper's)")
-    p.add_argument("--margin", type=nonnegative_float, default=0.0,
-                   help="radius inflation kappa, in sigma of the perceived distance (default 0)")
+    p.add_argument("--kappa", type=nonnegative_float, default=0.0,
+                   help="radius inflation kappa, in standard deviations of the perceived distance (default 0)")
     p.add_argument("--hysteresis", type=nonnegative_float, default=0.0,
                    help="side hysteresis threshold in [0, 1) (default 0: off)")
     _perception_arguments(p)
@@ -85,12 +85,12 @@ def run(args) -> int:
     from .simulate import simulate
 
     result = simulate(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                      margin=args.margin, hysteresis=args.hysteresis, estimator=args.estimator,
+                      kappa=args.kappa, hysteresis=args.hysteresis, estimator=args.estimator,
                       risk=args.risk or 0.0, **args.options)  # fmt: skip
     cfg = result.config
     print(
         f"scenario {result.scenario.name}, method {cfg['method']}, backend {cfg['backend']}, "
-        f"seed {cfg['seed']}, noise {cfg['noise']:g}, margin {cfg['margin']:g}, "
+        f"seed {cfg['seed']}, noise {cfg['noise']:g}, kappa {cfg['kappa']:g}, "
         f"hysteresis {cfg['hysteresis']:g}, estimator {cfg['estimator']}, risk {cfg['risk']:g}"
     )
     print(format_metrics(result.metrics))
@@ -120,7 +120,8 @@ def add_crowd_parser(sub) -> None:
                    help="noise coefficient N, sigma = N l^2 (default the scenario's); not with --sigma")
     p.add_argument("--sigma", type=nonnegative_float, default=0.0,
                    help="a fixed noise standard deviation [m], instead of --noise's model")
-    p.add_argument("--margin", type=nonnegative_float, default=0.0, help="radius inflation kappa, in sigma")
+    p.add_argument("--kappa", type=nonnegative_float, default=0.0,
+                   help="radius inflation kappa, in standard deviations of each estimate (default 0)")
     _perception_arguments(p)
     p.add_argument("--dt", type=positive_float, default=None,
                    help="the control period [s] (default the scenario's); at most what keeps two robots at full speed "
@@ -148,7 +149,7 @@ def decision_options_text() -> str:
     from ..fleet.decision import OPTIONS
 
     rows = [f"  {k:<16} {o.describe()}" for k, o in OPTIONS.items()
-            if k not in ("reaction_radius", "max_neighbours", "margin", "time_step")]  # fmt: skip
+            if k not in ("reaction_radius", "max_neighbours", "time_step")]  # fmt: skip
     return "the decision's options (fcca, vo; --options '{\"right_of_way\": 0.05}'):\n" + "\n".join(rows)
 
 
@@ -160,7 +161,7 @@ def check_crowd(args) -> None:
     if args.list:
         return
     flags = {"time_step": "--dt", "dt": "--dt", "reaction_radius": "--neighbour-dist", "neighbour_dist":
-             "--neighbour-dist", "max_neighbours": "--max-neighbours", "margin": "--margin", "seed": "--seed"}
+             "--neighbour-dist", "max_neighbours": "--max-neighbours", "seed": "--seed"}
     taken = sorted(set(args.options) & set(flags))
     if taken:
         raise UsageError(f"--options: {taken[0]} is set by {flags[taken[0]]}, not by an option")
@@ -215,7 +216,7 @@ def run_crowd(args) -> int:
             print(f"{name:<16} {doc}")
         return 0
     result = simulate_fleet(args.scenario, args.method, args.backend, seed=args.seed, noise=args.noise,
-                            sigma=args.sigma, margin=args.margin, n=args.n, estimator=args.estimator, risk=args.risk,
+                            sigma=args.sigma, kappa=args.kappa, n=args.n, estimator=args.estimator, risk=args.risk,
                             dt=args.dt, neighbour_dist=args.neighbour_dist, max_neighbours=args.max_neighbours,
                             progress=not args.no_progress, kinematics=args.kinematics, **args.options)  # fmt: skip
     cfg = result.config

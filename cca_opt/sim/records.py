@@ -24,7 +24,7 @@ from ..pair.geometry import min_distance, norm, unit
 METRIC_KEYS = (
     "progress",
     "impulse",
-    "min_separation",
+    "min_distance",
     "penetration",
     "collided",
     "inconsistent_steps",
@@ -164,7 +164,7 @@ def metrics(traj: Trajectory, sc) -> dict:
     out = {
         "progress": progress,
         "impulse": impulse,
-        "min_separation": min_sep,
+        "min_distance": min_sep,
         "penetration": max(0.0, contact - min_sep),
         "collided": bool(min_sep < contact - CONTACT_TOL),
         "inconsistent_steps": int((both & (traj.sides[:, 0] != traj.sides[:, 1])).sum()),

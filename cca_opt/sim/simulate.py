@@ -50,16 +50,16 @@ def _controller(method, backend, options):
     return spec.name, dict(options), None
 
 
-def _check_arguments(seed, noise, margin, hysteresis, options):
+def _check_arguments(seed, noise, kappa, hysteresis, options):
     seed = _validate.integer("seed", seed, low=0)
     noise = _validate.real("noise", noise, low=0.0, strict=False)
-    margin = _validate.real("margin", margin, low=0.0, strict=False)
+    kappa = _validate.real("kappa", kappa, low=0.0, strict=False)
     hysteresis = _validate.real("hysteresis", hysteresis, low=0.0, strict=False)
     if not hysteresis < 1.0:
         raise ProblemError(f"hysteresis must be a number in [0, 1) (a relative cost threshold), got {hysteresis!r}")
     if hysteresis and ("tie_break" in options or "tie_tol" in options):
         raise ProblemError("hysteresis sets tie_break and tie_tol itself; pass one or the other")
-    return int(seed), noise, margin, hysteresis
+    return int(seed), noise, kappa, hysteresis
 
 
 def robot_encounter(sc: Scenario, i: int, pos, vel, seen, extra: float) -> Encounter:
@@ -169,7 +169,7 @@ def simulate(
     backend: str = "auto",
     seed: int = 0,
     noise: float = 0.05,
-    margin: float = 0.0,
+    kappa: float = 0.0,
     hysteresis: float = 0.0,
     estimator: str = "none",
     risk: float = 0.0,
@@ -191,8 +191,8 @@ def simulate(
         Seed of the two robots' independent perception streams.
     noise : float
         Noise coefficient N of ``sigma = N l^2`` (paper: 0.05; 0 for exact perception).
-    margin : float
-        ``kappa``: each robot inflates its radius by ``kappa * N * lhat^2`` of the perceived
+    kappa : float
+        Each robot inflates its radius by ``kappa * N * lhat^2`` of the perceived
         distance ``lhat`` (0: the paper as written).
     hysteresis : float
         Side hysteresis in ``[0, 1)``: a robot keeps the side it chose last unless the other
@@ -204,7 +204,7 @@ def simulate(
     risk : float
         ``eps`` in ``[0, 0.5)``: each robot adds ``z_(1-eps)`` standard deviations of its
         estimate to the combined radius, so that its chosen relative velocity lies in the
-        true CVO with probability at most ``eps`` (0: off). With ``margin`` the two add up.
+        true CVO with probability at most ``eps`` (0: off). With ``kappa`` the two add up.
     estimator_options : dict, optional
         The tracker's ``process_noise`` and ``velocity_noise``.
     **options
@@ -219,12 +219,12 @@ def simulate(
         feasibility tolerance).
     """
     sc = get_scenario(scenario)
-    seed, noise, margin, hysteresis = _check_arguments(seed, noise, margin, hysteresis, options)
+    seed, noise, kappa, hysteresis = _check_arguments(seed, noise, kappa, hysteresis, options)
     estimator, risk = check_estimator(estimator), check_risk(risk)
     tracking = check_tracker_options(estimator_options)
     backend_name, opts, orca = _controller(method, backend, options)
     fsc = pair_scenario(sc)
-    perception = Perception(fsc, estimator, noise, 0.0, margin, risk, tracking, keep=True)
+    perception = Perception(fsc, estimator, noise, 0.0, kappa, risk, tracking, keep=True)
     runner = _PairRunner(sc, method, backend_name, opts, orca, hysteresis, perception)
     traj = runner.trajectory(run(fsc, runner, perception, seed, noise))
     config = {
@@ -232,7 +232,7 @@ def simulate(
         "backend": backend_name,
         "seed": seed,
         "noise": noise,
-        "margin": margin,
+        "kappa": kappa,
         "hysteresis": hysteresis,
         "estimator": estimator,
         "risk": risk,

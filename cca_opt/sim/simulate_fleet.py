@@ -86,7 +86,7 @@ def _views(rngs, pos, noise, sigma, robots=None, own=None):
     return out
 
 
-def _check(method, backend, seed, noise, sigma, margin, options, scenario):
+def _check(method, backend, seed, noise, sigma, kappa, options, scenario):
     if not isinstance(method, str) or method not in FLEET_METHODS:
         raise BackendNotFound(f"unknown fleet method {method!r}; methods: {', '.join(FLEET_METHODS)}")
     allowed = FLEET_METHODS[method]
@@ -99,13 +99,13 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
     if given and noise and sigma:
         raise ProblemError(f"give noise or sigma, not both: noise={noise:g} (sigma = noise l^2) and sigma={sigma:g} "
                            "(fixed) are two noise models, and sigma would replace the other")  # fmt: skip
-    margin = _validate.real("margin", margin, low=0.0, strict=False)
+    kappa = _validate.real("kappa", kappa, low=0.0, strict=False)
     if method in ("fcca", "vo"):
-        reserved = {"reaction_radius", "max_neighbours", "margin", "time_step", "latency", "clocks"} & set(options)
+        reserved = {"reaction_radius", "max_neighbours", "time_step", "latency", "clocks"} & set(options)
         if reserved:
             raise ProblemError(f"{', '.join(sorted(reserved))}: set by the scenario; give simulate_fleet(..., "
-                               "neighbour_dist=, max_neighbours=, dt=, margin=, latency=, clocks=) (cca-opt crowd "
-                               "--neighbour-dist, --max-neighbours, --dt, --margin) instead of an option")  # fmt: skip
+                               "neighbour_dist=, max_neighbours=, dt=, latency=, clocks=) (cca-opt crowd "
+                               "--neighbour-dist, --max-neighbours, --dt) instead of an option")  # fmt: skip
         # the paper's cone by default (the scenario's horizon is ORCA's): the front piece lets crowds freeze
         # the obstacles' horizon is the scenario's (RVO2's timeHorizonObst): a wall beyond it does not bind the intent
         opts = check_decide_options({"time_step": scenario.dt, "obstacle_horizon": scenario.horizon, **options})
@@ -119,11 +119,11 @@ def _check(method, backend, seed, noise, sigma, margin, options, scenario):
         from ..baselines.barrier import check_options
 
         opts = check_options(options)
-    return int(seed), noise, sigma, margin, opts
+    return int(seed), noise, sigma, kappa, opts
 
 
 def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: int = 0, noise: float | None = None,
-                   sigma: float = 0.0, margin: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
+                   sigma: float = 0.0, kappa: float = 0.0, n: int | None = None, scenario_seed: int | None = None,
                    estimator: str = "none", risk: float | None = None, estimator_options: dict | None = None,
                    roadmap: bool | None = None, dt: float | None = None, neighbour_dist: float | None = None,
                    max_neighbours: int | None = None, progress: bool = False, kinematics: str | None = None,
@@ -146,8 +146,8 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
         paper's 0.05 for its pairs).
     sigma : float
         A fixed noise standard deviation [m] instead of the paper's model.
-    margin : float
-        ``kappa``: each robot inflates the combined radius with each robot it perceives by
+    kappa : float
+        Each robot inflates the combined radius with each robot it perceives by
         ``kappa`` times that estimate's standard deviation (``fcca``, ``vo``, ``orca``).
     n : int, optional
         The number of robots of a named scenario.
@@ -210,7 +210,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     clocks = _validate.choice("clocks", clocks, CLOCKS)
     if clocks != "synchronous" and sc.fleet.kinematics == "unicycle":
         raise ProblemError("clocks='unsynchronised' runs holonomic robots only (kinematics='holonomic')")
-    seed, noise, sigma, margin, opts = _check(method, backend, seed, noise, sigma, margin, options, sc)
+    seed, noise, sigma, kappa, opts = _check(method, backend, seed, noise, sigma, kappa, options, sc)
     if method in ("fcca", "vo"):  # the decision is told how old its observations are, and how its clocks run
         opts = {**opts, "latency": latency * sc.dt, "clocks": clocks}
     if risk is None:  # the chance constraint's default under noise
@@ -219,7 +219,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     if sc.fleet.kinematics == "unicycle" and method not in ("fcca", "barrier"):
         raise ProblemError(f"unicycles run with method 'fcca' or 'barrier', got {method!r}")
     runner = _runner(method, sc, opts)
-    perception = Perception(sc, estimator, noise, sigma, margin, risk, tracking,
+    perception = Perception(sc, estimator, noise, sigma, kappa, risk, tracking,
                             bound="disc" if method in ("fcca", "vo") or opts.get("scope") == "decentralised" else
                             "cone", latency=latency, track_all=True)  # fmt: skip
     ticks, phases = 1, None
@@ -231,7 +231,7 @@ def simulate_fleet(scenario, method: str = "fcca", backend: str = "auto", seed: 
     has_goal, N = sc.fleet.has_goal, len(sc.fleet)
     shown = {k: (v if not isinstance(v, float) or math.isfinite(v) else "inf") for k, v in opts.items()}
     config = {"method": method, "backend": FLEET_METHODS[method][0], "seed": seed, "noise": noise, "sigma": sigma,
-              "margin": margin, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
+              "kappa": kappa, "roadmap": sc.roadmap, "estimator": estimator, "risk": risk,
               "estimator_options": tracking, "latency": latency, "clocks": clocks, "options": shown}  # fmt: skip
     framed = sc if ticks == 1 else dataclasses.replace(sc, dt=sc.dt / ticks)  # the frames' spacing
     paper = paper_metrics(traj, framed) if not has_goal.any() and N == 2 else None
@@ -556,11 +556,11 @@ class Perception:
     taken at once (:func:`~cca_opt.fleet.estimation.error_bounds`, :func:`~cca_opt.fleet.estimation.safety_extras`).
     """
 
-    def __init__(self, sc, estimator, noise, sigma, margin, risk, tracking, keep: bool = False, bound: str = "cone",
+    def __init__(self, sc, estimator, noise, sigma, kappa, risk, tracking, keep: bool = False, bound: str = "cone",
                  latency: int = 0, track_all: bool = False):  # fmt: skip
         self.plain = estimator == "none" and not risk and not keep
         self.keep, self.raw, self.estimates = keep, None, {}
-        self.noise, self.sigma, self.margin, self.risk = noise, sigma, margin, risk
+        self.noise, self.sigma, self.kappa, self.risk = noise, sigma, kappa, risk
         # "cone": the radius that bounds the risk of a chosen relative velocity in the true CVO (the pair's programs,
         # ORCA); "disc": the radius within which the true position lies but with the risk (the fleet's safety rows)
         self.bound = bound
@@ -580,10 +580,10 @@ class Perception:
 
     def __call__(self, views, pos, vel, robots=None):
         if self.plain:
-            if not self.margin:
+            if not self.kappa:
                 return views, None
             d = norm(views - pos[:, None, :])
-            return views, self.margin * noise_std(d, self.noise, self.sigma)
+            return views, self.kappa * noise_std(d, self.noise, self.sigma)
         n = len(pos)
         out = views.copy()
         extra = np.zeros((n, n))
@@ -604,7 +604,7 @@ class Perception:
             ok = est.seen
             seen = at[ok]
             out[i, seen] = est.position[ok]
-            extra[i, seen] = bounds(est, self.margin, self.risk)[ok]
+            extra[i, seen] = bounds(est, self.kappa, self.risk)[ok]
             if self.keep:
                 for t in np.flatnonzero(ok).tolist():
                     self.estimates[i, js[t]] = est[t]

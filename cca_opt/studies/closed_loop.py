@@ -64,7 +64,7 @@ def run(cfg: dict, executor) -> dict:
         label = next(k for k, v in methods.items() if v == (task["method"], task["backend"], task["options"]))
         noise_free.setdefault(label, {})[task["scenario"]] = {
             "contact": float(get_scenario(task["scenario"]).radius.sum()),
-            "min_separation": m["min_separation"],
+            "min_distance": m["min_distance"],
             "collided": m["collided"],
             "progress": m["progress"],
             "impulse": m["impulse"],
@@ -86,7 +86,7 @@ def run(cfg: dict, executor) -> dict:
                 "progress_std": float(np.nanstd([m["progress"] for m in ms])),
                 "impulse": float(np.mean([m["impulse"] for m in ms])),
                 "impulse_std": float(np.std([m["impulse"] for m in ms])),
-                "min_separation": float(np.mean([m["min_separation"] for m in ms])),
+                "min_distance": float(np.mean([m["min_distance"] for m in ms])),
                 "penetration": float(np.mean([m["penetration"] for m in ms])),
                 "solver_failures": int(sum(m["solver_failures"] for m in ms)),
             }

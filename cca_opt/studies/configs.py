@@ -88,9 +88,9 @@ QUICK = {
                     "dcca-nearest/clarabel", "scca/analytic", "orca/pyrvo"],
     "closed_loop_variants": {
         "as in the paper": {},
-        "margin 1 sigma": {"margin": 1.0},
+        "margin 1 sigma": {"kappa": 1.0},
         "hysteresis 0.05": {"hysteresis": 0.05},
-        "margin 1 sigma + hysteresis 0.05": {"margin": 1.0, "hysteresis": 0.05},
+        "margin 1 sigma + hysteresis 0.05": {"kappa": 1.0, "hysteresis": 0.05},
     },
     "closed_loop_seeds": 40,
     # part 5: fleets (the crowd benchmark's runs on smaller crowds, and one picture)

@@ -24,8 +24,8 @@ from .tasks import fleet_task, sim_task
 
 ESTIMATORS = ("none", "kalman")
 #: The safety options: label -> keyword arguments of the simulators.
-SAFETY = {"none": {"risk": 0.0}, "margin 0.5": {"margin": 0.5, "risk": 0.0}, "margin 1": {"margin": 1.0, "risk": 0.0},
-          "margin 2": {"margin": 2.0, "risk": 0.0},
+SAFETY = {"none": {"risk": 0.0}, "margin 0.5": {"kappa": 0.5, "risk": 0.0}, "margin 1": {"kappa": 1.0, "risk": 0.0},
+          "margin 2": {"kappa": 2.0, "risk": 0.0},
           "risk 0.1": {"risk": 0.1}, "risk 0.01": {"risk": 0.01}, "risk 0.001": {"risk": 0.001}}  # fmt: skip
 NOISE = 0.05
 

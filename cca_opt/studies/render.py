@@ -184,7 +184,7 @@ def _noise_free_sentence(noise_free: dict) -> str:
     """Which methods pass at the contact distance in the noise-free runs, read off the data."""
     at_contact, margin = [], {}
     for ml, rows in noise_free.items():
-        gaps = [rows[sc]["min_separation"] - rows[sc]["contact"] for sc in PAPER_SCENARIOS]
+        gaps = [rows[sc]["min_distance"] - rows[sc]["contact"] for sc in PAPER_SCENARIOS]
         if max(gaps) <= 1e-6:
             at_contact.append(ml)
         else:
@@ -212,14 +212,14 @@ def closed_loop(part) -> str:
         "",
         _noise_free_sentence(part["noise_free"]),
         "",
-        "| method | " + " | ".join(f"{sc} min separation" for sc in PAPER_SCENARIOS) + " |",
+        "| method | " + " | ".join(f"{sc} min distance" for sc in PAPER_SCENARIOS) + " |",
         "| --- | " + " | ".join("---" for _ in PAPER_SCENARIOS) + " |",
     ]
     for ml, rows in part["noise_free"].items():
         lines.append(
             f"| {ml} | "
             + " | ".join(
-                f"{rows[sc]['min_separation']:.4f} m{' (contact)' if rows[sc]['collided'] else ''}"
+                f"{rows[sc]['min_distance']:.4f} m{' (contact)' if rows[sc]['collided'] else ''}"
                 for sc in PAPER_SCENARIOS
             )
             + " |"
@@ -230,7 +230,7 @@ def closed_loop(part) -> str:
             f"#### {sc}",
             "",
             "| method | options | collisions (95 % CI) | inconsistent | unilateral | progress | impulse "
-            "| min separation |",
+            "| min distance |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for ml, variants in part["results"].items():
@@ -241,7 +241,7 @@ def closed_loop(part) -> str:
                     f"| {ml} | {vl} | {r['collision_rate'] * 100:.0f} % ({lo * 100:.0f}-{hi * 100:.0f}) | "
                     f"{r['inconsistent_steps']:.2f} | {r['unilateral_steps']:.2f} | "
                     f"{r['progress']:.3f} ± {r['progress_std']:.3f} | {r['impulse']:.2f} ± "
-                    f"{r['impulse_std']:.2f} | {r['min_separation']:.2f} m |"
+                    f"{r['impulse_std']:.2f} | {r['min_distance']:.2f} m |"
                 )
         lines.append("")
     lines.append("![Collision rates](closed_loop.png)")
@@ -341,7 +341,7 @@ def report(results: dict) -> str:
         "",
         "`cca-opt simulate --scenario face_to_face --method fcca --backend clarabel --seed 1 "
         "--plot trajectory.png`: "
-        f"min separation {ex['min_separation']:.3f} m, progress {ex['progress']:.3f}, "
+        f"min distance {ex['min_distance']:.3f} m, progress {ex['progress']:.3f}, "
         f"impulse {ex['impulse']:.3f}.",
         "",
         "![Example trajectory](trajectory.png)",

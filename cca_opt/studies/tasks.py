@@ -76,7 +76,7 @@ def sim_task(args: dict) -> dict:
 
         a.pop("method"), a.pop("backend"), a.pop("hysteresis", None)
         return simulate_fleet(a.pop("scenario"), "fcca", seed=a.pop("seed"), noise=a.pop("noise", 0.05),
-                              margin=a.pop("margin", 0.0), estimator=a.pop("estimator", "none"),
+                              kappa=a.pop("kappa", 0.0), estimator=a.pop("estimator", "none"),
                               risk=a.pop("risk", 0.0), **a.pop("options", {})).paper_metrics  # fmt: skip
     res = simulate(
         a.pop("scenario"),
@@ -84,7 +84,7 @@ def sim_task(args: dict) -> dict:
         a.pop("backend"),
         seed=a.pop("seed"),
         noise=a.pop("noise", 0.05),
-        margin=a.pop("margin", 0.0),
+        kappa=a.pop("kappa", 0.0),
         hysteresis=a.pop("hysteresis", 0.0),
         estimator=a.pop("estimator", "none"),
         risk=a.pop("risk", 0.0),
@@ -117,7 +117,7 @@ def fleet_task(args: dict) -> dict:
     given = {"scenario": a.pop("scenario"), "method": a.pop("method"), "backend": a.pop("backend", "auto"),
              "seed": a.pop("seed", 0), "n": a.pop("n", None), "noise": a.pop("noise", 0.0),
              "sigma": a.pop("sigma", 0.0),
-             "scenario_seed": a.pop("scenario_seed", None), "margin": a.pop("margin", 0.0),
+             "scenario_seed": a.pop("scenario_seed", None), "kappa": a.pop("kappa", 0.0),
              "estimator": a.pop("estimator", "none"), "risk": a.pop("risk", None)}  # fmt: skip
     if a:  # a field no simulation reads must not pass unnoticed (a sensor's sigma once did)
         raise ProblemError(f"fleet_task: unknown field(s) {', '.join(sorted(a))}")
