@@ -5,7 +5,7 @@ a wall. As RVO2's roadmap example does, each robot instead heads for the next po
 shortest path to the goal among the obstacles inflated by its radius: the path runs through
 the corners of the inflated obstacles (a disc: points on a circle around it), between any two
 that see each other. The distances from every corner to every goal are computed once
-(Dijkstra on the visibility graph); at each step a robot takes, among the corners it sees and
+(Dijkstra on the visibility graph, ``scipy.sparse.csgraph``); at each step a robot takes, among the corners it sees and
 its goal if it sees it, the one that minimises the distance to it plus the distance from it
 to the goal.
 
@@ -14,9 +14,9 @@ Vectorised over robots and corners. Tests: ``tests/test_roadmap.py``.
 
 from __future__ import annotations
 
-import heapq
-
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from ..pair.geometry import inside_convex, nearest_on_segments, norm, unit
 from .obstacles import check_obstacles, segment_distance
@@ -88,24 +88,15 @@ class Roadmap:
         m = len(pts)
         sees = ~_blocked(pts[:, None, :], pts[None, :, :], self.obstacles, self.radius)
         length = norm(pts[:, None, :] - pts[None, :, :])
-        self.to_goal = np.full((len(self.goals), len(self.nodes)), np.inf)  # corner -> goal distance
-        for g in range(len(self.goals)):
-            dist = np.full(m, np.inf)
-            src = len(self.nodes) + g
-            dist[src] = 0.0
-            heap = [(0.0, src)]
-            while heap:
-                d0, k = heapq.heappop(heap)
-                if d0 > dist[k]:
-                    continue
-                for j in np.flatnonzero(sees[k]):
-                    if j == k or j >= len(self.nodes) and j != src:
-                        continue
-                    nd = d0 + length[k, j]
-                    if nd < dist[j]:
-                        dist[j] = nd
-                        heapq.heappush(heap, (nd, int(j)))
-            self.to_goal[g] = dist[: len(self.nodes)]
+        # corner -> goal distance: from each goal along visible edges through corners only (a goal's edges lead
+        # out of it and none into it, so that no path passes through another goal)
+        c = len(self.nodes)
+        edge = sees & (np.arange(m)[:, None] != np.arange(m)[None, :])
+        edge[:, c:] = False
+        rows, cols = np.nonzero(edge)
+        graph = csr_matrix((length[rows, cols], (rows, cols)), shape=(m, m))
+        self.to_goal = dijkstra(graph, directed=True, indices=np.arange(c, m))[:, :c] if m > c else \
+            np.full((0, c), np.inf)  # fmt: skip
 
     def waypoints(self, positions, goals) -> np.ndarray:
         """Each robot's next point on its path to its goal (the goal itself if it sees it or sees no corner)."""
