@@ -17,6 +17,7 @@ import numpy as np
 
 from ..pair.core import stacked
 from ..pair.geometry import dot, norm, pair_geometry
+from .neighbours import pair_reach
 from .pieces import first_is_a
 from .robots import robot_costs
 
@@ -54,7 +55,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
             return fleet
     from scipy.spatial import cKDTree
 
-    reach = 2 * float(fleet.radius.max()) + radius_margin + 2 * float(fleet.v_max.max()) * dt
+    reach = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), dt, radius_margin)
     pairs = np.array(sorted(cKDTree(fleet.positions[idx]).query_pairs(reach)), dtype=int).reshape(-1, 2)
     if not len(pairs):
         return fleet

@@ -55,7 +55,7 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import ROUNDS, give_way
-from .neighbours import neighbours
+from .neighbours import neighbours, pair_reach
 from .obstacles import check_obstacles
 from .passages import take_turns
 from .pieces import PairPieces, obstacle_pieces, pair_pieces
@@ -153,8 +153,8 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
     if perceived is None:  # one k-d tree query, then the exact test
         from scipy.spatial import cKDTree
 
-        reach = 2 * grow * float(fleet.radius.max()) + opts["margin"] + opts["delta_p"] + float(late.max()) + \
-            2 * float(max(speed.max(), fleet.v_max.max())) * dt  # fmt: skip
+        reach = pair_reach(grow * float(fleet.radius.max()), float(max(speed.max(), fleet.v_max.max())), dt,
+                           opts["margin"] + opts["delta_p"] + float(late.max()))  # fmt: skip
         lists = cKDTree(fleet.positions).query_ball_point(p_i, reach * (1 + 1e-9) + 1e-12)
         counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
         r_idx = np.repeat(np.arange(len(robots)), counts)
@@ -467,7 +467,7 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
         return give_way(take_turns(fleet, obstacles, opts), opts, room)
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     changed = False
-    step = 2.0 * float(fleet.radius.max()) + 2.0 * float(fleet.v_max.max()) * opts["time_step"]  # a pair's reach
+    step = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), opts["time_step"])
     for r, i in enumerate(robots.tolist()):
         if not (fleet.cooperative[i] and fleet.has_goal[i]):
             continue

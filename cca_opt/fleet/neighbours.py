@@ -19,6 +19,16 @@ import numpy as np
 from ..pair.geometry import norm
 
 
+def pair_reach(radius: float, speed: float, dt: float, extra: float = 0.0) -> float:
+    """How far apart two robots may be and still touch within a step: ``2 R + extra + 2 s dt``.
+
+    ``radius`` and ``speed`` are the largest over the robots (``extra`` what a pair adds to its combined radius):
+    the bound of every neighbour query of a step (the decision's reach, the give-way rule's pairs, the contact judge's
+    candidates), each followed by its exact test.
+    """
+    return 2.0 * radius + extra + 2.0 * speed * dt
+
+
 def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
     """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
 
@@ -63,4 +73,4 @@ def perceived_neighbours(views, reaction_radius: float, max_neighbours: int, coo
             for i, (a, b) in enumerate(zip([0, *ends[:-1]], ends))]  # fmt: skip
 
 
-__all__ = ["neighbours", "perceived_neighbours"]
+__all__ = ["neighbours", "pair_reach", "perceived_neighbours"]

@@ -18,6 +18,7 @@ import numpy as np
 
 from .._jsonio import jsonable
 from ..exceptions import ProblemError
+from ..fleet.neighbours import pair_reach
 from ..pair.geometry import min_distance, norm, unit
 
 #: Keys of ``SimResult.metrics``.
@@ -196,7 +197,7 @@ def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
     n = pos.shape[1]
     if wheels is not None:  # the centres' speeds bound how far each moves in a step
         vel = np.concatenate([vel[:1], np.abs(wheels[..., :1]) * np.ones((1, 1, 2)) / np.sqrt(2)])
-    reach = 2 * float(np.max(radius)) + 2 * float(np.max(norm(vel.reshape(-1, 2)))) * dt + 1e-9
+    reach = pair_reach(float(np.max(radius)), float(np.max(norm(vel.reshape(-1, 2)))), dt) + 1e-9
     ratio_min, pen_max, touching, steps_in_contact = np.inf, 0.0, set(), 0
     for k in range(K + 1):  # the nearest neighbour of every robot at every step: the least separation between steps
         if n > 1:
