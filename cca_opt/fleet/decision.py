@@ -36,7 +36,7 @@ from ..exceptions import ProblemError, SolverError
 from ..options import Option, boolean, check_all, choice, fraction, horizon, positive
 from ..pair.encounter import TIME_STEP
 from ..pair.geometry import norm
-from ..pair.registry import COMMON_OPTIONS
+from ..pair.registry import COMMON_OPTIONS, keep_side
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
 from .constraints import (
     CLOCKS,
@@ -272,8 +272,8 @@ def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, pr
         sel = rows[(want == side) & (names != side)]
         if not sel.size:
             continue
-        alt = pair_pieces(fleet, costs, own, i_idx[sel], j_idx[sel], p_j[sel], {**opts, "tie_break": side,
-                          "tie_tol": opts["hysteresis"]}, margin[sel] if np.ndim(margin) else margin, reciprocal, seen)
+        alt = pair_pieces(fleet, costs, own, i_idx[sel], j_idx[sel], p_j[sel], {**opts, **keep_side(side, opts[
+                          "hysteresis"])}, margin[sel] if np.ndim(margin) else margin, reciprocal, seen)  # fmt: skip
         for key in ("n", "b", "pick", "vi_star", "vj_star"):
             kept[key] = kept.get(key, getattr(pp, key)).copy()
             kept[key][sel] = getattr(alt, key)

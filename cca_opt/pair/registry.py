@@ -37,6 +37,16 @@ COMMON_OPTIONS = {
 }  # fmt: skip
 
 
+def keep_side(side, hysteresis: float) -> dict:
+    """Hysteresis as the options of a pair's program: keep ``side`` unless the other piece is better by more than
+    ``hysteresis`` (relative), that is, break ties toward it within that tolerance; ``{}`` when there is none.
+
+    One rule for the pair's simulator (a robot's last side) and the fleet's decision (its last piece with each
+    neighbour, ``cca_opt.fleet.decision``).
+    """
+    return {"tie_break": side, "tie_tol": hysteresis} if hysteresis and side in SIDES else {}
+
+
 #: Methods of the CCA (``formulations/model.md`` §4).
 METHODS = ("fcca", "dcca", "scca")
 #: Method used when none is named.

@@ -26,6 +26,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError, SolverError
 from ..fleet.estimation import check_estimator, check_risk, check_tracker_options
+from ..options import fraction
 from ..pair import registry
 from ..pair.encounter import Encounter
 from ..pair.evaluation import own_optimum
@@ -54,9 +55,7 @@ def _check_arguments(seed, noise, kappa, hysteresis, options):
     seed = _validate.integer("seed", seed, low=0)
     noise = _validate.real("noise", noise, low=0.0, strict=False)
     kappa = _validate.real("kappa", kappa, low=0.0, strict=False)
-    hysteresis = _validate.real("hysteresis", hysteresis, low=0.0, strict=False)
-    if not hysteresis < 1.0:
-        raise ProblemError(f"hysteresis must be a number in [0, 1) (a relative cost threshold), got {hysteresis!r}")
+    hysteresis = fraction("hysteresis", hysteresis)  # a relative cost threshold, as the decision's option
     if hysteresis and ("tie_break" in options or "tie_tol" in options):
         raise ProblemError("hysteresis sets tie_break and tie_tol itself; pass one or the other")
     return int(seed), noise, kappa, hysteresis
@@ -83,9 +82,7 @@ class _Step:
 
 def cca_step(enc: Encounter, method: str, backend: str, opts: dict, last_side, hysteresis: float) -> _Step:
     """One CCA decision: solve the encounter, execute A's half; on a solver failure, the SCCA rule."""
-    step_opts = dict(opts)
-    if hysteresis and last_side in SIDES:
-        step_opts.update(tie_break=last_side, tie_tol=hysteresis)
+    step_opts = {**opts, **registry.keep_side(last_side, hysteresis)}
     try:
         sol = solve(enc, method, backend, **step_opts)
     except SolverError as exc:
