@@ -199,7 +199,8 @@ def test_observe_many_without_velocities_or_kalman_is_observe_one_by_one():
 
 
 def test_the_fleet_perception_fuses_each_neighbour_as_the_tracker_does():
-    """``Perception`` batches each robot's neighbours into one call: the same estimates and margins as
+    """``Perception`` (and the Controller: both through ``Tracker.estimate``) batches each robot's neighbours into one
+    call: the same estimates and margins as
     ``Tracker.observe`` and ``error_bound`` one neighbour at a time."""
     from cca_opt.fleet.estimation import check_tracker_options, error_bound
     from cca_opt.sim.fleet_scenarios import get_fleet_scenario

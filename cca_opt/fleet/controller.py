@@ -22,7 +22,7 @@ from ..pair.encounter import TIME_STEP
 from ..status import OVERLAP
 from .constraints import TIERS
 from .decision import check_decide_options, decide_many
-from .estimation import DEFAULT_RISK, Tracker, check_risk, error_bound
+from .estimation import DEFAULT_RISK, Tracker, check_risk, touch_distance
 from .obstacles import Obstacle, check_obstacles
 from .robots import AT_REST, KINEMATICS, Fleet, assumed_objectives
 from .unicycle import (
@@ -599,21 +599,16 @@ class Controller:
         plain = self.tracker.estimator == "none" and not self.risk and not (self.tracker.noise or self.tracker.sigma)
         if plain or not ids:
             return centres, None, None
-        own = me["position"]
-        margin = np.zeros((1, len(others) + 1))
-        stds: list = []
         dt = self.options["time_step"]
-        for k, (i, r) in enumerate(zip(ids, others)):
-            # the error that matters: should the neighbour be near enough to touch within the step
-            within = me["radius"] + r["radius"] + (me["v_max"] + r["v_max"]) * dt * (1 + self.options["latency"] / dt)
-            est = self.tracker.observe(i, own, r["position"], r["velocity"], within)
-            if est is None:  # beyond the reaction radius: as given (decide ignores it)
-                stds.append(None)
-                continue
-            centres[k] = est.position
-            margin[0, k + 1] = error_bound(est, 0.0, self.risk)
-            stds.append(est.std)
-        self.tracker.forget([i for i, s in zip(ids, stds) if s is not None])
+        # the error that matters: should the neighbour be near enough to touch within the step
+        within = [touch_distance(me["radius"] + r["radius"], me["v_max"] + r["v_max"], dt,
+                                 self.options["latency"] / dt) for r in others]  # fmt: skip
+        est, radii = self.tracker.estimate(ids, me["position"], [r["position"] for r in others],
+                                           [r["velocity"] for r in others], within, 0.0, self.risk)  # fmt: skip
+        margin = np.zeros((1, len(others) + 1))
+        stds: list = [None] * len(others)  # None: beyond the reaction radius, as given (decide ignores it)
+        for k in np.flatnonzero(est.seen).tolist():
+            centres[k], margin[0, k + 1], stds[k] = est.position[k], radii[k], float(est.std[k])
         return centres, stds, margin
 
     def reset(self) -> None:

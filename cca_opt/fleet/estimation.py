@@ -428,11 +428,38 @@ class Tracker:
             tr = self.tracks[key] = _Track(z, self._var(d_obs), self.v_scale)
         return tr.estimate()
 
+    def estimate(self, keys, own_position, measured, velocities=None, within=None, kappa: float = 0.0,
+                 risk: float = 0.0, disc: bool = True) -> tuple[Estimates, np.ndarray]:
+        """One step of a robot's perception: fuse the observations of ``keys`` (:meth:`observe_many`), lose the
+        tracks not observed now, and take the radius added for each estimate; ``(estimates, radii)``.
+
+        The radius is :func:`error_bounds` (``disc``: the disc round the estimate that holds the truth, as the
+        decision's safety rows take it) or :func:`safety_extras` (the cone inflation of the pair's programs), with
+        ``kappa`` and ``risk``; NaN where not seen. The one perception of the fleet simulator's robots
+        (:class:`cca_opt.sim.simulate_fleet.Perception`) and of a :class:`cca_opt.fleet.controller.Controller`.
+        """
+        est = self.observe_many(keys, own_position, measured, velocities, within)
+        radii = (error_bounds if disc else safety_extras)(est, kappa, risk)
+        seen = np.flatnonzero(est.seen)
+        if len(self.tracks) > len(seen):  # a neighbour tracked but not observed now is lost
+            keys = list(keys)
+            self.forget([keys[t] for t in seen.tolist()])
+        return est, radii
+
     def forget(self, keep=()) -> None:
         """Drop every track but those of ``keep`` (the neighbours not observed this step are lost)."""
         keep = set(keep)
         for key in [k for k in self.tracks if k not in keep]:
             self._drop(key)
+
+
+def touch_distance(radius_sum, speed_sum, dt: float, periods: float = 0.0):
+    """The farthest two robots can be and still touch within a step whose observations are ``periods`` old [m].
+
+    ``radius_sum + speed_sum dt (1 + periods)``: only a neighbour that near needs its error bounded
+    (:meth:`Tracker.observe`'s ``within``).
+    """
+    return radius_sum + speed_sum * dt * (1 + periods)
 
 
 def quantile(epsilon: float) -> float:
@@ -505,4 +532,4 @@ def error_bounds(est: Estimates, kappa: float = 0.0, risk: float = 0.0) -> np.nd
 
 __all__ = ["ESTIMATORS", "RISK_MAX", "Estimate", "Estimates", "Tracker", "check_estimator", "check_risk",
            "disc_quantile", "error_bound", "error_bounds", "noise_std", "quantile", "risk_extra", "safety_extra",
-           "safety_extras"]  # fmt: skip
+           "safety_extras", "touch_distance"]  # fmt: skip

@@ -44,9 +44,8 @@ from ..fleet.estimation import (
     check_estimator,
     check_risk,
     check_tracker_options,
-    error_bounds,
     noise_std,
-    safety_extras,
+    touch_distance,
 )
 from ..fleet.neighbours import perceived_neighbours
 from ..fleet.robots import Fleet
@@ -553,7 +552,7 @@ class Perception:
 
     Each robot's neighbours (those it observes within reach, and those it tracks beyond) are fused in one call,
     :meth:`cca_opt.fleet.estimation.Tracker.observe_many` (the known-velocity filter compiled), and their radii
-    taken at once (:func:`~cca_opt.fleet.estimation.error_bounds`, :func:`~cca_opt.fleet.estimation.safety_extras`).
+    taken at once (:meth:`~cca_opt.fleet.estimation.Tracker.estimate`, the Controller's perception too).
     """
 
     def __init__(self, sc, estimator, noise, sigma, kappa, risk, tracking, keep: bool = False, bound: str = "cone",
@@ -567,8 +566,8 @@ class Perception:
         # only a neighbour that could touch within the step needs its error bounded: within the pair's radii and
         # what both cover in a step (and in the observations' delay)
         f = sc.fleet
-        self.within = f.radius[:, None] + f.radius[None, :] + (f.v_max[:, None] + f.v_max[None, :]) * sc.dt * (
-            1 + latency)  # fmt: skip
+        self.within = touch_distance(f.radius[:, None] + f.radius[None, :], f.v_max[:, None] + f.v_max[None, :],
+                                     sc.dt, latency)  # fmt: skip
         # ``track_all``: every robot tracks every other (a fleet knows its members), so that no track starts again from
         # one observation: under the paper's noise a far robot's observation that lands near would start a track there,
         # with the small variance of the distance it was seen at (a phantom neighbour)
@@ -591,7 +590,6 @@ class Perception:
         if self.keep:
             self.raw, self.estimates = views, {}
         disc, reach = self.bound == "disc", self.reach
-        bounds = error_bounds if disc else safety_extras
         for i in range(n) if robots is None else robots.tolist():
             tr = self.trackers[i]
             row = d[i].tolist()
@@ -600,16 +598,15 @@ class Perception:
             if not js:
                 continue
             at = np.array(js, dtype=np.int64)
-            est = tr.observe_many(js, pos[i], views[i, at], vel[at], self.within[i, at] if disc else None)
+            est, radii = tr.estimate(js, pos[i], views[i, at], vel[at], self.within[i, at] if disc else None,
+                                     self.kappa, self.risk, disc)  # fmt: skip
             ok = est.seen
             seen = at[ok]
             out[i, seen] = est.position[ok]
-            extra[i, seen] = bounds(est, self.kappa, self.risk)[ok]
+            extra[i, seen] = radii[ok]
             if self.keep:
                 for t in np.flatnonzero(ok).tolist():
                     self.estimates[i, js[t]] = est[t]
-            if len(tr.tracks) > len(seen):  # a neighbour tracked but not seen now is lost
-                tr.forget(seen.tolist())
         return out, extra
 
 
