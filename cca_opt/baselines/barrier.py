@@ -95,7 +95,7 @@ class BarrierCertificates:
         import clarabel
         from scipy import sparse
 
-        from ..pair.backends.clarabel_ import STATUS_MAP, solver_settings
+        from ..pair.solvers import CLARABEL_STATUS, clarabel_settings
 
         x = np.asarray(positions, dtype=float)
         n = len(x)
@@ -124,8 +124,8 @@ class BarrierCertificates:
             a = sparse.vstack([a_bar, soc.tocsr()]).tocsc() if limited else a_bar
             b = np.concatenate([b_bar, b_soc]) if limited else b_bar
             cones = [clarabel.NonnegativeConeT(m)] + ([clarabel.SecondOrderConeT(3)] * n if limited else [])
-            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, solver_settings(ONE_SHOT)).solve()
-            if STATUS_MAP.get(str(sol.status)) is not None:
+            sol = clarabel.DefaultSolver(sparse.triu(p).tocsc(), q, a, b, cones, clarabel_settings(ONE_SHOT)).solve()
+            if CLARABEL_STATUS.get(str(sol.status)) is not None:
                 break
             if not limited:
                 raise SolverError(f"the barrier-certificate QP failed: {sol.status}", status="failed")

@@ -105,7 +105,7 @@ def _project_one(cx, cy, vm, a, beta, rows, n, best):
 
 
 @njit(cache=True)
-def _project_all(c, v_max, a, beta, active):
+def project_all(c, v_max, a, beta, active):
     R, M = beta.shape
     out = np.full((R, 2), np.nan)
     ok = np.zeros(R, dtype=np.bool_)
@@ -223,7 +223,7 @@ def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
 
 
 @njit(cache=True)
-def _least_all(v_max, a, beta, weight, active, hard_mask):
+def least_all(v_max, a, beta, weight, active, hard_mask):
     R, M = beta.shape
     out = np.empty(R)
     soft = np.empty(M, dtype=np.int64)
@@ -331,7 +331,7 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
 
 
 @njit(cache=True)
-def _tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
+def tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
     R, M = beta.shape
     v = np.full((R, 2), np.nan)
     kept = np.empty((R, M))

@@ -190,11 +190,9 @@ def _program(costs, coop_index, items, assignment: dict) -> FleetProgram:
 
 
 def _solve_program(backend: str, prog: FleetProgram, settings: dict):
-    if backend == "clarabel":
-        from ..pair.backends.clarabel_ import fleet_program as run
-    else:
-        from ..pair.backends.cvxpy_ import fleet_program as run
-    x, status, info = run(prog, settings)
+    from ..pair.solvers import solve_fleet_program
+
+    x, status, info = solve_fleet_program(backend, prog, settings)
     lower = prog.dual_bound(info.pop("duals"))
     return x, status, info, lower
 
@@ -370,7 +368,7 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
     It starts from the pairwise pieces' answer (the fixed-piece program's, or without a convex solver the
     decentralised decisions) and keeps the better of it and its start; certified for the assignment it ends in.
     """
-    from ..pair.backends.ipopt_ import QUIET, fleet_nlp
+    from ..pair.solvers import QUIET, fleet_nlp
     from .decision import decide_many
 
     assign = {k: it.chosen for k, it in enumerate(items)}

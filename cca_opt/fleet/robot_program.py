@@ -32,9 +32,9 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     """
     c, v_max = np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(v_max, dtype=float)
     a, beta = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(beta, dtype=float)
-    from ._kernels import _project_all
+    from ._kernels import project_all
 
-    return _project_all(c, v_max, a, beta, np.ascontiguousarray(active, dtype=np.bool_))
+    return project_all(c, v_max, a, beta, np.ascontiguousarray(active, dtype=np.bool_))
 
 
 def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
@@ -50,9 +50,9 @@ def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
     """
     active = np.ascontiguousarray(active, dtype=np.bool_)
     hard = np.zeros_like(active) if hard is None else np.ascontiguousarray(hard, dtype=np.bool_) & active
-    from ._kernels import _least_all
+    from ._kernels import least_all
 
-    return _least_all(np.ascontiguousarray(v_max, dtype=float), np.ascontiguousarray(a, dtype=float),
+    return least_all(np.ascontiguousarray(v_max, dtype=float), np.ascontiguousarray(a, dtype=float),
                       np.ascontiguousarray(beta, dtype=float), np.ascontiguousarray(weight, dtype=float), active,
                       hard)  # fmt: skip
 
@@ -72,9 +72,9 @@ def solve_tiers(c, v_max, a, beta, active, tier, weight, tiers: int):
     a few ``1e-9`` of it), and the level each tier's rows reach at ``V`` (R, tiers), 0 where the
     tier was kept whole.
     """
-    from ._kernels import _tiers_all
+    from ._kernels import tiers_all
 
-    return _tiers_all(np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(v_max, dtype=float),
+    return tiers_all(np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(v_max, dtype=float),
                       np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(beta, dtype=float),
                       np.ascontiguousarray(active, dtype=np.bool_), np.ascontiguousarray(tier, dtype=np.int64),
                       np.ascontiguousarray(weight, dtype=float), int(tiers))  # fmt: skip
