@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from cca_opt.studies import bench
+from cca_opt.studies import bench, bench_fleet
 
 
 def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
@@ -32,7 +32,7 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     assert [r["robots"] for r in sc["rows"]] == [16, 64, 128] and set(sc["exponents"]) == {"decide_many",
                                                                                          "pyrvo_do_step"}
     assert all(r["ratio"] == pytest.approx(r["decide_many"] / r["pyrvo_do_step"]) for r in sc["rows"])
-    assert bench.plot_scaling(sc, tmp_path / "scaling.png") == "scaling.png"
+    assert bench_fleet.plot_scaling(sc, tmp_path / "scaling.png") == "scaling.png"
     first = res["first_calls"]["warm cache"]  # a fresh process's first calls, apart from the steady state
     assert set(first) == set(bench.FIRST_CALLS) and all(t > 0 for t in first.values())
     assert first["its second call"] < first["first decide_many, 8 robots"]

@@ -112,7 +112,7 @@ def _bench(args) -> int:
     res = run(args.encounters, args.repeats, args.seed)
     print(format_tables(res))
     if args.plot and "scaling" in res:
-        from .bench import plot_scaling
+        from .bench_fleet import plot_scaling
 
         plot_scaling(res["scaling"], args.plot)
     if args.before is not None:
