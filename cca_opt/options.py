@@ -3,6 +3,8 @@
 Each backend declares its own options next to the code that reads them (an
 ``OPTIONS`` dict per method in its module); the options every backend accepts are
 :data:`cca_opt.pair.registry.COMMON_OPTIONS`; :mod:`cca_opt.pair.registry` checks a call's options against both.
+Every other table of options is declared alike and checked by :func:`check_all`: the decision's
+(``cca_opt.fleet.decision.OPTIONS``), the tracker's, ORCA's and the barrier QP's.
 """
 
 from __future__ import annotations
@@ -59,6 +61,21 @@ def fraction(name, value):
 def positive(name, value):
     """A real number > 0."""
     return _validate.real(name, value, low=0.0)
+
+
+def nonnegative(name, value):
+    """A real number >= 0."""
+    return _validate.real(name, value, low=0.0, strict=False)
+
+
+def positive_or_none(name, value):
+    """None (the caller's own default), or a real number > 0."""
+    return None if value is None else positive(name, value)
+
+
+def nonnegative_or_none(name, value):
+    """None (the caller's own default), or a real number >= 0."""
+    return None if value is None else nonnegative(name, value)
 
 
 def horizon(name, value):

@@ -353,7 +353,7 @@ def test_the_estimate_beats_the_latest_sample_in_closed_loop():
     [(lambda: simulate("aslant", risk=-0.1), "risk"),
      (lambda: simulate("aslant", risk=1.0), "risk must be a probability"),
      (lambda: simulate("aslant", estimator="ekf"), "unknown estimator 'ekf'; estimators: none, kalman"),
-     (lambda: simulate("aslant", estimator_options={"q": 1}), "unknown estimator option"),
+     (lambda: simulate("aslant", estimator_options={"q": 1}), "unknown option.*for the estimator"),
      (lambda: simulate("aslant", estimator_options={"velocity_noise": 0}), "velocity_noise"),
      (lambda: simulate_fleet("circle", risk=2), "risk must be a probability"),
      (lambda: simulate("aslant", risk=0.7), r"risk must be a probability in \[0, 0.5\)"),

@@ -27,8 +27,8 @@ import time
 
 import numpy as np
 
-from .. import _validate
 from ..exceptions import SolverError
+from ..options import Option, check_all, choice, positive_or_none
 from ..pair.geometry import project_disk
 from .orca import RVO2
 
@@ -47,28 +47,23 @@ SCOPES = ("centralised", "decentralised")
 ONE_SHOT = {"presolve_enable": True, "equilibrate_enable": True}
 
 
+#: The barrier QP's options (``simulate_fleet(..., method="barrier", **options)``).
+OPTIONS = {
+    "form": Option("discrete", choice(*FORMS), "the barrier's form: h (discrete) or h^3 (the Robotarium's)",
+                   "one of " + ", ".join(map(repr, FORMS))),
+    "gamma": Option(None, positive_or_none, "the barrier's gain; None: the form's own", "None or a number > 0"),
+    "safety_distance": Option(None, positive_or_none, "the distance each pair keeps [m]; None: its combined radius",
+                              "None or a number > 0"),
+    "wheel_map": Option("exact", choice(*WHEEL_MAPS), "a unicycle's map from its point's velocity to its wheels",
+                        "one of " + ", ".join(map(repr, WHEEL_MAPS))),
+    "scope": Option("centralised", choice(*SCOPES), "one QP for the fleet from the truth, or each robot its own",
+                    "one of " + ", ".join(map(repr, SCOPES))),
+}  # fmt: skip
+
+
 def check_options(options: dict) -> dict:
-    """The barrier's options, checked: ``form``, ``gamma``, ``safety_distance`` and ``wheel_map``.
-
-    ``form`` one of :data:`FORMS`; ``gamma`` > 0 (None: the form's own); ``safety_distance`` None
-    (the pair's combined radius) or a number > 0; ``wheel_map`` one of :data:`WHEEL_MAPS` (unicycles);
-    ``scope`` one of :data:`SCOPES`.
-    """
-    from ..exceptions import ProblemError
-
-    unknown = sorted(set(options) - {"form", "gamma", "safety_distance", "wheel_map", "scope"})
-    if unknown:
-        raise ProblemError(f"unknown option(s) {', '.join(map(repr, unknown))} for method 'barrier'; "
-                           "allowed: form, gamma, safety_distance, scope, wheel_map")  # fmt: skip
-    form = _validate.choice("form", options.get("form", "discrete"), FORMS)
-    gamma = options.get("gamma")
-    out = {"form": form, "gamma": None if gamma is None else _validate.real("gamma", gamma, low=0.0),
-           "safety_distance": None, "wheel_map": _validate.choice("wheel_map", options.get("wheel_map", "exact"),
-                                                                  WHEEL_MAPS),
-           "scope": _validate.choice("scope", options.get("scope", "centralised"), SCOPES)}  # fmt: skip
-    if options.get("safety_distance") is not None:
-        out["safety_distance"] = _validate.real("safety_distance", options["safety_distance"], low=0.0)
-    return out
+    """The barrier's options (:data:`OPTIONS`), checked and completed with their defaults."""
+    return check_all(options, OPTIONS, "method 'barrier'")
 
 
 class BarrierCertificates:

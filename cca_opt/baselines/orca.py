@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _validate
 from ..exceptions import BackendNotFound
-from ..options import Option, check_all, positive
+from ..options import Option, check_all, nonnegative_or_none, positive, positive_or_none
 
 #: RVO2's example parameters (its Circle and Blocks): the units of the fleet scenarios
 #: (:mod:`cca_opt.sim.fleet_scenarios`) and the baselines' defaults.
@@ -21,30 +20,22 @@ RVO2 = {"radius": 1.5, "v_max": 2.0, "pref_speed": 1.0, "dt": 0.25, "neighbour_d
         "horizon": 10.0}  # fmt: skip
 
 
-def _positive_or_none(name, value):
-    return None if value is None else positive(name, value)
-
-
 #: ORCA options accepted by ``simulate(..., method="orca")``, their defaults and meaning.
 ORCA_OPTIONS = {
     "time_horizon": Option(5.0, positive, "ORCA's tau [s]: how far ahead reciprocal collisions are avoided",
                            "a number > 0"),
-    "neighbor_dist": Option(None, _positive_or_none, "neighbour distance [m]; None: the reaction radius",
+    "neighbor_dist": Option(None, positive_or_none, "neighbour distance [m]; None: the reaction radius",
                             "None or a number > 0"),
 }  # fmt: skip
 
 
-def _nonnegative_or_none(name, value):
-    return None if value is None else _validate.real(name, value, low=0.0, strict=False)
-
-
 #: ORCA options accepted by ``simulate_fleet(..., method="orca")``: None (the default) takes the scenario's own.
 ORCA_FLEET_OPTIONS = {
-    "time_horizon": Option(None, _positive_or_none, "ORCA's tau [s]; None: the scenario's horizon (RVO2's examples)",
+    "time_horizon": Option(None, positive_or_none, "ORCA's tau [s]; None: the scenario's horizon (RVO2's examples)",
                            "None or a number > 0"),
-    "time_horizon_obst": Option(None, _positive_or_none, "tau for the obstacles [s]; None: time_horizon",
+    "time_horizon_obst": Option(None, positive_or_none, "tau for the obstacles [s]; None: time_horizon",
                                 "None or a number > 0"),
-    "perturbation": Option(None, _nonnegative_or_none, "the largest random change of each preferred velocity [m/s] "
+    "perturbation": Option(None, nonnegative_or_none, "the largest random change of each preferred velocity [m/s] "
                            "(RVO2's Blocks: 1e-4, against perfect symmetry); None: the scenario's",
                            "None or a number >= 0"),
 }  # fmt: skip

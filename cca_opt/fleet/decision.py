@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError, SolverError
-from ..options import Option, boolean, check_all, choice, fraction, horizon, positive
+from ..options import Option, boolean, check_all, choice, fraction, horizon, nonnegative, positive
 from ..pair.encounter import TIME_STEP
 from ..pair.geometry import norm
 from ..pair.registry import COMMON_OPTIONS, keep_side
@@ -74,10 +74,6 @@ def _count(name, value):
     return _validate.integer(name, value, low=0)
 
 
-def _nonneg(name, value):
-    return _validate.real(name, value, low=0.0, strict=False)
-
-
 #: Options of the decentralised decision.
 OPTIONS = {
     "horizon": COMMON_OPTIONS["horizon"],
@@ -93,8 +89,8 @@ OPTIONS = {
     "max_neighbours": Option(10, _count, "at most this many neighbours in the intent, nearest first "
                              "(every robot that could reach it within the step is kept safe from anyway)",
                              "an integer >= 0"),
-    "margin": Option(0.0, _nonneg, "added to every combined radius [m]", "a number >= 0"),
-    "clearance": Option(CLEARANCE, _nonneg, "the room the intent keeps, as a fraction of the combined radius: the "
+    "margin": Option(0.0, nonnegative, "added to every combined radius [m]", "a number >= 0"),
+    "clearance": Option(CLEARANCE, nonnegative, "the room the intent keeps, as a fraction of the combined radius: the "
                         "pairs plan to pass this much farther apart, so that their safety rows seldom bind (the "
                         "safety rows keep the plain radius)", "a number >= 0"),
     "keep_clearance": Option(False, boolean, "keep the clearance in rows of its own too, a tier above the intent: "
@@ -111,11 +107,11 @@ OPTIONS = {
                       "True or False"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
-    "delta_p": Option(0.0, _nonneg, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
+    "delta_p": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
                       "hold for any truth within it (the bounded-disagreement theorem)", "a number >= 0"),
-    "delta_v": Option(0.0, _nonneg, "a bound on every robot's error in every neighbour's velocity [m/s] (the motion "
+    "delta_v": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's velocity [m/s] (the motion "
                       "split's)", "a number >= 0"),
-    "latency": Option(0.0, _nonneg, "the age of the observations of the neighbours [s]: each neighbour may have moved "
+    "latency": Option(0.0, nonnegative, "the age of the observations of the neighbours [s]: each neighbour may have moved "
                       "anywhere within its speed limit since", "a number >= 0"),
     "split": Option("auto", choice(*SPLITS), "how a pair's room is shared: 'motion' by the two robots' observed "
                     "motions (the room shrunk by how far their computations can differ), 'speed' by their speed "

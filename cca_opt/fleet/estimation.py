@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
+from ..options import Option, check_all, nonnegative, positive
 from ..pair.encounter import TIME_STEP
 
 #: The risk of each pair's contact per step under noisy perception, unless given (the chance constraint of
@@ -34,9 +35,10 @@ ESTIMATORS = ("none", "kalman")
 
 #: The tracker's options, their defaults and what they may be.
 TRACKER_OPTIONS = {
-    "process_noise": (0.01, "q: the spectral density of the white acceleration [m^2/s^3], a number >= 0"),
-    "velocity_noise": (1e-3, "the standard deviation of an observed velocity [m/s], a number > 0"),
-}
+    "process_noise": Option(0.01, nonnegative, "q: the spectral density of the white acceleration [m^2/s^3]",
+                            "a number >= 0"),
+    "velocity_noise": Option(1e-3, positive, "the standard deviation of an observed velocity [m/s]", "a number > 0"),
+}  # fmt: skip
 
 
 def noise_std(distance, noise: float = 0.05, sigma: float = 0.0):
@@ -72,16 +74,7 @@ def check_estimator(estimator) -> str:
 
 def check_tracker_options(options: dict | None) -> dict:
     """The tracker's options with defaults filled in; unknown or bad ones raise :class:`ProblemError`."""
-    options = dict(options or {})
-    unknown = sorted(set(options) - set(TRACKER_OPTIONS))
-    if unknown:
-        raise ProblemError(f"unknown estimator option(s) {', '.join(unknown)}; allowed: {', '.join(TRACKER_OPTIONS)}")
-    out = {k: d for k, (d, _) in TRACKER_OPTIONS.items()}
-    if "process_noise" in options:
-        out["process_noise"] = _validate.real("process_noise", options["process_noise"], low=0.0, strict=False)
-    if "velocity_noise" in options:
-        out["velocity_noise"] = _validate.real("velocity_noise", options["velocity_noise"], low=0.0)
-    return out
+    return check_all(dict(options or {}), TRACKER_OPTIONS, "the estimator (estimator_options)")
 
 
 @dataclass
