@@ -205,4 +205,4 @@ def test_the_readme_fleet_example_runs_and_says_what_it_shows():
     v, omega = ns["w"]  # the differential-drive robot's wheel speeds, toward a goal straight ahead
     assert 0.4 < v <= 1.0 and omega == 0.0
     m = run.metrics
-    assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.15")
+    assert (m["success_rate"], m["collisions"], f"{m['makespan_ratio']:.2f}") == (1.0, 0, "1.09")

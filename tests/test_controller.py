@@ -223,7 +223,10 @@ def _noisy_swap(seed=11, **ctrl):
 def test_controllers_fed_only_noisy_observations_keep_apart_judged_from_the_truth():
     """A user's loop under noise, with the Controller's default risk (0.01 per pair and step): no two robots touch,
     judged from the truth, and every robot arrives. Without the chance constraint (risk 0: each estimate taken as
-    the truth) the same loop touches."""
+    the truth) the same loop touches, once its robots meet in the middle (without the roundabout, which by default
+    turns them aside before they meet)."""
     closest, left = _noisy_swap()
     assert closest >= 1.0 and np.all(left < 0.1), (closest, left)
-    assert _noisy_swap(risk=0.0)[0] < 1.0  # the inflation is what keeps them apart
+    met, left = _noisy_swap(roundabout=0.0)
+    assert met >= 1.0 and np.all(left < 0.1), (met, left)
+    assert _noisy_swap(risk=0.0, roundabout=0.0)[0] < 1.0  # the inflation is what keeps them apart

@@ -316,14 +316,14 @@ def test_the_symmetric_circle_of_32_arrives_and_its_deadlock_rule_is_what_frees_
     its symmetry, both computed alike by the two robots of a pair: every head-on pair picks a side of its cone (the
     same one, keep-right), and a stalled pair gives the right of way to its first robot. Offered the front piece (a
     horizon), head-on pairs stop instead of choosing a side: the right of way still gets every robot home, and
-    without it the circle freezes."""
+    without it (and without the roundabout, which turns the ring before it meets) the circle freezes."""
     from cca_opt.sim.simulate_fleet import simulate_fleet
 
     m = simulate_fleet("circle", "fcca", n=32).metrics
     assert m["success_rate"] == 1.0 and m["collisions"] == 0 and m["makespan_ratio"] < 2.0
     stops = simulate_fleet("circle", "fcca", n=32, horizon=10.0).metrics
     assert stops["success_rate"] == 1.0 and stops["collisions"] == 0
-    frozen = simulate_fleet("circle", "fcca", n=32, horizon=10.0, right_of_way=0.0).metrics
+    frozen = simulate_fleet("circle", "fcca", n=32, horizon=10.0, right_of_way=0.0, roundabout=0.0).metrics
     assert frozen["success_rate"] < 0.25 and frozen["collisions"] == 0  # nearly every robot frozen
 
 
@@ -591,3 +591,18 @@ def test_kept_room_rows_keep_every_pair_beyond_its_grown_radius(seed):
 def test_without_the_room_rows_pairs_pass_within_the_clearance():
     """The room tier's test can fail: without it (the default), the same scenes bring pairs within the clearance."""
     assert sum(_room_kept(seed)[0] for seed in range(20)) > 0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_auto_split_is_the_speed_limits_under_any_error_and_the_motions_without(seed):
+    """formulations/decentralised.md, the share: ``split="auto"`` takes the motions where both robots compute the
+    same numbers, and the speed limits under an error bound, a perception margin or latency (the motion split pays
+    each error in full, and under the paper's noise leaves a pair no share within reach)."""
+    fleet, obstacles, dt = dense_scene(seed)
+    n = len(fleet)
+    v = lambda **kw: np.array([d.velocity for d in decide_many(fleet, None, obstacles, time_step=dt, **kw)])  # noqa: E731
+    for told in ({"pair_margin": np.full((n, n), 0.05)}, {"delta_p": 0.05}, {"latency": 0.5 * dt}):
+        assert np.array_equal(v(**told), v(**told, split="speed")), told
+    assert np.array_equal(v(), v(split="motion"))
+    assert any(not np.array_equal(v(**told), v(**told, split="motion"))
+               for told in ({"pair_margin": np.full((n, n), 0.05)}, {"delta_p": 0.05}))  # the two differ here

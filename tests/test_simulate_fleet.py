@@ -469,3 +469,17 @@ def test_kappa_counts_standard_deviations_and_margin_metres():
     assert metres.metrics["min_separation"] >= (rr + 0.3) / rr * (1 - 1e-9) > plain.metrics["min_separation"]
     with pytest.raises(ProblemError, match="unknown option 'margin'"):
         simulate("face_to_face", "fcca", margin=1.0)  # the pair's simulator takes kappa
+
+
+def test_the_roundabout_brings_crowds_home_sooner_and_the_robotarium_unicycles_home():
+    """formulations/decentralised.md, the roundabout (measured): a jittered circle of 16 arrives within 1.6x its
+    ideal time with it and beyond 2x without; the Robotarium's 24 unicycles at its own scale, nine tenths home
+    with it (the unicycles' angle, and their home rule) and at most half without."""
+    with_it = simulate_fleet("circle_jittered", "fcca", n=16, seed=1).metrics
+    without = simulate_fleet("circle_jittered", "fcca", n=16, seed=1, roundabout=0.0).metrics
+    assert with_it["collisions"] == without["collisions"] == 0
+    assert with_it["makespan_ratio"] <= 1.6 < 2.0 <= without["makespan_ratio"]
+    uni = simulate_fleet("robotarium", "fcca", n=24, kinematics="unicycle").metrics
+    flat = simulate_fleet("robotarium", "fcca", n=24, kinematics="unicycle", roundabout=0.0).metrics
+    assert uni["collisions"] == flat["collisions"] == 0
+    assert uni["success_rate"] >= 0.9 > 0.5 >= flat["success_rate"]

@@ -74,6 +74,21 @@ def _count(name, value):
     return _validate.integer(name, value, low=0)
 
 
+#: The roundabout's angle [rad] under ``roundabout="auto"``: holonomic robots, unicycles (the sweep of
+#: formulations/decentralised.md, "The roundabout").
+ROUNDABOUT = {"holonomic": 0.3, "unicycle": 0.2}
+#: A robot turns when another is within this many combined radii ahead of it (within 90 degrees of its goal's
+#: direction), and its goal farther than ``ROUNDABOUT_FAR`` of its radii.
+ROUNDABOUT_NEAR, ROUNDABOUT_FAR = 4.0, 8.0
+
+
+def _angle_or_auto(name, value):
+    """``"auto"`` or a number >= 0."""
+    if isinstance(value, str) and value == "auto":
+        return value
+    return nonnegative(name, value)
+
+
 #: Options of the decentralised decision.
 OPTIONS = {
     "horizon": COMMON_OPTIONS["horizon"],
@@ -105,6 +120,11 @@ OPTIONS = {
     "streams": Option(True, boolean, "a stream's right of way through the narrow passages between obstacles (a "
                       "door): one direction at a time, the robots that would cross the other way waiting clear of it",
                       "True or False"),
+    "roundabout": Option("auto", _angle_or_auto, "a goal robot with a robot close ahead (within four combined radii, "
+                         "within 90 degrees of its goal's direction) and its goal farther than eight radii heads this "
+                         "many radians to the right of its goal (the intent only: a keep-right convention that turns "
+                         "a crowd into a roundabout before it jams); 'auto': 0.3 for holonomic robots, 0.2 for "
+                         "unicycles (measured, formulations/decentralised.md); 0: off", "'auto' or a number >= 0"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
     "delta_p": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
@@ -323,11 +343,13 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
             raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
     unicycle = fleet.kinematics == "unicycle"
+    if opts["roundabout"] == "auto":
+        opts = {**opts, "roundabout": ROUNDABOUT[fleet.kinematics]}
     if unicycle:  # the decision runs on the points ahead of the robots (formulations/unicycle.md)
         from .unicycle import as_points
 
         headings, ahead = fleet.headings, fleet.look_ahead
-        fleet = as_points(fleet, opts["time_step"])
+        fleet = as_points(fleet, opts["time_step"], home_points=True)
     if neighbour_lists is None:
         neighbour_lists = neighbours(fleet.positions, robots, opts["reaction_radius"], opts["max_neighbours"])
     built = robot_rows(fleet, robots, obstacles, opts, perceived, neighbour_lists, prefer, pair_margin, reciprocal)
@@ -436,12 +458,16 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
 def _split_weight(opts, pair_margin) -> float:
     """The motion split's weight in the safety rows' shares: 1 (motion), 0 (speed limits), or by ``split="auto"``.
 
-    ``auto``: the motion split unless the observations are late (a late observation says nothing of a
-    neighbour's velocity now); the speed limits are known exactly to both robots.
+    ``auto``: the motion split where both robots compute the same numbers, the speed limits' otherwise (as the
+    option says): under latency (a late observation says nothing of a neighbour's velocity now), and under any
+    error in the views (``delta_p``, or a perception margin ``pair_margin``), which the motion split pays in full,
+    ``delta / dt`` off each robot's share, against ``w_i delta / dt`` by the speed limits (under the paper's noise the
+    former leaves no share within reach, and the pair crawls). The speed limits are known exactly to both robots.
     """
     if opts["split"] != "auto":
         return 1.0 if opts["split"] == "motion" else 0.0
-    return 0.0 if opts["latency"] > 0 else 1.0
+    erring = opts["latency"] > 0 or opts["delta_p"] > 0 or (pair_margin is not None and bool(np.any(pair_margin)))
+    return 0.0 if erring else 1.0
 
 
 def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
@@ -460,7 +486,7 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
         others[np.arange(len(robots)), robots] = False
         same = bool(np.array_equal(perceived[others], np.broadcast_to(fleet.positions, perceived.shape)[others]))
     if same:  # every robot sees the fleet as it is: one pass serves all
-        return give_way(take_turns(fleet, obstacles, opts), opts, room)
+        return give_way(_roundabout(take_turns(fleet, obstacles, opts), opts), opts, room)
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     changed = False
     step = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), opts["time_step"])
@@ -477,10 +503,41 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
             continue
         sub = fleet._moved(near, positions=seen[near])
         k = int(np.flatnonzero(near == i)[0])
-        mine = give_way(take_turns(sub, obstacles, opts), opts, room + extra, only=k)
+        mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts), opts, room + extra, only=k)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
     return fleet._moved(waypoints=way) if changed else fleet
+
+
+def _roundabout(fleet, opts):
+    """The fleet with every goal robot that has a robot close ahead heading ``roundabout`` radians right of its goal."""
+    alpha = opts["roundabout"]
+    if alpha == "auto":  # decide_many resolves it by the robots' kinematics before their points stand in for them
+        alpha = ROUNDABOUT[fleet.kinematics]
+    if not alpha or not fleet.has_goal.any() or len(fleet) < 2:
+        return fleet
+    from scipy.spatial import cKDTree
+
+    p = fleet.positions
+    to_goal = np.nan_to_num(fleet.goals - p)
+    pairs = np.array(sorted(cKDTree(p).query_pairs(ROUNDABOUT_NEAR * 2.0 * float(fleet.radius.max()))),
+                     dtype=int).reshape(-1, 2)  # fmt: skip
+    i, j = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])  # both ways
+    rel = p[j] - p[i]
+    ahead = (norm(rel) < ROUNDABOUT_NEAR * (fleet.radius[i] + fleet.radius[j])) & (np.sum(rel * to_goal[i], axis=1) > 0)
+    blocked = np.zeros(len(fleet), dtype=bool)
+    blocked[i[ahead]] = True
+    turn = fleet.cooperative & fleet.has_goal & blocked & (norm(to_goal) > ROUNDABOUT_FAR * fleet.radius)
+    if fleet.waypoints is not None:
+        turn &= np.isnan(fleet.waypoints).any(axis=1)
+    if not turn.any():
+        return fleet
+    c, s_ = math.cos(-alpha), math.sin(-alpha)
+    g = to_goal[turn]
+    rot = np.stack([c * g[:, 0] - s_ * g[:, 1], s_ * g[:, 0] + c * g[:, 1]], axis=1)
+    way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
+    way[turn] = p[turn] + rot
+    return fleet._moved(waypoints=way)
 
 
 def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> np.ndarray:

@@ -112,10 +112,13 @@ def arc_distances(p, h, v, w, i, j, dt, samples: int = 32):
     return d - (np.abs(v[i]) + np.abs(v[j])) * dt / (2 * samples)
 
 
-def as_points(fleet, dt):
+def as_points(fleet, dt, home_points: bool = False):
     """The unicycle fleet as the holonomic fleet of its points: the decision's view of it.
 
     Positions ``q``, radii ``R + l + delta``, speed limits ``Vmax'`` (``formulations/unicycle.md``).
+    ``home_points``: a robot whose centre is within its ``arrival`` distance of its goal is home, its point's goal
+    where the point is (the intent only): the points' grown discs need not fit at the goals all at once (the
+    Robotarium's 24 goals are 0.236 m apart, the grown discs 0.27 m), and a robot home makes way (the right of way).
     """
     v_point = point_limits(fleet.v_max, fleet.look_ahead, fleet.omega_max, dt)
     q = control_points(fleet.positions, fleet.headings, fleet.look_ahead)
@@ -125,7 +128,14 @@ def as_points(fleet, dt):
     scale = np.divide(cap, speed, out=np.ones_like(speed), where=speed > cap)
     vel = vel * scale[:, None]  # within the point's limit
     way = None if fleet.waypoints is None else fleet.waypoints
-    return fleet.replace(positions=q, velocities=vel, radius=grown_radius(fleet.radius, v_point, fleet.look_ahead, dt),
+    extra = {}
+    if home_points and fleet.goals is not None:  # a centre within its arrival distance is home: its point stays
+        there = np.hypot(*np.nan_to_num(fleet.goals - fleet.positions).T) <= fleet.arrival
+        if there.any():
+            g = np.array(fleet.goals)
+            g[there] = q[there]
+            extra["goals"] = g
+    return fleet.replace(**extra, positions=q, velocities=vel, radius=grown_radius(fleet.radius, v_point, fleet.look_ahead, dt),
                          v_max=v_point, waypoints=way, kinematics="holonomic", headings=None, look_ahead=None,
                          omega_max=None, pref_speed=np.minimum(fleet.pref_speed, v_point))  # fmt: skip
 
