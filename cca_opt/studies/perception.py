@@ -181,9 +181,10 @@ def render(part: dict) -> str:
     lines = [
         f"The paper's noise (sigma = {part['noise']} l^2), {p['seeds']} seeds per scenario and configuration; "
         "every combination of estimator (`none`: the latest sample, the paper; `kalman`: the re-weighted "
-        "constant-velocity filter) and safety option (`margin` kappa: kappa standard deviations of the "
-        "estimate added to the combined radius; `risk` eps: the chance-constrained inflation "
-        "`z_(1-eps) sqrt(lambda_max)`, `formulations/perception.md`). Contact: runs with contact, with the 95 % "
+        "constant-velocity filter) and safety option (`margin k`: the simulators' `kappa = k`, k standard "
+        "deviations of the estimate added to the combined radius; `risk` eps: the chance-constrained inflation "
+        "`z_(1-eps) sqrt(lambda_max)`, `formulations/perception.md`; the decision's pairs (`fcca/dual`) take the "
+        "disc that holds the truth, `formulations/decentralised.md`). Contact: runs with contact, with the 95 % "
         "Wilson interval; progress and impulse: means over the runs and the three scenarios; inconsistent: "
         "steps per run where the robots chose different sides. `cca-opt perception` runs the study.",
         "",
