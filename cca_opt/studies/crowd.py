@@ -35,7 +35,7 @@ FAMILIES = {"fcca-unicycle/dual": ("robotarium", "circle", "circle_jittered"),
 PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone (the obstacles': "
                  "the scenario's horizon, 10 s, Blocks 5 s), the scenario's neighbour distance and 10 neighbours for "
-                 "the intent, right of way below 0.1 Vmax",
+                 "the intent, right of way below 0.1 Vmax, the roundabout 0.3 rad right of the goal",
     "orca/pyrvo": "RVO2 through pyrvo, as its examples: time horizon 10 s (Blocks 5 s, Robotarium 2 s), the scenario's "
                   "neighbour distance, 10 neighbours, straight to the goal (as RVO2's Blocks; better than the roadmap "
                   "in the doorway: 75 % against 0 % of 16); Blocks: preferred velocities perturbed by up to 1e-4",
@@ -44,8 +44,8 @@ PARAMETERS = {
                                    "0.17 m robots)",
     "vo/dual": "plain velocity obstacles (every neighbour taken as keeping its velocity), the paper's cone",
     "fcca-unicycle/dual": "differential-drive robots: the decision on the points ahead (look-ahead 0.05 m and "
-                          "3.6 rad/s in the Robotarium, half the radius and 2 Vmax/R elsewhere), "
-                          "formulations/unicycle.md",
+                          "3.6 rad/s in the Robotarium, half the radius and 2 Vmax/R elsewhere), the roundabout "
+                          "0.2 rad, formulations/unicycle.md",
     "barrier-unicycle/clarabel": "the barrier QP (gamma = 1/dt) on the same points, radii and wheel map (the "
                                  "Robotarium's unicycle certificates work on the projected points too)",
     "barrier-robotarium-unicycle/clarabel": "the Robotarium's unicycle certificates as it ships them: gamma = 100 on "
