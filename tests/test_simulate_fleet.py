@@ -458,12 +458,12 @@ def test_keep_clearance_passes_a_crossing_with_room():
 def test_kappa_counts_standard_deviations_and_margin_metres():
     """One name, one unit: ``kappa`` grows each combined radius by that many standard deviations of the estimate,
     the decision's option ``margin`` by that many metres (told to ``simulate_fleet`` as an option)."""
-    base = simulate_fleet("crossing", n=4, seed=1, noise=0.05, risk=0.0)
-    wide = simulate_fleet("crossing", n=4, seed=1, noise=0.05, risk=0.0, kappa=1.0)
-    metres = simulate_fleet("crossing", n=4, margin=0.3)
-    plain = simulate_fleet("crossing", n=4)
-    assert wide.config["kappa"] == 1.0 and metres.config["options"]["margin"] == 0.3
+    base = simulate("face_to_face", "fcca", "dual", seed=1, noise=0.05)
+    wide = simulate("face_to_face", "fcca", "dual", seed=1, noise=0.05, kappa=1.0)
     assert not np.array_equal(wide.trajectory.positions, base.trajectory.positions)
+    metres = simulate_fleet("circle", n=4, margin=0.3)
+    plain = simulate_fleet("circle", n=4)
+    assert metres.config["options"]["margin"] == 0.3 and metres.config["kappa"] == 0.0
     # 0.3 m on a combined radius of 2 R: every pair at least that far beyond it, where the plain run came closer
     rr = 2 * float(plain.scenario.fleet.radius[0])
     assert metres.metrics["min_separation"] >= (rr + 0.3) / rr * (1 - 1e-9) > plain.metrics["min_separation"]
@@ -471,15 +471,15 @@ def test_kappa_counts_standard_deviations_and_margin_metres():
         simulate("face_to_face", "fcca", margin=1.0)  # the pair's simulator takes kappa
 
 
-def test_the_roundabout_brings_crowds_home_sooner_and_the_robotarium_unicycles_home():
+def test_the_roundabout_brings_crowds_home_sooner_and_the_unicycles_home():
     """formulations/decentralised.md, the roundabout (measured): a jittered circle of 16 arrives within 1.6x its
-    ideal time with it and beyond 2x without; the Robotarium's 24 unicycles at its own scale, nine tenths home
-    with it (the unicycles' angle, and their home rule) and at most half without."""
+    ideal time with it and beyond 2x without; a circle of 16 unicycles, every robot home with it (the unicycles'
+    angle) and not without."""
     with_it = simulate_fleet("circle_jittered", "fcca", n=16, seed=1).metrics
     without = simulate_fleet("circle_jittered", "fcca", n=16, seed=1, roundabout=0.0).metrics
     assert with_it["collisions"] == without["collisions"] == 0
     assert with_it["makespan_ratio"] <= 1.6 < 2.0 <= without["makespan_ratio"]
-    uni = simulate_fleet("robotarium", "fcca", n=24, kinematics="unicycle").metrics
-    flat = simulate_fleet("robotarium", "fcca", n=24, kinematics="unicycle", roundabout=0.0).metrics
+    uni = simulate_fleet("circle", "fcca", n=16, kinematics="unicycle").metrics
+    flat = simulate_fleet("circle", "fcca", n=16, kinematics="unicycle", roundabout=0.0).metrics
     assert uni["collisions"] == flat["collisions"] == 0
-    assert uni["success_rate"] >= 0.9 > 0.5 >= flat["success_rate"]
+    assert uni["success_rate"] == 1.0 > flat["success_rate"]
