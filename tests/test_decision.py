@@ -557,6 +557,122 @@ def test_latency_keeps_every_pair_apart_whatever_the_neighbours_did_since(seed, 
     assert pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []
 
 
+def test_the_neighbours_velocities_are_read_as_observed():
+    """``observed_velocities``: a decider reads its neighbours' velocities from it and its own from the fleet, as if
+    the fleet held the observed velocities but its own; and they matter (the walkers', the intent's). Without the
+    liveness rules' waypoints: where every view is the truth they are set for every robot in one pass, from a view of
+    the robot's own for itself alone."""
+    differ, rules = 0, {"roundabout": 0.0, "right_of_way": 0.0}
+    for seed in range(6):
+        fleet, obstacles, dt = dense_scene(seed)
+        rng = np.random.default_rng(seed)
+        n = len(fleet)
+        th = rng.uniform(0, 2 * np.pi, n)
+        seen = np.stack([np.cos(th), np.sin(th)], axis=1) * (fleet.v_max * rng.uniform(0, 1, n))[:, None]
+        for r in np.flatnonzero(fleet.cooperative)[:3].tolist():
+            mine = seen.copy()
+            mine[r] = fleet.velocities[r]
+            got = decide_many(fleet, [r], obstacles, time_step=dt, observed_velocities=seen, **rules)[0].velocity
+            want = decide_many(fleet.replace(velocities=mine), [r], obstacles, time_step=dt, **rules)[0].velocity
+            np.testing.assert_array_equal(got, want)
+            differ += not np.array_equal(got, decide_many(fleet, [r], obstacles, time_step=dt, **rules)[0].velocity)
+    assert differ > 0
+
+
+def _worst_within_safety_rows(d, v_max, toward, rng):
+    """The velocity within a decision's safety rows and speed limit that approaches ``toward`` (unit) the most."""
+    from cca_opt.fleet.constraints import SAFETY
+
+    c = d.extras["constraints"]
+    safe = np.asarray(c["tier"]) == SAFETY
+    a, beta = np.asarray(c["a"])[safe], np.asarray(c["beta"])[safe]
+    r = v_max * np.sqrt(rng.uniform(0, 1, 4000))
+    th = rng.uniform(0, 2 * np.pi, 4000)
+    cand = np.vstack([np.zeros(2), np.stack([r * np.cos(th), r * np.sin(th)], axis=1)])
+    ok = np.all(cand @ a.T <= beta + 1e-12 * np.maximum(1.0, np.abs(beta)), axis=1)
+    return cand[ok][np.argmax(cand[ok] @ toward)]
+
+
+def _kept_rows_two_steps(seed, **opts):
+    """Two steps of a dense scene under one period of latency, every cooperative robot taking the velocity within its
+    safety rows that heads most for its nearest cooperative neighbour (the walkers keeping theirs): the pairs closer
+    than their combined radius in the second step, judged from the true positions. In the second step each robot
+    is given its own positions one and two periods before (``past_positions``)."""
+    fleet1, _, dt = dense_scene(seed)
+    rng = np.random.default_rng(seed)
+    n, coop = len(fleet1), fleet1.cooperative
+    th = rng.uniform(0, 2 * np.pi, n)
+    prev = np.stack([np.cos(th), np.sin(th)], axis=1) * (fleet1.v_max * rng.uniform(0, 1, n))[:, None]
+    prev = np.where(coop[:, None], prev, fleet1.velocities)
+    p2, p1 = fleet1.positions - prev * dt, fleet1.positions  # two periods ago, one period ago
+
+    def step(fleet, seen, past):
+        views = np.broadcast_to(seen, (n, n, 2)).copy()
+        views[np.arange(n), np.arange(n)] = fleet.positions
+        ds = decide_many(fleet, None, (), perceived=views, time_step=dt, latency=dt, past_positions=past, **opts)
+        v = fleet.velocities.copy()
+        for i in np.flatnonzero(coop):
+            rel = np.where(coop[:, None], fleet.positions - fleet.positions[i], np.inf)
+            rel[i] = np.inf
+            k = int(np.argmin(np.hypot(*rel.T)))
+            toward = rel[k] / np.hypot(*rel[k])
+            v[i] = _worst_within_safety_rows(ds[i], fleet1.v_max[i], toward, rng)
+        return v
+
+    v1 = step(fleet1.replace(velocities=prev), p2, None)  # the first step: the reach alone
+    fleet0 = fleet1.replace(positions=p1 + v1 * dt, velocities=v1)
+    if pair_overlaps(fleet1, v1, dt):  # the reach's theorem failed: not this test's
+        return None
+    v0 = step(fleet0, p1, np.stack([p1, p2], axis=1))
+    return pair_overlaps(fleet0, v0, dt)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_latency_with_the_rows_the_neighbours_kept_keeps_every_pair_apart(seed):
+    """formulations/decentralised.md, latency: a cooperative neighbour observed one period ago moved since within the
+    safety row it kept, so robot i bounds the pair's room by the distance to that cut disc, from its own positions
+    one and two periods before. Every cooperative robot taking the worst velocity its rows allow, two steps running,
+    no cooperative pair comes within its combined radius, judged from the true positions in continuous time."""
+    assert _kept_rows_two_steps(seed) in (None, [])
+
+
+def test_the_kept_rows_bound_fails_when_the_neighbours_approach_is_ignored(monkeypatch):
+    """The latency test can fail: taking every neighbour as having not approached at all since it was observed
+    (the kept motion 0) brings pairs within their combined radius in the same scenes."""
+    import cca_opt.fleet.constraints as constraints
+
+    real = constraints.kept_motion
+    monkeypatch.setattr(constraints, "kept_motion", lambda *a: (real(*a)[0], 0.0 * real(*a)[1], 0.0 * real(*a)[2]))
+    assert sum(len(_kept_rows_two_steps(seed) or []) for seed in range(30)) > 0
+
+
+def test_the_kept_motion_room_is_the_distance_to_the_cut_disc():
+    """The cut disc's distance (:func:`cca_opt.fleet.constraints.cut_disc_distance`) equals a dense sampling's."""
+    from cca_opt.fleet.constraints import cut_disc_distance
+
+    rng = np.random.default_rng(3)
+    m = 200
+    q = rng.uniform(-3, 3, (m, 2))
+    th = rng.uniform(0, 2 * np.pi, m)
+    n = np.stack([np.cos(th), np.sin(th)], axis=1)
+    rho = rng.uniform(0.1, 1.5, m)
+    a = rho * rng.uniform(0, 1.2, m)
+    got = cut_disc_distance(q, n, a, rho)
+    r, phi = np.sqrt(rng.uniform(0, 1, 20000)), rng.uniform(0, 2 * np.pi, 20000)
+    disc = np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
+    ring = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    for k in range(m):
+        pts = np.vstack([disc, ring]) * rho[k]
+        half = np.sqrt(max(rho[k] ** 2 - min(a[k], rho[k]) ** 2, 0.0))
+        t = np.array([-n[k, 1], n[k, 0]])
+        chord = min(a[k], rho[k]) * n[k] + np.linspace(-half, half, 2001)[:, None] * t
+        pts = np.vstack([pts[pts @ n[k] <= a[k]], chord])
+        brute = np.min(np.hypot(*(pts - q[k]).T))
+        assert got[k] <= brute + 1e-9
+        assert got[k] >= brute - 0.03 * rho[k]  # the sampling's spacing
+
+
 def _room_kept(seed, **opts):
     """One step of a dense scene: the cooperative pairs that start beyond their grown radius and end within it, of
     those whose two robots both kept their room rows whole; and how many pairs were judged."""

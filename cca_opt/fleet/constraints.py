@@ -215,6 +215,52 @@ def axis_error(d, delta):
     return np.where(s < 1.0, np.sqrt(np.maximum(2.0 - 2.0 * np.sqrt(np.maximum(1.0 - s * s, 0.0)), 0.0)), 2.0)
 
 
+def cut_disc_distance(q, n, a, rho):
+    """The distance from each point ``q`` (M, 2) to the cut disc ``{x : |x| <= rho, n . x <= a}``.
+
+    ``n`` unit, ``a >= 0``.
+
+    The disc is convex, so the nearest point is the first of these that lies in it: ``q`` itself, ``q``'s projection
+    onto the disc, onto the chord's line ``n . x = a``, or the nearer end of the chord; each candidate that lies in
+    it bounds the distance from above, and the least of them is the distance.
+    """
+    q, n = np.asarray(q, dtype=float), np.asarray(n, dtype=float)
+    a, rho = np.minimum(np.asarray(a, dtype=float), rho), np.asarray(rho, dtype=float)
+    nq = np.hypot(q[:, 0], q[:, 1])
+    on_n = dot(n, q)
+    ball = q * np.minimum(1.0, rho / np.maximum(nq, 1e-300))[:, None]
+    best = np.where(dot(n, ball) <= a * (1 + 1e-12) + 1e-15, np.hypot(*(q - ball).T), np.inf)
+    line = q - np.maximum(on_n - a, 0.0)[:, None] * n
+    best = np.where(np.hypot(line[:, 0], line[:, 1]) <= rho * (1 + 1e-12) + 1e-15,
+                    np.minimum(best, np.hypot(*(q - line).T)), best)  # fmt: skip
+    half = np.sqrt(np.maximum(rho * rho - a * a, 0.0))
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    for sgn in (1.0, -1.0):
+        end = a[:, None] * n + sgn * half[:, None] * t
+        best = np.minimum(best, np.hypot(*(q - end).T))
+    return best
+
+
+def kept_motion(p_then, p_before, seen, rr, w, s_i_tau, err):
+    """How far a cooperative neighbour, observed at ``seen`` one period ago, can have moved toward robot i since.
+
+    The neighbour decided one period ago from robot i's position one period before that (``p_before``; its view
+    within its own error bound), and kept its safety row against robot i: its approach along the true axis of
+    that instant, ``n0 = (p_then - p_j) / |p_then - p_j|`` (``p_then``: robot i's own position then), was at most its
+    share ``w`` (its speed split, or 1 under the motion split) of the room it had bounded from below,
+    ``|p_before - p_j| - s_i tau - rr``. Robot i knows the neighbour's position then within ``err``
+    (its estimate ``seen``), so it takes ``n0`` from the estimate, widens the bound by the axis's error over
+    the neighbour's reach (added by the caller), and the room by ``err``. Returns ``(n0_hat, a, e0)``, ``a`` the
+    bound on the neighbour's displacement along ``n0_hat`` before the widening, ``e0`` the axis's error.
+    """
+    back = p_then - seen
+    d0 = np.hypot(back[:, 0], back[:, 1])
+    n0 = back / np.maximum(d0, 1e-300)[:, None]
+    before = np.hypot(*(p_before - seen).T)
+    a = w * np.maximum(before + err - s_i_tau - rr, 0.0)
+    return n0, a, axis_error(d0, err)
+
+
 def _chords(u, e, beta, vm):
     """Half-planes whose intersection with the speed disk lies in ``{V : u . V + e |V| <= beta}``.
 
@@ -265,7 +311,7 @@ def _chords(u, e, beta, vm):
 
 
 def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0, delta_v=0.0, lam=1.0,
-                contact=None, scale=1.0, tier=SAFETY) -> HalfPlanes:  # fmt: skip
+                contact=None, scale=1.0, tier=SAFETY, kept=None) -> HalfPlanes:  # fmt: skip
     """Each robot's share of the room of each cooperative pair at ``rows``, from what both robots observe.
 
     The theorem's rows (``formulations/decentralised.md``): positions, observed velocities, radii and speed
@@ -288,6 +334,10 @@ def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0
 
     ``scale`` (in ``(0, 1]``): each robot keeps only this fraction of its share (unsynchronised clocks).
     ``tier``: :data:`SAFETY`, or :data:`ROOM` for the same rows at a grown ``rr`` (the clearance).
+    ``kept`` (under latency, optional): ``(n0, a, rho, err)`` per row, NaN in ``a`` where unknown: the neighbour
+    has moved since it was observed by at most ``rho``, and toward robot i, along ``n0``, by at most ``a`` (the
+    rows it kept, :func:`kept_motion`), its observed position within ``err`` of the truth; the room's lower bound
+    is then the distance to that cut disc (:func:`cut_disc_distance`), where it is larger.
     Every share lies in ``[0, G]``, so ``V = 0`` keeps every row. A pair known to overlap (``delta`` 0,
     nearer than ``contact``, default ``rr`` less the rounding slack) separates, each its speed share of
     the overlap; under an error an estimate within it of contact has room 0.
@@ -312,16 +362,24 @@ def safety_rows(rows, robot, j_idx, rel, dt, rr, v_i, v_j, vm_i, vm_j, delta=0.0
         a_all[x, 0], b_all[x, 0] = np.where(flip[:, None], -n, n), np.where(beta > 0, scale * beta, beta)
     y = np.flatnonzero(~exact)
     if y.size:
+        gap = None
+        if kept is not None:  # the room's bound from the neighbour's kept rows, where it has them
+            n0, a, rho, err = (np.asarray(x, dtype=float)[rows][y] for x in kept)
+            gap = np.where(np.isnan(a), -np.inf, cut_disc_distance(-rel[y], n0, np.nan_to_num(a), rho) - err)
         a_all[y], b_all[y], count[y] = _robust_rows(rel[y], rr[y], contact[y], dt, v_i[y], v_j[y], vm_i[y], vm_j[y],
-                                                    delta[y], dv[y], lam[y], scale)  # fmt: skip
+                                                    delta[y], dv[y], lam[y], scale, gap)  # fmt: skip
     keep = np.arange(3)[None, :] < count[:, None]
     src = np.repeat(j_idx[rows][:, None], 3, axis=1)
     rob = np.repeat(robot[rows][:, None], 3, axis=1)
     return HalfPlanes.of(rob[keep], a_all[keep], b_all[keep], tier, 1.0, src[keep])
 
 
-def _robust_rows(rel, rr, contact, dt, v_i, v_j, vm_i, vm_j, delta, dv, lam, scale=1.0):
-    """The rows of :func:`safety_rows` on the estimated axis, robust to the errors ``delta``, ``dv``: (a, b, count)."""
+def _robust_rows(rel, rr, contact, dt, v_i, v_j, vm_i, vm_j, delta, dv, lam, scale=1.0, reach=None):
+    """The rows of :func:`safety_rows` on the estimated axis, robust to the errors ``delta``, ``dv``: (a, b, count).
+
+    ``reach`` (optional): a lower bound of the distance between the pair's centres now, other than ``|rel| - delta``
+    (the cut disc's); the larger is taken.
+    """
     d = np.hypot(rel[:, 0], rel[:, 1])
     u = np.where(d[:, None] > 0, rel / np.maximum(d, 1e-300)[:, None], np.array([1.0, 0.0]))
     # known positions that overlap: separate; under an error the truth is taken not to overlap (the theorem's premise,
@@ -329,7 +387,8 @@ def _robust_rows(rel, rr, contact, dt, v_i, v_j, vm_i, vm_j, delta, dv, lam, sca
     overlap = (delta <= 0) & (d < contact * (1.0 - CONTACT_SLACK))
     e = np.where(overlap | (delta <= 0), 0.0, axis_error(d, delta))
     w_speed = vm_i / (vm_i + vm_j)
-    speed = w_speed * np.maximum((d - delta - rr) / dt, 0.0)  # a share of the room's lower bound
+    near = d - delta if reach is None else np.maximum(d - delta, reach)  # the distance's lower bound
+    speed = w_speed * np.maximum((near - rr) / dt, 0.0)  # a share of the room's lower bound
     # the split of the estimated room by the estimated approach rates, less how far it can be from the true split
     motion = split(np.maximum((d - rr) / dt, 0.0), dot(u, v_i), dot(u, v_j)) - motion_penalty(delta, dv, e, vm_i,
                                                                                                 vm_j, dt)  # fmt: skip

@@ -297,7 +297,8 @@ def _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, pr
 
 
 def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neighbour_lists=None, prefer=None,
-                pair_margin=None, reciprocal: bool = True, **options) -> list[Decision]:  # fmt: skip
+                pair_margin=None, reciprocal: bool = True, observed_velocities=None, past_positions=None,
+                **options) -> list[Decision]:  # fmt: skip
     """The decentralised decisions of ``robots`` (default: all), each from its own view.
 
     Parameters
@@ -322,6 +323,18 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         False: every neighbour is taken as non-cooperative, keeping its velocity, and no pair is
         kept apart over the step (plain velocity obstacles, the baseline that shows the
         reciprocal dance).
+    observed_velocities : array_like, shape (N, 2), optional
+        The robots' velocities as every decider observes them (under latency: as they were when
+        observed), each decider's own taken from ``fleet`` (a robot knows its own velocity); default
+        the fleet's. A speed above a robot's limit is taken as its projection onto its speed disk, as
+        :class:`Fleet` does. What the decision reads of a neighbour's velocity comes from here: its
+        motion in the intent and the liveness rules, an agent's kept velocity, the motion split.
+    past_positions : array_like, shape (len(robots), 2, 2), optional
+        Under one period of latency (``latency`` equal to ``time_step``, synchronous clocks, the speed split):
+        each decider's own positions one and two periods before (where its observations were taken, and where
+        its neighbours last observed it). A cooperative neighbour then moved toward it since it was observed no
+        farther than the safety row it kept allowed (``formulations/decentralised.md``, latency), which
+        bounds the pair's room tighter than its reach. Default: no history, the reach alone.
     **options
         See :data:`OPTIONS`.
     """
@@ -342,6 +355,8 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         pair_margin = np.asarray(pair_margin, dtype=float)
         if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
             raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
+    if observed_velocities is not None:
+        observed_velocities = fleet.replace(velocities=observed_velocities).velocities  # checked and projected
     unicycle = fleet.kinematics == "unicycle"
     if opts["roundabout"] == "auto":
         opts = {**opts, "roundabout": ROUNDABOUT[fleet.kinematics]}
@@ -352,7 +367,14 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         fleet = as_points(fleet, opts["time_step"], home_points=True)
     if neighbour_lists is None:
         neighbour_lists = neighbours(fleet.positions, robots, opts["reaction_radius"], opts["max_neighbours"])
-    built = robot_rows(fleet, robots, obstacles, opts, perceived, neighbour_lists, prefer, pair_margin, reciprocal)
+    if past_positions is not None:
+        past_positions = np.asarray(past_positions, dtype=float)
+        if past_positions.shape != (len(robots), 2, 2) or not np.isfinite(past_positions).all():
+            raise ProblemError(f"past_positions must be a finite array of shape ({len(robots)}, 2, 2)")
+        if unicycle:  # the points' positions then, as the decision runs on the points
+            raise ProblemError("past_positions is for holonomic robots (a unicycle's point moves with its heading)")
+    built = robot_rows(fleet, robots, obstacles, opts, perceived, neighbour_lists, prefer, pair_margin, reciprocal,
+                       observed_velocities, past_positions)  # fmt: skip
     st = built.rows.stack(len(robots))
     v_max = fleet.v_max[robots]
     v, beta_kept, level = solve_tiers(built.costs.c[robots], v_max, st.a, st.beta, st.active, st.tier, st.weight,
@@ -389,20 +411,24 @@ class Rows:
 
 
 def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=None, prefer=None, pair_margin=None,
-               reciprocal=True) -> Rows:  # fmt: skip
+               reciprocal=True, observed_velocities=None, past_positions=None) -> Rows:  # fmt: skip
     """Every deciding robot's half-planes, one function per kind (:mod:`cca_opt.fleet.constraints`), stacked once.
 
-    Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`).
+    Arguments as :func:`decide_many`, checked; ``opts`` complete (:func:`check_decide_options`). A neighbour's
+    velocity is read from ``observed`` (the fleet with ``observed_velocities``), a decider's own from ``fleet``.
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
-    fleet = _ways(fleet, robots, obstacles, opts, perceived, pair_margin)
+    fleet = _ways(fleet, robots, obstacles, opts, perceived, pair_margin, observed_velocities)
+    observed = fleet if observed_velocities is None else fleet._moved(velocities=observed_velocities)
     costs = robot_costs(fleet)  # each robot's own; a neighbour's objective not given is inferred from its motion
     # the pairs' programs: each robot its own objective, and its neighbour's as given, or as inferred from its motion
-    seen = observed_costs(fleet) if opts["objectives"] == "observed" else None
+    # (a neighbour's cost holds its velocity as observed: the smoothness term ``w_e |V - v|^2``)
+    seen = observed_costs(observed) if opts["objectives"] == "observed" else (
+        robot_costs(observed) if observed is not fleet else None)  # fmt: skip
     own = costs.own_optima()
     coop = fleet.cooperative[robots]
     nbrs = [np.asarray(neighbour_lists[r], dtype=int) if coop[r] else np.zeros(0, int) for r in range(R)]
-    reach_r, reach_j = within_reach(fleet, robots, perceived, pair_margin, opts) if reciprocal else (
+    reach_r, reach_j = within_reach(observed, robots, perceived, pair_margin, opts) if reciprocal else (
         np.zeros(0, int), np.zeros(0, int))  # fmt: skip
     keep = coop[reach_r]
     reach_r, reach_j = reach_r[keep], reach_j[keep]
@@ -412,32 +438,34 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     extra = 0.0 if pair_margin is None else pair_margin[r_idx, j_idx]
     # the intent plans to pass a clearance beyond the radius, and beyond the robot's error bound on the neighbour
     # (and the neighbour's reach since it was observed), so that the safety rows seldom bind
-    late_intent = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
+    speed_j = np.where(fleet.cooperative, fleet.v_max, norm(observed.velocities))[j_idx]  # how fast j may go
+    late_intent = opts["latency"] * speed_j
     margin = opts["margin"] + opts["clearance"] * (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["delta_p"] + \
         late_intent + extra  # fmt: skip
     rr = (fleet.radius[i_idx] + fleet.radius[j_idx]) + opts["margin"]
-    pp = pair_pieces(fleet, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal), seen)
+    pp = pair_pieces(observed, costs, own, i_idx, j_idx, p_j, opts, margin, bool(reciprocal), seen)
     rel = p_j - fleet.positions[i_idx]
     intent = np.flatnonzero(is_intent)
     pp_intent = pp
     if prefer is not None and opts["hysteresis"] > 0 and intent.size:
-        pp_intent = _with_preferences(fleet, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx,
+        pp_intent = _with_preferences(observed, costs, own, pp, i_idx, j_idx, p_j, margin, opts, prefer, r_idx,
                                       intent, bool(reciprocal), seen)  # fmt: skip
     gap_rows = norm(rel) - pp.rr
     weight = lambda k: np.clip(gap_rows[k] / pp.rr[k], WEIGHT_FLOOR, 1.0)  # noqa: E731 - the nearer, the harder
     # what robot i allows for its errors in robot j: the bound delta_p, its own perception margin, and how far j may
     # have moved since it was observed (latency)
-    late = opts["latency"] * np.where(fleet.cooperative, fleet.v_max, norm(fleet.velocities))[j_idx]
-    delta = opts["delta_p"] + late + extra
+    delta = opts["delta_p"] + late_intent + extra
     lam = _split_weight(opts, pair_margin)
     safe = np.flatnonzero(is_reach & pp.coop)
     scale = 1.0 if opts["clocks"] == "synchronous" else UNSYNCHRONISED_SHARE
     row_args = (r_idx, j_idx, rel, dt)
-    motion = (fleet.velocities[i_idx], fleet.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta,
+    motion = (fleet.velocities[i_idx], observed.velocities[j_idx], fleet.v_max[i_idx], fleet.v_max[j_idx], delta,
               opts["delta_v"], lam)  # fmt: skip
+    kept = _kept(fleet, opts, past_positions, lam, r_idx, i_idx, j_idx, p_j, rr, late_intent,
+                 opts["delta_p"] + extra) if past_positions is not None and safe.size else None  # fmt: skip
     parts = [intent_rows(pp_intent, intent, r_idx, j_idx, weight),
-             safety_rows(safe, *row_args, rr, *motion, scale=scale),
-             walker_rows(pp, np.flatnonzero(is_reach & ~pp.coop), r_idx, j_idx, rel, fleet.velocities[j_idx], dt,
+             safety_rows(safe, *row_args, rr, *motion, scale=scale, kept=kept),
+             walker_rows(pp, np.flatnonzero(is_reach & ~pp.coop), r_idx, j_idx, rel, observed.velocities[j_idx], dt,
                          rr, delta + opts["delta_v"] * dt)]
     slots = np.flatnonzero(coop)
     obstacle_names = []
@@ -450,9 +478,27 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         obstacle_names.append(dict(zip(slots.tolist(), chosen_pieces(op).tolist())))
     if opts["keep_clearance"] and opts["clearance"] > 0 and safe.size:  # the same rows with room: kept if they can be
         grown = rr + opts["clearance"] * (fleet.radius[i_idx] + fleet.radius[j_idx])
-        parts.append(safety_rows(safe, *row_args, grown, *motion, scale=scale, tier=ROOM))
+        parts.append(safety_rows(safe, *row_args, grown, *motion, scale=scale, tier=ROOM, kept=kept))
     return Rows(HalfPlanes.concat(parts), costs, nbrs, pp_intent, intent, r_idx, j_idx, reach_r, reach_j,
                 obstacle_names)
+
+
+def _kept(fleet, opts, past, lam, r_idx, i_idx, j_idx, p_j, rr, reach, err):
+    """The neighbours' kept motions (:func:`~cca_opt.fleet.constraints.kept_motion`) for :func:`safety_rows`, or None.
+
+    Only where the premise holds: one period of latency, synchronous clocks, and the speed split (the share a
+    neighbour kept is its speed limit's part of the room it bounded).
+    """
+    dt = opts["time_step"]
+    if lam != 0.0 or opts["clocks"] != "synchronous" or not math.isclose(opts["latency"], dt, rel_tol=1e-9):
+        return None
+    from .constraints import kept_motion
+
+    vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
+    err = np.broadcast_to(np.asarray(err, dtype=float), (len(r_idx),))
+    n0, a, e0 = kept_motion(past[r_idx, 0], past[r_idx, 1], p_j, rr, vm_j / (vm_i + vm_j), opts["latency"] * vm_i, err)
+    a = np.where(fleet.cooperative[j_idx], a + e0 * reach, np.nan)  # a walker keeps no rows
+    return n0, a, reach, err
 
 
 def _split_weight(opts, pair_margin) -> float:
@@ -470,7 +516,7 @@ def _split_weight(opts, pair_margin) -> float:
     return 0.0 if erring else 1.0
 
 
-def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
+def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, observed_velocities=None):
     """The fleet with each deciding robot's waypoint as the liveness rules set it, from the robot's own view.
 
     The stream's right of way through narrow passages (:func:`~cca_opt.fleet.passages.take_turns`), then the
@@ -480,8 +526,13 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
     reads only what it perceives.
     """
     room = opts["margin"] + opts["clearance"] * 2.0 * float(fleet.radius.max())
-    same = perceived is None
-    if not same and (pair_margin is None or not np.any(pair_margin)):  # every view the fleet as it is (but its own)
+    if observed_velocities is not None and np.array_equal(observed_velocities, fleet.velocities):
+        observed_velocities = None
+    same = perceived is None and observed_velocities is None
+    if perceived is None:
+        perceived = np.broadcast_to(fleet.positions, (len(robots), *fleet.positions.shape))
+    # every view the fleet as it is (but its own)?
+    if not same and observed_velocities is None and (pair_margin is None or not np.any(pair_margin)):
         others = np.ones(perceived.shape[:2], dtype=bool)
         others[np.arange(len(robots)), robots] = False
         same = bool(np.array_equal(perceived[others], np.broadcast_to(fleet.positions, perceived.shape)[others]))
@@ -501,7 +552,12 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None):
         near = np.flatnonzero(dist <= (step + room + extra) * (ROUNDS + 1))
         if len(near) < 2 and not obstacles:
             continue
-        sub = fleet._moved(near, positions=seen[near])
+        if observed_velocities is None:
+            sub = fleet._moved(near, positions=seen[near])
+        else:  # the others' velocities as observed, its own exact
+            seen_v = observed_velocities.copy()
+            seen_v[i] = fleet.velocities[i]
+            sub = fleet._moved(near, positions=seen[near], velocities=seen_v[near])
         k = int(np.flatnonzero(near == i)[0])
         mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts), opts, room + extra, only=k)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):

@@ -126,7 +126,7 @@ class _PairRunner:
         self.last_side = [None, None]
         self.k = 0
 
-    def __call__(self, fleet, views, noisy, extra, robots=None) -> StepResult:
+    def __call__(self, fleet, views, noisy, extra, robots=None, observed=None, past=None) -> StepResult:
         k, sc, seen_by = self.k, self.sc, self.perception
         pos, vel = fleet.positions, fleet.velocities
         out = np.empty((2, 2))

@@ -261,11 +261,16 @@ class StepResult:
 class Runner(Protocol):
     """A method in the simulator's loop (:func:`run`): ``runner(fleet, views, noisy, extra, robots) -> StepResult``."""
 
-    def __call__(self, fleet: Fleet, views: np.ndarray, noisy, extra, robots=None) -> StepResult:
+    def __call__(self, fleet: Fleet, views: np.ndarray, noisy, extra, robots=None, observed=None,
+                 past=None) -> StepResult:  # fmt: skip
         """The deciding ``robots``' step (None: all), each from its row of ``views`` and its ``extra`` radii.
 
         ``noisy``: whether anything hides the truth from the robots (noise, delay); ``extra`` (N, N) or None: the
-        radius each robot adds for each other robot (:class:`Perception`).
+        radius each robot adds for each other robot (:class:`Perception`); ``observed`` (N, 2) or None (the
+        fleet's): the robots' velocities as the others observe them (under latency, as they were then), each
+        robot's own being ``fleet``'s; ``past`` (N, 2, 2) or None: under latency, each robot's own positions in
+        the frame its observations come from and in the frame before (the decision's ``past_positions``). The
+        loop passes these two by keyword, and only under latency: a runner that takes neither runs without it.
         """
 
 
@@ -331,7 +336,12 @@ def run(sc: FleetScenario, runner: Runner, perception, seed: int, noisy: float, 
         views = _views(rngs, seen, perception.noise, perception.sigma, deciding, None if seen_at == k else here)
         start = time.perf_counter()
         views, extra = perception(views, here, vel[seen_at], deciding)
-        res = runner(fleet, views, noisy, extra, deciding)
+        late = {}  # under latency: the others' velocities as observed, and each robot's own positions where it was
+        if seen_at < k:  # seen, and where it was seen before (a unicycle's point moves with its heading: none)
+            late["observed"] = vel[seen_at]
+            if not uni:
+                late["past"] = np.stack([pos[seen_at], pos[max(0, seen_at - latency * ticks)]], axis=1)
+        res = runner(fleet, views, noisy, extra, deciding, **late)
         who = slice(None) if deciding is None else deciding
         dtime[k] = (time.perf_counter() - start) / (N if deciding is None else len(deciding))
         sides[k, who] = res.sides
@@ -625,14 +635,16 @@ def _runner(method, sc: FleetScenario, opts) -> Runner:
 def _decision_runner(sc: FleetScenario, opts, reciprocal: bool) -> Runner:
     """Every deciding robot's decentralised decision from its own view (``fcca``; ``vo``: not ``reciprocal``)."""
 
-    def decide(fleet, views, noisy, extra, robots=None) -> StepResult:
+    def decide(fleet, views, noisy, extra, robots=None, observed=None, past=None) -> StepResult:
         nbrs = perceived_neighbours(views, sc.neighbour_dist, sc.max_neighbours, fleet.cooperative)
         if robots is not None:
             nbrs, views = [nbrs[r] for r in robots.tolist()], views[robots]
             extra = None if extra is None else extra[robots]
+            past = None if past is None else past[robots]
         # nothing hides the fleet (no noise, no delay): every view is the fleet as it is, read once
         ds = decide_many(fleet, robots, sc.obstacles, perceived=views if noisy else None, neighbour_lists=nbrs,
-                         pair_margin=extra, reciprocal=reciprocal, **opts)  # fmt: skip
+                         pair_margin=extra, reciprocal=reciprocal, observed_velocities=observed,
+                         past_positions=past, **opts)  # fmt: skip
         pair = len(fleet) == 2
         sides = [d.pieces[d.extras["predicted"][0]] if pair and d.extras["predicted"] else "" for d in ds]
         return StepResult(np.array([d.velocity for d in ds]), [d.status for d in ds], sides)
@@ -653,7 +665,7 @@ def _orca_runner(sc: FleetScenario, opts) -> Runner:
     shake = opts.get("perturbation", sc.meta.get("perturbation", 0.0))
     rng = np.random.default_rng(0)
 
-    def orca_step(fleet, views, noisy, extra, robots=None) -> StepResult:
+    def orca_step(fleet, views, noisy, extra, robots=None, observed=None, past=None) -> StepResult:
         who = slice(None) if robots is None else robots
         pref = preferred_velocities(fleet)
         if shake:
@@ -665,8 +677,13 @@ def _orca_runner(sc: FleetScenario, opts) -> Runner:
             return StepResult(v[who], blank[who], blank[who])
         out = np.empty((len(fleet), 2))
         grow = np.zeros(len(fleet)) if extra is None else np.max(extra, axis=1)
-        for i in range(len(fleet)):  # each robot's own noisy view: one ORCA query per robot
-            out[i] = orca.step(views[i], fleet.velocities, pref, {i: float(grow[i])} if grow[i] else None)[i]
+        seen_v = fleet.velocities if observed is None else np.array(observed)
+        for i in range(len(fleet)):  # each robot's own noisy view (its own velocity exact): one ORCA query per robot
+            if observed is not None:
+                seen_v[i] = fleet.velocities[i]
+            out[i] = orca.step(views[i], seen_v, pref, {i: float(grow[i])} if grow[i] else None)[i]
+            if observed is not None:
+                seen_v[i] = observed[i]
         return StepResult(project_disk(out, fleet.v_max)[who], blank[who], blank[who])
 
     return orca_step
@@ -683,7 +700,7 @@ def _barrier_runner(sc: FleetScenario, opts) -> Runner:
         qp_i = DecentralisedBarrier(sc.fleet.radius, sc.fleet.v_max, opts["gamma"], opts["safety_distance"],
                                     opts["form"], sc.dt)  # fmt: skip
 
-        def barrier_each(fleet, views, noisy, extra, robots=None) -> StepResult:  # every robot its own QP
+        def barrier_each(fleet, views, noisy, extra, robots=None, **late) -> StepResult:  # every robot its own QP
             who = np.arange(len(fleet)) if robots is None else robots
             blank = np.full(len(who), "")
             v = qp_i.step(views[who], preferred_velocities(fleet), None if extra is None else extra[who], who)
@@ -698,7 +715,7 @@ def _barrier_runner(sc: FleetScenario, opts) -> Runner:
     radius = sc.fleet.radius + sc.fleet.look_ahead if theirs else f0.radius
     qp = BarrierCertificates(radius, f0.v_max, opts["gamma"], opts["safety_distance"], opts["form"], sc.dt)
 
-    def barrier_all(fleet, views, noisy, extra, robots=None) -> StepResult:  # one QP for the fleet
+    def barrier_all(fleet, views, noisy, extra, robots=None, **late) -> StepResult:  # one QP for the fleet
         who = slice(None) if robots is None else robots
         blank = np.full(len(fleet), "")
         pts = points(fleet)

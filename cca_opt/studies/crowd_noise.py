@@ -41,7 +41,9 @@ METHODS = {
 PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md with its default risk (0.01 per pair and step under "
                  "noise: each robot's estimate of each neighbour taken within k = sqrt(2 ln(2/eps)) standard "
-                 "deviations of the error should the neighbour be within reach), told the latency and the clocks; "
+                 "deviations of the error should the neighbour be within reach), told the latency (one period "
+                 "late, also its own last two positions: the rows its neighbours kept bound how far they came) and "
+                 "the clocks; "
                  "time step dt, the paper's cone, 10 neighbours",
     "orca/pyrvo": "RVO2 through pyrvo as its examples (time horizon 10 s, the scenario's neighbour distance, 10 "
                   "neighbours), each robot's query from its own estimates with its radius grown by the largest "
