@@ -220,6 +220,61 @@ def _noisy_swap(seed=11, **ctrl):
     return closest / (2 * radius), np.hypot(*(pos - goals).T)
 
 
+def _late_ring(n=10, steps=150, **ctrl):
+    """``n`` robots swapping on a circle, each its own Controller told ``latency=dt``, fed each neighbour as it was one
+    call before (its position and its velocity then): the closest approach over the combined radius (true positions,
+    continuous time), the steps taken, and whether every robot arrived."""
+    from cca_opt.pair.geometry import min_distance
+
+    radius, dt = 0.3, 0.25
+    ang = 2 * np.pi * np.arange(n) / n
+    pos = 3.0 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    goals, vel = -pos, np.zeros((n, 2))
+    before, vel_before = pos.copy(), vel.copy()
+    ctrls = [Controller(radius=radius, v_max=1.0, dt=dt, latency=dt, **ctrl) for _ in range(n)]
+    closest, k = np.inf, 0
+    for k in range(1, steps + 1):
+        new = np.array([ctrls[i].step({"position": pos[i], "velocity": vel[i], "goal": goals[i]},
+                                      [{"position": before[j], "velocity": vel_before[j], "radius": radius, "id": j}
+                                       for j in range(n) if j != i]).velocity for i in range(n)])  # fmt: skip
+        i, j = np.triu_indices(n, 1)
+        closest = min(closest, float(np.min(min_distance(pos[i], pos[j], new[i], new[j], dt))))
+        before, vel_before = pos, vel
+        pos, vel = pos + new * dt, new
+        if np.all(np.hypot(*(pos - goals).T) < 0.05):
+            break
+    return closest / (2 * radius), k, bool(np.all(np.hypot(*(pos - goals).T) < 0.05))
+
+
+def test_controllers_one_call_late_keep_apart_and_pass_their_last_positions(monkeypatch):
+    """Observations one call old (``latency=dt``): each holonomic Controller gives the decision its own positions at
+    its last two calls (``past_positions``, once it has two), and a ring of 10 keeps apart, judged from the truth,
+    and arrives (in 61 steps; with the reach alone, ``_late_ring`` with the decision's ``_kept`` off, it is not home
+    after 150)."""
+    import sys
+
+    ctl = sys.modules["cca_opt.fleet.controller"]
+    real, seen = ctl.decide_many, []
+
+    def spy(*a, **kw):
+        seen.append(kw.get("past_positions"))
+        return real(*a, **kw)
+
+    monkeypatch.setattr(ctl, "decide_many", spy)
+    c = Controller(radius=0.3, v_max=1.0, dt=0.25, latency=0.25)
+    for x in (0.0, 0.1, 0.25):
+        c.step({"position": [x, 0.0], "velocity": [0.4, 0.0], "goal": [5, 0]},
+               [{"position": [3, 0], "velocity": [0, 0]}])
+    assert seen[0] is None and seen[1] is None
+    np.testing.assert_array_equal(seen[2], [[[0.1, 0.0], [0.0, 0.0]]])
+    c.reset()
+    c.step({"position": [0.3, 0.0], "velocity": [0.4, 0.0], "goal": [5, 0]})
+    assert seen[3] is None
+    monkeypatch.undo()
+    closest, _, home = _late_ring()
+    assert closest >= 1.0 - 1e-9 and home, (closest, home)
+
+
 def test_controllers_fed_only_noisy_observations_keep_apart_judged_from_the_truth():
     """A user's loop under noise, with the Controller's default risk (0.01 per pair and step): no two robots touch,
     judged from the truth, and every robot arrives. Without the chance constraint (risk 0: each estimate taken as

@@ -153,7 +153,10 @@ class Controller:
     cannot see each other's goals), ``cooperative`` (default True: it runs CCA too), ``id``, ``w_v``,
     ``w_e``, ``pref_speed`` and ``arrival``. A speed above a robot's limit (an observation's noise) is
     scaled to it. The safety theorem needs every robot to see the same numbers: give each robot's
-    velocity to every Controller the same way (e.g. as observed, the centre's velocity vector).
+    velocity to every Controller the same way (e.g. as observed, the centre's velocity vector). With the
+    option ``latency`` equal to ``dt`` (each call's observations one call old), a holonomic Controller called
+    once per period gives the decision its own positions at the last two calls (``past_positions``: the rows its
+    neighbours kept bound how far they came since observed, ``formulations/decentralised.md``).
 
     A differential-drive robot (``kinematics="unicycle"``, ``formulations/unicycle.md``) decides for
     the point ``q = p + l e(theta)`` a distance ``l = look_ahead`` ahead of its centre, which can move in
@@ -248,6 +251,7 @@ class Controller:
         self.memory: dict = {}
         self._headings: dict = {}  # each unicycle's heading at the last call (by id; the robot itself as _OWN)
         self._limits: dict = {}  # (v_max, look_ahead, omega_max) -> a unicycle's point speed limit and sagitta
+        self._past: list = []  # this robot's positions at the last two calls (one period of latency), latest first
         # the chance constraint's default under noise, as the simulators': each pair's contact risk per step
         self.risk = check_risk(DEFAULT_RISK if risk is None and (noise or sigma) else (risk or 0.0))
         self.tracker = Tracker(estimator, dt=self.dt, noise=noise, sigma=sigma,
@@ -504,7 +508,9 @@ class Controller:
             perceived[0, 1:] = at
         prefer = [{k + 1: self.memory[i] for k, i in enumerate(ids) if i in self.memory}]
         d = decide_many(fleet, [0], self._obstacles(me, obstacles), prefer=prefer, perceived=perceived,
-                        pair_margin=margin, **self.options)[0]  # fmt: skip
+                        pair_margin=margin, past_positions=self._past_positions(), **self.options)[0]  # fmt: skip
+        if self.kinematics == "holonomic":
+            self._past = [me["position"].copy(), *self._past[:1]]
         name = {k + 1: i for k, i in enumerate(ids)}
         for j, piece in d.pieces.items():
             if isinstance(j, int) and piece in ("left", "right"):
@@ -611,10 +617,21 @@ class Controller:
             centres[k], margin[0, k + 1], stds[k] = est.position[k], radii[k], float(est.std[k])
         return centres, stds, margin
 
+    def _past_positions(self):
+        """Under one period of latency (option ``latency`` equal to ``dt``): this robot's positions at the last two
+        calls, where its neighbours' observations were taken and where they last observed it (the decision's
+        ``past_positions``), once there are two; else None."""
+        if self.kinematics != "holonomic" or len(self._past) < 2 or self.options["clocks"] != "synchronous":
+            return None
+        if not math.isclose(self.options["latency"], self.dt, rel_tol=1e-9):
+            return None
+        return np.array(self._past)[None]
+
     def reset(self) -> None:
-        """Forget the pieces kept against the neighbours, and the estimator's tracks."""
+        """Forget the pieces kept against the neighbours, the estimator's tracks and the robot's last positions."""
         self.memory.clear()
         self._headings.clear()
+        self._past.clear()
         self.tracker.forget()
 
 

@@ -132,7 +132,8 @@ OPTIONS = {
     "delta_v": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's velocity [m/s] (the motion "
                       "split's)", "a number >= 0"),
     "latency": Option(0.0, nonnegative, "the age of the observations of the neighbours [s]: each neighbour may have moved "
-                      "anywhere within its speed limit since", "a number >= 0"),
+                      "anywhere within its speed limit since (a cooperative one, within the row it kept, given "
+                      "past_positions)", "a number >= 0"),
     "split": Option("auto", choice(*SPLITS), "how a pair's room is shared: 'motion' by the two robots' observed "
                     "motions (the room shrunk by how far their computations can differ), 'speed' by their speed "
                     "limits, 'auto' motion where the two robots compute the same numbers (no error, fresh "
