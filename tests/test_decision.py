@@ -1,5 +1,7 @@
 """The decentralised decision (cca_opt.decide; formulations/decentralised.md)."""
 
+import math
+
 import numpy as np
 import pytest
 from conftest import colliding_encounters, encounters
@@ -555,6 +557,25 @@ def test_latency_keeps_every_pair_apart_whatever_the_neighbours_did_since(seed, 
         views[i, i] = fleet.positions[i]
     ds = decide_many(fleet, None, obstacles, perceived=views, time_step=dt, latency=tau)
     assert pair_overlaps(fleet, np.array([d.velocity for d in ds]), dt) == []
+
+
+@pytest.mark.parametrize("v_ahead, turns", [((1.0, 0.0), False), ((0.6, 0.3), False), ((0.4, 0.0), True),
+                                             ((0.0, 0.0), True), ((-1.0, 0.0), True), ((0.0, 1.0), True)])
+def test_the_roundabout_turns_for_a_robot_in_the_way_not_for_one_leading_it(v_ahead, turns):
+    """formulations/decentralised.md, the roundabout: a goal robot with a robot close ahead heads right of its goal,
+    unless that robot leads the way (its observed velocity along the goal direction at least half its speed
+    limit, ``ROUNDABOUT_LEAD``); for unicycles (no lead rule) every robot ahead counts."""
+    from cca_opt.fleet.decision import ROUNDABOUT_LEAD, _roundabout, check_decide_options
+
+    fleet = Fleet([[0.0, 0.0], [2.5, 0.2]], [[1.0, 0.0], v_ahead], goals=[[20.0, 0.0], [30.0, 0.0]], radius=0.5,
+                  v_max=1.0)  # fmt: skip
+    opts = {**check_decide_options({}), "roundabout": 0.3, "roundabout_lead": ROUNDABOUT_LEAD["holonomic"]}
+    way = _roundabout(fleet, opts).waypoints
+    assert (way is not None and not np.isnan(way[0]).any()) == turns
+    if turns:  # to the right of the goal, by the angle
+        assert math.isclose(math.atan2(*(way[0] - fleet.positions[0])[::-1]), -0.3, abs_tol=1e-12)
+    plain = _roundabout(fleet, {**opts, "roundabout_lead": ROUNDABOUT_LEAD["unicycle"]}).waypoints
+    assert plain is not None and not np.isnan(plain[0]).any()
 
 
 def test_the_neighbours_velocities_are_read_as_observed():

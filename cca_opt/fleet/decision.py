@@ -80,6 +80,10 @@ ROUNDABOUT = {"holonomic": 0.3, "unicycle": 0.2}
 #: A robot turns when another is within this many combined radii ahead of it (within 90 degrees of its goal's
 #: direction), and its goal farther than ``ROUNDABOUT_FAR`` of its radii.
 ROUNDABOUT_NEAR, ROUNDABOUT_FAR = 4.0, 8.0
+#: A robot ahead that leads the way does not make a robot turn: its observed velocity along the robot's goal
+#: direction at least this share of its speed limit (a stream's robots follow each other without turning aside).
+#: None: every robot ahead counts (unicycles: measured, formulations/decentralised.md).
+ROUNDABOUT_LEAD = {"holonomic": 0.5, "unicycle": None}
 
 
 def _angle_or_auto(name, value):
@@ -121,7 +125,8 @@ OPTIONS = {
                       "door): one direction at a time, the robots that would cross the other way waiting clear of it",
                       "True or False"),
     "roundabout": Option("auto", _angle_or_auto, "a goal robot with a robot close ahead (within four combined radii, "
-                         "within 90 degrees of its goal's direction) and its goal farther than eight radii heads this "
+                         "within 90 degrees of its goal's direction; a holonomic one that leads the way does not "
+                         "count) and its goal farther than eight radii heads this "
                          "many radians to the right of its goal (the intent only: a keep-right convention that turns "
                          "a crowd into a roundabout before it jams); 'auto': 0.3 for holonomic robots, 0.2 for "
                          "unicycles (measured, formulations/decentralised.md); 0: off", "'auto' or a number >= 0"),
@@ -361,6 +366,7 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     unicycle = fleet.kinematics == "unicycle"
     if opts["roundabout"] == "auto":
         opts = {**opts, "roundabout": ROUNDABOUT[fleet.kinematics]}
+    opts = {**opts, "roundabout_lead": ROUNDABOUT_LEAD[fleet.kinematics]}  # the kinematics', before the points
     if unicycle:  # the decision runs on the points ahead of the robots (formulations/unicycle.md)
         from .unicycle import as_points
 
@@ -567,7 +573,11 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
 
 
 def _roundabout(fleet, opts):
-    """The fleet with every goal robot that has a robot close ahead heading ``roundabout`` radians right of its goal."""
+    """The fleet with every goal robot that has a robot close ahead heading ``roundabout`` radians right of its goal.
+
+    A robot ahead that leads the way (``opts["roundabout_lead"]``, :data:`ROUNDABOUT_LEAD`: its observed velocity
+    along the robot's goal direction) does not count.
+    """
     alpha = opts["roundabout"]
     if alpha == "auto":  # decide_many resolves it by the robots' kinematics before their points stand in for them
         alpha = ROUNDABOUT[fleet.kinematics]
@@ -582,6 +592,10 @@ def _roundabout(fleet, opts):
     i, j = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])  # both ways
     rel = p[j] - p[i]
     ahead = (norm(rel) < ROUNDABOUT_NEAR * (fleet.radius[i] + fleet.radius[j])) & (np.sum(rel * to_goal[i], axis=1) > 0)
+    lead = opts.get("roundabout_lead", ROUNDABOUT_LEAD[fleet.kinematics])
+    if lead is not None:  # a robot ahead that goes the robot's way leads it: no reason to turn
+        along = np.sum(fleet.velocities[j] * to_goal[i], axis=1) / np.maximum(norm(to_goal[i]), 1e-300)
+        ahead &= along < lead * fleet.v_max[j]
     blocked = np.zeros(len(fleet), dtype=bool)
     blocked[i[ahead]] = True
     turn = fleet.cooperative & fleet.has_goal & blocked & (norm(to_goal) > ROUNDABOUT_FAR * fleet.radius)
