@@ -17,7 +17,7 @@ import numpy as np
 
 from ..pair.core import stacked
 from ..pair.geometry import dot, norm, pair_geometry
-from .neighbours import pair_reach
+from .neighbours import close_pairs, pair_reach
 from .pieces import first_is_a
 from .robots import robot_costs
 
@@ -53,10 +53,8 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
         keep, _, _, lo_first = _stalled(fleet, lo, hi, home, slow, radius_margin, dt)
         if not np.any(keep & (np.where(lo_first, hi, lo) == only)):
             return fleet
-    from scipy.spatial import cKDTree
-
     reach = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), dt, radius_margin)
-    pairs = np.array(sorted(cKDTree(fleet.positions[idx]).query_pairs(reach)), dtype=int).reshape(-1, 2)
+    pairs = close_pairs(fleet.positions[idx], reach)
     if not len(pairs):
         return fleet
     i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]

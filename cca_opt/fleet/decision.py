@@ -55,7 +55,7 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import ROUNDS, give_way
-from .neighbours import neighbours, pair_reach
+from .neighbours import close_pairs, neighbours, pair_reach
 from .obstacles import check_obstacles
 from .passages import take_turns
 from .pieces import PairPieces, obstacle_pieces, pair_pieces
@@ -583,12 +583,9 @@ def _roundabout(fleet, opts):
         alpha = ROUNDABOUT[fleet.kinematics]
     if not alpha or not fleet.has_goal.any() or len(fleet) < 2:
         return fleet
-    from scipy.spatial import cKDTree
-
     p = fleet.positions
     to_goal = np.nan_to_num(fleet.goals - p)
-    pairs = np.array(sorted(cKDTree(p).query_pairs(ROUNDABOUT_NEAR * 2.0 * float(fleet.radius.max()))),
-                     dtype=int).reshape(-1, 2)  # fmt: skip
+    pairs = close_pairs(p, ROUNDABOUT_NEAR * 2.0 * float(fleet.radius.max()))
     i, j = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])  # both ways
     rel = p[j] - p[i]
     ahead = (norm(rel) < ROUNDABOUT_NEAR * (fleet.radius[i] + fleet.radius[j])) & (np.sum(rel * to_goal[i], axis=1) > 0)

@@ -29,6 +29,17 @@ def pair_reach(radius: float, speed: float, dt: float, extra: float = 0.0) -> fl
     return 2.0 * radius + extra + 2.0 * speed * dt
 
 
+def close_pairs(points, within: float) -> np.ndarray:
+    """Every pair ``(i, j)``, ``i < j``, of ``points`` at most ``within`` apart, in lexicographic order: (M, 2) int.
+
+    One k-d tree query (``scipy.spatial.cKDTree.query_pairs``, as an array), sorted as the pairs' tuples would be.
+    """
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(points).query_pairs(within, output_type="ndarray").astype(int, copy=False).reshape(-1, 2)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
 def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
     """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
 

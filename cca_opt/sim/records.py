@@ -18,7 +18,7 @@ import numpy as np
 
 from .._jsonio import jsonable
 from ..exceptions import ProblemError
-from ..fleet.neighbours import pair_reach
+from ..fleet.neighbours import close_pairs, pair_reach
 from ..pair.geometry import min_distance, norm, unit
 
 #: Keys of ``SimResult.metrics``.
@@ -205,7 +205,7 @@ def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
             d, j = tree.query(pos[k], k=2)
             ratio_min = min(ratio_min, float(np.min(d[:, 1] / (radius + radius[j[:, 1]]))))
     for k in range(K):
-        pairs = np.array(sorted(cKDTree(pos[k]).query_pairs(reach))) if n > 1 else np.zeros((0, 2), int)
+        pairs = close_pairs(pos[k], reach) if n > 1 else np.zeros((0, 2), int)
         if not len(pairs):
             continue
         i, j = pairs[:, 0], pairs[:, 1]
