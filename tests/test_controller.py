@@ -247,10 +247,10 @@ def _late_ring(n=10, steps=150, **ctrl):
 
 
 def test_controllers_one_call_late_keep_apart_and_pass_their_last_positions(monkeypatch):
-    """Observations one call old (``latency=dt``): each holonomic Controller gives the decision its own positions at
-    its last two calls (``past_positions``, once it has two), and a ring of 10 keeps apart, judged from the truth,
-    and arrives (in 61 steps; with the reach alone, ``_late_ring`` with the decision's ``_kept`` off, it is not home
-    after 150)."""
+    """Observations one call old (``latency=dt``): each holonomic Controller gives the decision its own position at
+    its last call (``past_positions``, from its second call on), and a ring of 10 keeps apart, judged from the truth,
+    and arrives (in 80 steps); with the reach alone (the decision's ``_kept`` off: every neighbour anywhere within
+    its reach since observed) it is not home after 90."""
     import sys
 
     ctl = sys.modules["cca_opt.fleet.controller"]
@@ -265,14 +265,20 @@ def test_controllers_one_call_late_keep_apart_and_pass_their_last_positions(monk
     for x in (0.0, 0.1, 0.25):
         c.step({"position": [x, 0.0], "velocity": [0.4, 0.0], "goal": [5, 0]},
                [{"position": [3, 0], "velocity": [0, 0]}])
-    assert seen[0] is None and seen[1] is None
-    np.testing.assert_array_equal(seen[2], [[[0.1, 0.0], [0.0, 0.0]]])
+    assert seen[0] is None
+    np.testing.assert_array_equal(seen[1], [[0.0, 0.0]])
+    np.testing.assert_array_equal(seen[2], [[0.1, 0.0]])
     c.reset()
     c.step({"position": [0.3, 0.0], "velocity": [0.4, 0.0], "goal": [5, 0]})
     assert seen[3] is None
     monkeypatch.undo()
     closest, _, home = _late_ring()
     assert closest >= 1.0 - 1e-9 and home, (closest, home)
+    import cca_opt.fleet.decision as decision
+
+    monkeypatch.setattr(decision, "_kept", lambda *a, **k: None)
+    closest, _, home = _late_ring(steps=90)
+    assert closest >= 1.0 - 1e-9 and not home
 
 
 def test_controllers_fed_only_noisy_observations_keep_apart_judged_from_the_truth():

@@ -618,7 +618,7 @@ def _kept_rows_two_steps(seed, **opts):
     """Two steps of a dense scene under one period of latency, every cooperative robot taking the velocity within its
     safety rows that heads most for its nearest cooperative neighbour (the walkers keeping theirs): the pairs closer
     than their combined radius in the second step, judged from the true positions. In the second step each robot
-    is given its own positions one and two periods before (``past_positions``)."""
+    is given its own position one period before (``past_positions``)."""
     fleet1, _, dt = dense_scene(seed)
     rng = np.random.default_rng(seed)
     n, coop = len(fleet1), fleet1.cooperative
@@ -644,7 +644,7 @@ def _kept_rows_two_steps(seed, **opts):
     fleet0 = fleet1.replace(positions=p1 + v1 * dt, velocities=v1)
     if pair_overlaps(fleet1, v1, dt):  # the reach's theorem failed: not this test's
         return None
-    v0 = step(fleet0, p1, np.stack([p1, p2], axis=1))
+    v0 = step(fleet0, p1, p1)
     return pair_overlaps(fleet0, v0, dt)
 
 
@@ -652,9 +652,9 @@ def _kept_rows_two_steps(seed, **opts):
 @given(st.integers(0, 2**32 - 1))
 def test_latency_with_the_rows_the_neighbours_kept_keeps_every_pair_apart(seed):
     """formulations/decentralised.md, latency: a cooperative neighbour observed one period ago moved since within the
-    safety row it kept, so robot i bounds the pair's room by the distance to that cut disc, from its own positions
-    one and two periods before. Every cooperative robot taking the worst velocity its rows allow, two steps running,
-    no cooperative pair comes within its combined radius, judged from the true positions in continuous time."""
+    safety row it kept, so robot i bounds the pair's room by the distance to that cut disc, from its own position
+    one period before. Every cooperative robot taking the worst velocity its rows allow, two steps running, no
+    cooperative pair comes within its combined radius, judged from the true positions in continuous time."""
     assert _kept_rows_two_steps(seed) in (None, [])
 
 

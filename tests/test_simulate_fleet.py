@@ -487,10 +487,9 @@ def test_the_roundabout_brings_crowds_home_sooner_and_the_unicycles_home():
 
 def test_under_latency_the_robots_read_the_others_velocities_and_their_own_past_as_observed(monkeypatch):
     """``latency=1``: every decision reads the others' velocities as they were one period before
-    (``observed_velocities``), and each robot's own positions one and two periods before (``past_positions``),
-    from the simulator's own record of the run; and with the rows the neighbours kept, the symmetric circle of 20
-    arrives sooner than with the reach alone (formulations/decentralised.md, latency; 1.88x the ideal time against
-    2.14x, and the circles of 24 and 32, which then stop, arrive)."""
+    (``observed_velocities``), and each robot's own position one period before (``past_positions``),
+    from the simulator's own record of the run (the rows the neighbours kept, formulations/decentralised.md,
+    latency: ``tests/test_controller.py`` shows a ring that stops without them and arrives with them)."""
     import sys
 
     sf = sys.modules["cca_opt.sim.simulate_fleet"]
@@ -508,13 +507,5 @@ def test_under_latency_the_robots_read_the_others_velocities_and_their_own_past_
     for k, (own, seen, past) in enumerate(calls[1:], start=1):
         np.testing.assert_array_equal(own, vel[k])
         np.testing.assert_array_equal(seen, vel[k - 1])
-        np.testing.assert_array_equal(past[:, 0], pos[k - 1])
-        np.testing.assert_array_equal(past[:, 1], pos[max(0, k - 2)])
+        np.testing.assert_array_equal(past, pos[k - 1])
     assert res.metrics["success_rate"] == 1.0 and res.metrics["collisions"] == 0
-    import cca_opt.fleet.decision as decision
-
-    kept = simulate_fleet("circle", "fcca", n=20, latency=1).metrics
-    monkeypatch.setattr(decision, "_kept", lambda *a, **k: None)
-    reach = simulate_fleet("circle", "fcca", n=20, latency=1).metrics
-    assert kept["collisions"] == reach["collisions"] == 0
-    assert kept["makespan_ratio"] < reach["makespan_ratio"]

@@ -241,23 +241,21 @@ def cut_disc_distance(q, n, a, rho):
     return best
 
 
-def kept_motion(p_then, p_before, seen, rr, w, s_i_tau, err):
+def kept_motion(p_then, seen, rr, w, err):
     """How far a cooperative neighbour, observed at ``seen`` one period ago, can have moved toward robot i since.
 
-    The neighbour decided one period ago from robot i's position one period before that (``p_before``; its view
-    within its own error bound), and kept its safety row against robot i: its approach along the true axis of
-    that instant, ``n0 = (p_then - p_j) / |p_then - p_j|`` (``p_then``: robot i's own position then), was at most its
-    share ``w`` (its speed split, or 1 under the motion split) of the room it had bounded from below,
-    ``|p_before - p_j| - s_i tau - rr``. Robot i knows the neighbour's position then within ``err``
-    (its estimate ``seen``), so it takes ``n0`` from the estimate, widens the bound by the axis's error over
-    the neighbour's reach (added by the caller), and the room by ``err``. Returns ``(n0_hat, a, e0)``, ``a`` the
-    bound on the neighbour's displacement along ``n0_hat`` before the widening, ``e0`` the axis's error.
+    The neighbour decided one period ago and kept its safety row against robot i: its approach along the true
+    axis of that instant, ``n0 = (p_then - p_j) / |p_then - p_j|`` (``p_then``: robot i's own position then), was at
+    most its share ``w`` (its speed split) of the room it had bounded from below, which is at most the true room
+    then, ``|p_then - p_j| - rr``, whichever bound it took. Robot i knows the neighbour's position then within
+    ``err`` (its estimate ``seen``), so it takes ``n0`` from the estimate (the caller widens the bound by the axis's
+    error over the neighbour's reach) and the room ``err`` larger. Returns ``(n0_hat, a, e0)``: ``a`` the bound
+    on the neighbour's displacement along ``n0_hat`` before the widening, ``e0`` the axis's error.
     """
     back = p_then - seen
     d0 = np.hypot(back[:, 0], back[:, 1])
     n0 = back / np.maximum(d0, 1e-300)[:, None]
-    before = np.hypot(*(p_before - seen).T)
-    a = w * np.maximum(before + err - s_i_tau - rr, 0.0)
+    a = w * np.maximum(d0 + err - rr, 0.0)
     return n0, a, axis_error(d0, err)
 
 

@@ -155,7 +155,7 @@ class Controller:
     scaled to it. The safety theorem needs every robot to see the same numbers: give each robot's
     velocity to every Controller the same way (e.g. as observed, the centre's velocity vector). With the
     option ``latency`` equal to ``dt`` (each call's observations one call old), a holonomic Controller called
-    once per period gives the decision its own positions at the last two calls (``past_positions``: the rows its
+    once per period gives the decision its own position at the last call (``past_positions``: the rows its
     neighbours kept bound how far they came since observed, ``formulations/decentralised.md``).
 
     A differential-drive robot (``kinematics="unicycle"``, ``formulations/unicycle.md``) decides for
@@ -251,7 +251,7 @@ class Controller:
         self.memory: dict = {}
         self._headings: dict = {}  # each unicycle's heading at the last call (by id; the robot itself as _OWN)
         self._limits: dict = {}  # (v_max, look_ahead, omega_max) -> a unicycle's point speed limit and sagitta
-        self._past: list = []  # this robot's positions at the last two calls (one period of latency), latest first
+        self._past: list = []  # this robot's position at the last call (one period of latency)
         # the chance constraint's default under noise, as the simulators': each pair's contact risk per step
         self.risk = check_risk(DEFAULT_RISK if risk is None and (noise or sigma) else (risk or 0.0))
         self.tracker = Tracker(estimator, dt=self.dt, noise=noise, sigma=sigma,
@@ -510,7 +510,7 @@ class Controller:
         d = decide_many(fleet, [0], self._obstacles(me, obstacles), prefer=prefer, perceived=perceived,
                         pair_margin=margin, past_positions=self._past_positions(), **self.options)[0]  # fmt: skip
         if self.kinematics == "holonomic":
-            self._past = [me["position"].copy(), *self._past[:1]]
+            self._past = [me["position"].copy()]
         name = {k + 1: i for k, i in enumerate(ids)}
         for j, piece in d.pieces.items():
             if isinstance(j, int) and piece in ("left", "right"):
@@ -618,14 +618,13 @@ class Controller:
         return centres, stds, margin
 
     def _past_positions(self):
-        """Under one period of latency (option ``latency`` equal to ``dt``): this robot's positions at the last two
-        calls, where its neighbours' observations were taken and where they last observed it (the decision's
-        ``past_positions``), once there are two; else None."""
-        if self.kinematics != "holonomic" or len(self._past) < 2 or self.options["clocks"] != "synchronous":
+        """Under one period of latency (option ``latency`` equal to ``dt``): this robot's position at the last call,
+        where its neighbours' observations were taken (the decision's ``past_positions``); else None."""
+        if self.kinematics != "holonomic" or not self._past or self.options["clocks"] != "synchronous":
             return None
         if not math.isclose(self.options["latency"], self.dt, rel_tol=1e-9):
             return None
-        return np.array(self._past)[None]
+        return np.array(self._past)
 
     def reset(self) -> None:
         """Forget the pieces kept against the neighbours, the estimator's tracks and the robot's last positions."""

@@ -335,12 +335,12 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         the fleet's. A speed above a robot's limit is taken as its projection onto its speed disk, as
         :class:`Fleet` does. What the decision reads of a neighbour's velocity comes from here: its
         motion in the intent and the liveness rules, an agent's kept velocity, the motion split.
-    past_positions : array_like, shape (len(robots), 2, 2), optional
+    past_positions : array_like, shape (len(robots), 2), optional
         Under one period of latency (``latency`` equal to ``time_step``, synchronous clocks, the speed split):
-        each decider's own positions one and two periods before (where its observations were taken, and where
-        its neighbours last observed it). A cooperative neighbour then moved toward it since it was observed no
-        farther than the safety row it kept allowed (``formulations/decentralised.md``, latency), which
-        bounds the pair's room tighter than its reach. Default: no history, the reach alone.
+        each decider's own position one period before, where its observations were taken. A cooperative
+        neighbour then moved toward it since it was observed no farther than the safety row it kept allowed
+        (``formulations/decentralised.md``, latency), which bounds the pair's room tighter than its reach.
+        Default: no history, the reach alone.
     **options
         See :data:`OPTIONS`.
     """
@@ -376,8 +376,8 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
         neighbour_lists = neighbours(fleet.positions, robots, opts["reaction_radius"], opts["max_neighbours"])
     if past_positions is not None:
         past_positions = np.asarray(past_positions, dtype=float)
-        if past_positions.shape != (len(robots), 2, 2) or not np.isfinite(past_positions).all():
-            raise ProblemError(f"past_positions must be a finite array of shape ({len(robots)}, 2, 2)")
+        if past_positions.shape != (len(robots), 2) or not np.isfinite(past_positions).all():
+            raise ProblemError(f"past_positions must be a finite array of shape ({len(robots)}, 2)")
         if unicycle:  # the points' positions then, as the decision runs on the points
             raise ProblemError("past_positions is for holonomic robots (a unicycle's point moves with its heading)")
     built = robot_rows(fleet, robots, obstacles, opts, perceived, neighbour_lists, prefer, pair_margin, reciprocal,
@@ -503,7 +503,7 @@ def _kept(fleet, opts, past, lam, r_idx, i_idx, j_idx, p_j, rr, reach, err):
 
     vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
     err = np.broadcast_to(np.asarray(err, dtype=float), (len(r_idx),))
-    n0, a, e0 = kept_motion(past[r_idx, 0], past[r_idx, 1], p_j, rr, vm_j / (vm_i + vm_j), opts["latency"] * vm_i, err)
+    n0, a, e0 = kept_motion(past[r_idx], p_j, rr, vm_j / (vm_i + vm_j), err)
     a = np.where(fleet.cooperative[j_idx], a + e0 * reach, np.nan)  # a walker keeps no rows
     return n0, a, reach, err
 

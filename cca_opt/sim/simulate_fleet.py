@@ -268,8 +268,8 @@ class Runner(Protocol):
         ``noisy``: whether anything hides the truth from the robots (noise, delay); ``extra`` (N, N) or None: the
         radius each robot adds for each other robot (:class:`Perception`); ``observed`` (N, 2) or None (the
         fleet's): the robots' velocities as the others observe them (under latency, as they were then), each
-        robot's own being ``fleet``'s; ``past`` (N, 2, 2) or None: under latency, each robot's own positions in
-        the frame its observations come from and in the frame before (the decision's ``past_positions``). The
+        robot's own being ``fleet``'s; ``past`` (N, 2) or None: under latency, each robot's own position in the
+        frame its observations come from (the decision's ``past_positions``). The
         loop passes these two by keyword, and only under latency: a runner that takes neither runs without it.
         """
 
@@ -336,11 +336,11 @@ def run(sc: FleetScenario, runner: Runner, perception, seed: int, noisy: float, 
         views = _views(rngs, seen, perception.noise, perception.sigma, deciding, None if seen_at == k else here)
         start = time.perf_counter()
         views, extra = perception(views, here, vel[seen_at], deciding)
-        late = {}  # under latency: the others' velocities as observed, and each robot's own positions where it was
-        if seen_at < k:  # seen, and where it was seen before (a unicycle's point moves with its heading: none)
+        late = {}  # under latency: the others' velocities as observed, and each robot's own position where it was
+        if seen_at < k:  # seen (a unicycle's point moves with its heading: none)
             late["observed"] = vel[seen_at]
             if not uni:
-                late["past"] = np.stack([pos[seen_at], pos[max(0, seen_at - latency * ticks)]], axis=1)
+                late["past"] = pos[seen_at]
         res = runner(fleet, views, noisy, extra, deciding, **late)
         who = slice(None) if deciding is None else deciding
         dtime[k] = (time.perf_counter() - start) / (N if deciding is None else len(deciding))
