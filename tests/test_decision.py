@@ -614,48 +614,53 @@ def _worst_within_safety_rows(d, v_max, toward, rng):
     return cand[ok][np.argmax(cand[ok] @ toward)]
 
 
-def _kept_rows_two_steps(seed, **opts):
-    """Two steps of a dense scene under one period of latency, every cooperative robot taking the velocity within its
-    safety rows that heads most for its nearest cooperative neighbour (the walkers keeping theirs): the pairs closer
-    than their combined radius in the second step, judged from the true positions. In the second step each robot
-    is given its own position one period before (``past_positions``)."""
-    fleet1, _, dt = dense_scene(seed)
+def _kept_rows_steps(seed, err=0.0, steps=3, **opts):
+    """Steps of a dense scene under one period of latency, every cooperative robot taking the velocity within its
+    safety rows that heads most for its nearest cooperative neighbour (the walkers keeping theirs), each robot
+    seeing the others as they were one period before, each with an error of its own within ``err`` (told so,
+    ``delta_p``): the pairs closer than their combined radius in the steps after the first, judged from the true
+    positions. From the second step on each robot is given its own position one period before
+    (``past_positions``), its neighbours having kept their rows with theirs (the induction)."""
+    fleet, _, dt = dense_scene(seed)
     rng = np.random.default_rng(seed)
-    n, coop = len(fleet1), fleet1.cooperative
+    n, coop = len(fleet), fleet.cooperative
     th = rng.uniform(0, 2 * np.pi, n)
-    prev = np.stack([np.cos(th), np.sin(th)], axis=1) * (fleet1.v_max * rng.uniform(0, 1, n))[:, None]
-    prev = np.where(coop[:, None], prev, fleet1.velocities)
-    p2, p1 = fleet1.positions - prev * dt, fleet1.positions  # two periods ago, one period ago
-
-    def step(fleet, seen, past):
+    prev = np.stack([np.cos(th), np.sin(th)], axis=1) * (fleet.v_max * rng.uniform(0, 1, n))[:, None]
+    prev = np.where(coop[:, None], prev, fleet.velocities)
+    seen, past, fleet = fleet.positions - prev * dt, None, fleet.replace(velocities=prev)
+    found = []
+    for k in range(steps):
         views = np.broadcast_to(seen, (n, n, 2)).copy()
+        if err:
+            ang, rad = rng.uniform(0, 2 * np.pi, (n, n)), err * np.sqrt(rng.uniform(0, 1, (n, n)))
+            views += rad[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
         views[np.arange(n), np.arange(n)] = fleet.positions
-        ds = decide_many(fleet, None, (), perceived=views, time_step=dt, latency=dt, past_positions=past, **opts)
+        ds = decide_many(fleet, None, (), perceived=views, time_step=dt, latency=dt, past_positions=past,
+                         delta_p=err, **opts)  # fmt: skip
         v = fleet.velocities.copy()
         for i in np.flatnonzero(coop):
             rel = np.where(coop[:, None], fleet.positions - fleet.positions[i], np.inf)
             rel[i] = np.inf
-            k = int(np.argmin(np.hypot(*rel.T)))
-            toward = rel[k] / np.hypot(*rel[k])
-            v[i] = _worst_within_safety_rows(ds[i], fleet1.v_max[i], toward, rng)
-        return v
-
-    v1 = step(fleet1.replace(velocities=prev), p2, None)  # the first step: the reach alone
-    fleet0 = fleet1.replace(positions=p1 + v1 * dt, velocities=v1)
-    if pair_overlaps(fleet1, v1, dt):  # the reach's theorem failed: not this test's
-        return None
-    v0 = step(fleet0, p1, p1)
-    return pair_overlaps(fleet0, v0, dt)
+            j = int(np.argmin(np.hypot(*rel.T)))
+            v[i] = _worst_within_safety_rows(ds[i], fleet.v_max[i], rel[j] / np.hypot(*rel[j]), rng)
+        bad = pair_overlaps(fleet, v, dt)
+        if k == 0 and bad:  # the reach's theorem failed: not this test's
+            return None
+        found += bad if k else []
+        seen, past = fleet.positions, fleet.positions
+        fleet = fleet.replace(positions=fleet.positions + v * dt, velocities=v)
+    return found
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(0, 2**32 - 1))
-def test_latency_with_the_rows_the_neighbours_kept_keeps_every_pair_apart(seed):
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.05]))
+def test_latency_with_the_rows_the_neighbours_kept_keeps_every_pair_apart(seed, err):
     """formulations/decentralised.md, latency: a cooperative neighbour observed one period ago moved since within the
     safety row it kept, so robot i bounds the pair's room by the distance to that cut disc, from its own position
-    one period before. Every cooperative robot taking the worst velocity its rows allow, two steps running, no
-    cooperative pair comes within its combined radius, judged from the true positions in continuous time."""
-    assert _kept_rows_two_steps(seed) in (None, [])
+    one period before. Every cooperative robot taking the worst velocity its rows allow, three steps running (the
+    neighbours' rows kept with the same bound), exactly observed or within 5 cm, no cooperative pair comes within
+    its combined radius, judged from the true positions in continuous time."""
+    assert _kept_rows_steps(seed, err) in (None, [])
 
 
 def test_the_kept_rows_bound_fails_when_the_neighbours_approach_is_ignored(monkeypatch):
@@ -665,7 +670,7 @@ def test_the_kept_rows_bound_fails_when_the_neighbours_approach_is_ignored(monke
 
     real = constraints.kept_motion
     monkeypatch.setattr(constraints, "kept_motion", lambda *a: (real(*a)[0], 0.0 * real(*a)[1], 0.0 * real(*a)[2]))
-    assert sum(len(_kept_rows_two_steps(seed) or []) for seed in range(30)) > 0
+    assert sum(len(_kept_rows_steps(seed, steps=2) or []) for seed in range(30)) > 0
 
 
 def test_the_kept_motion_room_is_the_distance_to_the_cut_disc():

@@ -156,7 +156,8 @@ class Controller:
     velocity to every Controller the same way (e.g. as observed, the centre's velocity vector). With the
     option ``latency`` equal to ``dt`` (each call's observations one call old), a holonomic Controller called
     once per period gives the decision its own position at the last call (``past_positions``: the rows its
-    neighbours kept bound how far they came since observed, ``formulations/decentralised.md``).
+    neighbours kept bound how far they came since observed, ``formulations/decentralised.md``), where its
+    neighbours are holonomic and seen as observed (no disc overlapping).
 
     A differential-drive robot (``kinematics="unicycle"``, ``formulations/unicycle.md``) decides for
     the point ``q = p + l e(theta)`` a distance ``l = look_ahead`` ahead of its centre, which can move in
@@ -507,8 +508,12 @@ class Controller:
             perceived = fleet.positions.copy()[None]
             perceived[0, 1:] = at
         prefer = [{k + 1: self.memory[i] for k, i in enumerate(ids) if i in self.memory}]
+        # the kept rows' bound needs every neighbour where it was observed, as the decision's points (holonomic,
+        # the "points" view): a unicycle's point or a view moved off the observation bounds nothing of its motion
+        plain = not any(moved) and all(r["kinematics"] == "holonomic" for r in others)
         d = decide_many(fleet, [0], self._obstacles(me, obstacles), prefer=prefer, perceived=perceived,
-                        pair_margin=margin, past_positions=self._past_positions(), **self.options)[0]  # fmt: skip
+                        pair_margin=margin, past_positions=self._past_positions() if plain else None,
+                        **self.options)[0]  # fmt: skip
         if self.kinematics == "holonomic":
             self._past = [me["position"].copy()]
         name = {k + 1: i for k, i in enumerate(ids)}

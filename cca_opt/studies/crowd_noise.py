@@ -42,7 +42,7 @@ PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md with its default risk (0.01 per pair and step under "
                  "noise: each robot's estimate of each neighbour taken within k = sqrt(2 ln(2/eps)) standard "
                  "deviations of the error should the neighbour be within reach), told the latency (one period "
-                 "late, also its own last two positions: the rows its neighbours kept bound how far they came) and "
+                 "late, also its own last position: the rows its neighbours kept bound how far they came) and "
                  "the clocks; "
                  "time step dt, the paper's cone, 10 neighbours",
     "orca/pyrvo": "RVO2 through pyrvo as its examples (time horizon 10 s, the scenario's neighbour distance, 10 "
