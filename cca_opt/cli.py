@@ -43,7 +43,7 @@ def _cmd_backends(args) -> int:
             print(f"      {name:<15} {opt.describe()}")
         from .baselines.orca import ORCA_OPTIONS
 
-        print("orca (cca-opt simulate --method orca, pyrvo):")
+        print("orca (cca-opt simulate and crowd --method orca, pyrvo):")
         for name, opt in ORCA_OPTIONS.items():
             print(f"      {name:<13} {opt.describe()}")
     return 0

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import cca_opt
 from cca_opt import Encounter, ProblemError
+from cca_opt.tolerances import SAFE_TOL
 
 ENCS = seeded_encounters(200, seed=2004)
 GAP_TOL = 1e-7  # slack of "never above/below" comparisons (solver accuracy, far below lattice gaps)
@@ -128,9 +129,9 @@ def test_every_answer_is_feasible(run, e):
         assert v @ (p / d) <= np.hypot(*v) * cos_alpha + tol * (e.v_max_a + e.v_max_b)
     else:  # overlap: they separate at 0.1 (Vmax_A + Vmax_B) at least
         assert v @ (p / max(d, 1e-300)) <= -0.1 * (e.v_max_a + e.v_max_b) * (1 - tol) or d == 0
-    assert np.isfinite(sol.cost) and (sol.side is None) == (
-        not cca_opt.cvo(e).contains(cca_opt.pair.evaluation.nearest_target(e))
-    )
+    # no side: the own optima lie in a piece, within SAFE_TOL of the speed scale (cca_opt.tolerances)
+    safe = cca_opt.cvo(e).holds(cca_opt.pair.evaluation.nearest_target(e), SAFE_TOL * (e.v_max_a + e.v_max_b))
+    assert np.isfinite(sol.cost) and (sol.side is None) == safe
 
 
 SYMMETRIC = [r for r in RUNS if r[1] not in ("grid", "ipopt")] + [("fcca", "grid", {"resolution": 6})]

@@ -8,9 +8,10 @@ from hypothesis import strategies as st
 
 import cca_opt
 from cca_opt.pair.backends import grid
-from cca_opt.pair.geometry import TIE_TOL, cvo
+from cca_opt.pair.geometry import cvo
 from cca_opt.pair.lattice import polar_lattice
 from cca_opt.pair.sampling import random_encounter
+from cca_opt.tolerances import TIE_TOL
 
 
 @pytest.mark.parametrize("a", [1, 2, 5, 8])

@@ -195,3 +195,24 @@ def test_a_unicycle_controller_with_a_kalman_estimator_tracks_the_centres():
         p1, h = integrate(p, h, cmd[:, 0], cmd[:, 1], dt)
         vel, p = (p1 - p) / dt, p1
     assert tracked > 100 and least >= 1.0 - 1e-9 and np.hypot(*(p - goals).T).max() < 0.1
+
+
+@settings(max_examples=60, deadline=None)
+@given(turn=st.floats(0.5, 6.0), speed=st.floats(0.2, 2.0), side=st.sampled_from([-1.0, 1.0]), dt=st.floats(0.05, 0.5))
+def test_the_obstacle_judge_bounds_the_least_distance_on_the_arc(turn, speed, side, dt):
+    """Certified from below against a dense sampling of the arc, even where the arc bulges toward the obstacle."""
+    from cca_opt.fleet.obstacles import Obstacle
+    from cca_opt.fleet.unicycle import ARC_SAMPLES, arc_obstacle_distances
+
+    p, h, v, w = np.zeros((1, 2)), np.zeros(1), np.full(1, speed), np.full(1, side * turn)
+    tc = dt * (ARC_SAMPLES // 2 + 0.5) / ARC_SAMPLES  # the middle of a chord
+    mid, _ = integrate(p, h, v, w, tc)
+    # a disc just outside the turn there: the chord passes farther from it than the arc
+    out = -side * np.array([-np.sin(side * turn * tc), np.cos(side * turn * tc)])
+    o = Obstacle.disc(mid[0] + 0.3 * out, 0.2)
+    t = np.linspace(0.0, dt, 20001)
+    dense, _ = integrate(p, h, v, w, t[:, None])
+    true = float(np.min(np.hypot(*(dense[:, 0] - o.centre).T)) - o.radius)
+    bound = float(arc_obstacle_distances(o, p, h, v, w, dt)[0])
+    sagitta = speed * turn * (dt / ARC_SAMPLES) ** 2 / 8
+    assert true - sagitta - 1e-12 <= bound <= true + 1e-9

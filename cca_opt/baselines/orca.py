@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import BackendNotFound
-from ..options import Option, check_all, nonnegative_or_none, positive, positive_or_none
+from ..options import Option, check_all, nonnegative_or_none, positive_or_none
 
 #: RVO2's example parameters (its Circle and Blocks): the units of the fleet scenarios
 #: (:mod:`cca_opt.sim.fleet_scenarios`) and the baselines' defaults.
@@ -20,33 +20,34 @@ RVO2 = {"radius": 1.5, "v_max": 2.0, "pref_speed": 1.0, "dt": 0.25, "neighbour_d
         "horizon": 10.0}  # fmt: skip
 
 
-#: ORCA options accepted by ``simulate(..., method="orca")``, their defaults and meaning.
+#: ORCA's tau for a pair (``simulate``) when its option ``time_horizon`` is None [s].
+PAIR_TIME_HORIZON = 5.0
+
+#: ORCA's options, their defaults and meaning: one table for the pair's ``simulate`` (the keys of
+#: :data:`PAIR_KEYS`) and the fleet's ``simulate_fleet`` (:data:`FLEET_KEYS`). None takes the simulator's own.
 ORCA_OPTIONS = {
-    "time_horizon": Option(5.0, positive, "ORCA's tau [s]: how far ahead reciprocal collisions are avoided",
-                           "a number > 0"),
-    "neighbor_dist": Option(None, positive_or_none, "neighbour distance [m]; None: the reaction radius",
+    "time_horizon": Option(None, positive_or_none, "ORCA's tau [s]: how far ahead reciprocal collisions are "
+                           f"avoided; None: {PAIR_TIME_HORIZON:g} s for a pair, the scenario's horizon for a fleet "
+                           "(RVO2's examples)", "None or a number > 0"),
+    "neighbor_dist": Option(None, positive_or_none, "neighbour distance [m] (a pair); None: the reaction radius",
                             "None or a number > 0"),
-}  # fmt: skip
-
-
-#: ORCA options accepted by ``simulate_fleet(..., method="orca")``: None (the default) takes the scenario's own.
-ORCA_FLEET_OPTIONS = {
-    "time_horizon": Option(None, positive_or_none, "ORCA's tau [s]; None: the scenario's horizon (RVO2's examples)",
-                           "None or a number > 0"),
-    "time_horizon_obst": Option(None, positive_or_none, "tau for the obstacles [s]; None: time_horizon",
+    "time_horizon_obst": Option(None, positive_or_none, "tau for the obstacles [s] (a fleet); None: time_horizon",
                                 "None or a number > 0"),
     "perturbation": Option(None, nonnegative_or_none, "the largest random change of each preferred velocity [m/s] "
-                           "(RVO2's Blocks: 1e-4, against perfect symmetry); None: the scenario's",
+                           "(a fleet; RVO2's Blocks: 1e-4, against perfect symmetry); None: the scenario's",
                            "None or a number >= 0"),
 }  # fmt: skip
 
+#: The options of ``simulate(..., method="orca")`` and of ``simulate_fleet(..., method="orca")``.
+PAIR_KEYS, FLEET_KEYS = ("time_horizon", "neighbor_dist"), ("time_horizon", "time_horizon_obst", "perturbation")
 
-def check_options(options: dict, table: dict = ORCA_OPTIONS) -> dict:
-    """ORCA's options checked against ``table`` (the pair's by default) and completed with its defaults.
 
-    A :class:`~cca_opt.ProblemError` names an unknown option.
+def check_options(options: dict, keys: tuple = PAIR_KEYS) -> dict:
+    """ORCA's options of ``keys`` (the pair's by default) checked and completed with their defaults.
+
+    A :class:`~cca_opt.ProblemError` names an unknown option and the allowed ones.
     """
-    return check_all(options, table, "method 'orca'")
+    return check_all(options, {k: ORCA_OPTIONS[k] for k in keys}, "method 'orca'")
 
 
 def load_pyrvo():
@@ -61,8 +62,9 @@ def load_pyrvo():
 class OrcaRobot:
     """The ORCA controller of one robot."""
 
-    def __init__(self, scenario, index: int, time_horizon: float, neighbor_dist: float | None):
+    def __init__(self, scenario, index: int, time_horizon: float | None, neighbor_dist: float | None):
         pyrvo = load_pyrvo()
+        time_horizon = PAIR_TIME_HORIZON if time_horizon is None else time_horizon
         nd = scenario.reaction_radius if neighbor_dist is None else neighbor_dist
         self.i, self.j = index, 1 - index
         self.radius = float(scenario.radius[index])

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..pair.core import stacked
-from ..pair.geometry import dot, norm, pair_geometry
+from ..pair.core import own_optima_safe
+from ..pair.geometry import norm, pair_geometry
 from .neighbours import close_pairs, pair_reach
 from .pieces import first_is_a
 from .robots import robot_costs
@@ -63,7 +63,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     if not len(i):
         return fleet
     giver = np.where(i_first, j, i)  # the second robot yields to the first
-    nn, valid, b = stacked(pair_geometry(p, rr, opts["horizon"]))
+    geo, scale = pair_geometry(p, rr, opts["horizon"]), fleet.v_max[i] + fleet.v_max[j]
     away = np.where(i_first[:, None], p, -p)  # from the first robot to the second
     away = away / np.maximum(norm(away), 1e-12)[:, None]
     out, gives = fleet, np.zeros(len(i), dtype=bool)
@@ -72,7 +72,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     for _ in range(ROUNDS):
         own = robot_costs(out._moved(ids)).own_optima()
         rel = own[at_i] - own[at_j]
-        conflict = ~(valid & (dot(nn, rel[:, None, :]) <= b)).any(axis=1)
+        conflict = ~own_optima_safe(geo, rel, scale)
         if np.array_equal(conflict | gives, gives):
             break
         gives |= conflict

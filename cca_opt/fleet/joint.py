@@ -32,6 +32,7 @@ from ..pair.geometry import PIECES, SEPARATION, norm, pair_geometry
 from ..pair.programs import FleetProgram, fleet_program
 from ..pair.registry import COMMON_OPTIONS
 from ..status import INACCURATE, INFEASIBLE, OPTIMAL
+from ..tolerances import relative_scale
 from .obstacles import check_obstacles, obstacle_geometry
 from .pieces import obstacle_pieces, pair_pieces
 from .robots import Fleet, fleet_cost, robot_costs
@@ -219,7 +220,7 @@ def _branch_and_bound(backend, fleet, costs, coop_index, items, opts, calls):
     counter, nodes, lower_global = 1, 0, math.inf
     while heap:
         bound, _, assign = heapq.heappop(heap)
-        if bound >= incumbent - tol * max(1.0, abs(incumbent)):
+        if bound >= incumbent - tol * relative_scale(incumbent):
             lower_global = min(lower_global, bound)
             continue
         prog = _program(costs, coop_index, items, assign)
@@ -233,7 +234,7 @@ def _branch_and_bound(backend, fleet, costs, coop_index, items, opts, calls):
         calls.append(info)
         value = prog.scale * prog.value(x) + prog.const
         lower = prog.scale * lower + prog.const
-        if lower >= incumbent - tol * max(1.0, abs(incumbent)):
+        if lower >= incumbent - tol * relative_scale(incumbent):
             lower_global = min(lower_global, lower)
             continue
         v = _velocities(fleet, coop_index, x)
@@ -350,7 +351,7 @@ def solve_fleet(fleet: Fleet, method: str = "fcca", backend: str = "auto", obsta
         raise SolverError(f"fcca/{spec.name} returned a fleet decision that fails the check (largest relative residual "
                           f"{res['max']:.3g}, tolerance {opts['tol']:g})", status=INFEASIBLE,
                           extras=extras)  # fmt: skip
-    tolerance = opts["gap_tol"] * max(1.0, abs(j), abs(lower)) if lower is not None else None
+    tolerance = opts["gap_tol"] * relative_scale(j, lower) if lower is not None else None
     extras["certificate"] = {"lower_bound": lower, "gap": None if lower is None else j - lower, "tolerance": tolerance,
                              "scope": scope}  # fmt: skip
     status = OPTIMAL if lower is not None and j - lower <= tolerance else INACCURATE

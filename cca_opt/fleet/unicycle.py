@@ -99,7 +99,11 @@ def integrate(positions, headings, v, omega, t):
     return p + np.stack([dx, dy], axis=-1), h1
 
 
-def arc_distances(p, h, v, w, i, j, dt, samples: int = 32):
+#: The instants (less one) at which the contact judges sample a unicycle's arc over a step.
+ARC_SAMPLES = 32
+
+
+def arc_distances(p, h, v, w, i, j, dt, samples: int = ARC_SAMPLES):
     """Certified lower bounds on the least centre distance of the pairs ``(i, j)`` over a step on their arcs.
 
     The centres are sampled at ``samples + 1`` instants; between two samples each moves at most
@@ -110,6 +114,25 @@ def arc_distances(p, h, v, w, i, j, dt, samples: int = 32):
     pos, _ = integrate(p[None], h[None], v[None], w[None], t)  # (S, N, 2)
     d = np.hypot(*(pos[:, j] - pos[:, i]).transpose(2, 0, 1)).min(axis=0)
     return d - (np.abs(v[i]) + np.abs(v[j])) * dt / (2 * samples)
+
+
+def arc_obstacle_distances(obstacle, p, h, v, w, dt, samples: int = ARC_SAMPLES):
+    """Certified lower bounds on each centre's least distance to ``obstacle`` over a step on its arc.
+
+    Arrays of any shape ``(...)`` (positions ``(..., 2)``). The arc is cut into ``samples`` chords at the
+    instants of :func:`arc_distances`; each sub-arc, of length ``|v| dt / S`` turning ``|w| dt / S``, lies
+    within its sagitta ``|v| |w| (dt / S)^2 / 8`` of its chord, so the least distance is at least the least
+    chord's distance (exact, :meth:`~cca_opt.fleet.obstacles.Obstacle.path_distance`) less that sagitta.
+    """
+    shape = np.shape(h)
+    a = integrate(p, h, v, w, 0.0)[0].reshape(-1, 2)
+    gap = np.full(a.shape[0], np.inf)
+    for s in range(1, samples + 1):
+        b = integrate(p, h, v, w, dt * s / samples)[0].reshape(-1, 2)
+        gap = np.minimum(gap, obstacle.path_distance(a, b))
+        a = b
+    sag = np.abs(v) * np.abs(w) * (dt / samples) ** 2 / 8
+    return gap.reshape(shape) - sag
 
 
 def as_points(fleet, dt, home_points: bool = False):
@@ -207,6 +230,21 @@ def check_unicycle(headings, look_ahead, omega_max, n: int):
     return out
 
 
-__all__ = ["INTEGRATIONS", "arc_distances", "check_unicycle", "control_points", "default_look_ahead",
-           "euler_point_limits", "euler_wheel_commands", "grown_radius", "integrate", "integrate_euler", "point_limits",
-           "point_velocity", "sagitta", "wheel_commands"]
+__all__ = [
+    "ARC_SAMPLES",
+    "INTEGRATIONS",
+    "arc_distances",
+    "arc_obstacle_distances",
+    "check_unicycle",
+    "control_points",
+    "default_look_ahead",
+    "euler_point_limits",
+    "euler_wheel_commands",
+    "grown_radius",
+    "integrate",
+    "integrate_euler",
+    "point_limits",
+    "point_velocity",
+    "sagitta",
+    "wheel_commands",
+]

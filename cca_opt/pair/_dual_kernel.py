@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..tolerances import SAFE_TOL
+
 #: Newton iterations at most (each is a bisection when the Newton step leaves the bracket).
 MAX_ITERATIONS = 200
 #: Stop when ``|g| <= ROOT_TOL * (r_A + r_B + |b|)`` or the bracket is this narrow, relatively.
@@ -188,9 +190,9 @@ def choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, const,
     va_p, vb_p = np.empty((npc, 2)), np.empty((npc, 2))
     gap_p = np.zeros(npc)  # each solved program's own gap (0 if infeasible)
     for i in range(m):
-        for q in range(len(order)):  # the first piece in the tie order that holds the own optima
+        for q in range(len(order)):  # the first piece in the tie order that holds the own optima (core.own_optima_safe)
             k = order[q]
-            if valid[i, k] and n[i, k, 0] * rel_own[i, 0] + n[i, k, 1] * rel_own[i, 1] <= b[i, k] + 1e-12 * scale[i]:
+            if valid[i, k] and n[i, k, 0] * rel_own[i, 0] + n[i, k, 1] * rel_own[i, 1] - b[i, k] <= SAFE_TOL * scale[i]:
                 safe[i], pick[i] = True, k
                 break
         if safe[i]:

@@ -22,14 +22,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..status import FEASIBLE, INACCURATE, OPTIMAL
+from ..tolerances import relative_scale
 from . import reference
 from .duality import dual_bound
 from .evaluation import cost
 from .geometry import CVO
 from .programs import QuadraticPair, piece_bound, quadratic_pair
-
-#: Default relative tolerance on the certified gap (option ``gap_tol``).
-GAP_TOL = 1e-7
 
 #: What each backend does with an answer whose gap exceeds the tolerance.
 RECOVER, FLAG, REPORT = "recover", "flag", "report"
@@ -37,7 +35,7 @@ RECOVER, FLAG, REPORT = "recover", "flag", "report"
 
 def allowed_gap(j: float, lower: float, options: dict) -> float:
     """The largest gap that certifies a cost ``j`` against the bound ``lower``."""
-    return (options["gap_tol"] + options["tie_tol"]) * max(1.0, abs(j), abs(lower))
+    return (options["gap_tol"] + options["tie_tol"]) * relative_scale(j, lower)
 
 
 def fcca_lower_bound(q: QuadraticPair, geometry: CVO, multipliers: dict, pruned) -> tuple[float, dict]:
@@ -104,8 +102,8 @@ def certify_dcca(encounter, geometry: CVO, candidate, options: dict, policy: str
     v_a_exact = reference.stage2(q, v_star)
     j2 = float(q.value(candidate.v_a, candidate.v_a - v_star))
     lower2 = float(q.value(v_a_exact, v_a_exact - v_star))
-    tol1 = (options["gap_tol"] + options["tie_tol"]) * max(1.0, abs(value1), abs(lower1))
-    tol2 = options["gap_tol"] * max(1.0, abs(j2 + q.const), abs(lower2 + q.const))
+    tol1 = allowed_gap(value1, lower1, options)
+    tol2 = options["gap_tol"] * relative_scale(j2 + q.const, lower2 + q.const)
     cert = {
         "stage1": {"value": value1, "lower_bound": lower1, "gap": value1 - lower1, "tolerance": tol1},
         "stage2": {"value": j2 + q.const, "lower_bound": lower2 + q.const, "gap": j2 - lower2, "tolerance": tol2},

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tolerances import SAFE_TOL
 from .duality import as_floats
 from .geometry import PIECES, tie_order
 
@@ -25,6 +26,16 @@ def stacked(geo):
     valid = np.stack([geo.valid[p] for p in PIECES], axis=1)
     b = np.stack([np.where(geo.valid[p], geo.offsets[p], 0.0) for p in PIECES], axis=1)
     return n, valid, b
+
+
+def own_optima_safe(geo, rel, scale):
+    """Whether the own optima's relative velocity ``rel`` lies in a piece of the CVO ``geo``: no collision predicted.
+
+    Within :data:`cca_opt.tolerances.SAFE_TOL` of the pair's speed scale ``scale`` (``Vmax_A + Vmax_B``): the one
+    judge of "do the own optima collide?" for the pair's :func:`cca_opt.solve`, the crowd's pair programs
+    (:func:`cca_opt.pair._dual_kernel.choose_all`, compiled with the same test) and the right of way.
+    """
+    return geo.holds(rel, SAFE_TOL * np.asarray(scale, dtype=float))
 
 
 @dataclass(frozen=True)

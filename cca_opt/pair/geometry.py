@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tolerances import TIE_TOL
+
 #: The two legs of the cone, the sides of the paper's CVO. The first is not the default.
 SIDES = ("left", "right")
 #: Every piece of the CVO's complement, in the order in which ties are broken after the
@@ -193,6 +195,18 @@ class CVO:
         out = np.minimum.reduce([vals[p] for p in PIECES]) > 0.0
         return bool(out) if out.ndim == 0 else out
 
+    def holds(self, v, tol=0.0):
+        """Whether ``v`` lies in a piece within ``tol`` (``n . v - b <= tol`` for some piece; ``tol`` may be per pair).
+
+        ``holds(v)`` is the closure of ``not contains(v)``; the own optima's judge is
+        :func:`cca_opt.pair.core.own_optima_safe`.
+        """
+        vals = self.values(v)
+        if isinstance(vals["left"], float):
+            return min(vals.values()) <= float(tol)
+        out = np.minimum.reduce([vals[p] for p in PIECES]) <= tol
+        return bool(out) if out.ndim == 0 else out
+
     def piece_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
         """The piece holding the (single) velocity ``v`` within ``tol``, in :func:`tie_order`; or None."""
         vals = self.values(v)
@@ -344,12 +358,6 @@ def min_distance(p_a, p_b, v_a, v_b, dt):
     t = np.clip(t, 0.0, dt)
     q = p + w * np.asarray(t)[..., None]
     return np.hypot(q[..., 0], q[..., 1])
-
-
-#: Default tolerance under which two pieces' values count as equal (relative to
-#: ``max(1, |value|)``); above the accuracy of every backend, so that both robots,
-#: each solving with itself as A, take the same piece of a tie.
-TIE_TOL = 1e-7
 
 
 def choose_piece(values: dict, tie_break: str = DEFAULT_SIDE, tie_tol: float = TIE_TOL) -> str:

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tolerances import TIE_TOL
 from .duality import solve_pieces
-from .geometry import CVO, DEFAULT_SIDE, TIE_TOL, choose_piece, dot, norm, project_disk
+from .geometry import CVO, DEFAULT_SIDE, choose_piece, dot, norm, project_disk
 from .programs import RELATIVE_PIECES, QuadraticPair, RelativeProgram, quadratic_pair, relative_program
 
 

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 from ..exceptions import BackendNotFound, ProblemError
 from ..options import Option, choice, fraction, horizon, positive
-from .certificate import GAP_TOL
-from .geometry import DEFAULT_SIDE, SEPARATION, SIDES, TIE_TOL
+from ..tolerances import GAP_TOL, TIE_TOL
+from .geometry import DEFAULT_SIDE, SEPARATION, SIDES
 from .solution import FEASIBILITY_TOL
 
 #: Options that every method and backend accepts.

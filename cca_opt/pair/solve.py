@@ -22,6 +22,7 @@ from ..exceptions import ProblemError, SolverError
 from ..status import INFEASIBLE, OPTIMAL
 from . import batch, certificate, reference, registry
 from .candidate import Candidate, Candidates
+from .core import own_optima_safe
 from .encounter import Encounter
 from .evaluation import cost, own_optima
 from .geometry import CVO, cvo
@@ -60,7 +61,7 @@ def geometry_of(encounter: Encounter, options: dict) -> CVO:
 def own_optimum_candidate(encounter: Encounter, geometry: CVO) -> Candidate | None:
     """The own optima if they predict no collision (``formulations/model.md`` §4, last paragraph), else None."""
     a, b = own_optima(encounter)
-    if geometry.contains(a - b):
+    if not own_optima_safe(geometry, a - b, encounter.v_max_a + encounter.v_max_b):
         return None
     j = float(cost(encounter, a, b))
     return Candidate(a, b, None, OPTIMAL, {"own_optimum": True, "certificate": certificate.own_optimum_certificate(j)})
@@ -182,7 +183,7 @@ def _batch_candidates(plan: Plan, encs: list[Encounter], E: batch.EncounterBatch
     """Every encounter's candidate, with the backend's vectorised ``solve_batch`` where it has one."""
     n = len(encs)
     own_a, own_b = own_optima(E)
-    colliding = geo.contains(own_a - own_b)
+    colliding = ~own_optima_safe(geo, own_a - own_b, E.v_max_a + E.v_max_b)
     v_a, v_b = own_a.copy(), own_b.copy()
     sides, statuses = [None] * n, [OPTIMAL] * n
     own_costs = cost(E, own_a, own_b)

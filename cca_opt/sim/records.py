@@ -227,14 +227,11 @@ def _pair_contacts(pos, vel, radius, dt, obstacles, headings=None, wheels=None):
         if wheels is None:
             start = pos[:-1].reshape(-1, 2)
             gap = o.path_distance(start, start + (vel[1:] * dt).reshape(-1, 2)).reshape(K, n) - radius[None, :]
-        else:  # a unicycle's arc by 16 chords, each within its sagitta of the arc
-            from ..fleet.unicycle import integrate
+        else:  # a unicycle's arc by its chords, each within its sagitta of the arc
+            from ..fleet.unicycle import arc_obstacle_distances
 
-            ts = np.linspace(0.0, dt, 17)
-            pts = np.stack([integrate(pos[:-1], headings[:-1], wheels[..., 0], wheels[..., 1], t)[0] for t in ts])
-            sag = np.abs(wheels[..., 0]) * (dt / 16) * np.abs(wheels[..., 1]) * (dt / 16) / 8
-            gap = np.min([o.path_distance(pts[s].reshape(-1, 2), pts[s + 1].reshape(-1, 2)).reshape(K, n)
-                          for s in range(16)], axis=0) - sag - radius[None, :]  # fmt: skip
+            arcs = arc_obstacle_distances(o, pos[:-1], headings[:-1], wheels[..., 0], wheels[..., 1], dt)
+            gap = arcs - radius[None, :]
         hit = gap < -CONTACT_TOL
         if hit.any():
             # the penetration of a path that enters the obstacle is the whole radius (its centre went in)

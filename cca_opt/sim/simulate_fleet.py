@@ -109,9 +109,9 @@ def _check(method, backend, seed, noise, sigma, kappa, options, scenario):
         # the obstacles' horizon is the scenario's (RVO2's timeHorizonObst): a wall beyond it does not bind the intent
         opts = check_decide_options({"time_step": scenario.dt, "obstacle_horizon": scenario.horizon, **options})
     elif method == "orca":
-        from ..baselines.orca import ORCA_FLEET_OPTIONS, check_options, load_pyrvo
+        from ..baselines.orca import FLEET_KEYS, check_options, load_pyrvo
 
-        opts = {k: v for k, v in check_options(options, ORCA_FLEET_OPTIONS).items() if v is not None}
+        opts = {k: v for k, v in check_options(options, FLEET_KEYS).items() if v is not None}
 
         load_pyrvo()
     else:

@@ -53,7 +53,7 @@ def _orca_query_times(encounters) -> list[float]:
             radius=[e.radius_a, e.radius_b],
             v_max=[e.v_max_a, e.v_max_b],
         )
-        robot = OrcaRobot(sc, 0, time_horizon=5.0, neighbor_dist=None)
+        robot = OrcaRobot(sc, 0, time_horizon=None, neighbor_dist=None)
         robot.query(e.p_a, e.v_a, e.p_b, e.v_b)  # warm-up
         start = time.perf_counter()
         robot.query(e.p_a, e.v_a, e.p_b, e.v_b)

@@ -290,23 +290,43 @@ def _fmt(x, kind="f"):
     return f"{x * 100:.0f} %" if kind == "%" else f"{x:.2f}" if kind == "f" else f"{x * 1e6:.0f} us"
 
 
+#: The text tables' columns after the method (:func:`row_text`): heading, width, the aggregate's key, format.
+COLUMNS = (("runs", 5, "runs", None), ("success", 9, "success_rate", "%"), ("deadlock", 9, "deadlocked", None),
+           ("contacts", 9, "collisions", None), ("max pen", 9, "max_penetration", "%"),
+           ("min sep", 9, "min_separation", "f"), ("makespan", 9, "makespan_ratio", "f"),
+           ("path", 7, "path_length_ratio", "f"), ("decision", 10, "decision_time_median", "us"))  # fmt: skip
+
+
+def header_text(skip=()) -> str:
+    """The headings of :data:`COLUMNS` but ``skip``, each right-aligned in its width."""
+    return "".join(f"{h:>{w}}" for h, w, _, _ in COLUMNS if h not in skip)
+
+
+def row_text(a: dict, skip=()) -> str:
+    """One aggregate's cells of :data:`COLUMNS` but ``skip``."""
+    return "".join(f"{a[k] if kind is None else _fmt(a[k], kind):>{w}}" for h, w, k, kind in COLUMNS if h not in skip)
+
+
+def targets_text(targets) -> list[str]:
+    """The targets' lines, met or not."""
+    lines = []
+    for t in targets:
+        kind = "us" if t["unit"] == "s" else "f"
+        unit = "" if t["unit"] in ("", "s") else " " + t["unit"]
+        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {_fmt(t['measured'], kind)}{unit} "
+                     f"(limit {t['op']} {_fmt(t['limit'], kind)}{unit})")  # fmt: skip
+    return lines
+
+
 def format_tables(res: dict) -> str:
     """The benchmark's tables, the scaling fits and the targets as plain text."""
     lines = []
     w = max([28] + [len(lab) + 1 for sizes in res["summary"].values() for m in sizes.values() for lab in m])
     for fam, sizes in res["summary"].items():
         lines += ["", f"{fam}: per method, aggregated over the runs (success mean; contacts summed; penetration, "
-                      "separation and makespan the worst)",
-                  f"{'N':>4} {'method':<{w}}{'runs':>5}{'success':>9}{'deadlock':>9}{'contacts':>9}{'max pen':>9}"
-                  f"{'min sep':>9}{'makespan':>9}{'path':>7}{'decision':>10}"]  # fmt: skip
+                      "separation and makespan the worst)", f"{'N':>4} {'method':<{w}}{header_text()}"]  # fmt: skip
         for n, methods in sizes.items():
-            for label, a in methods.items():
-                lines.append(
-                    f"{n:>4} {label:<{w}}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}{a['deadlocked']:>9}"
-                    f"{a['collisions']:>9}{_fmt(a['max_penetration'], '%'):>9}{_fmt(a['min_separation']):>9}"
-                    f"{_fmt(a['makespan_ratio']):>9}{_fmt(a['path_length_ratio']):>7}"
-                    f"{_fmt(a['decision_time_median'], 'us'):>10}"
-                )
+            lines += [f"{n:>4} {label:<{w}}{row_text(a)}" for label, a in methods.items()]
     lines += ["", "Parameters"] + [f"  {label:<{w}} {text}" for label, text in res.get("parameters", {}).items()]
     lines += ["", "Time of a whole step against N on the circles (every robot's decision; each N the median of its "
               "runs, each run's the median of its steps), fit t ~ N^b from N >= 8 (from the smallest below three "
@@ -314,10 +334,4 @@ def format_tables(res: dict) -> str:
     for label, s in res["scaling"].items():
         pts = ", ".join(f"{int(n)}: {t * 1e3:.2f} ms" for n, t in zip(s["n"], s["seconds_per_step"]))
         lines.append(f"  {label:<{w}} {fit_text(s)}   ({pts})")
-    lines += ["", "Targets"]
-    for t in res["targets"]:
-        kind = "us" if t["unit"] == "s" else "f"
-        unit = "" if t["unit"] in ("", "s") else " " + t["unit"]
-        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {_fmt(t['measured'], kind)}{unit} "
-                     f"(limit {t['op']} {_fmt(t['limit'], kind)}{unit})")  # fmt: skip
-    return "\n".join(lines)
+    return "\n".join(lines + ["", "Targets"] + targets_text(res["targets"]))

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .crowd import _agg, _fmt, run_all
+from .crowd import _agg, header_text, row_text, run_all, targets_text
 from .targets import judge
 from .tasks import fleet_task
 
@@ -168,6 +168,10 @@ def targets(rows, one_step: dict | None = None) -> list[dict]:
     return out
 
 
+#: The crowd tables' columns that the noisy benchmark leaves out.
+SKIP = ("deadlock", "path")
+
+
 def format_tables(res: dict) -> str:
     """The benchmark's tables and targets as plain text."""
     lines = []
@@ -175,20 +179,10 @@ def format_tables(res: dict) -> str:
     for fam, sizes in res["summary"].items():
         lines += ["", f"{fam}: per condition and method (success mean; contacts summed; penetration, separation and "
                       "makespan the worst)",
-                  f"{'N':>4} {'condition':<15}{'method':<{w}}{'runs':>5}{'success':>9}{'contacts':>9}{'max pen':>9}"
-                  f"{'min sep':>9}{'makespan':>9}{'decision':>10}"]  # fmt: skip
+                  f"{'N':>4} {'condition':<15}{'method':<{w}}{header_text(SKIP)}"]  # fmt: skip
         for n, conds in sizes.items():
             for cond, methods in conds.items():
-                for label, a in methods.items():
-                    lines.append(f"{n:>4} {cond:<15}{label:<{w}}{a['runs']:>5}{_fmt(a['success_rate'], '%'):>9}"
-                                 f"{a['collisions']:>9}{_fmt(a['max_penetration'], '%'):>9}"
-                                 f"{_fmt(a['min_separation']):>9}{_fmt(a['makespan_ratio']):>9}"
-                                 f"{_fmt(a['decision_time_median'], 'us'):>10}")  # fmt: skip
+                lines += [f"{n:>4} {cond:<15}{label:<{w}}{row_text(a, SKIP)}" for label, a in methods.items()]
     lines += ["", "Conditions"] + [f"  {c:<15} {args or 'none'}" for c, args in res["conditions"].items()]
     lines += ["", "Parameters"] + [f"  {label:<{w}} {text}" for label, text in res.get("parameters", {}).items()]
-    lines += ["", "Targets"]
-    for t in res["targets"]:
-        unit = "" if t["unit"] in ("", "s") else " " + t["unit"]
-        lines.append(f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {_fmt(t['measured'])}{unit} "
-                     f"(limit {t['op']} {_fmt(t['limit'])}{unit})")  # fmt: skip
-    return "\n".join(lines)
+    return "\n".join(lines + ["", "Targets"] + targets_text(res["targets"]))

@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from ...status import INACCURATE, OPTIMAL
+from ...tolerances import PRUNE_SLACK, relative_scale
 from ..candidate import Candidate
 from ..encounter import Encounter
 from ..evaluation import cost
@@ -69,11 +70,6 @@ def single_point_stage2(q: QuadraticPair, v_star: np.ndarray):
     return v_star, v_star * (q.v_max_a / radius)
 
 
-#: Relative slack added to the tie tolerance before a piece is pruned, for the solver's
-#: error in the value of the piece that was solved (1e-10 in the objective).
-PRUNE_SLACK = 1e-9
-
-
 def cannot_win(bound: float, value: float, tie_tol: float) -> bool:
     """Whether a piece whose value is at least ``bound`` loses to a piece of ``value`` on every tie-break.
 
@@ -83,7 +79,7 @@ def cannot_win(bound: float, value: float, tie_tol: float) -> bool:
     every value ``x >= bound`` once it is at ``bound``.
     """
     tol = tie_tol + PRUNE_SLACK
-    return tol < 1.0 and bound - value > tol * max(1.0, abs(bound), abs(value))
+    return tol < 1.0 and bound - value > tol * relative_scale(bound, value)
 
 
 def best_piece(solve_piece, value_of, bounds: dict, options: dict):

@@ -20,6 +20,7 @@ from ... import _validate
 from ...exceptions import ProblemError
 from ...options import Option, choice
 from ...status import FEASIBLE
+from ...tolerances import EXACT_TIE
 from ..candidate import Candidate
 from ..certificate import REPORT
 from ..encounter import Encounter
@@ -57,8 +58,6 @@ CERTIFY = {"fcca": REPORT}
 #: Number of pair evaluations held in memory at once by the FCCA search
 #: (about 8 MB per float64 temporary).
 CHUNK_PAIRS = 1 << 20
-#: Relative tolerance under which two lattice values count as an exact tie.
-_EXACT_TIE = 1e-12
 #: A lattice relative velocity is admissible on a side when ``n . v <= ADMIT_TOL (Vmax_A +
 #: Vmax_B)``. Lattice pairs whose relative velocity is exactly on the half-plane's
 #: boundary (the apex above all: the robots' lattices share points wherever
@@ -93,7 +92,7 @@ def solve(method: str, encounter: Encounter, geometry: CVO, options: dict) -> Ca
 
 def _tie_bound(best: float) -> float:
     """Largest value that ties exactly with ``best``."""
-    return best + _EXACT_TIE * np.maximum(1.0, np.abs(best))
+    return best + EXACT_TIE * np.maximum(1.0, np.abs(best))  # tolerances.relative_scale, elementwise
 
 
 def _pick(values: np.ndarray, keys: np.ndarray) -> int:
