@@ -113,3 +113,32 @@ def test_the_chords_lie_inside_the_cone_row_and_keep_rest(e, beta_frac, vm, seed
         for s in (1, -1):
             edge = vm * (-e * u[0] + s * np.sqrt(1 - e * e) * w)
             assert np.all(a @ edge <= b + 1e-9)
+
+
+def _most_along(m, n, a, rho):
+    """max u . m over the cut disc {u : |u| <= rho, u . n <= a} (m, n unit, 0 <= a): closed form."""
+    c, s = float(m @ n), abs(float(m[0] * n[1] - m[1] * n[0]))  # the angle's cosine and sine
+    if rho * c <= a:
+        return rho
+    return a * c + np.sqrt(max(rho * rho - a * a, 0.0)) * s
+
+
+@settings(max_examples=300, deadline=None)
+@given(d=st.floats(0.5, 4.0), rr=st.floats(0.2, 1.0), w=st.floats(0.1, 0.9), err=st.floats(0.0, 0.3),
+       rho=st.floats(0.05, 1.5), at=st.floats(0, 2 * np.pi), turn=st.floats(0, 2 * np.pi))  # fmt: skip
+def test_the_kept_bound_holds_every_motion_the_neighbour_kept(d, rr, w, err, rho, at, turn):
+    """kept_motion (formulations/decentralised.md, latency): a neighbour that approached robot i's position then along
+    the true axis by at most its share of the true room, w max(0, |p_then - p_j| - rr), and moved at most rho, made a
+    displacement within the cut disc robot i takes from its estimate, wherever within err that estimate lies. The
+    worst displacement along the estimated axis is found in closed form; the estimate lies on the error's circle,
+    where it hurts most. Fails without the room's err or the axis error's widening."""
+    p_then = np.zeros((1, 2))
+    p_j = d * np.array([[np.cos(at), np.sin(at)]])
+    seen = p_j + err * np.array([[np.cos(turn), np.sin(turn)]])
+    if np.hypot(*seen[0]) <= err:  # the estimate's disc holds robot i: any axis (e0 = 2), not this case's
+        return
+    n_true = -p_j[0] / d
+    n_hat, a = C.kept_motion(p_then, seen, np.array([rr]), w, np.array([err]), rho)
+    allowed = w * max(0.0, d - rr)
+    worst = _most_along(n_hat[0], n_true, min(allowed, rho), rho)
+    assert worst <= a[0] + 1e-12 * max(1.0, rho)

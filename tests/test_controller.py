@@ -233,7 +233,7 @@ def _late_ring(n=10, steps=150, **ctrl):
     before, vel_before = pos.copy(), vel.copy()
     ctrls = [Controller(radius=radius, v_max=1.0, dt=dt, latency=dt, **ctrl) for _ in range(n)]
     closest, k = np.inf, 0
-    for k in range(1, steps + 1):
+    for k in range(1, steps + 1):  # noqa: B007 (the steps taken, returned)
         new = np.array([ctrls[i].step({"position": pos[i], "velocity": vel[i], "goal": goals[i]},
                                       [{"position": before[j], "velocity": vel_before[j], "radius": radius, "id": j}
                                        for j in range(n) if j != i]).velocity for i in range(n)])  # fmt: skip

@@ -669,7 +669,7 @@ def test_the_kept_rows_bound_fails_when_the_neighbours_approach_is_ignored(monke
     import cca_opt.fleet.constraints as constraints
 
     real = constraints.kept_motion
-    monkeypatch.setattr(constraints, "kept_motion", lambda *a: (real(*a)[0], 0.0 * real(*a)[1], 0.0 * real(*a)[2]))
+    monkeypatch.setattr(constraints, "kept_motion", lambda *a: (real(*a)[0], 0.0 * real(*a)[1]))
     assert sum(len(_kept_rows_steps(seed, steps=2) or []) for seed in range(30)) > 0
 
 

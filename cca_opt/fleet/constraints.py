@@ -241,22 +241,24 @@ def cut_disc_distance(q, n, a, rho):
     return best
 
 
-def kept_motion(p_then, seen, rr, w, err):
+def kept_motion(p_then, seen, rr, w, err, reach):
     """How far a cooperative neighbour, observed at ``seen`` one period ago, can have moved toward robot i since.
 
     The neighbour decided one period ago and kept its safety row against robot i: its approach along the true
     axis of that instant, ``n0 = (p_then - p_j) / |p_then - p_j|`` (``p_then``: robot i's own position then), was at
     most its share ``w`` (its speed split) of the room it had bounded from below, which is at most the true room
     then, ``|p_then - p_j| - rr``, whichever bound it took. Robot i knows the neighbour's position then within
-    ``err`` (its estimate ``seen``), so it takes ``n0`` from the estimate (the caller widens the bound by the axis's
-    error over the neighbour's reach) and the room ``err`` larger. Returns ``(n0_hat, a, e0)``: ``a`` the bound
-    on the neighbour's displacement along ``n0_hat`` before the widening, ``e0`` the axis's error.
+    ``err`` (its estimate ``seen``): the true room is at most ``err`` more than the estimate's, and the estimated
+    axis ``n0_hat`` within ``e0`` (:func:`axis_error`) of the true one, so a displacement ``u``, ``|u| <= reach``,
+    has ``u . n0_hat <= u . n0 + reach e0``. Returns ``(n0_hat, a)``: every displacement the neighbour can have
+    made lies in the cut disc ``{u : |u| <= reach, u . n0_hat <= a}``,
+    ``a = w max(0, |p_then - seen| + err - rr) + e0 reach``.
     """
     back = p_then - seen
     d0 = np.hypot(back[:, 0], back[:, 1])
     n0 = back / np.maximum(d0, 1e-300)[:, None]
     a = w * np.maximum(d0 + err - rr, 0.0)
-    return n0, a, axis_error(d0, err)
+    return n0, a + axis_error(d0, err) * reach
 
 
 def _chords(u, e, beta, vm):

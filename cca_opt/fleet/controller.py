@@ -623,8 +623,11 @@ class Controller:
         return centres, stds, margin
 
     def _past_positions(self):
-        """Under one period of latency (option ``latency`` equal to ``dt``): this robot's position at the last call,
-        where its neighbours' observations were taken (the decision's ``past_positions``); else None."""
+        """This robot's position at the last call under one period of latency, else None.
+
+        With option ``latency`` equal to ``dt``, the neighbours' observations were taken there (the decision's
+        ``past_positions``).
+        """
         if self.kinematics != "holonomic" or not self._past or self.options["clocks"] != "synchronous":
             return None
         if not math.isclose(self.options["latency"], self.dt, rel_tol=1e-9):

@@ -132,12 +132,12 @@ OPTIONS = {
                          "unicycles (measured, formulations/decentralised.md); 0: off", "'auto' or a number >= 0"),
     "time_step": Option(TIME_STEP, positive, "the control period [s]: every pair is kept apart over it",
                         "a number > 0"),
-    "delta_p": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's position [m]: the safety rows "
-                      "hold for any truth within it (the bounded-disagreement theorem)", "a number >= 0"),
-    "delta_v": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's velocity [m/s] (the motion "
-                      "split's)", "a number >= 0"),
-    "latency": Option(0.0, nonnegative, "the age of the observations of the neighbours [s]: each neighbour may have moved "
-                      "anywhere within its speed limit since (a cooperative one, within the row it kept, given "
+    "delta_p": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's position [m]: the safety "
+                      "rows hold for any truth within it (the bounded-disagreement theorem)", "a number >= 0"),
+    "delta_v": Option(0.0, nonnegative, "a bound on every robot's error in every neighbour's velocity [m/s] (the "
+                      "motion split's)", "a number >= 0"),
+    "latency": Option(0.0, nonnegative, "the age of the observations of the neighbours [s]: each neighbour may have "
+                      "moved anywhere within its speed limit since (a cooperative one, within the row it kept, given "
                       "past_positions)", "a number >= 0"),
     "split": Option("auto", choice(*SPLITS), "how a pair's room is shared: 'motion' by the two robots' observed "
                     "motions (the room shrunk by how far their computations can differ), 'speed' by their speed "
@@ -503,8 +503,8 @@ def _kept(fleet, opts, past, lam, r_idx, i_idx, j_idx, p_j, rr, reach, err):
 
     vm_i, vm_j = fleet.v_max[i_idx], fleet.v_max[j_idx]
     err = np.broadcast_to(np.asarray(err, dtype=float), (len(r_idx),))
-    n0, a, e0 = kept_motion(past[r_idx], p_j, rr, vm_j / (vm_i + vm_j), err)
-    a = np.where(fleet.cooperative[j_idx], a + e0 * reach, np.nan)  # a walker keeps no rows
+    n0, a = kept_motion(past[r_idx], p_j, rr, vm_j / (vm_i + vm_j), err, reach)
+    a = np.where(fleet.cooperative[j_idx], a, np.nan)  # a walker keeps no rows
     return n0, a, reach, err
 
 

@@ -423,8 +423,10 @@ class Tracker:
 
     def estimate(self, keys, own_position, measured, velocities=None, within=None, kappa: float = 0.0,
                  risk: float = 0.0, disc: bool = True) -> tuple[Estimates, np.ndarray]:
-        """One step of a robot's perception: fuse the observations of ``keys`` (:meth:`observe_many`), lose the
-        tracks not observed now, and take the radius added for each estimate; ``(estimates, radii)``.
+        """One step of a robot's perception: ``(estimates, radii)``.
+
+        Fuse the observations of ``keys`` (:meth:`observe_many`), lose the tracks not observed now, and take the
+        radius added for each estimate.
 
         The radius is :func:`error_bounds` (``disc``: the disc round the estimate that holds the truth, as the
         decision's safety rows take it) or :func:`safety_extras` (the cone inflation of the pair's programs), with

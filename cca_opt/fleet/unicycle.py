@@ -158,9 +158,10 @@ def as_points(fleet, dt, home_points: bool = False):
             g = np.array(fleet.goals)
             g[there] = q[there]
             extra["goals"] = g
-    return fleet.replace(**extra, positions=q, velocities=vel, radius=grown_radius(fleet.radius, v_point, fleet.look_ahead, dt),
-                         v_max=v_point, waypoints=way, kinematics="holonomic", headings=None, look_ahead=None,
-                         omega_max=None, pref_speed=np.minimum(fleet.pref_speed, v_point))  # fmt: skip
+    grown = grown_radius(fleet.radius, v_point, fleet.look_ahead, dt)
+    return fleet.replace(**extra, positions=q, velocities=vel, radius=grown, v_max=v_point, waypoints=way,
+                         kinematics="holonomic", headings=None, look_ahead=None, omega_max=None,
+                         pref_speed=np.minimum(fleet.pref_speed, v_point))  # fmt: skip
 
 
 #: How a robot executes wheel commands ``(v, omega)`` held over a step: exactly, along an arc (a real robot), or

@@ -38,8 +38,10 @@ COMMON_OPTIONS = {
 
 
 def keep_side(side, hysteresis: float) -> dict:
-    """Hysteresis as the options of a pair's program: keep ``side`` unless the other piece is better by more than
-    ``hysteresis`` (relative), that is, break ties toward it within that tolerance; ``{}`` when there is none.
+    """Hysteresis as the options of a pair's program; ``{}`` when there is none.
+
+    Keep ``side`` unless the other piece is better by more than ``hysteresis`` (relative), that is, break ties
+    toward it within that tolerance.
 
     One rule for the pair's simulator (a robot's last side) and the fleet's decision (its last piece with each
     neighbour, ``cca_opt.fleet.decision``).

@@ -24,8 +24,10 @@ def clarabel_settings(overrides: dict):
 
 
 def solve_fleet_program(backend: str, prog, settings: dict):
-    """``prog`` (a :class:`~cca_opt.pair.programs.FleetProgram`) through ``backend`` (``clarabel`` or ``cvxpy``):
-    ``(x, status, info)``, ``info["duals"]`` its multipliers."""
+    """``prog`` (a :class:`~cca_opt.pair.programs.FleetProgram`) through ``backend``: ``(x, status, info)``.
+
+    ``backend``: ``clarabel`` or ``cvxpy``; ``info["duals"]``: the program's multipliers.
+    """
     run = {"clarabel": clarabel_.fleet_program, "cvxpy": cvxpy_.fleet_program}[backend]
     return run(prog, settings)
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from ..pair.sampling import random_encounter
 from ..pair.solve import solve, solve_many
-from .configs import BENCH, BENCH_REFERENCE, config, configs
 from .bench_fleet import SCALING_SIZES, fleets, scaling
+from .configs import BENCH, BENCH_REFERENCE, config, configs
 from .targets import judge
 
 CONFIGS = configs(BENCH["decisions"])

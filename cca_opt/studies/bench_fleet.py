@@ -1,5 +1,7 @@
-"""``cca-opt bench``, the fleet's part: the decentralised decision, the joint program and a user's Controller loop
-beside ORCA (pyrvo) and the barrier QP on the same states, and a whole step's time against the crowd's size.
+"""``cca-opt bench``, the fleet's part: the crowd's programs beside ORCA (pyrvo) and the barrier QP.
+
+The decentralised decision, the joint program and a user's Controller loop on the same states as the
+references, and a whole step's time against the crowd's size.
 
 Timed as the pair's part is (:mod:`cca_opt.studies.bench`): each figure beside its reference in the same rounds,
 medians of every round, ratios of medians.

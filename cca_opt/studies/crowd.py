@@ -35,8 +35,8 @@ FAMILIES = {"fcca-unicycle/dual": ("robotarium", "circle", "circle_jittered"),
 PARAMETERS = {
     "fcca/dual": "the decision of formulations/decentralised.md: time step dt, the paper's cone (the obstacles': "
                  "the scenario's horizon, 10 s, Blocks 5 s), the scenario's neighbour distance and 10 neighbours for "
-                 "the intent, right of way below 0.1 Vmax, the roundabout 0.3 rad right of the goal (not behind a robot that leads "
-                 "the way)",
+                 "the intent, right of way below 0.1 Vmax, the roundabout 0.3 rad right of the goal (not behind a "
+                 "robot that leads the way)",
     "orca/pyrvo": "RVO2 through pyrvo, as its examples: time horizon 10 s (Blocks 5 s, Robotarium 2 s), the scenario's "
                   "neighbour distance, 10 neighbours, straight to the goal (as RVO2's Blocks; better than the roadmap "
                   "in the doorway: 75 % against 0 % of 16); Blocks: preferred velocities perturbed by up to 1e-4",

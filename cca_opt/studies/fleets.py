@@ -17,8 +17,8 @@ from .plots import pyplot, save
 #: The methods drawn side by side in the report's picture.
 PICTURED = ("fcca/dual", "orca/pyrvo", "barrier/clarabel")
 
-_COLUMNS = ("runs", "success", "deadlocked", "contacts", "max penetration", "min separation (share of R_i + R_j)", "makespan / ideal",
-            "path / straight", "decision [us]")  # fmt: skip
+_COLUMNS = ("runs", "success", "deadlocked", "contacts", "max penetration", "min separation (share of R_i + R_j)",
+            "makespan / ideal", "path / straight", "decision [us]")  # fmt: skip
 
 
 def run(cfg: dict, ex, progress: bool = True) -> dict:

@@ -12,6 +12,7 @@ for FCCA, ``multiplier`` (the scaled half-plane multiplier).
 
 from __future__ import annotations
 
+import threading
 from typing import Protocol
 
 import numpy as np
@@ -68,6 +69,19 @@ def single_point_stage2(q: QuadraticPair, v_star: np.ndarray):
         return None
     v_star = v_star * (radius / norm)
     return v_star, v_star * (q.v_max_a / radius)
+
+
+#: The solver objects of each thread (:func:`per_thread`): none is shared between threads.
+_local = threading.local()
+
+
+def per_thread(name: str, make):
+    """This thread's object ``name``, made by ``make()`` on its first use (every backend's solver cache)."""
+    value = getattr(_local, name, None)
+    if value is None:
+        value = make()
+        setattr(_local, name, value)
+    return value
 
 
 def cannot_win(bound: float, value: float, tie_tol: float) -> bool:

@@ -11,7 +11,6 @@ structural zeros are off, as Clarabel's data updates require). Tests:
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
@@ -222,15 +221,9 @@ class ClarabelPrograms:
         return y * s, status, info
 
 
-_local = threading.local()
-
-
 def programs() -> ClarabelPrograms:
     """This thread's program structures (built on first use)."""
-    progs = getattr(_local, "programs", None)
-    if progs is None:
-        progs = _local.programs = ClarabelPrograms()
-    return progs
+    return _pieces.per_thread("clarabel", ClarabelPrograms)
 
 
 def solve(method, encounter, geometry, options):

@@ -8,7 +8,6 @@ parameter values, with Clarabel as the conic solver. Tests: ``tests/test_cvxpy.p
 
 from __future__ import annotations
 
-import threading
 import time
 import warnings
 
@@ -186,15 +185,9 @@ class CvxpyPrograms:
         return y * s, status, info
 
 
-_local = threading.local()
-
-
 def programs() -> CvxpyPrograms:
     """This thread's compiled problems (built on first use)."""
-    progs = getattr(_local, "programs", None)
-    if progs is None:
-        progs = _local.programs = CvxpyPrograms()
-    return progs
+    return _pieces.per_thread("cvxpy", CvxpyPrograms)
 
 
 def solve(method, encounter, geometry, options):

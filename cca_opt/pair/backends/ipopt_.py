@@ -22,7 +22,6 @@ Tests: ``tests/test_ipopt.py``.
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
@@ -37,6 +36,7 @@ from ..evaluation import cost, own_optima
 from ..geometry import choose_piece, project_disk
 from ..programs import quadratic_pair, scaled_pair
 from ..solution import residuals
+from ._pieces import per_thread
 
 
 def _pair_or_none(name, value):
@@ -126,14 +126,9 @@ def _build(ipopt_options: dict, front: bool):
         raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {exc}") from exc
 
 
-_local = threading.local()
-
-
 def solver(ipopt_options: dict | None = None, front: bool = False):
     """The parametric FCCA ``nlpsol`` for ``ipopt_options`` (with or without the front piece), built once per thread."""
-    cache = getattr(_local, "cache", None)
-    if cache is None:
-        cache = _local.cache = {}
+    cache = per_thread("ipopt", dict)
     key = (tuple(sorted((ipopt_options or {}).items())), front)
     if key not in cache:
         cache[key] = _build(dict(key[0]), front)
@@ -252,9 +247,7 @@ def _build_fleet(ipopt_options: dict, nc: int, items: tuple):
 
 def fleet_solver(ipopt_options: dict, nc: int, items: tuple):
     """The fleet NLP for this structure (robots and constrained items), built once per thread."""
-    cache = getattr(_local, "fleet", None)
-    if cache is None:
-        cache = _local.fleet = {}
+    cache = per_thread("ipopt-fleet", dict)
     key = (tuple(sorted(ipopt_options.items())), nc, items)
     if key not in cache:
         cache[key] = _build_fleet(dict(key[0]), nc, items)
