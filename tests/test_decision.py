@@ -357,13 +357,79 @@ def test_the_right_of_way_and_the_streams_rule_unjam_the_doorway():
     assert without["success_rate"] <= 0.25 and no_streams["success_rate"] <= 0.5
 
 
+def _blocks_pair(tmp_path):
+    """Two robots of Blocks-100 (seed 0) met east of its lower-right block, at step 2400 of the run before the
+    corridors' rules: they dithered there to the timeout."""
+    import json
+
+    blocks = [[[10, 10], [40, 10], [40, 40], [10, 40]], [[-10, 40], [-40, 40], [-40, 10], [-10, 10]],
+              [[10, -40], [40, -40], [40, -10], [10, -10]], [[-10, -10], [-40, -10], [-40, -40], [-10, -40]]]
+    sc = {"name": "blocks_pair", "fleet": {"positions": [[50.29259316721726, -10.110321941030273],
+                                                         [52.62380988689272, -14.15764857242631]],
+                                           "velocities": [[0.054561502579175115, 0.07086097391197954],
+                                                          [-0.43859913523387506, 0.03639643940234344]],
+                                           "goals": [[75.0, -75.0], [-75.0, 75.0]], "radius": 2.0, "v_max": 2.0,
+                                           "pref_speed": 1.0},
+          "obstacles": [{"kind": "polygon", "vertices": v} for v in blocks], "horizon": 5.0, "goal_tolerance": 20.0,
+          "roadmap": True}  # fmt: skip
+    path = tmp_path / "blocks_pair.json"
+    path.write_text(json.dumps(sc))
+    return str(path)
+
+
+def test_a_yield_goes_on_while_the_robot_heads_away_on_the_roadmaps_open_corridors(tmp_path):
+    """deadlock.give_way(persist=True), where the map has obstacles and no narrow passage: the robot that yields
+    keeps yielding while it is seen heading away, so the one with the right of way, moving again, is not stopped
+    again by the other turning back. The pair of Blocks that dithered to the timeout (both 'optimal', the yield
+    swapping every other step) is home within the ideal time; with YIELDING_COS above 1 (the rule removed) it is
+    not home at all. Blocks-100 went from 78 % to 100 % with this and the roundabout's turn of roadmap robots
+    (formulations/decentralised.md)."""
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    m = simulate_fleet(_blocks_pair(tmp_path), "fcca").metrics
+    assert m["collisions"] == m["obstacle_collisions"] == 0 and m["success_rate"] == 1.0
+    assert m["makespan_ratio"] <= 1.2
+
+
+def test_the_roundabout_turns_roadmap_robots_on_an_open_map_only():
+    """decision._roundabout(road=...): a robot whose waypoint is the roadmap's turns about it as about its goal where
+    no passage is narrow (Blocks' corridors); beside a door (a narrow passage) it keeps the roadmap's waypoint, the
+    stream's rule governing there."""
+    from cca_opt.fleet.decision import _ways, check_decide_options
+
+    opts = check_decide_options({})
+    pos = np.array([[0.0, 0.0], [6.0, 0.5]])
+    way = np.array([[20.0, 0.0], [-20.0, 0.5]])  # the roadmap's waypoints: head on
+    f = Fleet(pos, np.zeros((2, 2)), goals=[[40.0, 30.0], [-40.0, 30.0]], radius=1.0, v_max=1.0, waypoints=way)
+    wide = [Obstacle.polygon([[-5, 20], [5, 20], [5, 30], [-5, 30]])]  # far off, no narrow passage
+    turned = _ways(f, np.arange(2), wide, opts).waypoints
+    for k in range(2):  # each turned right of its waypoint by the roundabout's angle
+        a, b = way[k] - pos[k], turned[k] - pos[k]
+        assert np.isclose(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b), -opts_angle(opts))
+    door = [Obstacle.polygon([[12, 1.6], [14, 1.6], [14, 30], [12, 30]]),
+            Obstacle.polygon([[12, -30], [14, -30], [14, -1.6], [12, -1.6]])]  # one lane wide, ahead  # fmt: skip
+    from cca_opt.fleet.passages import narrow_passages
+
+    assert narrow_passages(f, door, opts)
+    kept = _ways(f, np.arange(2), door, opts).waypoints
+    assert not np.isclose(kept, turned).all(axis=1).any()  # neither turned by the roundabout
+    assert np.allclose(_ways(f, np.arange(2), (), opts).waypoints, way)  # no obstacle: no roadmap, user's waypoints
+
+
+def opts_angle(opts):
+    from cca_opt.fleet.decision import ROUNDABOUT
+
+    return ROUNDABOUT["holonomic"] if opts["roundabout"] == "auto" else opts["roundabout"]
+
+
 def test_the_robots_waiting_for_a_door_queue_beside_it_each_in_its_own_place():
     """passages.take_turns: the robots that must wait queue to their right of the mouth, each at its own place
     (nearest the door first: along its normal, ties by position), every place clear of the zone and of the way out of
     the mouth; and the doorway of 32,
-    where the waiting group stood in the way out before (69 % home), now gets at least 31 of its 32 home."""
+    where the waiting group stood in the way out before (69 % home), and its queue reshuffled (31 of 32 home), now
+    gets all of its 32 home."""
     from cca_opt.fleet.decision import check_decide_options
-    from cca_opt.fleet.passages import QUEUE_PITCH, passages, take_turns
+    from cca_opt.fleet.passages import QUEUE_ACROSS, QUEUE_PITCH, passages, take_turns
     from cca_opt.sim.simulate_fleet import simulate_fleet
 
     walls = [Obstacle.polygon([[-1, 3], [1, 3], [1, 40], [-1, 40]]), Obstacle.polygon([[-1, -40], [1, -40], [1, -3],
@@ -383,10 +449,19 @@ def test_the_robots_waiting_for_a_door_queue_beside_it_each_in_its_own_place():
     assert np.all(np.abs(across) >= pa.half_width + 2 * 1.5 + QUEUE_PITCH * 3.0 * (1 + opts["clearance"]) - 1e-9)
     assert len(np.unique(np.round(spots, 9), axis=0)) == len(spots)  # each its own place
     assert np.all(np.sign(across) == np.sign(across[0]))  # all to the same side: their right
-    first = np.lexsort((pos[1:, 1], pos[1:, 0], np.abs((pos[1:] - pa.m) @ pa.n)))[0]  # nearest along n, then x, y
+    key = np.abs((pos[1:] - pa.m) @ pa.n) + QUEUE_ACROSS * np.abs((pos[1:] - pa.m) @ pa.t)  # the queue's order
+    first = np.lexsort((pos[1:, 1], pos[1:, 0], key))[0]
     assert np.argmin(np.hypot(*(spots - pa.m).T)) == first  # the nearest robot takes the nearest place
+    # robots standing at their places keep them (the places are ranked as the robots are), however long the queue:
+    # the ones sent beyond the approach still wait there
+    many = [[-1.5, 0.0]] + [[7.0 + 3.5 * (k % 4), -4.0 - 4.0 * (k // 4)] for k in range(15)]
+    f = Fleet(np.array(many), np.zeros((16, 2)), goals=[[30.0, 0.0]] + [[-30.0, 0.0]] * 15, radius=1.5, v_max=2.0)
+    places = take_turns(f, walls, opts).waypoints[1:]
+    assert not np.isnan(places).any()
+    there = f.replace(positions=np.concatenate([f.positions[:1], places]))
+    assert np.allclose(take_turns(there, walls, opts).waypoints[1:], places)
     m = simulate_fleet("doorway", "fcca", n=32).metrics
-    assert m["collisions"] == m["obstacle_collisions"] == 0 and m["success_rate"] >= 31 / 32
+    assert m["collisions"] == m["obstacle_collisions"] == 0 and m["success_rate"] == 1.0
 
 
 def test_per_robot_objectives_need_no_padding_and_a_walker_needs_none():

@@ -23,15 +23,23 @@ from .robots import robot_costs
 
 #: Rounds of the right of way: a robot that yields can make the robots in its way yield in turn.
 ROUNDS = 4
+#: On the roadmap's open corridors (``persist``), a yield goes on while the robot that yields is seen heading away
+#: from the one it yields to, its velocity within this cosine of the direction from that robot (faster than the
+#: right of way's speed): the robot with the right of way, moving again, is not stopped again by the other's
+#: turning back (two robots crossing between Blocks' blocks otherwise swap the yield every other step and dither
+#: in place). Measured only there: in open crowds it slows the circles (the circle of 32 at 2.01x, from 1.31x).
+YIELDING_COS = 0.7
 
 
-def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
+def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, persist: bool = False):
     """The fleet with every yielding robot heading away from those it yields to (its waypoint), from its own data.
 
     The rule is applied in rounds: a robot that yields heads away, which can put it in conflict
     with the robots behind it, which then yield to it if it is stuck; at most :data:`ROUNDS`.
     ``only``: the one robot whose waypoint the caller reads (a robot applying the rule from its own view); the
     fleet is returned as it is when that robot yields to nobody, as only a robot that yields gets a waypoint.
+    ``persist``: a yield goes on while the robot that yields is seen heading away (:data:`YIELDING_COS`; the
+    roadmap's open corridors, :func:`cca_opt.fleet.decision._ways`).
     """
     n = len(fleet)
     theta = opts["right_of_way"]
@@ -40,17 +48,20 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     speed = norm(fleet.velocities)
     pref = norm(np.nan_to_num(fleet.preferred_velocities()))
     home = pref <= theta * fleet.v_max
-    slow = fleet.cooperative & fleet.has_goal & (speed <= theta * fleet.v_max) & ~home
-    idx = np.flatnonzero(fleet.cooperative & fleet.has_goal)
+    goal = fleet.cooperative & fleet.has_goal
+    slow = goal & (speed <= theta * fleet.v_max) & ~home
+    idx = np.flatnonzero(goal)
+    moving = goal & ~slow & ~home & persist  # a robot that may be yielding (:data:`YIELDING_COS`)
     if not (slow.any() or (home[idx].any() and not home[idx].all())) or idx.size < 2:
-        return fleet
+        if not moving.any() or idx.size < 2:
+            return fleet
     dt = opts["time_step"]
     if only is not None:  # the one robot read gets a waypoint only if it yields within some pair: else nothing to do
         if not (fleet.cooperative[only] and fleet.has_goal[only]):
             return fleet
         others = idx[idx != only]
         lo, hi = np.minimum(others, only), np.maximum(others, only)  # each pair in the order of the rule below
-        keep, _, _, lo_first = _stalled(fleet, lo, hi, home, slow, radius_margin, dt)
+        keep, _, _, lo_first = _stalled(fleet, lo, hi, home, slow, moving, radius_margin, dt)
         if not np.any(keep & (np.where(lo_first, hi, lo) == only)):
             return fleet
     reach = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), dt, radius_margin)
@@ -58,7 +69,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     if not len(pairs):
         return fleet
     i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
-    keep, p, rr, i_first = _stalled(fleet, i, j, home, slow, radius_margin, dt)
+    keep, p, rr, i_first = _stalled(fleet, i, j, home, slow, moving, radius_margin, dt)
     i, j, p, rr, i_first = i[keep], j[keep], p[keep], rr[keep], i_first[keep]
     if not len(i):
         return fleet
@@ -85,16 +96,21 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None):
     return out
 
 
-def _stalled(fleet, i, j, home, slow, radius_margin, dt):
+def _stalled(fleet, i, j, home, slow, moving, radius_margin, dt):
     """The pairs ``(i, j)`` (``i < j``) whose robot with the right of way is stuck: ``keep, p, rr, i_first``.
 
     The pair's first robot has the right of way, unless it is home and the other is not; the pair is kept
     when that robot is stuck (or one robot is home and the other not: a robot at its goal makes way for one
-    that is not, however fast that one still goes), and the two are within a step's reach.
+    that is not, however fast that one still goes), or the other is yielding to it (seen heading away from it,
+    :data:`YIELDING_COS`), and the two are within a step's reach.
     """
     p = fleet.positions[j] - fleet.positions[i]
     rr = fleet.radius[i] + fleet.radius[j] + radius_margin
     i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
+    giver = np.where(i_first, j, i)
+    away = np.where(i_first[:, None], p, -p)  # from the first robot to the other
+    v = fleet.velocities[giver]
+    yielding = moving[giver] & (np.sum(v * away, axis=1) >= YIELDING_COS * norm(v) * norm(away))
     keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
-                                                                       (home[i] != home[j]))  # fmt: skip
+                                                                       (home[i] != home[j]) | yielding)  # fmt: skip
     return keep, p, rr, i_first

@@ -57,7 +57,7 @@ from .constraints import (
 from .deadlock import ROUNDS, give_way
 from .neighbours import close_pairs, neighbours, pair_reach
 from .obstacles import check_obstacles
-from .passages import take_turns
+from .passages import narrow_passages, take_turns
 from .pieces import PairPieces, obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
 from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
@@ -543,8 +543,11 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
         others = np.ones(perceived.shape[:2], dtype=bool)
         others[np.arange(len(robots)), robots] = False
         same = bool(np.array_equal(perceived[others], np.broadcast_to(fleet.positions, perceived.shape)[others]))
+    # the roundabout turns roadmap robots too where no passage is narrow (the stream's rule governs the others)
+    open_map = bool(fleet.waypoints is not None and obstacles and not narrow_passages(fleet, obstacles, opts))
     if same:  # every robot sees the fleet as it is: one pass serves all
-        return give_way(_roundabout(take_turns(fleet, obstacles, opts), opts), opts, room)
+        road = fleet.waypoints if open_map else None
+        return give_way(_roundabout(take_turns(fleet, obstacles, opts), opts, road), opts, room, persist=open_map)
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     changed = False
     step = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), opts["time_step"])
@@ -566,17 +569,21 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
             seen_v[i] = fleet.velocities[i]
             sub = fleet._moved(near, positions=seen[near], velocities=seen_v[near])
         k = int(np.flatnonzero(near == i)[0])
-        mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts), opts, room + extra, only=k)
+        road = sub.waypoints if open_map else None
+        mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts, road), opts, room + extra, only=k,
+                        persist=open_map)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
     return fleet._moved(waypoints=way) if changed else fleet
 
 
-def _roundabout(fleet, opts):
+def _roundabout(fleet, opts, road=None):
     """The fleet with every goal robot that has a robot close ahead heading ``roundabout`` radians right of its goal.
 
     A robot ahead that leads the way (``opts["roundabout_lead"]``, :data:`ROUNDABOUT_LEAD`: its observed velocity
-    along the robot's goal direction) does not count.
+    along the robot's goal direction) does not count. ``road``: the roadmap's waypoints (where the map has no narrow
+    passage, :func:`_ways`); a robot whose waypoint is still the roadmap's turns about it as about its goal (the
+    lanes of a corridor), where otherwise a robot with a waypoint keeps it.
     """
     alpha = opts["roundabout"]
     if alpha == "auto":  # decide_many resolves it by the robots' kinematics before their points stand in for them
@@ -585,6 +592,14 @@ def _roundabout(fleet, opts):
         return fleet
     p = fleet.positions
     to_goal = np.nan_to_num(fleet.goals - p)
+    far = norm(to_goal)  # the goal's distance (not the waypoint's) decides whether a robot turns
+    free = None  # the robots that may turn: without a waypoint, or (road) with the roadmap's
+    if fleet.waypoints is not None:
+        free = np.isnan(fleet.waypoints).any(axis=1)
+        if road is not None:
+            via = ~free & np.all(fleet.waypoints == road, axis=1)
+            to_goal = np.where(via[:, None], np.nan_to_num(fleet.waypoints - p), to_goal)
+            free |= via
     pairs = close_pairs(p, ROUNDABOUT_NEAR * 2.0 * float(fleet.radius.max()))
     i, j = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])  # both ways
     rel = p[j] - p[i]
@@ -595,9 +610,9 @@ def _roundabout(fleet, opts):
         ahead &= along < lead * fleet.v_max[j]
     blocked = np.zeros(len(fleet), dtype=bool)
     blocked[i[ahead]] = True
-    turn = fleet.cooperative & fleet.has_goal & blocked & (norm(to_goal) > ROUNDABOUT_FAR * fleet.radius)
-    if fleet.waypoints is not None:
-        turn &= np.isnan(fleet.waypoints).any(axis=1)
+    turn = fleet.cooperative & fleet.has_goal & blocked & (far > ROUNDABOUT_FAR * fleet.radius)
+    if free is not None:
+        turn &= free
     if not turn.any():
         return fleet
     c, s_ = math.cos(-alpha), math.sin(-alpha)

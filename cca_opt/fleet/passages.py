@@ -13,7 +13,10 @@ side they head for), which direction has the passage:
 
 A robot that wants to cross the other way yields: it waits clear of the zone, to its right of the
 mouth, in a queue (nearest the passage first, each robot its own place), so that the stream comes
-out past it and finds its way out of the mouth free. Everything in the rule is what every robot
+out past it and finds its way out of the mouth free. The queue's rows run along the wall, one behind
+the other away from it, and its places are ranked in the order the robots are ranked, so that a
+robot at its place keeps its rank (and its place); a robot anywhere in the queue's footprint counts
+as waiting, however long the queue. Everything in the rule is what every robot
 near the passage sees alike, so the robots of a stream agree on who goes; and it changes only where
 robots head (their waypoints), never their safety rows: the safety theorem is untouched.
 """
@@ -30,9 +33,12 @@ from ..pair.geometry import nearest_on_segments, norm
 LANES = 2.0
 #: How far before a passage's mouth a robot that wants to cross counts as waiting for it, in robot diameters.
 APPROACH = 4.0
-#: The waiting robots' queue beside a mouth: rows of this many places, one behind the other away from the wall,
-#: the next row farther along the wall; the places this many robot diameters (with the clearance) apart.
+#: The waiting robots' queue beside a mouth: rows of this many places along the wall, the next row one behind it
+#: away from the wall; the places this many robot diameters (with the clearance) apart.
 QUEUE_DEPTH, QUEUE_PITCH = 3, 1.2
+#: The queue's rank: a waiting robot's distance from the passage along its normal plus this share of its distance
+#: across it (below ``1 / (QUEUE_DEPTH - 1)``: a row before the next, along the wall within a row), the places' order.
+QUEUE_ACROSS = 0.3
 
 
 @dataclass(frozen=True)
@@ -103,8 +109,18 @@ def _passages_of(obstacles, radius: float, clearance: float):
     return _CACHE[key]
 
 
+def narrow_passages(fleet, obstacles, opts) -> tuple[Passage, ...]:
+    """The passages of ``obstacles`` narrow for the goal robots of ``fleet`` (:func:`passages`), cached; () if none."""
+    if not obstacles or not fleet.has_goal.any():
+        return ()
+    goal_robots = np.flatnonzero(fleet.cooperative & fleet.has_goal)
+    if not goal_robots.size:
+        return ()
+    return _passages_of(obstacles, float(fleet.radius[goal_robots].max()), opts.get("clearance", 0.0))
+
+
 def _ranks(pos, wait, side, along) -> np.ndarray:
-    """Each waiting robot's place in its side's queue: nearest the passage first (ties by position), as all see it."""
+    """Each waiting robot's place in its side's queue: least ``|along|`` first (ties by position), as all see it."""
     idx = np.flatnonzero(wait)
     rank = np.zeros(len(idx), dtype=int)
     for s in (-1.0, 1.0):
@@ -121,13 +137,13 @@ def take_turns(fleet, obstacles, opts):
     robot whose goal is not given heads the way it moves). Returns ``fleet`` itself when no passage is
     narrow or nobody must wait.
     """
-    if not opts.get("streams", True) or not obstacles or not fleet.has_goal.any():
+    if not opts.get("streams", True):
+        return fleet
+    ways = narrow_passages(fleet, obstacles, opts)
+    if not ways:
         return fleet
     goal_robots = np.flatnonzero(fleet.cooperative & fleet.has_goal)
     r_max = float(fleet.radius[goal_robots].max())
-    ways = _passages_of(obstacles, r_max, opts.get("clearance", 0.0))
-    if not ways:
-        return fleet
     pos, goals = fleet.positions, fleet.goals
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     changed = False
@@ -139,7 +155,15 @@ def take_turns(fleet, obstacles, opts):
         depth = pa.half_length + 2 * r_max * (1 + opts.get("clearance", 0.0))  # the zone beyond each mouth
         reach = depth + APPROACH * 2 * r_max
         near = fleet.cooperative & fleet.has_goal & (np.abs(across) <= pa.half_width + reach)
-        crossing = near & (heading != 0) & (heading != side) & (np.abs(along) <= reach)  # yet to cross
+        wants = near & (heading != 0) & (heading != side)  # yet to cross
+        pitch = QUEUE_PITCH * 2 * r_max * (1 + opts.get("clearance", 0.0))
+        crossing = wants & (np.abs(along) <= reach)
+        for _ in range(2):  # and the queue's footprint, its rows for those waiting on each side (a robot sent to a
+            # place beyond the reach still waits there, rather than turn back for the door and queue again); two
+            # rounds, not to a fixed point: that pulls the far group in too (the doorway of 32: 72 % home)
+            rows = {s: -(-int(np.sum(crossing & (side == s))) // QUEUE_DEPTH) for s in (-1.0, 1.0)}
+            extent = np.where(side > 0, rows[1.0], rows[-1.0]) * pitch + depth + 2 * r_max
+            crossing = wants & (np.abs(along) <= np.maximum(reach, extent))
         inside = near & (np.abs(along) <= depth) & (np.abs(across) <= pa.half_width + fleet.radius) & (heading != 0)
         inside &= (heading != side) | (np.abs(along) <= pa.half_length + fleet.radius)  # in it, or still leaving it
         if inside.any():  # the direction of the robot farthest along its crossing keeps it
@@ -158,12 +182,14 @@ def take_turns(fleet, obstacles, opts):
         # mouth and the way out of it free
         face = -side[wait][:, None] * pa.n  # toward the passage
         right = np.stack([face[:, 1], -face[:, 0]], axis=1)
-        row, col = np.divmod(_ranks(pos, wait, side, along), QUEUE_DEPTH)  # col: away from the wall; row: along it
-        pitch = QUEUE_PITCH * 2 * r_max * (1 + opts.get("clearance", 0.0))
-        way[wait] = pa.m - face * (depth + fleet.radius[wait][:, None] + (col * pitch)[:, None]) + \
-            right * (pa.half_width + 2 * r_max + ((row + 1) * pitch)[:, None])  # fmt: skip
+        # row: away from the wall; col: along it. Ranked in the places' order, so that a robot keeps its place
+        key = np.abs(along) + QUEUE_ACROSS * np.abs(across)
+        row, col = np.divmod(_ranks(pos, wait, side, key), QUEUE_DEPTH)
+        way[wait] = pa.m - face * (depth + fleet.radius[wait][:, None] + (row * pitch)[:, None]) + \
+            right * (pa.half_width + 2 * r_max + ((col + 1) * pitch)[:, None])  # fmt: skip
         changed = True
     return fleet._moved(waypoints=way) if changed else fleet
 
 
-__all__ = ["APPROACH", "LANES", "QUEUE_DEPTH", "QUEUE_PITCH", "Passage", "passages", "take_turns"]
+__all__ = ["APPROACH", "LANES", "QUEUE_ACROSS", "QUEUE_DEPTH", "QUEUE_PITCH", "Passage", "narrow_passages", "passages",
+           "take_turns"]
