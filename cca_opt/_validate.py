@@ -24,7 +24,7 @@ def vector2(name: str, value) -> np.ndarray:
     return arr
 
 
-def _show(value) -> str:
+def show(value) -> str:
     """``value`` as a reader would write it (a NumPy scalar as its plain number)."""
     if isinstance(value, (np.integer, np.floating, np.bool_)):
         return repr(value.item())
@@ -37,31 +37,31 @@ def real(name: str, value, *, low: float | None = None, strict: bool = True) -> 
     ``strict`` makes the bound exclusive (``value > low``), otherwise inclusive.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ProblemError(f"{name} must be a real number, got {_show(value)}")
+        raise ProblemError(f"{name} must be a real number, got {show(value)}")
     x = float(value)
     if not math.isfinite(x):
-        raise ProblemError(f"{name} must be finite, got {_show(value)}")
+        raise ProblemError(f"{name} must be finite, got {show(value)}")
     if low is not None:
         if strict and not x > low:
-            raise ProblemError(f"{name} must be > {low:g}, got {_show(value)}")
+            raise ProblemError(f"{name} must be > {low:g}, got {show(value)}")
         if not strict and not x >= low:
-            raise ProblemError(f"{name} must be >= {low:g}, got {_show(value)}")
+            raise ProblemError(f"{name} must be >= {low:g}, got {show(value)}")
     return x
 
 
 def integer(name: str, value, *, low: int) -> int:
     """Return ``value`` as an int >= ``low``, or raise."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ProblemError(f"{name} must be an integer >= {low}, got {_show(value)}")
+        raise ProblemError(f"{name} must be an integer >= {low}, got {show(value)}")
     if value < low:
-        raise ProblemError(f"{name} must be an integer >= {low}, got {_show(value)}")
+        raise ProblemError(f"{name} must be an integer >= {low}, got {show(value)}")
     return int(value)
 
 
 def boolean(name: str, value) -> bool:
     """Return ``value`` if it is a bool (``True``/``False``, NumPy's included), or raise."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ProblemError(f"{name} must be True or False, got {_show(value)}")
+        raise ProblemError(f"{name} must be True or False, got {show(value)}")
     return bool(value)
 
 
@@ -73,17 +73,44 @@ def choice(name: str, value, allowed: Iterable[str]) -> str:
     return value
 
 
+def per_robot(name: str, value, n: int, *, low: float | None = None, strict: bool = True,
+              allow_nan: bool = False) -> np.ndarray:  # fmt: skip
+    """``value``, one number or one per robot, as a read-only float array of shape ``(n,)``, or raise.
+
+    Each entry is checked as :func:`real` checks one number (finite, ``> low`` or with ``strict`` False
+    ``>= low``), and a failing one named by its robot, ``name[i]``; ``allow_nan``: NaN passes (not given).
+    The one check of every field of a fleet, a pair's scenario and a unicycle that is per robot.
+    """
+    try:
+        kind = np.asarray(value).dtype.kind
+        arr = None if kind in "bUS" else np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
+    if arr is None:  # bools or texts, which NumPy would read as numbers: the first that is no number, named
+        for i, item in enumerate(np.asarray(value, dtype=object).ravel()):
+            real(f"{name}[{i}]", item)
+        raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}")
+    bad = ~np.isfinite(arr) & ~(allow_nan & np.isnan(arr))
+    if low is not None:
+        bad |= np.isfinite(arr) & ((arr <= low) if strict else (arr < low))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        real(f"{name}[{i}]", float(arr[i]), low=low, strict=strict)  # raises with the message
+    arr.setflags(write=False)
+    return arr
+
+
 def points(name: str, value, n: int | None = None, allow_nan_rows=False) -> np.ndarray:
     """``value`` as a read-only float array of 2-vectors, shape ``(n, 2)`` (any N if ``n`` is None), or raise.
 
     ``allow_nan_rows``: a row of NaN (not given) passes.
     """
+    want = f"({n}, 2)" if n is not None else "(N, 2)"
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ProblemError(f"{name} must be an array of 2-vectors (shape (N, 2)), got {value!r}") from exc
+        raise ProblemError(f"{name} must be an array of 2-vectors (shape {want}), got {value!r}") from exc
     if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
-        want = f"({n}, 2)" if n is not None else "(N, 2)"
         raise ProblemError(f"{name} must have shape {want}, got shape {arr.shape}")
     finite = np.isfinite(arr).all(axis=1)
     if allow_nan_rows:

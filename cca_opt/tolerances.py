@@ -4,7 +4,8 @@ Every tolerance below is relative: a difference ``x - y`` is within ``tol`` when
 ``x - y <= tol * relative_scale(x, y)``, ``relative_scale`` being ``max(1, |x|, |y|, ...)``
 over the values compared (a cost near zero is judged in absolute terms, a large one in
 relative terms). The compiled kernels (:mod:`cca_opt.pair._dual_kernel`) write the same
-scaling inline, since they cannot call Python.
+scaling inline, since they cannot call Python. The decision's two at the end are shares of a physical
+scale instead (a speed limit, a combined radius): how far below zero a number may fall by rounding alone.
 """
 
 from __future__ import annotations
@@ -28,6 +29,15 @@ EXACT_TIE = 1e-12
 #: share of the pair's speed scale ``Vmax_A + Vmax_B`` (:func:`cca_opt.pair.core.own_optima_safe`): the one
 #: judge of "do the robots' own optima collide?" for the pair's solve, the crowd's decision and its right of way.
 SAFE_TOL = 1e-12
+
+#: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact)
+#: (:func:`cca_opt.fleet.decision.decide_many`).
+OVERLAP_TOL = 1e-9
+
+#: A gap below 0 by less than this fraction of the combined radius is contact up to rounding, not overlap:
+#: what the steps before leave (the robot's program keeps its rows to 1e-10 of the speeds)
+#: (:mod:`cca_opt.fleet.pieces`, :mod:`cca_opt.fleet.constraints`).
+CONTACT_SLACK = 1e-9
 
 
 def relative_scale(*values) -> float:

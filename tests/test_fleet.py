@@ -72,6 +72,24 @@ def test_bad_fleets_name_the_robot_and_the_field(fields, match):
         Fleet(**fields)
 
 
+@pytest.mark.parametrize("value,message", [([1.0, -1.0], r"radius\[1\] must be > 0, got -1.0"),
+                                           (True, r"radius\[0\] must be a real number, got True"),
+                                           ([1.0, "a"], r"radius\[1\] must be a real number, got 'a'"),
+                                           ([1.0, 1.0, 1.0], r"radius must be one number or 2 \(one per robot\)"),
+                                           ([1.0, np.inf], r"radius\[1\] must be finite, got inf")])  # fmt: skip
+def test_every_per_robot_field_is_checked_by_one_rule(value, message):
+    """A fleet, a pair's scenario and a unicycle's fields: one check (cca_opt._validate.per_robot), one message."""
+    from cca_opt.sim.scenario import Scenario
+
+    z = np.zeros((2, 2))
+    with pytest.raises(ProblemError, match=message):
+        Fleet(z + [[0, 0], [5, 0]], z, directions=[0, 0], radius=value)
+    with pytest.raises(ProblemError, match=message):
+        Scenario(z + [[0, 0], [5, 0]], z, [0, 0], radius=value)
+    with pytest.raises(ProblemError, match=message.replace("radius", "look_ahead")):
+        Fleet(z + [[0, 0], [5, 0]], z, directions=[0, 0], kinematics="unicycle", headings=0.0, look_ahead=value)
+
+
 @pytest.mark.parametrize(
     "make,match",
     [(lambda: Obstacle.disc([0, 0], 0), "radius"), (lambda: Obstacle.disc([0, np.inf], 1), "centre"),

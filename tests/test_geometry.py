@@ -161,6 +161,24 @@ def test_project_disk(v, r):
         assert np.allclose(p / np.hypot(*p), v / np.hypot(*v))
 
 
+def test_project_disk_is_one_rule_for_one_velocity_and_for_rows_given_their_length_or_not():
+    rng = np.random.default_rng(3)
+    v, r = rng.normal(size=(400, 2)) * 2, rng.uniform(0.1, 3, 400)
+    rows = project_disk(v, r)
+    one = np.array([project_disk(x, float(ri)) for x, ri in zip(v, r)])
+    given = np.array([project_disk(x, float(ri), float(np.hypot(*x))) for x, ri in zip(v, r)])
+    assert np.array_equal(rows, one) and np.array_equal(rows, given)
+    assert np.array_equal(rows, project_disk(v, r, np.hypot(v[:, 0], v[:, 1])))
+
+
+def test_unit_through_numpys_functions_is_the_array_path_bit_for_bit():
+    theta = np.random.default_rng(4).uniform(-10, 10, 500)
+    rows = unit(theta)
+    assert np.array_equal(np.array([unit(float(t), numpy=True) for t in theta]), rows)
+    assert np.array_equal(np.array([unit(t, numpy=True) for t in theta]), rows)  # NumPy's floats too
+    assert np.allclose(np.array([unit(float(t)) for t in theta]), rows, rtol=0, atol=1e-15)  # math's, to the last bit
+
+
 @given(st.tuples(vel, vel, vel, vel), st.floats(0.01, 2.0))
 def test_min_distance_matches_dense_sampling(pv, dt):
     p_a, p_b, v_a, v_b = pv

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..exceptions import BackendNotFound
 from ..options import Option, check_all, nonnegative_or_none, positive_or_none
+from ..pair.geometry import unit
 
 #: RVO2's example parameters (its Circle and Blocks): the units of the fleet scenarios
 #: (:mod:`cca_opt.sim.fleet_scenarios`) and the baselines' defaults.
@@ -82,7 +83,7 @@ class OrcaRobot:
         self.sim.set_agent_max_speed(1, float(scenario.v_max[self.j]))
         self.sim.set_agent_radius(1, float(scenario.radius[self.j]))
         dirs = scenario.directions
-        self.pref = [scenario.v_max[k] * np.array([np.cos(dirs[k]), np.sin(dirs[k])]) for k in (0, 1)]
+        self.pref = [scenario.v_max[k] * unit(dirs[k], numpy=True) for k in (0, 1)]
 
     def query(self, p_self, v_self, p_other, v_other, extra_radius: float = 0.0) -> np.ndarray:
         """The new velocity of this robot."""

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import PIECES, dot
-from .pieces import CONTACT_SLACK
+from ..pair.geometry import PIECES, dot, project_disk
+from ..tolerances import CONTACT_SLACK
 
 SAFETY, WALKER, OBSTACLE, ROOM, INTENT = 0, 1, 2, 3, 4
 #: The tiers' names, in the order the robot's program keeps them.
@@ -226,9 +226,8 @@ def cut_disc_distance(q, n, a, rho):
     """
     q, n = np.asarray(q, dtype=float), np.asarray(n, dtype=float)
     a, rho = np.minimum(np.asarray(a, dtype=float), rho), np.asarray(rho, dtype=float)
-    nq = np.hypot(q[:, 0], q[:, 1])
     on_n = dot(n, q)
-    ball = q * np.minimum(1.0, rho / np.maximum(nq, 1e-300))[:, None]
+    ball = project_disk(q, rho)
     best = np.where(dot(n, ball) <= a * (1 + 1e-12) + 1e-15, np.hypot(*(q - ball).T), np.inf)
     line = q - np.maximum(on_n - a, 0.0)[:, None] * n
     best = np.where(np.hypot(line[:, 0], line[:, 1]) <= rho * (1 + 1e-12) + 1e-15,

@@ -19,6 +19,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 from ..pair.encounter import TIME_STEP
+from ..pair.geometry import project_disk, unit
 from ..status import OVERLAP
 from .constraints import TIERS
 from .decision import check_decide_options, decide_many
@@ -98,10 +99,6 @@ def _unit(x, fallback):
     return x / n if n > 0 else np.asarray(fallback, dtype=float)
 
 
-def _e(theta: float) -> np.ndarray:
-    return np.array([math.cos(theta), math.sin(theta)])
-
-
 def point_goal(goal, position, heading: float, look_ahead: float) -> np.ndarray:
     """The goal of a unicycle's point such that its centre arrives at ``goal``.
 
@@ -113,7 +110,7 @@ def point_goal(goal, position, heading: float, look_ahead: float) -> np.ndarray:
     the point is ``g - p``): the robot then creeps in without turning on the spot.
     """
     g, p = np.asarray(goal, dtype=float), np.asarray(position, dtype=float)
-    e = _e(heading)
+    e = unit(heading)
     return g + look_ahead * _unit(g - p + GOAL_BLEND * look_ahead * e, e)
 
 
@@ -305,7 +302,7 @@ class Controller:
                 raise ProblemError(f"{name}: 'wheels' are (v, omega) of a unicycle with a 'heading'; give 'velocity' "
                                    "(the centre's velocity vector) otherwise")  # fmt: skip
             r["wheels"] = _pair(f"{name}['wheels']", data["wheels"])
-            r["velocity"] = r["wheels"][0] * _e(r["heading"])
+            r["velocity"] = r["wheels"][0] * unit(r["heading"])
         else:
             r["velocity"] = _validate.vector2(f"{name}['velocity']", data["velocity"])
         if r["kinematics"] == "unicycle":
@@ -349,16 +346,16 @@ class Controller:
         r["centre"] = np.asarray(centre, dtype=float)
         if r["kinematics"] == "unicycle":
             ahead, omega = r["look_ahead"], r["omega_max"]
-            r["point"] = r["centre"] + ahead * _e(r["heading"])
+            r["point"] = r["centre"] + ahead * unit(r["heading"])
             vp, delta = self._point_limits(r["v_max"], ahead, omega)
             r["point_v_max"], r["grown"] = vp, r["radius"] + ahead + delta
             if "wheels" in r:
                 v, w = r["wheels"]
                 h = r["heading"]
-                vel = v * _e(h) + ahead * w * np.array([-math.sin(h), math.cos(h)])
+                vel = v * unit(h) + ahead * w * np.array([-math.sin(h), math.cos(h)])
             else:  # the centre's velocity, and the point's turn since the last call
-                before = self._headings.get(r["key"])
-                vel = r["velocity"] if before is None else r["velocity"] + ahead / dt * (_e(r["heading"]) - _e(before))
+                before, h = self._headings.get(r["key"]), r["heading"]
+                vel = r["velocity"] if before is None else r["velocity"] + ahead / dt * (unit(h) - unit(before))
             if "goal" in r:
                 r["point_goal"] = point_goal(r["goal"], r["centre"], r["heading"], ahead)
         else:
@@ -368,7 +365,7 @@ class Controller:
                 r["point_goal"] = r["goal"]
         speed = math.hypot(vel[0], vel[1])
         cap = r["point_v_max"] if r["cooperative"] else max(r["point_v_max"], speed)
-        r["point_velocity"] = vel * (cap / speed) if speed > cap else np.asarray(vel, dtype=float)
+        r["point_velocity"] = project_disk(vel, cap, speed)
         r["point_v_max"] = cap
 
     # ---- the views ----------------------------------------------------------------------------------------------
@@ -539,7 +536,7 @@ class Controller:
                     look_ahead=me["look_ahead"])  # fmt: skip
         if "point_goal" in me:
             info["point_goal"] = me["point_goal"].tolist()
-        return Command(v * _e(me["heading"]), (v, w), status, pieces, neighbours_out, info)
+        return Command(v * unit(me["heading"]), (v, w), status, pieces, neighbours_out, info)
 
     def _wheels(self, velocity, me) -> tuple[float, float]:
         """The wheel commands that take the point to where the decision put it, within the wheel limits."""
@@ -583,7 +580,7 @@ class Controller:
         toward = np.array(away)
         if np.all(toward @ self._move(me, v, w) <= 1e-12):
             return v, w, False
-        e = _e(me["heading"])
+        e = unit(me["heading"])
         best, score = (0.0, 0.0), 0.0
         for sign in (1.0, -1.0):
             if not np.all(toward @ (sign * e) < 0):

@@ -81,7 +81,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, p
     ids = np.unique(np.concatenate([i, j]))  # the robots of the pairs: each one's own optimum is its own data
     at_i, at_j = np.searchsorted(ids, i), np.searchsorted(ids, j)
     for _ in range(ROUNDS):
-        own = robot_costs(out._moved(ids)).own_optima()
+        own = robot_costs(out.moved(ids)).own_optima()
         rel = own[at_i] - own[at_j]
         conflict = ~own_optima_safe(geo, rel, scale)
         if np.array_equal(conflict | gives, gives):
@@ -92,7 +92,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, p
         back = np.flatnonzero(norm(retreat) > 0)
         way = np.full((n, 2), np.nan) if fleet.waypoints is None else fleet.waypoints.copy()
         way[back] = fleet.positions[back] + 1e3 * (fleet.radius[back] / norm(retreat[back]))[:, None] * retreat[back]
-        out = fleet._moved(waypoints=way)
+        out = fleet.moved(waypoints=way)
     return out
 
 

@@ -38,6 +38,7 @@ from ..pair.encounter import TIME_STEP
 from ..pair.geometry import norm
 from ..pair.registry import COMMON_OPTIONS, keep_side
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
+from ..tolerances import OVERLAP_TOL
 from .constraints import (
     CLOCKS,
     OBSTACLE,
@@ -62,8 +63,6 @@ from .pieces import PairPieces, obstacle_pieces, pair_pieces
 from .robot_program import solve_tiers
 from .robots import OBJECTIVES, Fleet, observed_costs, robot_costs
 
-#: A safety row's offset below ``-OVERLAP_TOL Vmax`` means the pair already overlaps (not rounding at contact).
-OVERLAP_TOL = 1e-9
 #: The intent's default room beyond the combined radius, as a fraction of it.
 CLEARANCE = 0.05
 #: The least weight of an intent row (a neighbour at contact); a neighbour a combined radius away or more has 1.
@@ -426,7 +425,7 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     """
     R, n, dt = len(robots), len(fleet), opts["time_step"]
     fleet = _ways(fleet, robots, obstacles, opts, perceived, pair_margin, observed_velocities)
-    observed = fleet if observed_velocities is None else fleet._moved(velocities=observed_velocities)
+    observed = fleet if observed_velocities is None else fleet.moved(velocities=observed_velocities)
     costs = robot_costs(fleet)  # each robot's own; a neighbour's objective not given is inferred from its motion
     # the pairs' programs: each robot its own objective, and its neighbour's as given, or as inferred from its motion
     # (a neighbour's cost holds its velocity as observed: the smoothness term ``w_e |V - v|^2``)
@@ -563,18 +562,18 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
         if len(near) < 2 and not obstacles:
             continue
         if observed_velocities is None:
-            sub = fleet._moved(near, positions=seen[near])
+            sub = fleet.moved(near, positions=seen[near])
         else:  # the others' velocities as observed, its own exact
             seen_v = observed_velocities.copy()
             seen_v[i] = fleet.velocities[i]
-            sub = fleet._moved(near, positions=seen[near], velocities=seen_v[near])
+            sub = fleet.moved(near, positions=seen[near], velocities=seen_v[near])
         k = int(np.flatnonzero(near == i)[0])
         road = sub.waypoints if open_map else None
         mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts, road), opts, room + extra, only=k,
                         persist=open_map)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
-    return fleet._moved(waypoints=way) if changed else fleet
+    return fleet.moved(waypoints=way) if changed else fleet
 
 
 def _roundabout(fleet, opts, road=None):
@@ -620,7 +619,7 @@ def _roundabout(fleet, opts, road=None):
     rot = np.stack([c * g[:, 0] - s_ * g[:, 1], s_ * g[:, 0] + c * g[:, 1]], axis=1)
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     way[turn] = p[turn] + rot
-    return fleet._moved(waypoints=way)
+    return fleet.moved(waypoints=way)
 
 
 def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> np.ndarray:

@@ -61,7 +61,7 @@ def check_risk(risk) -> float:
     r = _validate.real("risk", risk, low=0.0, strict=False)
     if not r < RISK_MAX:
         raise ProblemError(f"risk must be a probability in [0, {RISK_MAX:g}) (0: off; at {RISK_MAX:g} and above "
-                           f"z_(1-risk) <= 0 would shrink the radius), got {_validate._show(risk)}")  # fmt: skip
+                           f"z_(1-risk) <= 0 would shrink the radius), got {_validate.show(risk)}")  # fmt: skip
     return r
 
 

@@ -28,11 +28,11 @@ import numpy as np
 from ..exceptions import BackendNotFound, ProblemError, SolverError
 from ..options import Option, check_all, choice, settings_dict
 from ..pair import registry
-from ..pair.geometry import PIECES, SEPARATION, norm, pair_geometry
-from ..pair.programs import FleetProgram, fleet_program
+from ..pair.geometry import PIECES, SEPARATION, norm, pair_geometry, unit
 from ..pair.registry import COMMON_OPTIONS
 from ..status import INACCURATE, INFEASIBLE, OPTIMAL
 from ..tolerances import relative_scale
+from .joint_program import FleetProgram, fleet_program
 from .obstacles import check_obstacles, obstacle_geometry
 from .pieces import obstacle_pieces, pair_pieces
 from .robots import Fleet, fleet_cost, robot_costs
@@ -394,7 +394,7 @@ def _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls):
         q[0], q[1] = fleet.v_max[it.i] / s, (fleet.v_max[it.j] / s if j >= 0 else 0.0)
         q[2:4] = it.v_other / s
         geo = _item_cone(fleet, it, obstacles, opts)
-        q[4:6], q[6] = np.array([math.cos(geo[0]), math.sin(geo[0])]), math.cos(geo[1])
+        q[4:6], q[6] = unit(geo[0]), math.cos(geo[1])
         q[7] = 0.0 if legs else QUIET
         other = [(p, n, b) for p, n, b in it.pieces if p in ("front", "apart")]
         if other:

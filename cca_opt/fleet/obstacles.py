@@ -20,7 +20,18 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
-from ..pair.geometry import CVO, cone_pieces, dot, inside_convex, nearest_on_segments, norm, pair_geometry, unit, wrap
+from ..pair.geometry import (
+    CVO,
+    cone_pieces,
+    dot,
+    inside_convex,
+    nearest_on_segments,
+    norm,
+    pair_geometry,
+    project_disk,
+    unit,
+    wrap,
+)
 
 
 @dataclass(frozen=True)
@@ -77,9 +88,7 @@ class Obstacle:
         """The obstacle's point nearest to ``p`` (shape (2,)); ``p`` itself if inside."""
         p = np.asarray(p, dtype=float)
         if self.kind == "disc":
-            d = p - self.centre
-            n = float(norm(d))
-            return self.centre.copy() if n == 0 else self.centre + d * min(1.0, self.radius / n)
+            return self.centre + project_disk(p - self.centre, self.radius)
         v = self.vertices
         if self.contains(p):
             return p.copy()

@@ -188,7 +188,7 @@ def take_turns(fleet, obstacles, opts):
         way[wait] = pa.m - face * (depth + fleet.radius[wait][:, None] + (row * pitch)[:, None]) + \
             right * (pa.half_width + 2 * r_max + ((col + 1) * pitch)[:, None])  # fmt: skip
         changed = True
-    return fleet._moved(waypoints=way) if changed else fleet
+    return fleet.moved(waypoints=way) if changed else fleet
 
 
 __all__ = ["APPROACH", "LANES", "QUEUE_ACROSS", "QUEUE_DEPTH", "QUEUE_PITCH", "Passage", "narrow_passages", "passages",

@@ -22,11 +22,8 @@ import numpy as np
 
 from ..pair.core import PiecePrograms, fcca_pieces, stacked
 from ..pair.geometry import PIECES, pair_geometry, tie_order
+from ..tolerances import CONTACT_SLACK
 from .obstacles import obstacle_geometry
-
-#: A gap below 0 by less than this fraction of the combined radius is contact up to rounding, not overlap:
-#: what the steps before leave (the robot's program keeps its rows to 1e-10 of the speeds).
-CONTACT_SLACK = 1e-9
 
 
 @dataclass(frozen=True)

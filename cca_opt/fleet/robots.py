@@ -24,22 +24,6 @@ from ..pair.geometry import dot, norm, project_disk, unit
 ARRIVAL = 1.0
 
 
-def _per_robot(name: str, value, n: int, *, low=None, strict=True, allow_nan=False) -> np.ndarray:
-    """A scalar or one value per robot, as a read-only array of shape (n,), checked per robot."""
-    try:
-        arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
-    except (TypeError, ValueError) as exc:
-        raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
-    bad = ~np.isfinite(arr) & ~(allow_nan & np.isnan(arr))
-    if low is not None:
-        bad |= np.isfinite(arr) & ((arr <= low) if strict else (arr < low))
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        _validate.real(f"{name}[{i}]", float(arr[i]), low=low, strict=strict)  # raises with the message
-    arr.setflags(write=False)
-    return arr
-
-
 def _fill(value, blank):
     """A list of per-robot entries with ``None`` (no such objective) as ``blank``."""
     if isinstance(value, (list, tuple)) and any(v is None for v in value):
@@ -118,16 +102,16 @@ class Fleet:
         setv(self, "velocities", _validate.points("velocities", self.velocities, n))
         for name, low, strict in (("radius", 0.0, True), ("v_max", 0.0, True), ("w_v", 0.0, False),
                                   ("w_e", 0.0, True), ("arrival", 0.0, True)):  # fmt: skip
-            setv(self, name, _per_robot(name, getattr(self, name), n, low=low, strict=strict))
+            setv(self, name, _validate.per_robot(name, getattr(self, name), n, low=low, strict=strict))
         pref = self.v_max if self.pref_speed is None else self.pref_speed
-        setv(self, "pref_speed", _per_robot("pref_speed", pref, n, low=0.0))
+        setv(self, "pref_speed", _validate.per_robot("pref_speed", pref, n, low=0.0))
         coop = np.broadcast_to(np.asarray(self.cooperative), (n,))
         if coop.dtype != bool:
             raise ProblemError(f"cooperative must be True/False or one per robot, got {self.cooperative!r}")
         coop = np.array(coop)
         coop.setflags(write=False)
         setv(self, "cooperative", coop)
-        dirs = None if self.directions is None else _per_robot("directions", _fill(self.directions, np.nan), n,
+        dirs = None if self.directions is None else _validate.per_robot("directions", _fill(self.directions, np.nan), n,
                                                                allow_nan=True)  # fmt: skip
         goals = None if self.goals is None else _validate.points("goals", _fill(self.goals, [np.nan, np.nan]), n,
                                                                  allow_nan_rows=True)  # fmt: skip
@@ -161,7 +145,6 @@ class Fleet:
             omega = 2.0 * self.v_max / self.radius if self.omega_max is None else self.omega_max
             checked = check_unicycle(self.headings, ahead, omega, n)
             for name, arr in zip(("headings", "look_ahead", "omega_max"), checked):
-                arr.setflags(write=False)
                 setv(self, name, arr)
         elif any(x is not None for x in (self.headings, self.look_ahead, self.omega_max)):
             raise ProblemError("headings, look_ahead and omega_max are for kinematics='unicycle'")
@@ -170,7 +153,7 @@ class Fleet:
         if fast.any():  # an observed speed above the limit: the robot cannot move so, so the estimate is taken as the
             # nearest velocity it can have (its projection onto the speed disk; never farther from the truth)
             v = np.array(self.velocities)
-            v[fast] *= (self.v_max[fast] / speed[fast])[:, None]
+            v[fast] = project_disk(v[fast], self.v_max[fast], speed[fast])
             v.setflags(write=False)
             setv(self, "velocities", v)
 
@@ -233,15 +216,23 @@ class Fleet:
         return Fleet(**{k: (v[index] if isinstance(v, np.ndarray) else v) for k, v in
                         ((k, getattr(self, k)) for k in _FIELDS)})  # fmt: skip
 
-    def _moved(self, index=None, **arrays) -> Fleet:
+    def moved(self, index=None, **arrays) -> Fleet:
         """The robots at ``index`` (default all), with new ``positions``, ``velocities`` or ``waypoints``, unchecked.
 
         For the decision's own copies within a step (each robot's view, the liveness rules' waypoints): every
-        field was checked when this fleet was made, and the new arrays are the package's own, of the right
-        shape and finite (a waypoint's row NaN where there is none), the velocities within the limits.
+        field was checked when this fleet was made, and the new arrays must be the caller's own, of the right
+        shape and finite (a waypoint's row NaN where there is none), the velocities within the limits. A
+        user's changed fleet is :meth:`replace`'s, which checks it.
+
+        Parameters
+        ----------
+        index : array_like of int, optional
+            The robots kept, in that order (as :meth:`subset`); every per-robot array is taken at it.
+        positions, velocities, waypoints : array_like, optional
+            The new arrays (of the robots kept); ``waypoints=None`` drops them.
         """
         if not set(arrays) <= {"positions", "velocities", "waypoints"}:
-            raise ValueError(f"_moved changes positions, velocities and waypoints only, got {sorted(arrays)}")
+            raise ValueError(f"moved changes positions, velocities and waypoints only, got {sorted(arrays)}")
         out = object.__new__(Fleet)
         state = out.__dict__
         state.update(self.__dict__)

@@ -23,7 +23,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate
-from ..exceptions import ProblemError
 from ..pair.geometry import unit
 
 
@@ -35,8 +34,7 @@ def _sinc(x):
 def control_points(positions, headings, look_ahead):
     """The points ``q = p + l e(theta)`` a distance ``l`` ahead of each robot."""
     h = np.asarray(headings, dtype=float)
-    return np.asarray(positions, dtype=float) + np.asarray(look_ahead, dtype=float)[:, None] * np.stack(
-        [np.cos(h), np.sin(h)], axis=1)  # fmt: skip
+    return np.asarray(positions, dtype=float) + np.asarray(look_ahead, dtype=float)[:, None] * unit(h)
 
 
 def sagitta(speed, look_ahead, dt):
@@ -216,19 +214,13 @@ def integrate_euler(positions, headings, v, omega, t):
     return p + (v * t)[..., None] * unit(h), h + w * t
 
 
-def check_unicycle(headings, look_ahead, omega_max, n: int):
-    """Headings (finite), ``look_ahead`` and ``omega_max`` (> 0), each one or one per robot, as arrays of ``n``."""
-    out = []
-    for name, value, low in (("headings", headings, None), ("look_ahead", look_ahead, 0.0),
-                             ("omega_max", omega_max, 0.0)):  # fmt: skip
-        try:
-            arr = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
-        except (TypeError, ValueError) as exc:
-            raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
-        for k, x in enumerate(arr):
-            _validate.real(f"{name}[{k}]", float(x), low=low)
-        out.append(arr)
-    return out
+def check_unicycle(headings, look_ahead, omega_max, n: int) -> list[np.ndarray]:
+    """Headings (finite), ``look_ahead`` and ``omega_max`` (> 0), each one or one per robot, as arrays of ``n``.
+
+    Read-only, checked as every per-robot field is (:func:`cca_opt._validate.per_robot`).
+    """
+    return [_validate.per_robot("headings", headings, n), _validate.per_robot("look_ahead", look_ahead, n, low=0.0),
+            _validate.per_robot("omega_max", omega_max, n, low=0.0)]  # fmt: skip
 
 
 __all__ = [

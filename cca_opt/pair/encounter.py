@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import _validate
 from ..exceptions import ProblemError
+from .geometry import unit
 
 #: The control period of the paper's experiments (Table 1) [s]: the default step of a decision, a
 #: :class:`~cca_opt.Controller` and an estimator.
@@ -180,7 +181,7 @@ def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **f
     beta = _validate.real("beta", beta)
     distance = _validate.real("distance", distance, low=0.0)
     e_a = np.array([1.0, 0.0])
-    e_b = np.array([np.cos(beta), np.sin(beta)])
+    e_b = unit(beta, numpy=True)
     base = dict(
         p_a=-distance * e_a,
         p_b=-distance * e_b,

@@ -42,9 +42,17 @@ PIECES = ("left", "right", "front", "apart")
 DEFAULT_SIDE = "right"
 
 
-def unit(theta) -> np.ndarray:
-    """``e(theta) = (cos theta, sin theta)``, vectorised: shape ``theta.shape + (2,)``."""
+def unit(theta, numpy: bool = False) -> np.ndarray:
+    """``e(theta) = (cos theta, sin theta)``, vectorised: shape ``theta.shape + (2,)``.
+
+    An array goes through NumPy's ``cos`` and ``sin``; a Python or NumPy float through :mod:`math`'s (the scalar
+    hot path), or, with ``numpy``, through NumPy's as well. NumPy's may be vectorised code that differs from the
+    C library's in the last bit on some CPUs: ``numpy=True`` keeps a plain-float twin of array code bit for bit
+    that code (:func:`_one_pair`, the analytic backend's one encounter), and a result made with NumPy's as it was.
+    """
     if isinstance(theta, (float, int)):  # the scalar hot path
+        if numpy:
+            return np.array((np.cos(theta), np.sin(theta)))
         return np.array((math.cos(theta), math.sin(theta)))
     theta = np.asarray(theta, dtype=float)
     return np.stack([np.cos(theta), np.sin(theta)], axis=-1)
@@ -84,17 +92,22 @@ def heading(v) -> np.ndarray:
     return np.where(zero, 0.0, np.arctan2(v[..., 1], v[..., 0]))
 
 
-def project_disk(v, radius) -> np.ndarray:
-    """Euclidean projection of ``v`` onto ``{ |V| <= radius }``, vectorised over leading axes."""
+def project_disk(v, radius, length=None) -> np.ndarray:
+    """Euclidean projection of ``v`` onto ``{ |V| <= radius }``, vectorised over leading axes.
+
+    ``v`` is scaled by ``radius / |v|`` where ``|v| > radius``, and kept as it is elsewhere. ``length``: ``|v|``
+    when the caller has computed it already (its own way: ``math.hypot`` may differ from NumPy's in the last
+    bit), else :func:`norm`'s.
+    """
     v = np.asarray(v, dtype=float)
     if v.shape == (2,) and isinstance(radius, (float, int)):  # the scalar hot path
         x, y = float(v[0]), float(v[1])
-        n = float(np.hypot(x, y))
+        n = float(np.hypot(x, y)) if length is None else float(length)
         if n > radius and n > 0:
             k = radius / n
             return np.array((x * k, y * k))
         return v.copy()
-    n = norm(v)
+    n = norm(v) if length is None else np.asarray(length, dtype=float)
     radius = np.asarray(radius, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         scale = np.where(n > radius, radius / np.where(n > 0, n, 1.0), 1.0)
@@ -322,10 +335,9 @@ def _one_pair(px: float, py: float, rr: float, horizon: float, separation: float
     gap = d - rr
     overlap = gap <= 0
     finite = math.isfinite(horizon)
-    axis = np.array((np.cos(phi), np.sin(phi)))
+    axis = unit(phi, numpy=True)
     left, right = phi + alpha - math.pi / 2, phi - alpha + math.pi / 2
-    normals = {"left": np.array((np.cos(left), np.sin(left))), "right": np.array((np.cos(right), np.sin(right))),
-               "front": axis, "apart": axis}  # fmt: skip
+    normals = {"left": unit(left, numpy=True), "right": unit(right, numpy=True), "front": axis, "apart": axis}
     offsets = {"left": 0.0, "right": 0.0, "front": gap / horizon if finite else math.inf, "apart": -separation}
     valid = {"left": not overlap, "right": not overlap, "front": (not overlap) and finite, "apart": overlap}
     return CVO(phi, alpha, d, rr, overlap, horizon, normals, offsets, valid)

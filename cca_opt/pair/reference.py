@@ -20,7 +20,7 @@ import numpy as np
 
 from ..tolerances import TIE_TOL
 from .duality import solve_pieces
-from .geometry import CVO, DEFAULT_SIDE, choose_piece, dot, norm, project_disk
+from .geometry import CVO, DEFAULT_SIDE, choose_piece, dot, norm, project_disk, unit
 from .programs import RELATIVE_PIECES, QuadraticPair, RelativeProgram, quadratic_pair, relative_program
 
 
@@ -106,7 +106,7 @@ def stage2(q: QuadraticPair, v_star: np.ndarray) -> np.ndarray:
 def relative_side(program: RelativeProgram) -> np.ndarray:
     """Exact DCCA stage-1 ``v*`` of one piece."""
     if program.kind == "paper":
-        return program.radius * np.array([np.cos(program.psi), np.sin(program.psi)])
+        return program.radius * unit(program.psi, numpy=True)
     return project_disk_halfplane(program.target, program.radius, program.n, program.b)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from .encounter import Encounter
 from .evaluation import own_optima
-from .geometry import heading
+from .geometry import heading, unit
 
 
 def random_encounter(
@@ -28,7 +28,7 @@ def random_encounter(
 
     def in_disk(radius):
         ang, rad = rng.uniform(-np.pi, np.pi), radius * np.sqrt(rng.uniform())
-        return rad * np.array([np.cos(ang), np.sin(ang)])
+        return rad * unit(ang, numpy=True)
 
     v_a, v_b = in_disk(v_max_a), in_disk(v_max_b)
     d = rng.uniform(*distance)
@@ -43,4 +43,4 @@ def random_encounter(
         direction = rel + 0.95 * alpha * rng.uniform(-1.0, 1.0)
     else:
         direction = rel + np.pi + (np.pi - alpha) * 0.95 * rng.uniform(-1.0, 1.0)
-    return base.replace(p_b=p_a + d * np.array([np.cos(direction), np.sin(direction)]))
+    return base.replace(p_b=p_a + d * unit(direction, numpy=True))

@@ -2,7 +2,7 @@
 
 The backends (:mod:`cca_opt.pair.backends`) are the pair's own, one module per solver. What the fleet's joint
 program (:mod:`cca_opt.fleet.joint`) and the barrier QP (:mod:`cca_opt.baselines.barrier`) use of them is named
-here: a :class:`~cca_opt.pair.programs.FleetProgram` through Clarabel or CVXPY, the joint NLP through IPOPT,
+here: a :class:`~cca_opt.fleet.joint_program.FleetProgram` through Clarabel or CVXPY, the joint NLP through IPOPT,
 and Clarabel's settings and statuses. Each solver is imported only when it is called (an optional extra).
 """
 
@@ -24,9 +24,10 @@ def clarabel_settings(overrides: dict):
 
 
 def solve_fleet_program(backend: str, prog, settings: dict):
-    """``prog`` (a :class:`~cca_opt.pair.programs.FleetProgram`) through ``backend``: ``(x, status, info)``.
+    """``prog`` (a :class:`~cca_opt.fleet.joint_program.FleetProgram`) through ``backend``: ``(x, status, info)``.
 
-    ``backend``: ``clarabel`` or ``cvxpy``; ``info["duals"]``: the program's multipliers.
+    ``backend``: ``clarabel`` or ``cvxpy``; ``info["duals"]``: the program's multipliers. Only ``prog``'s fields
+    are read: the pair does not import the fleet.
     """
     run = {"clarabel": clarabel_.fleet_program, "cvxpy": cvxpy_.fleet_program}[backend]
     return run(prog, settings)

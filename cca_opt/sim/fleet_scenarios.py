@@ -19,6 +19,7 @@ from .. import _validate
 from .._jsonio import read_object
 from ..baselines.orca import RVO2
 from ..exceptions import ProblemError
+from ..fleet.neighbours import close_pairs
 from ..fleet.obstacles import Obstacle, check_obstacles
 from ..fleet.robots import Fleet
 from ..pair.geometry import unit
@@ -87,7 +88,7 @@ class FleetScenario:
         would be the scenario's, not the method's. ``simulate_fleet`` checks every scenario it runs.
         """
         p, r = self.fleet.positions, self.fleet.radius
-        pairs = _close_pairs(p, 2.0 * float(r.max()) if len(r) else 0.0)
+        pairs = close_pairs(p, 2.0 * float(r.max()))  # a k-d tree: memory linear in N
         if len(pairs):
             gap = np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1) - r[pairs[:, 0]] - r[pairs[:, 1]]
             if gap.min() < 0:
@@ -143,15 +144,6 @@ def _goal_fleet(starts, goals, radius=RVO2["radius"], v_max=RVO2["v_max"], pref_
                  pref_speed=pref_speed, arrival=arrival)  # fmt: skip
 
 
-def _close_pairs(points: np.ndarray, within: float) -> np.ndarray:
-    """The index pairs ``(i, j)``, ``i < j``, of points closer than ``within`` (a k-d tree: memory linear in N)."""
-    if len(points) < 2 or within <= 0:
-        return np.empty((0, 2), dtype=int)
-    from scipy.spatial import cKDTree
-
-    return cKDTree(points).query_pairs(within, output_type="ndarray")
-
-
 #: The least gap [m] between two robots' discs at the start of a jittered scenario.
 START_GAP = 0.1
 
@@ -165,7 +157,7 @@ def _jittered(exact: np.ndarray, jitter: float, seed: int, apart: float) -> np.n
     rng = np.random.default_rng(seed)
     starts = exact + rng.normal(0.0, jitter, exact.shape)
     for _ in range(1000):
-        pairs = _close_pairs(starts, apart)
+        pairs = close_pairs(starts, apart)
         if not len(pairs):
             return starts
         close = np.zeros(len(starts), dtype=bool)
@@ -236,7 +228,7 @@ def crossing(n: int = 32, seed: int = 0, groups: int = 2) -> FleetScenario:
     dist = _crossing_dist(side)
     for g in range(groups):
         th = 2 * np.pi * g / 4  # 0, 90, 180, 270 degrees
-        e = np.array([math.cos(th), math.sin(th)])
+        e = unit(th)
         perp = np.array([-e[1], e[0]])
         for off in block:
             p = -dist * e + off[0] * e + off[1] * perp

@@ -15,26 +15,6 @@ from ..pair.geometry import unit
 PAPER_SCENARIOS = {"orthogonal": np.pi / 2, "face_to_face": np.pi, "aslant": 3 * np.pi / 4}
 
 
-def _pair(name: str, value, *, low=None, strict=True) -> np.ndarray:
-    try:
-        items = list(np.broadcast_to(np.asarray(value, dtype=object), (2,)))
-    except ValueError as exc:
-        raise ProblemError(f"{name} must be one number or two (one per robot), got {value!r}") from exc
-    return np.array([_validate.real(f"{name}[{i}]", v, low=low, strict=strict) for i, v in enumerate(items)])
-
-
-def _points(name: str, value) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ProblemError(f"{name} must be two 2-vectors (shape (2, 2)), got {value!r}") from exc
-    if arr.shape != (2, 2):
-        raise ProblemError(f"{name} must have shape (2, 2) (robot, xy), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ProblemError(f"{name} must be finite, got {value!r}")
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Initial state and parameters of a two-robot run; index 0 is robot A, 1 is robot B.
@@ -72,11 +52,11 @@ class Scenario:
 
     def __post_init__(self):
         setv = object.__setattr__
-        setv(self, "positions", _points("positions", self.positions))
-        setv(self, "velocities", _points("velocities", self.velocities))
-        setv(self, "directions", _pair("directions", self.directions))
-        setv(self, "radius", _pair("radius", self.radius, low=0.0))
-        setv(self, "v_max", _pair("v_max", self.v_max, low=0.0))
+        setv(self, "positions", _validate.points("positions", self.positions, 2))
+        setv(self, "velocities", _validate.points("velocities", self.velocities, 2))
+        setv(self, "directions", _validate.per_robot("directions", self.directions, 2))
+        setv(self, "radius", _validate.per_robot("radius", self.radius, 2, low=0.0))
+        setv(self, "v_max", _validate.per_robot("v_max", self.v_max, 2, low=0.0))
         setv(self, "w_v", _validate.real("w_v", self.w_v, low=0.0, strict=False))
         setv(self, "w_e", _validate.real("w_e", self.w_e, low=0.0))
         setv(self, "duration", _validate.real("duration", self.duration, low=0.0))
@@ -111,7 +91,7 @@ class Scenario:
         distance = _validate.real("distance", distance, low=0.0)
         dirs = np.array([0.0, beta])
         e = unit(dirs)
-        v_max_arr = _pair("v_max", v_max, low=0.0)
+        v_max_arr = _validate.per_robot("v_max", v_max, 2, low=0.0)
         return cls(
             positions=-distance * e,
             velocities=v_max_arr[:, None] * e,

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from ..baselines.orca import RVO2, OrcaFleet
 from ..pair.geometry import project_disk, unit
 from ..status import STATUSES
 
@@ -43,7 +44,6 @@ def _median_time(fn, repeats: int) -> float:
 
 def _snapshot(n: int, t: float):
     """RVO2's circle of ``n`` robots at time ``t`` of an ORCA run: a crowded state both methods are timed on."""
-    from ..baselines.orca import OrcaFleet
     from ..sim.fleet_scenarios import get_fleet_scenario
     from ..sim.simulate_fleet import preferred_velocities
 
@@ -61,7 +61,6 @@ def _snapshot(n: int, t: float):
 def fleets(repeats: int) -> dict:
     """The fleet layer's decision times beside ORCA's and the barrier certificates', on the same states."""
     from ..baselines.barrier import BarrierCertificates
-    from ..baselines.orca import RVO2, OrcaFleet
     from ..fleet.decision import decide_many, neighbours
     from ..fleet.joint import solve_fleet
     from ..fleet.robot_program import solve_tiers
@@ -131,7 +130,7 @@ def fleets(repeats: int) -> dict:
     return out
 
 
-def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
+def controller_loop(repeats: int, n: int = 16, dt: float = RVO2["dt"]) -> dict:
     """``Controller.step`` in a user's loop: ``n`` robots swapping on a circle, each its own Controller.
 
     Every step each robot's Controller is given its own state and its neighbours as observed (their
@@ -139,7 +138,6 @@ def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
     robot with the fleet as given and one pyrvo ``do_step`` for the fleet (per agent). Holonomic robots
     and differential drive (omega_max 2 rad/s, IR-SIM's); the first step (the caches' warm-up) is not counted.
     """
-    from ..baselines.orca import OrcaFleet
     from ..fleet.controller import Controller
     from ..fleet.decision import decide
     from ..fleet.robots import Fleet
@@ -157,7 +155,7 @@ def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
         t_ctrl, t_dec, t_orca = [], [], []
         for k in range(steps + 1):
             fleet = Fleet(pos, vel, goals=goals, radius=0.5, v_max=1.0)
-            orca = OrcaFleet(fleet, (), dt, 15.0, 10, 10.0)
+            orca = OrcaFleet(fleet, (), dt, RVO2["neighbour_dist"], RVO2["max_neighbours"], RVO2["horizon"])
             start = time.perf_counter()
             orca.step(fleet.positions, fleet.velocities, fleet.preferred_velocities())
             t_orca.append((time.perf_counter() - start) / n)
@@ -182,7 +180,7 @@ def controller_loop(repeats: int, n: int = 16, dt: float = 0.25) -> dict:
                 if kin == "unicycle":
                     v, w = c.wheels
                     head[i] += w * dt
-                    vel[i] = v * np.array([math.cos(head[i]), math.sin(head[i])])
+                    vel[i] = v * unit(head[i])
                 else:
                     vel[i] = c.velocity
                 pos[i] = pos[i] + vel[i] * dt
@@ -220,7 +218,6 @@ def scaling(repeats: int, sizes=SCALING_SIZES) -> dict:
 
     The fitted exponent ``b`` of ``t ~ N^b`` (least squares on the logs, N >= 64) of each.
     """
-    from ..baselines.orca import RVO2, OrcaFleet
     from ..fleet.decision import decide_many
     from ..sim.simulate_fleet import preferred_velocities
 

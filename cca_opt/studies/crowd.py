@@ -130,7 +130,13 @@ def run(preset: str | dict = "quick", executor=None) -> dict:
             "scaling": scaling(rows), "targets": targets(rows)}
 
 
-def _agg(rows) -> dict:
+def aggregate(rows) -> dict:
+    """Runs of one family, size and method as one summary row (:func:`summary`; the noisy benchmark's too).
+
+    Success and step time averaged, deadlocks and contacts summed, the worst penetration, separation, makespan and
+    p99 decision time, the median of the runs' median decision times, the other ratios averaged where finite.
+    """
+
     def mean(key):
         vals = [r[key] for r in rows if r[key] is not None and np.isfinite(r[key])]
         return float(np.mean(vals)) if vals else math.nan
@@ -160,7 +166,7 @@ def summary(rows) -> dict:
         for label in METHODS:
             sel = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == label]
             if sel:
-                out.setdefault(fam, {}).setdefault(str(n), {})[label] = _agg(sel)
+                out.setdefault(fam, {}).setdefault(str(n), {})[label] = aggregate(sel)
     return out
 
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .crowd import _agg, header_text, row_text, run_all, targets_text
+from .crowd import aggregate, header_text, row_text, run_all, targets_text
 from .targets import judge
 from .tasks import fleet_task
 
@@ -118,7 +118,7 @@ def summary(rows) -> dict:
                 sel = [r for r in rows if r["family"] == fam and r["n"] == n and r["label"] == label
                        and r["condition"] == cond]  # fmt: skip
                 if sel:
-                    out.setdefault(fam, {}).setdefault(str(n), {}).setdefault(cond, {})[label] = _agg(sel)
+                    out.setdefault(fam, {}).setdefault(str(n), {}).setdefault(cond, {})[label] = aggregate(sel)
     return out
 
 

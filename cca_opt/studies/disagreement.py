@@ -36,7 +36,7 @@ def dense_scene(seed: int):
     while len(pos) < n:  # each new robot 0-0.6 m from one already placed, clear of every other
         k = int(rng.integers(len(pos)))
         th = rng.uniform(0, 2 * np.pi)
-        p = pos[k] + (radius[k] + radius[len(pos)] + rng.uniform(1e-3, 0.6)) * np.array([np.cos(th), np.sin(th)])
+        p = pos[k] + (radius[k] + radius[len(pos)] + rng.uniform(1e-3, 0.6)) * unit(th, numpy=True)
         if all(np.hypot(*(p - q)) > radius[m] + radius[len(pos)] + 1e-3 for m, q in enumerate(pos)):
             pos.append(p)
     pos = np.array(pos)
@@ -49,7 +49,7 @@ def dense_scene(seed: int):
     centre = pos.mean(axis=0)
     for _ in range(int(rng.integers(0, 3))):  # a disc or a square beyond the crowd's edge, 0-0.6 m off it
         th = rng.uniform(0, 2 * np.pi)
-        e = np.array([np.cos(th), np.sin(th)])
+        e = unit(th, numpy=True)
         edge = np.max((pos - centre) @ e + radius)
         size = rng.uniform(0.3, 2.0)
         c = centre + (edge + size + rng.uniform(0.01, 0.6)) * e

@@ -86,7 +86,7 @@ def crowds_page(res: dict, full: bool = False) -> str:
     lines += _parameter_lines(res)
     for fam, sizes in res["summary"].items():
         lines += ["", f"## {fam}", "", "| N | method | runs | success | deadlocked | contacts | max penetration "
-                  "| min separation | makespan / ideal | decision |",
+                  "| min separation (share of R_i + R_j) | makespan / ideal | decision |",
                   "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
         for n, methods in sizes.items():
             for label, a in methods.items():
@@ -144,7 +144,7 @@ def noise_page(res: dict) -> str:
     lines += _parameter_lines(res)
     for fam, sizes in res["summary"].items():
         lines += ["", f"## {fam}", "", "| N | condition | method | runs | success | contacts | max penetration "
-                  "| min separation | makespan / ideal | decision |",
+                  "| min separation (share of R_i + R_j) | makespan / ideal | decision |",
                   "| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
         for n, conds in sizes.items():
             for cond, methods in conds.items():

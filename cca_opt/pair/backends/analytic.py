@@ -40,8 +40,7 @@ def candidates(E, geo) -> dict:
         for side in SIDES:
             delta = float(wrap(theta - geo.edge_heading(side))) if math.isfinite(theta) else 0.0
             a, b = E.r_a - delta, E.r_b - delta
-            out[side] = (E.v_max_a * np.array((np.cos(a), np.sin(a))), E.v_max_b * np.array((np.cos(b), np.sin(b))),
-                         delta)  # fmt: skip
+            out[side] = (E.v_max_a * unit(a, numpy=True), E.v_max_b * unit(b, numpy=True), delta)
         return out
     defined = np.isfinite(theta)
     out = {}
