@@ -4,8 +4,9 @@ Every tolerance below is relative: a difference ``x - y`` is within ``tol`` when
 ``x - y <= tol * relative_scale(x, y)``, ``relative_scale`` being ``max(1, |x|, |y|, ...)``
 over the values compared (a cost near zero is judged in absolute terms, a large one in
 relative terms). The compiled kernels (:mod:`cca_opt.pair._dual_kernel`) write the same
-scaling inline, since they cannot call Python. The decision's two at the end are shares of a physical
-scale instead (a speed limit, a combined radius): how far below zero a number may fall by rounding alone.
+scaling inline, since they cannot call Python. The decision's two after them are shares of a physical
+scale instead (a speed limit, a combined radius): how far below zero a number may fall by rounding alone;
+the last, the contact judge's, is in metres.
 """
 
 from __future__ import annotations
@@ -38,6 +39,11 @@ OVERLAP_TOL = 1e-9
 #: what the steps before leave (the robot's program keeps its rows to 1e-10 of the speeds)
 #: (:mod:`cca_opt.fleet.pieces`, :mod:`cca_opt.fleet.constraints`).
 CONTACT_SLACK = 1e-9
+
+#: The simulators' contact judge, pair and fleet alike (:mod:`cca_opt.sim.records`): a closest approach over a
+#: step (continuous in time, :func:`cca_opt.pair.geometry.min_distance`) below the combined radius by more than
+#: this counts as a contact [m]; the CCA's answers graze the CVO's edge, so a noise-free pass is tangent to it.
+CONTACT_TOL = 1e-6
 
 
 def relative_scale(*values) -> float:

@@ -20,6 +20,7 @@ from .._jsonio import jsonable
 from ..exceptions import ProblemError
 from ..fleet.neighbours import close_pairs, pair_reach
 from ..pair.geometry import min_distance, norm, unit
+from ..tolerances import CONTACT_TOL
 
 #: Keys of ``SimResult.metrics``.
 METRIC_KEYS = (
@@ -44,9 +45,6 @@ METRIC_KEYS = (
     "final_heading_error_b",
 )
 
-#: A closest approach below ``R_A + R_B`` by more than this counts as a collision [m]:
-#: the CCA's answers graze the CVO's edge, so a noise-free pass is tangent to contact.
-CONTACT_TOL = 1e-6
 
 @dataclass
 class Trajectory:
