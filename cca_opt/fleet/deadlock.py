@@ -52,9 +52,8 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, p
     slow = goal & (speed <= theta * fleet.v_max) & ~home
     idx = np.flatnonzero(goal)
     moving = goal & ~slow & ~home & persist  # a robot that may be yielding (:data:`YIELDING_COS`)
-    if not (slow.any() or (home[idx].any() and not home[idx].all())) or idx.size < 2:
-        if not moving.any() or idx.size < 2:
-            return fleet
+    if idx.size < 2 or not (slow.any() or (home[idx].any() and not home[idx].all()) or moving.any()):
+        return fleet
     dt = opts["time_step"]
     if only is not None:  # the one robot read gets a waypoint only if it yields within some pair: else nothing to do
         if not (fleet.cooperative[only] and fleet.has_goal[only]):
@@ -107,10 +106,12 @@ def _stalled(fleet, i, j, home, slow, moving, radius_margin, dt):
     p = fleet.positions[j] - fleet.positions[i]
     rr = fleet.radius[i] + fleet.radius[j] + radius_margin
     i_first = np.where(home[i] != home[j], home[j], first_is_a(fleet.positions[i], fleet.positions[j]))
-    giver = np.where(i_first, j, i)
-    away = np.where(i_first[:, None], p, -p)  # from the first robot to the other
-    v = fleet.velocities[giver]
-    yielding = moving[giver] & (np.sum(v * away, axis=1) >= YIELDING_COS * norm(v) * norm(away))
+    yielding = False
+    if moving.any():
+        giver = np.where(i_first, j, i)
+        away = np.where(i_first[:, None], p, -p)  # from the first robot to the other
+        v = fleet.velocities[giver]
+        yielding = moving[giver] & (np.sum(v * away, axis=1) >= YIELDING_COS * norm(v) * norm(away))
     keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
                                                                        (home[i] != home[j]) | yielding)  # fmt: skip
     return keep, p, rr, i_first

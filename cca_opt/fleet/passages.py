@@ -111,10 +111,8 @@ def _passages_of(obstacles, radius: float, clearance: float):
 
 def narrow_passages(fleet, obstacles, opts) -> tuple[Passage, ...]:
     """The passages of ``obstacles`` narrow for the goal robots of ``fleet`` (:func:`passages`), cached; () if none."""
-    if not obstacles or not fleet.has_goal.any():
-        return ()
     goal_robots = np.flatnonzero(fleet.cooperative & fleet.has_goal)
-    if not goal_robots.size:
+    if not obstacles or not goal_robots.size:
         return ()
     return _passages_of(obstacles, float(fleet.radius[goal_robots].max()), opts.get("clearance", 0.0))
 

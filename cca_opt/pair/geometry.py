@@ -192,20 +192,27 @@ class CVO:
                 out[p] = np.where(self.valid[p], val, np.inf)
         return out
 
-    def penetration(self, v):
-        """Distance from ``v`` to the admissible set, the union of the pieces (0 outside the CVO)."""
+    def _least(self, v):
+        """The least of :meth:`values` over the pieces: a float for one velocity, else an array."""
         vals = self.values(v)
         if isinstance(vals["left"], float):
-            return max(0.0, min(vals.values()))
-        out = np.maximum(0.0, np.minimum.reduce([vals[p] for p in PIECES]))
+            return min(vals.values())
+        return np.minimum.reduce([vals[p] for p in PIECES])
+
+    def penetration(self, v):
+        """Distance from ``v`` to the admissible set, the union of the pieces (0 outside the CVO)."""
+        least = self._least(v)
+        if isinstance(least, float):
+            return max(0.0, least)
+        out = np.maximum(0.0, least)
         return float(out) if out.ndim == 0 else out
 
     def contains(self, v):
         """Whether ``v`` lies in no piece: a collision is predicted."""
-        vals = self.values(v)
-        if isinstance(vals["left"], float):
-            return min(vals.values()) > 0.0
-        out = np.minimum.reduce([vals[p] for p in PIECES]) > 0.0
+        least = self._least(v)
+        if isinstance(least, float):
+            return least > 0.0
+        out = least > 0.0
         return bool(out) if out.ndim == 0 else out
 
     def holds(self, v, tol=0.0):
@@ -214,10 +221,10 @@ class CVO:
         ``holds(v)`` is the closure of ``not contains(v)``; the own optima's judge is
         :func:`cca_opt.pair.core.own_optima_safe`.
         """
-        vals = self.values(v)
-        if isinstance(vals["left"], float):
-            return min(vals.values()) <= float(tol)
-        out = np.minimum.reduce([vals[p] for p in PIECES]) <= tol
+        least = self._least(v)
+        if isinstance(least, float):
+            return least <= float(tol)
+        out = least <= tol
         return bool(out) if out.ndim == 0 else out
 
     def piece_of(self, v, prefer: str = DEFAULT_SIDE, tol: float = 0.0) -> str | None:
