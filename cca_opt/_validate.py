@@ -82,14 +82,25 @@ def per_robot(name: str, value, n: int, *, low: float | None = None, strict: boo
     The one check of every field of a fleet, a pair's scenario and a unicycle that is per robot.
     """
     try:
-        kind = np.asarray(value).dtype.kind
-        arr = None if kind in "bUS" else np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+        given = np.asarray(value)
+        arr = None
+        if given.dtype.kind not in "bUS":
+            given = np.asarray(given, dtype=float)
+            if given.shape == (n,):
+                arr = given.copy()
+            elif given.ndim == 0:
+                arr = np.full(n, given)
+            else:
+                arr = np.array(np.broadcast_to(given, (n,)))
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}") from exc
     if arr is None:  # bools or texts, which NumPy would read as numbers: the first that is no number, named
         for i, item in enumerate(np.asarray(value, dtype=object).ravel()):
             real(f"{name}[{i}]", item)
         raise ProblemError(f"{name} must be one number or {n} (one per robot), got {value!r}")
+    if np.isfinite(arr).all() and (low is None or ((arr > low) if strict else (arr >= low)).all()):  # the usual case
+        arr.setflags(write=False)
+        return arr
     bad = ~np.isfinite(arr) & ~(allow_nan & np.isnan(arr))
     if low is not None:
         bad |= np.isfinite(arr) & ((arr <= low) if strict else (arr < low))

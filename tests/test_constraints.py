@@ -91,6 +91,14 @@ def test_the_axis_error_bounds_every_truth_within_the_error_and_is_reached(d, fr
     assert abs(np.hypot(*(tangent / np.hypot(*tangent) - [1.0, 0.0])) - e) <= 1e-9
 
 
+def test_the_axis_error_keeps_its_digits_for_small_errors():
+    """2 sin(asin(s) / 2) to the last digits from s = 1e-15 to nearly 1: the form sqrt(2 - 2 cos) gave 0 below 1e-8,
+    which let the latency bound fall short of a neighbour's motion (a case hypothesis found: 1e-10 m at 1 m)."""
+    s = np.geomspace(1e-15, 0.999, 400)
+    exact = 2.0 * np.sin(0.5 * np.arcsin(s))
+    assert np.allclose(C.axis_error(np.ones_like(s), s), exact, rtol=1e-14, atol=0.0)
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.floats(0.0, 1.8), st.floats(0.0, 2.5), st.floats(0.2, 2.0), st.integers(0, 2**32 - 1))
 def test_the_chords_lie_inside_the_cone_row_and_keep_rest(e, beta_frac, vm, seed):

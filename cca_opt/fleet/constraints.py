@@ -75,9 +75,9 @@ class HalfPlanes:
         src = np.empty(m, dtype=object)
         if source is not None:
             src[:] = list(source) if not isinstance(source, tuple) else [source] * m
+        each = lambda x, kind: np.full(m, x, dtype=kind) if np.ndim(x) == 0 else np.array(x, dtype=kind).reshape(m)  # noqa: E731
         return cls(robot, np.asarray(a, dtype=float).reshape(m, 2), np.asarray(beta, dtype=float).reshape(m),
-                   np.broadcast_to(np.asarray(tier, dtype=int), (m,)).copy(),
-                   np.broadcast_to(np.asarray(weight, dtype=float), (m,)).copy(), src)  # fmt: skip
+                   each(tier, int), each(weight, float), src)  # fmt: skip
 
     @classmethod
     def concat(cls, parts) -> HalfPlanes:
@@ -209,10 +209,12 @@ def axis_error(d, delta):
 
     The true relative position lies in the disc of radius ``delta`` round the estimate ``p``, ``|p| = d``; its
     direction is at most ``asin(delta / d)`` from ``p``'s, so ``|u - u_true| <= 2 sin(asin(delta / d) / 2)``;
-    2 (any direction) when the disc holds the origin.
+    2 (any direction) when the disc holds the origin. Computed as ``s sqrt(2 / (1 + sqrt(1 - s^2)))``,
+    ``s = delta / d``: the same number without the cancellation of ``sqrt(2 - 2 cos)``, which loses digits as ``s``
+    falls (0 below ``s = 1e-8``: a bound then too small).
     """
     s = np.minimum(np.asarray(delta, dtype=float) / np.maximum(d, 1e-300), 1.0)
-    return np.where(s < 1.0, np.sqrt(np.maximum(2.0 - 2.0 * np.sqrt(np.maximum(1.0 - s * s, 0.0)), 0.0)), 2.0)
+    return np.where(s < 1.0, s * np.sqrt(2.0 / (1.0 + np.sqrt(np.maximum(1.0 - s * s, 0.0)))), 2.0)
 
 
 def cut_disc_distance(q, n, a, rho):

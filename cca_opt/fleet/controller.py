@@ -47,6 +47,8 @@ NEIGHBOUR_FIELDS = ("position", "heading", "velocity", "wheels", "goal", "direct
 GOAL_BLEND = 0.1
 #: The robot's own key in the Controller's memory of headings (no neighbour's id is this object).
 _OWN = object()
+#: A neighbour as a sensor observes it: the fields :meth:`Controller._observed` checks at once.
+_SENSED = frozenset({"position", "velocity", "radius", "v_max", "id"})
 #: How each neighbour is presented to the decision (``Command.info["views"]``).
 VIEWS = ("points", "centres", "contact", "overlap")
 
@@ -329,6 +331,40 @@ class Controller:
         r["id"] = data.get("id")
         return r
 
+    def _observed(self, neighbours) -> list | None:
+        """The neighbours as :meth:`_robot` reads them, checked at once where each is what a sensor gives, else None.
+
+        The common case, holonomic robots observed as ``position``, ``velocity`` and optionally ``radius``,
+        ``v_max`` and ``id`` (plain numbers): every value is the one :meth:`_robot` would give. Anything else, or
+        anything :meth:`_robot` would refuse, is left to it (None), which names the field.
+        """
+        if self.kinematics != "holonomic" or not neighbours:
+            return None
+        try:
+            if not all(type(nb) is dict and nb.keys() <= _SENSED for nb in neighbours):
+                return None
+            par = self.params
+            radius = [nb.get("radius", par["radius"]) for nb in neighbours]
+            v_max = [nb.get("v_max", par["v_max"]) for nb in neighbours]
+            if not all(type(x) in (float, int) for x in radius + v_max):
+                return None
+            with np.errstate(all="ignore"):
+                pos = np.array([nb["position"] for nb in neighbours], dtype=float)
+                vel = np.array([nb["velocity"] for nb in neighbours], dtype=float)
+                lim = np.array([radius, v_max], dtype=float)
+        except (KeyError, TypeError, ValueError, OverflowError):
+            return None
+        k = len(neighbours)
+        if pos.shape != (k, 2) or vel.shape != (k, 2) or not (np.isfinite(pos).all() and np.isfinite(vel).all()
+                                                              and np.isfinite(lim).all() and (lim > 0).all()):
+            return None
+        pos.setflags(write=False)
+        vel.setflags(write=False)
+        w_v, w_e, arrival = par["w_v"], par["w_e"], par["arrival"]
+        return [{"position": pos[m], "kinematics": "holonomic", "radius": float(radius[m]), "v_max": float(v_max[m]),
+                 "w_v": w_v, "w_e": w_e, "pref_speed": float(v_max[m]), "arrival": arrival, "cooperative": True,
+                 "velocity": vel[m], "id": nb.get("id")} for m, nb in enumerate(neighbours)]  # fmt: skip
+
     def _point_limits(self, v_max: float, ahead: float, omega: float) -> tuple[float, float]:
         """A unicycle's point speed limit and the sagitta its disc is grown by (0 for ``euler``), cached."""
         key = (v_max, ahead, omega)
@@ -457,7 +493,10 @@ class Controller:
             A field missing, unknown or out of range (the message names it), or two neighbours with one id.
         """
         me = self._robot("own", own, OWN_FIELDS, own=True)
-        others = [self._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False) for k, nb in enumerate(neighbours)]
+        others = self._observed(neighbours)
+        if others is None:  # one at a time, each field checked and named
+            others = [self._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False)
+                      for k, nb in enumerate(neighbours)]  # fmt: skip
         ids = [r["id"] if r["id"] is not None else k for k, r in enumerate(others)]
         seen: dict = {}
         for k, i in enumerate(ids):
