@@ -291,3 +291,30 @@ def test_controllers_fed_only_noisy_observations_keep_apart_judged_from_the_trut
     met, left = _noisy_swap(roundabout=0.0)
     assert met >= 1.0 and np.all(left < 0.1), (met, left)
     assert _noisy_swap(risk=0.0, roundabout=0.0)[0] < 1.0  # the inflation is what keeps them apart
+
+
+def test_neighbours_read_at_once_are_what_the_one_at_a_time_reading_gives_and_bad_ones_are_named():
+    """Controller._observed, the common case read in one pass (holonomic neighbours as a sensor gives them), gives
+    exactly the fields _robot gives one at a time; anything else falls to _robot, which names the field."""
+    from cca_opt.fleet.controller import NEIGHBOUR_FIELDS
+
+    rng = np.random.default_rng(3)
+    ctrl = Controller(radius=0.4, v_max=1.2, dt=0.1)
+    nbrs = [{"position": rng.normal(size=2).tolist(), "velocity": tuple(rng.normal(size=2)), "id": k}
+            for k in range(5)]  # fmt: skip
+    nbrs[1]["radius"], nbrs[2]["v_max"], nbrs[3]["position"] = 0.3, 2, np.array([1.0, 2.0])
+    fast = ctrl._observed(nbrs)
+    slow = [ctrl._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False) for k, nb in enumerate(nbrs)]
+    assert fast is not None and len(fast) == len(slow)
+    for f, s in zip(fast, slow):
+        assert f.keys() == s.keys()
+        for key in f:
+            assert np.array_equal(f[key], s[key]) and type(f[key]) is type(s[key]), key
+    own = {"position": [0.0, -3.0], "velocity": [0.0, 0.0], "goal": [0.0, 3.0]}
+    for bad, field in (({"radius": True}, "radius"), ({"radius": -1.0}, "radius"), ({"v_max": "1"}, "v_max"),
+                       ({"position": [np.nan, 0.0]}, "position"), ({"velocity": [1.0, 2.0, 3.0]}, "velocity"),
+                       ({"colour": "red"}, "colour")):  # fmt: skip
+        given = [dict(nbrs[0]), {**nbrs[4], **bad}]
+        assert ctrl._observed(given) is None
+        with pytest.raises(ProblemError, match=rf"neighbours\[1\].*{field}"):
+            ctrl.step(own, given)
