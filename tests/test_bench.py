@@ -12,6 +12,7 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(bench, "MEMORY", {"fcca/grid-16": ("fcca", 16), "dcca/grid-64": ("dcca", 64)})
     monkeypatch.setattr(bench, "SLOW", {"fcca/grid-24": ("fcca", "grid", {"resolution": 24})})
     monkeypatch.setattr(bench, "SCALING_SIZES", (16, 64, 128))
+    monkeypatch.setattr(bench_fleet, "ESTIMATOR_RUN", {"n": 8, "seeds": 1, "duration": 3.0})
     res = bench.run(n_encounters=4, repeats=1, cold=False)  # the first calls with the installed cache only
     d = res["decisions"]
     assert set(d) >= set(bench.CONFIGS) | {"fcca/grid-24", "orca/pyrvo query"}
@@ -36,9 +37,11 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
     first = res["first_calls"]["warm cache"]  # a fresh process's first calls, apart from the steady state
     assert set(first) == set(bench.FIRST_CALLS) and all(t > 0 for t in first.values())
     assert first["its second call"] < first["first decide_many, 8 robots"]
+    e = res["fleets"]["estimator"]  # the trackers' cost: two medians of the same runs' steps, and their quotient
+    assert e["kalman"] > 0 and e["none"] > 0 and e["ratio"] == pytest.approx(e["kalman"] / e["none"])
     text = bench.format_tables(res)
     for fragment in ("/grid-32", "/ORCA", "Targets", "solve_many", "Where a decision's time goes", "stage by stage",
-                     "Scaling: one crowd step against N", "First calls in a fresh process"):
+                     "Scaling: one crowd step against N", "First calls in a fresh process", "Kalman trackers / none"):
         assert fragment in text
     json.dumps(res)  # every number is serialisable
 

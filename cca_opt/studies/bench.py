@@ -322,6 +322,8 @@ def ratios(res: dict) -> dict:
         out["decide, 10 neighbours / ORCA agent-step"] = (f["one_robot"]["ratio_to_orca"], True)
         out["250-robot step / pyrvo do_step"] = (f["fleet_step"]["ratio_to_orca"], True)
         out["solve_fleet N=20 / barrier QP"] = (f["joint_20"]["ratio"], True)
+        if "estimator" in f:
+            out["crowd step, Kalman trackers / none"] = (f["estimator"]["ratio"], True)
         for kin in ("holonomic", "unicycle"):
             c = f.get("controller", {}).get(kin)
             if c:
@@ -341,7 +343,8 @@ def targets(res: dict) -> list[dict]:
                         ("scca/analytic / ORCA query", 2.0), ("decide, 10 neighbours / ORCA agent-step", 20.0),
                         ("250-robot step / pyrvo do_step", 3.0), ("solve_fleet N=20 / barrier QP", 1.0),
                         ("Controller.step (holonomic) / decide", 1.0),
-                        ("Controller.step (unicycle) / decide", 1.0)):  # fmt: skip
+                        ("Controller.step (unicycle) / decide", 1.0),
+                        ("crowd step, Kalman trackers / none", 1.5)):  # fmt: skip
         if name in r:
             rows.append((f"{name} <= {limit:g}", r[name][0], "x", limit, "<="))
     return [judge(*row) for row in rows]
@@ -509,6 +512,12 @@ def format_tables(res: dict) -> str:
                 lines.append(f"    {kin:<10} step {t(k['step'])}, decide {t(k['decide'])} "
                              f"({k['ratio_to_decide']:.2f}x), ORCA agent-step {t(k['orca_agent_step'])} "
                              f"({k['ratio_to_orca']:.0f}x)")  # fmt: skip
+    e = (res.get("fleets") or {}).get("estimator")
+    if e:
+        lines.append(f"  a crowd step with each robot's Kalman trackers (circle of {e['robots']}, the paper's noise, "
+                     f"{e['seeds']} seeds, the first {e['duration']:g} s), per agent-step with the perception: "
+                     f"{_fmt_time(e['kalman']).strip()}, without them {_fmt_time(e['none']).strip()} "
+                     f"({e['ratio']:.2f}x; noise-free {_fmt_time(e['noise_free']).strip()})")  # fmt: skip
     if "scaling" in res:
         sc = res["scaling"]
         lines += ["", f"Scaling: one crowd step against N at a fixed density ({sc['spacing']:g} m grid, 15 m neighbour "

@@ -127,6 +127,33 @@ def fleets(repeats: int) -> dict:
                        "ratio": joint / barrier, "rows": sol.extras["items"],
                        "solver_time": float(sum(c["time"] for c in sol.extras["solver_calls"]))}  # fmt: skip
     out["controller"] = controller_loop(repeats)
+    out["estimator"] = estimator_cost(**ESTIMATOR_RUN)
+    return out
+
+
+#: The estimator's figure: the circle's size, the seeds and the simulated seconds of each run.
+ESTIMATOR_RUN = {"n": 16, "seeds": 3, "duration": 25.0}
+
+
+def estimator_cost(n: int, seeds: int, duration: float) -> dict:
+    """A crowd's step with each robot's Kalman trackers against the same step without them (the paper's noise).
+
+    The circle of ``n`` under the paper's noise (``sigma = 0.05 l^2``), ``seeds`` runs each way, the first
+    ``duration`` seconds: the medians over every step of the decision's time per agent-step, the perception
+    (the noisy views and the estimators) included; and the noise-free run's, for scale.
+    """
+    import dataclasses
+
+    from ..sim.fleet_scenarios import get_fleet_scenario
+    from ..sim.simulate_fleet import simulate_fleet
+
+    sc = dataclasses.replace(get_fleet_scenario("circle", n=n), duration=duration)
+    out = {"robots": n, "seeds": seeds, "duration": duration}
+    for key, noise, est in (("none", 0.05, "none"), ("kalman", 0.05, "kalman"), ("noise_free", 0.0, "none")):
+        t = [simulate_fleet(sc, "fcca", "dual", seed=s, noise=noise, estimator=est).trajectory.decision_time
+             for s in range(seeds)]  # fmt: skip
+        out[key] = float(np.nanmedian(np.concatenate(t)))
+    out["ratio"] = out["kalman"] / out["none"]
     return out
 
 
