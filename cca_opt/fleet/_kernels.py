@@ -4,7 +4,10 @@ The robot's program (:mod:`cca_opt.fleet.robot_program`), the pairs' separating 
 (:func:`cca_opt.fleet.constraints.separating_line`) and the pairs' programs
 (:func:`cca_opt.fleet.pieces.pair_pieces`).
 
-numba compiles them on the first call and caches the machine code on disk, next to this file.
+numba compiles them on the first call and caches the machine code on disk, next to this file. The helpers
+that take arrays are inlined in numba's own code (``inline="always"``: else every call counts the arrays'
+references); those of scalars only are left to LLVM, which inlines them too, at less compile time (a fresh
+install's first ``decide_many``: 10.4 s against 11.9 s with every helper inlined by numba, this machine).
 """
 
 import numpy as np
@@ -145,7 +148,7 @@ def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
     return best
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _crossing(n1x, n1y, e1, n2x, n2y, e2):
     """Where the lines ``n1 . V = e1`` and ``n2 . V = e2`` meet: ``(ok, x, y)``, not ok if near parallel."""
     det = n1x * n2y - n1y * n2x
@@ -154,7 +157,7 @@ def _crossing(n1x, n1y, e1, n2x, n2y, e2):
     return False, 0.0, 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _on_circle(nx, ny, e, vm):
     """The two points where the line ``n . V = e`` meets the circle ``|V| = vm``: ``(ok, x1, y1, x2, y2)``.
 
@@ -345,7 +348,7 @@ def tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
     return v, kept, level
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _nearest_on(s0x, s0y, s1x, s1y):
     """The point of the segment ``[s0, s1]`` nearest the origin, and its norm."""
     dx, dy = s1x - s0x, s1y - s0y

@@ -22,7 +22,7 @@ _F1, _F2, _F3, _I1 = types.float64[::1], types.float64[:, ::1], types.float64[:,
 VAR_FLOOR = 1e-24
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _var2(square, noise, sigma):
     """The observation's variance at the distance whose square is ``square``: ``sigma^2``, or ``(noise l^2)^2``.
 

@@ -21,13 +21,13 @@ MAX_ITERATIONS = 200
 ROOT_TOL = 1e-15
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _scale(nq, r):
     """The projection's scale ``t = min(1, r / |q|)``."""
     return r / nq if nq > r else 1.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, r_a, r_b, b):
     """``g(lam)`` and ``g'(lam)``: with ``q_i = c_i + lam s_i n``, ``|q_i|^2`` and ``q_i . n`` from scalars alone."""
     qn_a, qn_b = cn_a + lam * s_a, cn_b + lam * s_b
@@ -44,7 +44,7 @@ def _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, r_a, r_b, b):
     return t_a * qn_a - t_b * qn_b - b, -(h_a * slope_a + h_b * slope_b)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _f_part(lam, s, cn, cc, kk, r):
     """One robot's ``k |V(lam) - c|^2`` (0 at rest) and ``n . V(lam)``."""
     qn = cn + lam * s
@@ -54,7 +54,7 @@ def _f_part(lam, s, cn, cc, kk, r):
     return max(kk * (t * t * nq * nq - 2.0 * t * qc + cc), 0.0), t * qn
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
     """Per robot: ``s`` (the step along ``n`` per unit of lam), ``h = |s|``, ``c . n``, ``|c|^2``, ``k`` (0 at rest)."""
     h_a = 0.5 / k_a if r_a > 0 else 0.0  # a robot at rest (r = 0) does not move with lam
