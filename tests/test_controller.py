@@ -310,8 +310,18 @@ def test_neighbours_read_at_once_are_what_the_one_at_a_time_reading_gives_and_ba
         assert f.keys() == s.keys()
         for key in f:
             assert np.array_equal(f[key], s[key]) and type(f[key]) is type(s[key]), key
+    uni = Controller(radius=0.4, v_max=1.2, dt=0.1, kinematics="unicycle", omega_max=2.0)
+    headed = [{**nb, "heading": np.float64(k) - 2.5 if k % 2 else float(k)} for k, nb in enumerate(nbrs)]
+    fast = uni._observed(headed)
+    slow = [uni._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False) for k, nb in enumerate(headed)]
+    assert fast is not None and uni._observed(nbrs) is None  # a unicycle's heading is needed: else _robot's rule
+    for f, s in zip(fast, slow):
+        assert f.keys() == s.keys()
+        for key in f:
+            assert np.array_equal(f[key], s[key]) and type(f[key]) is type(s[key]), key
     own = {"position": [0.0, -3.0], "velocity": [0.0, 0.0], "goal": [0.0, 3.0]}
-    for bad, field in (({"radius": True}, "radius"), ({"radius": -1.0}, "radius"), ({"v_max": "1"}, "v_max"),
+    for bad, field in (({"radius": True}, "radius"), ({"radius": np.bool_(True)}, "radius"),
+                       ({"radius": -1.0}, "radius"), ({"v_max": "1"}, "v_max"),
                        ({"position": [np.nan, 0.0]}, "position"), ({"velocity": [1.0, 2.0, 3.0]}, "velocity"),
                        ({"colour": "red"}, "colour")):  # fmt: skip
         given = [dict(nbrs[0]), {**nbrs[4], **bad}]

@@ -49,6 +49,9 @@ GOAL_BLEND = 0.1
 _OWN = object()
 #: A neighbour as a sensor observes it: the fields :meth:`Controller._observed` checks at once.
 _SENSED = frozenset({"position", "velocity", "radius", "v_max", "id"})
+_SENSED_UNICYCLE = _SENSED | {"heading"}
+#: The number types :meth:`Controller._observed` reads at once (no bool, which :meth:`Controller._robot` refuses).
+_NUMBERS = frozenset({float, int, np.float64, np.float32, np.int64, np.int32})
 #: How each neighbour is presented to the decision (``Command.info["views"]``).
 VIEWS = ("points", "centres", "contact", "overlap")
 
@@ -334,19 +337,23 @@ class Controller:
     def _observed(self, neighbours) -> list | None:
         """The neighbours as :meth:`_robot` reads them, checked at once where each is what a sensor gives, else None.
 
-        The common case, holonomic robots observed as ``position``, ``velocity`` and optionally ``radius``,
-        ``v_max`` and ``id`` (plain numbers): every value is the one :meth:`_robot` would give. Anything else, or
-        anything :meth:`_robot` would refuse, is left to it (None), which names the field.
+        The common case, robots of the Controller's own kinematics observed as ``position``, ``velocity`` and
+        optionally ``radius``, ``v_max`` and ``id``, and a unicycle's ``heading`` (plain numbers): every value is
+        the one :meth:`_robot` would give. Anything else, or anything :meth:`_robot` would refuse, is left to it
+        (None), which names the field.
         """
-        if self.kinematics != "holonomic" or not neighbours:
+        uni = self.kinematics == "unicycle"
+        par = self.params
+        if not neighbours or (uni and par.get("omega_max") is None):
             return None
         try:
-            if not all(type(nb) is dict and nb.keys() <= _SENSED for nb in neighbours):
+            if not all(type(nb) is dict and (nb.keys() <= _SENSED_UNICYCLE and "heading" in nb if uni else
+                                             nb.keys() <= _SENSED) for nb in neighbours):  # fmt: skip
                 return None
-            par = self.params
             radius = [nb.get("radius", par["radius"]) for nb in neighbours]
             v_max = [nb.get("v_max", par["v_max"]) for nb in neighbours]
-            if not all(type(x) in (float, int) for x in radius + v_max):
+            heads = [nb["heading"] for nb in neighbours] if uni else []
+            if not all(type(x) in _NUMBERS for x in radius + v_max + heads):
                 return None
             with np.errstate(all="ignore"):
                 pos = np.array([nb["position"] for nb in neighbours], dtype=float)
@@ -356,14 +363,21 @@ class Controller:
             return None
         k = len(neighbours)
         if pos.shape != (k, 2) or vel.shape != (k, 2) or not (np.isfinite(pos).all() and np.isfinite(vel).all()
-                                                              and np.isfinite(lim).all() and (lim > 0).all()):
+                                                              and np.isfinite(lim).all() and (lim > 0).all()
+                                                              and all(math.isfinite(h) for h in heads)):  # fmt: skip
             return None
         pos.setflags(write=False)
         vel.setflags(write=False)
         w_v, w_e, arrival = par["w_v"], par["w_e"], par["arrival"]
-        return [{"position": pos[m], "kinematics": "holonomic", "radius": float(radius[m]), "v_max": float(v_max[m]),
-                 "w_v": w_v, "w_e": w_e, "pref_speed": float(v_max[m]), "arrival": arrival, "cooperative": True,
-                 "velocity": vel[m], "id": nb.get("id")} for m, nb in enumerate(neighbours)]  # fmt: skip
+        out = [{"position": pos[m], "kinematics": self.kinematics, "radius": float(radius[m]),
+                "v_max": float(v_max[m]), "w_v": w_v, "w_e": w_e, "pref_speed": float(v_max[m]), "arrival": arrival,
+                "cooperative": True, "velocity": vel[m], "id": nb.get("id")}
+               for m, nb in enumerate(neighbours)]  # fmt: skip
+        if uni:  # its turn-rate limit the Controller's, its look-ahead the default for its limits (as _robot)
+            omega = float(par["omega_max"])
+            for r, h in zip(out, heads):
+                r.update(heading=float(h), omega_max=omega, look_ahead=r["v_max"] / omega)
+        return out
 
     def _point_limits(self, v_max: float, ahead: float, omega: float) -> tuple[float, float]:
         """A unicycle's point speed limit and the sagitta its disc is grown by (0 for ``euler``), cached."""
