@@ -823,3 +823,60 @@ def test_the_auto_split_is_the_speed_limits_under_any_error_and_the_motions_with
     assert np.array_equal(v(), v(split="motion"))
     assert any(not np.array_equal(v(**told), v(**told, split="motion"))
                for told in ({"pair_margin": np.full((n, n), 0.05)}, {"delta_p": 0.05}))  # the two differ here
+
+
+def _row_of_parked_robots(tmp_path, x: float) -> str:
+    """Eleven robots parked at their goals in a row 3.2 m apart (gaps of 0.2 m, radius 1.5 m) and one at rest
+    4.5 m before the row, at ``x`` along it, its goal 12 m beyond (``cca-opt crowd --scenario``'s format)."""
+    import json
+
+    row = [[3.2 * k, 4.5] for k in range(-5, 6)]
+    sc = {"name": "parked_row", "fleet": {"positions": row + [[x, 0.0]], "velocities": [[0.0, 0.0]] * 12,
+                                          "goals": row + [[x, 12.0]], "radius": 1.5, "v_max": 2.0, "pref_speed": 1.0},
+          "goal_tolerance": 1.5, "horizon": "inf", "timeout_factor": 10}  # fmt: skip
+    path = tmp_path / f"parked_row_{x:g}.json"
+    path.write_text(json.dumps(sc))
+    return str(path)
+
+
+def test_the_gap_rule_moves_the_parked_robots_on_both_sides_of_a_stalled_robots_way_square_to_it():
+    """deadlock.open_gaps: a robot at rest whose way runs between two robots parked at their goals, 0.2 m apart
+    (less than its diameter), makes both step off its way, square to it, each to its own side; a gap it can pass,
+    a robot not stalled, or a single parked robot makes none."""
+    from cca_opt.fleet.deadlock import open_gaps
+    from cca_opt.fleet.decision import check_decide_options
+
+    opts = check_decide_options({})
+    pos = np.array([[-1.6, 4.5], [1.6, 4.5], [0.3, 0.0]])
+    f = Fleet(pos, np.zeros((3, 2)), goals=[[-1.6, 4.5], [1.6, 4.5], [0.3, 12.0]], radius=1.5, v_max=2.0,
+              pref_speed=1.0)  # fmt: skip
+    way = open_gaps(f, f, opts).waypoints
+    u = (f.goals[2] - pos[2]) / np.linalg.norm(f.goals[2] - pos[2])
+    for k, side in ((0, 1.0), (1, -1.0)):  # left of the way (as it heads), and right
+        step = (way[k] - pos[k]) / np.linalg.norm(way[k] - pos[k])
+        assert np.allclose(step, side * np.array([-u[1], u[0]]))
+    assert np.isnan(way[2]).all()
+    wide = f.replace(positions=[[-3.1, 4.5], [3.1, 4.5], [0.3, 0.0]], goals=[[-3.1, 4.5], [3.1, 4.5], [0.3, 12.0]])
+    assert open_gaps(wide, wide, opts) is wide  # 3.2 m between them: it passes
+    moving = f.replace(velocities=[[0.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    assert open_gaps(moving, moving, opts) is moving
+    one = f.replace(goals=[[-1.6, 4.5], [1.6, -9.0], [0.3, 12.0]])  # robot 1 is not parked
+    assert open_gaps(one, one, opts) is one
+
+
+def test_the_gap_rule_brings_a_robot_through_a_row_of_parked_robots_sooner_and_keeps_the_gap_open(tmp_path):
+    """The gap rule in closed loop (option gaps, on for holonomic robots where no passage is narrow): the robot
+    facing a row of parked robots, its way between two of them 0.2 m apart, is home at 3.4x the ideal time, against
+    5.6x without the rule (the pairs' right of way alone: the robot in line with a parked one, pushing it); in line
+    with the gap itself it is home too (it was not, with the rule reading robots at their goals only: one step
+    aside they were no longer at it, the gap closed again, and the robot dithered). The four-way crossing of 32
+    got every robot home with the rule (1.70x; 31 of 32 without), formulations/decentralised.md."""
+    from cca_opt.sim.simulate_fleet import simulate_fleet
+
+    with_rule = simulate_fleet(_row_of_parked_robots(tmp_path, 1.6), "fcca").metrics
+    without = simulate_fleet(_row_of_parked_robots(tmp_path, 1.6), "fcca", gaps=False).metrics
+    for m in (with_rule, without):
+        assert m["collisions"] == 0 and m["success_rate"] == 1.0
+    assert with_rule["makespan_ratio"] <= 4.5 < without["makespan_ratio"]
+    centred = simulate_fleet(_row_of_parked_robots(tmp_path, 0.0), "fcca").metrics
+    assert centred["collisions"] == 0 and centred["success_rate"] == 1.0

@@ -241,6 +241,8 @@ class Controller:
         self.dt = _validate.real("dt", dt, low=0.0)
         self.options = check_decide_options({"time_step": self.dt, **options})
         self.kinematics = _validate.choice("kinematics", kinematics, KINEMATICS)
+        if self.options["gaps"] == "auto":  # by the robot's own kinematics (the decision sees its points, holonomic)
+            self.options["gaps"] = self.kinematics == "holonomic"
         self.integration = _validate.choice("integration", integration, INTEGRATIONS)
         if self.kinematics == "unicycle":
             if omega_max is None:

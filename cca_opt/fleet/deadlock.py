@@ -8,7 +8,8 @@ robots perceive alike. The pair's first robot (by position, as in
 not (a robot at its goal makes way). The other yields: this step it heads away from every robot
 it yields to, at its preferred speed, instead of toward its goal; in rounds, so that a robot
 that yields can make the robots in its way yield in turn. The order is total, so yielding does
-not cycle within a jam. Tests: ``tests/test_decision.py``.
+not cycle within a jam. The gap rule (:func:`open_gaps`): robots parked at their goals on both sides of a stalled
+robot's way, too close together for it to pass between them, step off its way. Tests: ``tests/test_decision.py``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ ROUNDS = 4
 #: turning back (two robots crossing between Blocks' blocks otherwise swap the yield every other step and dither
 #: in place). Measured only there: in open crowds it slows the circles (the circle of 32 at 2.01x, from 1.31x).
 YIELDING_COS = 0.7
+#: The gap rule: the parked robots within this many combined radii of a stalled robot, ahead of it, are the ones
+#: that can close its way between them.
+GAP_NEAR = 2.0
 
 
 def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, persist: bool = False):
@@ -115,3 +119,59 @@ def _stalled(fleet, i, j, home, slow, moving, radius_margin, dt):
     keep = (norm(p) - rr < (fleet.v_max[i] + fleet.v_max[j]) * dt) & (np.where(i_first, slow[i], slow[j]) |
                                                                        (home[i] != home[j]) | yielding)  # fmt: skip
     return keep, p, rr, i_first
+
+
+def open_gaps(out, fleet, opts, radius_margin: float = 0.0, only: int | None = None):
+    """``out`` with the parked robots that close a stalled robot's way between them stepping off it: the gap rule.
+
+    A goal robot is parked within its ``arrival`` distance of its goal (where it slows in to it), and stalled
+    beyond it and slower than the right of way's speed (``opts["right_of_way"]`` of its limit). Two parked robots
+    ahead of a stalled one (within :data:`GAP_NEAR` combined radii, ``radius_margin`` added), one on each side of
+    the line of its preferred velocity, close its way when the gap between them is narrower than its diameter
+    (with ``radius_margin``). Each then heads away from that line, square to it and to its own side (its
+    waypoint; the sum of such directions where it closes several ways). A robot that steps aside stays parked
+    while it is within its arrival distance, so that it keeps the gap open while the stalled robot is still slow
+    (the robots at their goals alone, who stop being so one step aside, let the gap close again at once, and a
+    robot facing a row of them dithered). The pairs' rule (:func:`give_way`) sees one pair at a time, and neither
+    robot beside a robot's way need conflict with it alone: the four-way crossing of 32 left one robot dithering in
+    a pocket of robots at their goals. ``fleet``: the robots as the pairs' rule read them (their waypoints from the
+    rules before); ``out``: its result. ``only``: as :func:`give_way`'s. Everything read is positions, velocities
+    and the stalled robot's own objective; only waypoints change, so the safety theorem is untouched.
+    """
+    n = len(fleet)
+    theta = opts["right_of_way"]
+    if not theta or n < 3 or fleet.goals is None:
+        return out
+    pref = np.nan_to_num(fleet.preferred_velocities())
+    speed = norm(pref)
+    goal = fleet.cooperative & fleet.has_goal
+    parked = goal & (norm(np.nan_to_num(fleet.goals - fleet.positions)) <= fleet.arrival)
+    stalled = np.flatnonzero(goal & ~parked & (norm(fleet.velocities) <= theta * fleet.v_max))
+    homes = np.flatnonzero(parked)
+    if not stalled.size or homes.size < 2:
+        return out
+    p, radius = fleet.positions, fleet.radius
+    retreat = np.zeros((n, 2))
+    for i in stalled.tolist():
+        u = pref[i] / speed[i]
+        rel = p[homes] - p[i]
+        near = homes[(norm(rel) < GAP_NEAR * (radius[i] + radius[homes] + radius_margin)) & (rel @ u > 0)]
+        if near.size < 2:
+            continue
+        r = p[near] - p[i]
+        side = u[0] * r[:, 1] - u[1] * r[:, 0]  # > 0: left of the way
+        left, right = near[side > 0], near[side <= 0]
+        square = np.array([-u[1], u[0]])  # to the left of the way
+        for j in left.tolist():
+            for k in right.tolist():
+                if norm(p[j] - p[k]) - radius[j] - radius[k] < 2.0 * radius[i] + radius_margin:
+                    retreat[j] += square
+                    retreat[k] -= square
+    back = np.flatnonzero(norm(retreat) > 0)
+    if only is not None:
+        back = back[back == only]
+    if not back.size:
+        return out
+    way = np.full((n, 2), np.nan) if out.waypoints is None else out.waypoints.copy()
+    way[back] = p[back] + 1e3 * (radius[back] / norm(retreat[back]))[:, None] * retreat[back]
+    return out.moved(waypoints=way)

@@ -55,7 +55,7 @@ from .constraints import (
     safety_rows,
     walker_rows,
 )
-from .deadlock import ROUNDS, give_way
+from .deadlock import ROUNDS, give_way, open_gaps
 from .neighbours import close_pairs, neighbours, pair_reach
 from .obstacles import check_obstacles
 from .passages import narrow_passages, take_turns
@@ -92,6 +92,13 @@ def _angle_or_auto(name, value):
     return nonnegative(name, value)
 
 
+def _bool_or_auto(name, value):
+    """``"auto"``, True or False."""
+    if isinstance(value, str) and value == "auto":
+        return value
+    return boolean(name, value)
+
+
 #: Options of the decentralised decision.
 OPTIONS = {
     "horizon": COMMON_OPTIONS["horizon"],
@@ -123,6 +130,11 @@ OPTIONS = {
     "streams": Option(True, boolean, "a stream's right of way through the narrow passages between obstacles (a "
                       "door): one direction at a time, the robots that would cross the other way waiting clear of it",
                       "True or False"),
+    "gaps": Option("auto", _bool_or_auto, "the gap rule: robots parked at their goals (within their arrival "
+                   "distance) on both sides of a stalled robot's way, too close together for it to pass between "
+                   "them, step off its way (where no passage between obstacles is narrow, the stream's rule "
+                   "governing there); 'auto': holonomic robots (measured, formulations/decentralised.md)",
+                   "'auto', True or False"),
     "roundabout": Option("auto", _angle_or_auto, "a goal robot with a robot close ahead (within four combined radii, "
                          "within 90 degrees of its goal's direction; a holonomic one that leads the way does not "
                          "count) and its goal farther than eight radii heads this "
@@ -366,6 +378,8 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     if opts["roundabout"] == "auto":
         opts = {**opts, "roundabout": ROUNDABOUT[fleet.kinematics]}
     opts = {**opts, "roundabout_lead": ROUNDABOUT_LEAD[fleet.kinematics]}  # the kinematics', before the points
+    if opts["gaps"] == "auto":
+        opts = {**opts, "gaps": not unicycle}
     if unicycle:  # the decision runs on the points ahead of the robots (formulations/unicycle.md)
         from .unicycle import as_points
 
@@ -527,7 +541,9 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
 
     The stream's right of way through narrow passages (:func:`~cca_opt.fleet.passages.take_turns`), then the
     pairs' right of way (:func:`~cca_opt.fleet.deadlock.give_way`), with the intent's room (the clearance, and a
-    robot's error bounds) counted in who is within reach. Without a view of its own (identical perception) one
+    robot's error bounds) counted in who is within reach, then, where no passage is narrow and ``opts["gaps"]`` is
+    True (``decide_many`` resolves ``"auto"``), the gap rule (:func:`~cca_opt.fleet.deadlock.open_gaps`) on the
+    same robots. Without a view of its own (identical perception) one
     pass for all; with one, each robot's own waypoint from its own view (itself exact): a rule a robot applies
     reads only what it perceives.
     """
@@ -543,10 +559,14 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
         others[np.arange(len(robots)), robots] = False
         same = bool(np.array_equal(perceived[others], np.broadcast_to(fleet.positions, perceived.shape)[others]))
     # the roundabout turns roadmap robots too where no passage is narrow (the stream's rule governs the others)
-    open_map = bool(fleet.waypoints is not None and obstacles and not narrow_passages(fleet, obstacles, opts))
+    narrow = bool(obstacles) and bool(narrow_passages(fleet, obstacles, opts))
+    open_map = bool(fleet.waypoints is not None and obstacles and not narrow)
+    gaps = opts["gaps"] is True and not narrow  # the gap rule where no passage is narrow
     if same:  # every robot sees the fleet as it is: one pass serves all
         road = fleet.waypoints if open_map else None
-        return give_way(_roundabout(take_turns(fleet, obstacles, opts), opts, road), opts, room, persist=open_map)
+        turned = _roundabout(take_turns(fleet, obstacles, opts), opts, road)
+        out = give_way(turned, opts, room, persist=open_map)
+        return open_gaps(out, turned, opts, room) if gaps else out
     way = np.full((len(fleet), 2), np.nan) if fleet.waypoints is None else np.array(fleet.waypoints)
     changed = False
     step = pair_reach(float(fleet.radius.max()), float(fleet.v_max.max()), opts["time_step"])
@@ -569,8 +589,10 @@ def _ways(fleet, robots, obstacles, opts, perceived=None, pair_margin=None, obse
             sub = fleet.moved(near, positions=seen[near], velocities=seen_v[near])
         k = int(np.flatnonzero(near == i)[0])
         road = sub.waypoints if open_map else None
-        mine = give_way(_roundabout(take_turns(sub, obstacles, opts), opts, road), opts, room + extra, only=k,
-                        persist=open_map)
+        turned = _roundabout(take_turns(sub, obstacles, opts), opts, road)
+        mine = give_way(turned, opts, room + extra, only=k, persist=open_map)
+        if gaps:
+            mine = open_gaps(mine, turned, opts, room + extra, only=k)
         if mine.waypoints is not None and not np.array_equal(mine.waypoints[k], way[i], equal_nan=True):
             way[i], changed = mine.waypoints[k], True
     return fleet.moved(waypoints=way) if changed else fleet
