@@ -880,3 +880,38 @@ def test_the_gap_rule_brings_a_robot_through_a_row_of_parked_robots_sooner_and_k
     assert with_rule["makespan_ratio"] <= 4.5 < without["makespan_ratio"]
     centred = simulate_fleet(_row_of_parked_robots(tmp_path, 0.0), "fcca").metrics
     assert centred["collisions"] == 0 and centred["success_rate"] == 1.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 6), st.floats(0.1, 30.0), st.integers(0, 2**31 - 1))
+def test_the_pair_queries_find_the_same_pairs_in_the_same_order_by_tree_and_by_testing_every_pair(n, m, within, seed):
+    """close_pairs and points_within: the k-d tree and the test of every pair (a few robots' path) give the same pairs
+    in the same order, each the pairs within the distance, and the decision's reach finds every pair that can meet
+    (its exact test on every pair)."""
+    from cca_opt.fleet.decision import check_decide_options, within_reach
+    from cca_opt.fleet.neighbours import close_pairs, points_within
+
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-20, 20, (n, 2))
+    queries = pts[rng.integers(0, n, m)]
+    tree, every = close_pairs(pts, within, brute=False), close_pairs(pts, within, brute=True)
+    assert tree.dtype.kind == every.dtype.kind == "i" and np.array_equal(tree, every)
+    d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1))
+    within_pairs = {(i, j) for i in range(n) for j in range(i + 1, n) if d[i, j] <= within}
+    assert {tuple(p) for p in every.tolist()} == within_pairs
+    assert every.tolist() == sorted(every.tolist())
+    qt, jt = points_within(pts, queries, within, brute=False)
+    qb, jb = points_within(pts, queries, within, brute=True)
+    assert np.array_equal(qt, qb) and np.array_equal(jt, jb)
+    dq = np.hypot(*(queries[:, None] - pts[None]).transpose(2, 0, 1))
+    assert list(zip(qb.tolist(), jb.tolist())) == [(q, j) for q in range(m) for j in range(n) if dq[q, j] <= within]
+    f = Fleet(pts, rng.uniform(-0.5, 0.5, (n, 2)), goals=-pts, radius=rng.uniform(0.2, 1.5, n), v_max=1.0)
+    opts = check_decide_options({"time_step": 0.5})
+    robots = np.unique(rng.integers(0, n, m))
+    r, j = within_reach(f, robots, None, None, opts)
+    i = robots[r]
+    gap = np.hypot(*(f.positions[j] - f.positions[i]).T) - f.radius[i] - f.radius[j]
+    assert np.all(gap < 2.0 * 0.5) and np.all(i != j)
+    expect = [(s, k) for s, a in enumerate(robots.tolist()) for k in range(n)
+              if k != a and d[a, k] - f.radius[a] - f.radius[k] < 2.0 * 0.5]  # fmt: skip
+    assert list(zip(r.tolist(), j.tolist())) == expect

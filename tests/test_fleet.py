@@ -181,3 +181,21 @@ def test_a_discs_outline_lies_on_its_circle_or_holds_it():
     assert np.allclose(np.hypot(*(edges - disc.centre).T), 0.5)  # every edge touches the circle
     assert all(Obstacle.polygon(out).contains(disc.centre + 0.5 * np.array([np.cos(a), np.sin(a)]))
                for a in np.linspace(0, 2 * np.pi, 50))  # fmt: skip
+
+
+def test_a_fleets_preferred_velocities_are_computed_once_and_follow_its_moves():
+    """preferred_velocities: a new, writable array each call (the fleet's own unchanged by a caller's writes), and a
+    moved fleet's (new positions, waypoints, a subset) its own, not the fleet's it was moved from."""
+    f = Fleet([[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]], np.zeros((3, 2)), goals=[[8.0, 0.0], [-4.0, 0.0], [0.0, 3.5]],
+              radius=0.5, v_max=1.0, arrival=1.0)  # fmt: skip
+    first = f.preferred_velocities()
+    assert np.allclose(first, [[1.0, 0.0], [-1.0, 0.0], [0.0, 0.5]])
+    first[:] = 7.0
+    assert np.allclose(f.preferred_velocities(), [[1.0, 0.0], [-1.0, 0.0], [0.0, 0.5]])
+    moved = f.moved(positions=[[8.0, 0.5], [4.0, 0.0], [0.0, 0.0]])
+    assert np.allclose(moved.preferred_velocities(), [[0.0, -0.5], [-1.0, 0.0], [0.0, 1.0]])
+    way = f.moved(waypoints=[[0.0, 2.0], [np.nan, np.nan], [np.nan, np.nan]])
+    assert np.allclose(way.preferred_velocities()[0], [0.0, 1.0])
+    sub = f.moved([2, 0])
+    assert np.allclose(sub.preferred_velocities(), [[0.0, 0.5], [1.0, 0.0]])
+    assert np.allclose(f.preferred_velocities(), [[1.0, 0.0], [-1.0, 0.0], [0.0, 0.5]])

@@ -288,3 +288,12 @@ def test_inside_a_convex_polygon_agrees_with_its_hull_inequalities(seed):
     clear = np.abs(slack).min(axis=1) > 1e-9  # not on an edge, to rounding
     assert np.array_equal(inside_convex(p[clear], v), np.all(slack[clear] <= 0, axis=1))
     assert inside_convex(v, v).all()  # the vertices themselves: closed
+
+
+def test_nan_to_zero_is_numpys_nan_to_num_for_finite_data():
+    from cca_opt.pair.geometry import nan_to_zero
+
+    x = np.array([[1.5, np.nan], [-0.0, 2.0], [np.nan, np.nan]])
+    out = nan_to_zero(x)
+    assert np.array_equal(out, np.nan_to_num(x)) and np.signbit(out[1, 0]) and out is not x
+    assert np.isnan(x[0, 1])  # the input is left as it was

@@ -408,6 +408,8 @@ def walker_rows(pp, rows, robot, j_idx, rel, v_j, dt, rr, extra=0.0) -> HalfPlan
 
     ``rr`` and ``extra`` as in :func:`safety_rows`.
     """
+    if not len(rows):  # no agent within reach (the common case)
+        return HalfPlanes.of(robot[rows], np.zeros((0, 2)), np.zeros(0), WALKER, 1.0, j_idx[rows])
     k = np.arange(len(pp.pick))[rows]
     rr = rr[k]
     n, g = separating_line(rel[rows], pp.vi_star[k], v_j[rows], rr + (extra[k] if np.ndim(extra) else extra), dt,

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..pair.core import own_optima_safe
-from ..pair.geometry import norm, pair_geometry
+from ..pair.geometry import nan_to_zero, norm, pair_geometry
 from .neighbours import close_pairs, pair_reach
 from .pieces import first_is_a
 from .robots import robot_costs
@@ -50,7 +50,7 @@ def give_way(fleet, opts, radius_margin: float = 0.0, only: int | None = None, p
     if not theta or n < 2:
         return fleet
     speed = norm(fleet.velocities)
-    pref = norm(np.nan_to_num(fleet.preferred_velocities()))
+    pref = norm(nan_to_zero(fleet.preferred_velocities()))
     home = pref <= theta * fleet.v_max
     goal = fleet.cooperative & fleet.has_goal
     slow = goal & (speed <= theta * fleet.v_max) & ~home
@@ -142,14 +142,17 @@ def open_gaps(out, fleet, opts, radius_margin: float = 0.0, only: int | None = N
     theta = opts["right_of_way"]
     if not theta or n < 3 or fleet.goals is None:
         return out
-    pref = np.nan_to_num(fleet.preferred_velocities())
-    speed = norm(pref)
     goal = fleet.cooperative & fleet.has_goal
-    parked = goal & (norm(np.nan_to_num(fleet.goals - fleet.positions)) <= fleet.arrival)
-    stalled = np.flatnonzero(goal & ~parked & (norm(fleet.velocities) <= theta * fleet.v_max))
+    slow = goal & (norm(fleet.velocities) <= theta * fleet.v_max)
+    if not slow.any():  # no robot stalled (the common case): nothing to open
+        return out
+    parked = goal & (norm(nan_to_zero(fleet.goals - fleet.positions)) <= fleet.arrival)
+    stalled = np.flatnonzero(slow & ~parked)
     homes = np.flatnonzero(parked)
     if not stalled.size or homes.size < 2:
         return out
+    pref = nan_to_zero(fleet.preferred_velocities())
+    speed = norm(pref)
     p, radius = fleet.positions, fleet.radius
     retreat = np.zeros((n, 2))
     for i in stalled.tolist():

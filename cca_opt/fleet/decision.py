@@ -23,7 +23,6 @@ is one robot. Tests: ``tests/test_decision.py``.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 import time
 from collections.abc import Mapping
@@ -35,7 +34,7 @@ from .. import _validate
 from ..exceptions import ProblemError, SolverError
 from ..options import Option, boolean, check_all, choice, fraction, horizon, nonnegative, positive
 from ..pair.encounter import TIME_STEP
-from ..pair.geometry import norm
+from ..pair.geometry import nan_to_zero, norm
 from ..pair.registry import COMMON_OPTIONS, keep_side
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
 from ..tolerances import OVERLAP_TOL
@@ -56,7 +55,7 @@ from .constraints import (
     walker_rows,
 )
 from .deadlock import ROUNDS, give_way, open_gaps
-from .neighbours import close_pairs, neighbours, pair_reach
+from .neighbours import close_pairs, neighbours, pair_reach, points_within
 from .obstacles import check_obstacles
 from .passages import narrow_passages, take_turns
 from .pieces import PairPieces, obstacle_pieces, pair_pieces
@@ -183,15 +182,10 @@ def within_reach(fleet, robots, perceived, pair_margin, opts):
     p_i = fleet.positions[robots]
     late = opts["latency"] * speed  # how far each robot may have moved since it was observed
     grow = 1.0 + (opts["clearance"] if opts["keep_clearance"] else 0.0)  # the room rows' radius, if kept
-    if perceived is None:  # one k-d tree query, then the exact test
-        from scipy.spatial import cKDTree
-
+    if perceived is None:  # the candidates (one k-d tree query, or every pair of a few robots), then the exact test
         reach = pair_reach(grow * float(fleet.radius.max()), float(max(speed.max(), fleet.v_max.max())), dt,
                            opts["margin"] + opts["delta_p"] + float(late.max()))  # fmt: skip
-        lists = cKDTree(fleet.positions).query_ball_point(p_i, reach * (1 + 1e-9) + 1e-12)
-        counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
-        r_idx = np.repeat(np.arange(len(robots)), counts)
-        j_idx = np.fromiter(itertools.chain.from_iterable(lists), dtype=int, count=int(counts.sum()))
+        r_idx, j_idx = points_within(fleet.positions, p_i, reach * (1 + 1e-9) + 1e-12)
         p_j = fleet.positions[j_idx]
     else:
         r_idx, j_idx = np.divmod(np.arange(len(robots) * n), n)
@@ -612,14 +606,14 @@ def _roundabout(fleet, opts, road=None):
     if not alpha or not fleet.has_goal.any() or len(fleet) < 2:
         return fleet
     p = fleet.positions
-    to_goal = np.nan_to_num(fleet.goals - p)
+    to_goal = nan_to_zero(fleet.goals - p)
     far = norm(to_goal)  # the goal's distance (not the waypoint's) decides whether a robot turns
     free = None  # the robots that may turn: without a waypoint, or (road) with the roadmap's
     if fleet.waypoints is not None:
         free = np.isnan(fleet.waypoints).any(axis=1)
         if road is not None:
             via = ~free & np.all(fleet.waypoints == road, axis=1)
-            to_goal = np.where(via[:, None], np.nan_to_num(fleet.waypoints - p), to_goal)
+            to_goal = np.where(via[:, None], nan_to_zero(fleet.waypoints - p), to_goal)
             free |= via
     pairs = close_pairs(p, ROUNDABOUT_NEAR * 2.0 * float(fleet.radius.max()))
     i, j = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])  # both ways
@@ -652,7 +646,7 @@ def _verify(v, v_max, st, beta_kept, level, overlapping, coop, tol, robots) -> n
     """
     finite = np.isfinite(v).all(axis=1)
     over = np.maximum(0.0, norm(v) - v_max) / v_max
-    vv = np.nan_to_num(v)
+    vv = nan_to_zero(v)
     excess = vv[:, None, 0] * st.a[..., 0] + vv[:, None, 1] * st.a[..., 1] - beta_kept
     worst = np.max(np.where(st.active, excess, 0.0), axis=1, initial=0.0) / v_max
     residual = np.where(finite, np.maximum(over, worst), np.inf)

@@ -12,6 +12,8 @@ Tests: ``tests/test_decision.py``, ``tests/test_simulate_fleet.py``.
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 
 import numpy as np
@@ -29,15 +31,64 @@ def pair_reach(radius: float, speed: float, dt: float, extra: float = 0.0) -> fl
     return 2.0 * radius + extra + 2.0 * speed * dt
 
 
-def close_pairs(points, within: float) -> np.ndarray:
+#: Up to this many candidate pairs, the pair queries below test every pair at once rather than build a k-d tree
+#: (the tree's construction alone costs some 30 us; every pair of 16 robots, a few): the same pairs, in the same order.
+BRUTE_PAIRS = 4096
+
+
+@functools.lru_cache(maxsize=64)
+def _upper_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, 1)  # row by row: lexicographic
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
+def close_pairs(points, within: float, brute: bool | None = None) -> np.ndarray:
     """Every pair ``(i, j)``, ``i < j``, of ``points`` at most ``within`` apart, in lexicographic order: (M, 2) int.
 
-    One k-d tree query (``scipy.spatial.cKDTree.query_pairs``, as an array), sorted as the pairs' tuples would be.
+    One k-d tree query (``scipy.spatial.cKDTree.query_pairs``, as an array), sorted as the pairs' tuples would be;
+    or, up to :data:`BRUTE_PAIRS` pairs (``brute`` None) or with ``brute`` True, every pair tested. The two can
+    differ only for a pair within rounding of ``within``; every caller follows with its own exact test.
     """
+    points = np.asarray(points, dtype=float)
+    n = len(points)
+    if brute is None:
+        brute = n * (n - 1) // 2 <= BRUTE_PAIRS
+    if brute:
+        i, j = _upper_pairs(n)
+        d = points[j] - points[i]
+        near = np.flatnonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= within * within)
+        return np.stack([i[near], j[near]], axis=1)
     from scipy.spatial import cKDTree
 
     pairs = cKDTree(points).query_pairs(within, output_type="ndarray").astype(int, copy=False).reshape(-1, 2)
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def points_within(points, queries, within: float, brute: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Every (query, point) pair at most about ``within`` apart: ``(q, j)``, by query, each query's points by index.
+
+    One k-d tree query (``scipy.spatial.cKDTree.query_ball_point``, whose lists are sorted for many queries), or, up
+    to :data:`BRUTE_PAIRS` pairs (``brute`` None) or with ``brute`` True, every pair: a superset of the pairs
+    within ``within`` for the caller's exact test (the two can differ only within rounding of ``within``).
+    """
+    points, queries = np.asarray(points, dtype=float), np.asarray(queries, dtype=float).reshape(-1, 2)
+    n, m = len(points), len(queries)
+    if brute is None:
+        brute = n * m <= BRUTE_PAIRS
+    if brute:
+        q, j = np.divmod(np.arange(m * n), n)
+        d = points[j] - queries[q]
+        near = np.flatnonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= within * within)
+        return q[near], j[near]
+    from scipy.spatial import cKDTree
+
+    lists = cKDTree(points).query_ball_point(queries, within)
+    counts = np.fromiter(map(len, lists), dtype=int, count=len(lists))
+    q = np.repeat(np.arange(m), counts)
+    j = np.fromiter(itertools.chain.from_iterable(lists), dtype=int, count=int(counts.sum()))
+    return q, j
 
 
 def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
@@ -84,4 +135,4 @@ def perceived_neighbours(views, reaction_radius: float, max_neighbours: int, coo
             for i, (a, b) in enumerate(zip([0, *ends[:-1]], ends))]  # fmt: skip
 
 
-__all__ = ["neighbours", "pair_reach", "perceived_neighbours"]
+__all__ = ["close_pairs", "neighbours", "pair_reach", "perceived_neighbours", "points_within"]

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..pair.geometry import nearest_on_segments, norm
+from ..pair.geometry import nan_to_zero, nearest_on_segments, norm
 
 #: A passage narrower than this many robot diameters (with the intent's clearance) holds one stream at a time.
 LANES = 2.0
@@ -148,7 +148,7 @@ def take_turns(fleet, obstacles, opts):
     for pa in ways:
         rel = pos - pa.m
         along, across = rel @ pa.n, rel @ pa.t
-        heading = np.sign(np.nan_to_num(goals - pa.m) @ pa.n)  # the side each robot heads for
+        heading = np.sign(nan_to_zero(goals - pa.m) @ pa.n)  # the side each robot heads for
         side = np.sign(along)
         depth = pa.half_length + 2 * r_max * (1 + opts.get("clearance", 0.0))  # the zone beyond each mouth
         reach = depth + APPROACH * 2 * r_max

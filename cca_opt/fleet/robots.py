@@ -17,7 +17,7 @@ from .. import _validate
 from ..exceptions import ProblemError
 from ..pair.encounter import PREVIOUS_SPEED_TOL, TABLE1, Encounter
 from ..pair.evaluation import curvature_of, direction_centre
-from ..pair.geometry import dot, norm, project_disk, unit
+from ..pair.geometry import dot, nan_to_zero, norm, project_disk, unit
 
 #: The preferred speed falls linearly to 0 within this distance of the goal [m] (RVO2's
 #: examples: a unit vector toward the goal, shorter within 1 m).
@@ -184,8 +184,18 @@ class Fleet:
         ``arrival = 1``). A robot with a waypoint (its next point on a path round the
         obstacles, :class:`cca_opt.fleet.roadmap.Roadmap`) heads for it at the preferred speed
         instead. NaN for a robot with a desired direction; a robot whose objective is not given prefers its
-        observed velocity (:func:`observed_costs`).
+        observed velocity (:func:`observed_costs`). A new array each call (the fleet's own is computed once).
         """
+        return self._preferred.copy()
+
+    @cached_property
+    def _preferred(self) -> np.ndarray:
+        """:meth:`preferred_velocities`, once per fleet (a fleet does not change); read-only."""
+        out = self._preferred_now()
+        out.setflags(write=False)
+        return out
+
+    def _preferred_now(self) -> np.ndarray:
         g = self.has_goal
         if self.waypoints is None and g.all():  # goals alone, no waypoint: the general form below, at once
             to_goal = self.goals - self.positions
@@ -247,6 +257,7 @@ class Fleet:
             if arr is not None:
                 arr.setflags(write=False)
             state[k] = arr
+        state.pop("_preferred", None)  # of the positions, velocities and waypoints: made again when read
         return out
 
     @classmethod
@@ -319,7 +330,7 @@ def robot_costs(fleet: Fleet) -> RobotCosts:
         k, c, const = (w_v + w_e) / (vm * vm), np.empty((len(fleet), 2)), np.empty(len(fleet))
     else:
         k = np.where(g, (w_v + w_e) / (vm * vm), curvature_of(vm, w_e))
-        r = np.where(g, 0.0, np.nan_to_num(fleet.directions if fleet.directions is not None else np.zeros(len(fleet))))
+        r = np.where(g, 0.0, nan_to_zero(fleet.directions if fleet.directions is not None else np.zeros(len(fleet))))
         c = direction_centre(v, r, vm, w_v, w_e)
         const = w_v * (-dot(c, unit(r)) / vm) + w_e * dot(c - v, c - v) / (vm * vm)
     if g.any():

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate
-from ..pair.geometry import unit
+from ..pair.geometry import nan_to_zero, unit
 
 
 def _sinc(x):
@@ -151,7 +151,7 @@ def as_points(fleet, dt, home_points: bool = False):
     way = None if fleet.waypoints is None else fleet.waypoints
     extra = {}
     if home_points and fleet.goals is not None:  # a centre within its arrival distance is home: its point stays
-        there = np.hypot(*np.nan_to_num(fleet.goals - fleet.positions).T) <= fleet.arrival
+        there = np.hypot(*nan_to_zero(fleet.goals - fleet.positions).T) <= fleet.arrival
         if there.any():
             g = np.array(fleet.goals)
             g[there] = q[there]
