@@ -915,3 +915,27 @@ def test_the_pair_queries_find_the_same_pairs_in_the_same_order_by_tree_and_by_t
     expect = [(s, k) for s, a in enumerate(robots.tolist()) for k in range(n)
               if k != a and d[a, k] - f.radius[a] - f.radius[k] < 2.0 * 0.5]  # fmt: skip
     assert list(zip(r.tolist(), j.tolist())) == expect
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(2, 40), st.integers(0, 12), st.sampled_from([3.0, 8.0, 15.0, math.inf]), st.booleans(),
+       st.integers(0, 2**31 - 1))  # fmt: skip
+def test_the_intents_neighbours_are_the_k_d_trees_when_every_pair_is_tested(n, k, radius, lattice, seed):
+    """neighbours: a few robots' lists from every pair's distance are the k-d tree's (the same robots, nearest first),
+    on random crowds and on lattices whose equal distances the tree alone orders (there the tree decides)."""
+    from cca_opt.fleet import neighbours as nb
+
+    rng = np.random.default_rng(seed)
+    pts = np.stack(np.meshgrid(np.arange(7.0), np.arange(6.0)), -1).reshape(-1, 2)[:n] * 2.0 if lattice else \
+        rng.uniform(-20, 20, (n, 2))  # fmt: skip
+    robots = np.unique(rng.integers(0, n, 5))
+    fast = nb.neighbours(pts, robots, radius, k)
+    brute, nb.BRUTE_PAIRS = nb.BRUTE_PAIRS, -1  # the k-d tree for every query
+    try:
+        tree = nb.neighbours(pts, robots, radius, k)
+    finally:
+        nb.BRUTE_PAIRS = brute
+    assert len(fast) == len(tree) == len(robots)
+    assert all(a.dtype.kind == "i" and np.array_equal(a, b) for a, b in zip(fast, tree))
+    if not lattice:  # no tie: the lists come from every pair's distance
+        assert nb._nearest_by_every_pair(pts, robots, min(k + 1, n), radius * (1 + 1e-12)) is not None or k == 0

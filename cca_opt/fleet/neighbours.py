@@ -102,16 +102,46 @@ def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -
     k = min(max_neighbours + 1, n)
     if max_neighbours == 0 or n == 1:
         return [np.zeros(0, dtype=int) for _ in robots]
+    bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
+    if len(robots) * n <= BRUTE_PAIRS:
+        found = _nearest_by_every_pair(positions, robots, k, bound * (1 + 1e-12))
+        if found is not None:
+            return found
     from scipy.spatial import cKDTree
 
     tree = cKDTree(positions)
-    bound = reaction_radius if math.isfinite(reaction_radius) else np.inf
     dist, idx = tree.query(positions[robots], k=k, distance_upper_bound=bound * (1 + 1e-12))
     idx = np.atleast_2d(idx)
     keep = (idx < n) & (idx != robots[:, None])  # found within the radius, and not the robot itself
     keep &= np.cumsum(keep, axis=1) <= max_neighbours  # the nearest max_neighbours of them
     flat, ends = idx[keep], np.cumsum(keep.sum(axis=1)).tolist()
     return [flat[a:b] for a, b in zip([0, *ends[:-1]], ends)]
+
+
+#: Two distances closer than this (relative) are a tie whose order only the k-d tree's own search decides.
+NEAR_TIE = 1e-9
+
+
+def _nearest_by_every_pair(positions, robots, k: int, bound: float) -> list[np.ndarray] | None:
+    """:func:`neighbours`' lists from every pair's distance, or None where the k-d tree's order could differ.
+
+    The tree returns each robot's ``k`` nearest (itself first) nearer than ``bound``, nearest first. Sorted by
+    distance, every pair gives the same lists unless two of a robot's ``k + 1`` nearest distances, or one of them
+    and the bound, are within :data:`NEAR_TIE` of each other (ties, or the last bits of the two distances' rounding,
+    which the tree settles its own way): then None, and the tree decides.
+    """
+    d = np.hypot(positions[None, :, 0] - positions[robots, None, 0], positions[None, :, 1] - positions[robots, None, 1])
+    order = np.argsort(d, axis=1, kind="stable")
+    first = np.take_along_axis(d, order[:, : k + 1], axis=1)
+    if first.shape[1] > 1 and np.any(np.diff(first, axis=1) <= NEAR_TIE * first[:, 1:]):
+        return None
+    if np.any(order[:, 0] != robots):  # the robot itself first (at 0, with no other robot on it)
+        return None
+    if math.isfinite(bound) and np.any(np.abs(first - bound) <= NEAR_TIE * bound):
+        return None
+    near = order[:, 1:k]
+    inside = np.take_along_axis(d, near, axis=1) < bound
+    return [row[ok] for row, ok in zip(near, inside)]
 
 
 def perceived_neighbours(views, reaction_radius: float, max_neighbours: int, cooperative) -> list[np.ndarray]:
