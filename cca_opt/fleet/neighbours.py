@@ -3,7 +3,8 @@
 One rule, from two views (``formulations/decentralised.md``, step 1 of the decision):
 
 - :func:`neighbours`: from the positions as they are (identical perception), one k-d tree query
-  (``scipy.spatial.cKDTree``) for every deciding robot; the decision's default;
+  (``scipy.spatial.cKDTree``) for every deciding robot, or for a few robots every pair's distance (the tree's
+  lists exactly, :func:`_nearest_by_every_pair`); the decision's default;
 - :func:`perceived_neighbours`: from each robot's own view of the fleet (its own row of the views), as the
   fleet simulator's robots take them (:func:`cca_opt.sim.simulate_fleet.simulate_fleet`).
 
@@ -94,7 +95,9 @@ def points_within(points, queries, within: float, brute: bool | None = None) -> 
 def neighbours(positions, robots, reaction_radius: float, max_neighbours: int) -> list[np.ndarray]:
     """Per deciding robot, its neighbours within the reaction radius, nearest first, at most ``max_neighbours``.
 
-    A k-d tree (``scipy.spatial.cKDTree``) over the positions; one query for all robots.
+    A k-d tree (``scipy.spatial.cKDTree``) over the positions, one query for all robots; up to
+    :data:`BRUTE_PAIRS` (robot, robot) pairs, the same lists from every pair's distance, unless two distances
+    tie (:func:`_nearest_by_every_pair`).
     """
     positions = np.asarray(positions, dtype=float)
     robots = np.asarray(robots, dtype=int)

@@ -101,7 +101,7 @@ def fleets(repeats: int) -> dict:
     t_costs = _median_time(lambda: robot_costs(ring), 20 * repeats)
     out["one_robot"] = {"neighbours": int(len(nb[0])), "decision": one, "orca_agent_step": agent,
                         "ratio_to_orca": one / agent,
-                        "parts": {"neighbours (k-d tree)": t_nb, "robot costs": t_costs,
+                        "parts": {"neighbours (every pair, or a k-d tree)": t_nb, "robot costs": t_costs,
                                   "pair programs (exact dual, every piece)": t_pairs,
                                   "every row, the pair programs included": t_rows,
                                   "the robot's program (exact projection, by tiers)": t_proj}}  # fmt: skip
