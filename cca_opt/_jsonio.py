@@ -27,6 +27,9 @@ def read_object(path, label: str, of: str = "") -> dict:
         raise ProblemError(f"{label}: cannot read {str(path)!r} ({exc.strerror or exc})") from None
     except json.JSONDecodeError as exc:
         raise ProblemError(f"{label}: {str(path)!r} is not JSON ({exc.msg})") from None
+    except UnicodeDecodeError as exc:
+        raise ProblemError(f"{label}: {str(path)!r} is not JSON (not UTF-8 text: {exc.reason} at byte "
+                           f"{exc.start})") from None  # fmt: skip
     if not isinstance(data, dict):
         raise ProblemError(f"{label}: {str(path)!r} must hold a JSON object{' of ' + of if of else ''}")
     return data

@@ -13,6 +13,7 @@ import math
 import os
 import re
 import socket
+import tempfile
 from pathlib import Path
 
 #: The optional packages each kind of output needs, and the extra that installs them.
@@ -140,6 +141,11 @@ def output_file(path: str, option: str, suffixes: tuple[str, ...]) -> Path:
         raise UsageError(f"{option}: folder {str(folder)!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise UsageError(f"{option}: folder {str(folder)!r} is not writable")
+    try:  # a file made there and removed (the access test alone passes a superuser, and special folders)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".cca-opt-write-test"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{option}: cannot write to folder {str(folder)!r} ({exc.strerror or exc})") from None
     return p
 
 

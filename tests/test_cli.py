@@ -39,6 +39,8 @@ BAD = [
     (["perception", "--json", "out.txt"], "--json"),
     (["perception", "--workers", "0"], "--workers"),
     (["simulate", "--plot", "/nonexistent/x.png"], "--plot"),
+    (["simulate", "--plot", "/proc/x.png"], "--plot: cannot write to folder '/proc'"),
+    (["crowd", "--scenario", "circel", "--n", "8"], "unknown fleet scenario 'circel'"),
     (["simulate", "--save", "/nonexistent/x.json"], "--save"),
     (["simulate", "--save", "x.csv"], "--save"),
     (["simulate", "--plot", "x.svg"], "--plot"),
@@ -263,3 +265,12 @@ def test_a_closed_output_pipe_ends_quietly():
     finally:
         os.close(write)
     assert p.returncode == 141 and "Traceback" not in p.stderr, p.stderr
+
+
+def test_a_scenario_file_that_is_not_utf8_text_is_one_line_and_exit_status_2(tmp_path, capsys):
+    bad = tmp_path / "s.json"
+    bad.write_bytes(b"\xff\xfe{}")
+    for argv in (["crowd", "--scenario", str(bad)], ["solve", "--encounter", str(bad)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("cca-opt: error: ") and err.count("\n") == 1 and "not UTF-8" in err, err

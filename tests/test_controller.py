@@ -328,3 +328,16 @@ def test_neighbours_read_at_once_are_what_the_one_at_a_time_reading_gives_and_ba
         assert ctrl._observed(given) is None
         with pytest.raises(ProblemError, match=rf"neighbours\[1\].*{field}"):
             ctrl.step(own, given)
+
+
+def test_the_controller_refuses_a_neighbour_list_that_is_not_one_an_unhashable_id_and_two_noise_models():
+    own = {"position": [0.0, 0.0], "velocity": [0.0, 0.0], "goal": [5.0, 0.0]}
+    for make, match in [(lambda: Controller().step(own, None), "neighbours must be a sequence of dicts"),
+                        (lambda: Controller().step(own, [{"position": [2, 0], "velocity": [0, 0], "id": ["b"]}]),
+                         r"neighbours\[0\]\['id'\] must be a hashable"),
+                        (lambda: Controller().step(own, [], 5), "obstacles must be a sequence"),
+                        (lambda: Controller(sigma=0.05, noise=0.05), "give noise or sigma, not both")]:  # fmt: skip
+        with pytest.raises(ProblemError, match=match):
+            make()
+    seen = Controller().step(own, ({"position": [2.0, 0.0], "velocity": [0.0, 0.0]} for _ in range(1)))
+    assert seen.neighbours == [0]  # any iterable of observations, its index standing for a missing id

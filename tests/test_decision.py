@@ -939,3 +939,24 @@ def test_the_intents_neighbours_are_the_k_d_trees_when_every_pair_is_tested(n, k
     assert all(a.dtype.kind == "i" and np.array_equal(a, b) for a, b in zip(fast, tree))
     if not lattice:  # no tie: the lists come from every pair's distance
         assert nb._nearest_by_every_pair(pts, robots, min(k + 1, n), radius * (1 + 1e-12)) is not None or k == 0
+
+
+def test_decide_manys_lists_and_flags_are_checked_at_the_boundary():
+    """neighbour_lists, prefer, robots, pair_margin and reciprocal: a clear ProblemError naming the field, never an
+    IndexError or a silently misread value (a robot its own neighbour, a neighbour twice, an index truncated)."""
+    f = Fleet([[0, 0], [3, 0], [0, 3]], np.zeros((3, 2)), goals=[[5, 0], [-3, 0], [0, -3]], radius=0.5, v_max=1.0)
+    for kw, match in [({"neighbour_lists": [[5], [0], [0]]}, r"neighbour_lists\[0\] must be robot indices in 0..2"),
+                      ({"neighbour_lists": [[1]]}, "one sequence of robot indices per deciding robot"),
+                      ({"neighbour_lists": [["a"], [0], [0]]}, r"neighbour_lists\[0\] must be a sequence"),
+                      ({"neighbour_lists": [[1.5], [0], [0]]}, r"neighbour_lists\[0\] must be a sequence"),
+                      ({"neighbour_lists": [[0], [0], [0]]}, "itself"),
+                      ({"neighbour_lists": [[1, 1], [0], [0]]}, "twice"),
+                      ({"prefer": "x"}, "prefer must hold"), ({"prefer": [{1: "sideways"}] * 3}, "left, right"),
+                      ({"prefer": [{7: "left"}, None, None]}, "keys must be robot indices"),
+                      ({"pair_margin": "a"}, "pair_margin"), ({"robots": "01"}, "robots must be a sequence"),
+                      ({"robots": [0, 0]}, "distinct"), ({"robots": [True]}, "robots"),
+                      ({"reciprocal": "no"}, "reciprocal")]:  # fmt: skip
+        with pytest.raises(ProblemError, match=match):
+            decide_many(f, **kw)
+    given = decide_many(f, neighbour_lists=[np.array([1, 2]), [0], []], prefer=[{1: "left"}, None, {}])
+    assert [d.neighbours.tolist() for d in given] == [[1, 2], [0], []]

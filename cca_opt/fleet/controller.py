@@ -257,6 +257,10 @@ class Controller:
         self._headings: dict = {}  # each unicycle's heading at the last call (by id; the robot itself as _OWN)
         self._limits: dict = {}  # (v_max, look_ahead, omega_max) -> a unicycle's point speed limit and sagitta
         self._past: list = []  # this robot's position at the last call (one period of latency)
+        noise, sigma = (_validate.real(k, v, low=0.0, strict=False) for k, v in (("noise", noise), ("sigma", sigma)))
+        if noise and sigma:
+            raise ProblemError(f"give noise or sigma, not both: noise={noise:g} (sigma = noise l^2) and "
+                               f"sigma={sigma:g} (fixed) are two noise models")  # fmt: skip
         # the chance constraint's default under noise, as the simulators': each pair's contact risk per step
         self.risk = check_risk(DEFAULT_RISK if risk is None and (noise or sigma) else (risk or 0.0))
         self.tracker = Tracker(estimator, dt=self.dt, noise=noise, sigma=sigma,
@@ -509,6 +513,10 @@ class Controller:
             A field missing, unknown or out of range (the message names it), or two neighbours with one id.
         """
         me = self._robot("own", own, OWN_FIELDS, own=True)
+        if isinstance(neighbours, (str, bytes, dict)) or not hasattr(neighbours, "__iter__"):
+            raise ProblemError(f"neighbours must be a sequence of dicts, one per observed neighbour (empty: none), got "
+                               f"{neighbours!r}")  # fmt: skip
+        neighbours = list(neighbours)
         others = self._observed(neighbours)
         if others is None:  # one at a time, each field checked and named
             others = [self._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False)
@@ -516,6 +524,11 @@ class Controller:
         ids = [r["id"] if r["id"] is not None else k for k, r in enumerate(others)]
         seen: dict = {}
         for k, i in enumerate(ids):
+            try:
+                hash(i)
+            except TypeError:
+                raise ProblemError(f"neighbours[{k}]['id'] must be a hashable label (a number or a string), got "
+                                   f"{i!r}") from None  # fmt: skip
             if i in seen:
                 raise ProblemError(f"neighbours[{seen[i]}] and neighbours[{k}] have the same id {i!r}; each "
                                    "neighbour needs its own (the controller remembers each by its id)")  # fmt: skip

@@ -34,7 +34,7 @@ from .. import _validate
 from ..exceptions import ProblemError, SolverError
 from ..options import Option, boolean, check_all, choice, fraction, horizon, nonnegative, positive
 from ..pair.encounter import TIME_STEP
-from ..pair.geometry import nan_to_zero, norm
+from ..pair.geometry import PIECES, nan_to_zero, norm
 from ..pair.registry import COMMON_OPTIONS, keep_side
 from ..status import EXPOSED, OPTIMAL, OVERLAP, PASSIVE, RELAXED
 from ..tolerances import OVERLAP_TOL
@@ -274,6 +274,73 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _indices(name, value, n, ranged: bool = True) -> np.ndarray:
+    """``value`` as a 1-D array of robot indices in ``0..n-1``, or :class:`ProblemError` naming ``name``.
+
+    ``ranged`` False: the caller checks the range (of many lists at once).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind in "iu":
+        arr = value.astype(int, copy=False)
+    else:
+        arr = np.asarray(value)
+        if isinstance(value, (str, bytes)) or arr.ndim > 1 or not (arr.dtype.kind in "iu" or arr.size == 0):
+            raise ProblemError(f"{name} must be a sequence of robot indices (integers in 0..{n - 1}), got {value!r}")
+        arr = arr.astype(int).reshape(-1)
+    if ranged and arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise ProblemError(f"{name} must be indices in 0..{n - 1}, got {arr.tolist()}")
+    return arr
+
+
+def _floats(name, value) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError(f"{name} must be an array of numbers, got {value!r}") from None
+
+
+def _check_neighbour_lists(lists, robots, n) -> list[np.ndarray]:
+    """Each decider's intent neighbours as index arrays: robots of the fleet, not itself, each once."""
+    if isinstance(lists, (str, bytes)) or not hasattr(lists, "__len__") or len(lists) != len(robots):
+        raise ProblemError(f"neighbour_lists must hold one sequence of robot indices per deciding robot "
+                           f"({len(robots)}), got {lists!r}")  # fmt: skip
+    out = [_indices(f"neighbour_lists[{r}]", js, n, ranged=False) for r, js in enumerate(lists)]
+    counts = np.fromiter(map(len, out), dtype=int, count=len(out))
+    flat = np.concatenate(out) if counts.sum() else np.zeros(0, int)
+    owner = np.repeat(np.arange(len(out)), counts)
+    outside = (flat < 0) | (flat >= n)
+    if outside.any():
+        r = int(owner[np.flatnonzero(outside)[0]])
+        raise ProblemError(f"neighbour_lists[{r}] must be robot indices in 0..{n - 1}, got {out[r].tolist()}")
+    own = flat == robots[owner]
+    if own.any():
+        r = int(owner[np.flatnonzero(own)[0]])
+        raise ProblemError(f"neighbour_lists[{r}] holds robot {int(robots[r])} itself; a robot is not its own "
+                           "neighbour")  # fmt: skip
+    key = np.sort(owner * n + flat)
+    twice = np.flatnonzero(key[1:] == key[:-1])
+    if twice.size:
+        r, j = divmod(int(key[twice[0]]), n)
+        raise ProblemError(f"neighbour_lists[{r}] holds robot {j} twice; each neighbour once")
+    return out
+
+
+def _check_prefer(prefer, count, n) -> None:
+    """``prefer``: per decider, None or ``{neighbour index: piece}`` with pieces of :data:`PIECES`."""
+    if isinstance(prefer, (str, bytes, dict)) or not hasattr(prefer, "__len__") or len(prefer) != count:
+        raise ProblemError(f"prefer must hold one dict (neighbour index -> piece) or None per deciding robot "
+                           f"({count}), got {prefer!r}")  # fmt: skip
+    for r, last in enumerate(prefer):
+        if last is None:
+            continue
+        if not isinstance(last, Mapping):
+            raise ProblemError(f"prefer[{r}] must be a dict (neighbour index -> piece) or None, got {last!r}")
+        for j, piece in last.items():
+            if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < n:
+                raise ProblemError(f"prefer[{r}] keys must be robot indices in 0..{n - 1}, got {j!r}")
+            if piece not in PIECES:
+                raise ProblemError(f"prefer[{r}][{j}] must be one of {', '.join(PIECES)}, got {piece!r}")
+
+
 def _rows_of(nbrs, reach_r, reach_j, n):
     """The (decider slot, robot) pairs of the intent and of the reach, once each: ``r, j, is_intent, is_reach``."""
     counts = [len(js) for js in nbrs]
@@ -359,15 +426,21 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     opts = check_decide_options(options)
     obstacles = check_obstacles(obstacles)
     n = len(fleet)
-    robots = np.arange(n) if robots is None else np.asarray(robots, dtype=int).reshape(-1)
-    if robots.size and (robots.min() < 0 or robots.max() >= n):
-        raise ProblemError(f"robots must be indices in 0..{n - 1}, got {robots.tolist()}")
+    robots = np.arange(n) if robots is None else _indices("robots", robots, n)
+    if len(np.unique(robots)) != len(robots):
+        raise ProblemError(f"robots must be distinct robot indices, got {robots.tolist()}")
+    if not isinstance(reciprocal, (bool, np.bool_)):
+        raise ProblemError(f"reciprocal must be True or False, got {reciprocal!r}")
+    if neighbour_lists is not None:
+        neighbour_lists = _check_neighbour_lists(neighbour_lists, robots, n)
+    if prefer is not None:
+        _check_prefer(prefer, len(robots), n)
     if perceived is not None:
         perceived = np.asarray(perceived, dtype=float)
         if perceived.shape != (len(robots), n, 2) or not np.isfinite(perceived).all():
             raise ProblemError(f"perceived must be a finite array of shape ({len(robots)}, {n}, 2)")
     if pair_margin is not None:
-        pair_margin = np.asarray(pair_margin, dtype=float)
+        pair_margin = _floats("pair_margin", pair_margin)
         if pair_margin.shape != (len(robots), n) or not (np.isfinite(pair_margin) & (pair_margin >= 0)).all():
             raise ProblemError(f"pair_margin must be a finite array >= 0 of shape ({len(robots)}, {n})")
     if observed_velocities is not None:

@@ -161,6 +161,9 @@ def check_obstacles(obstacles) -> tuple[Obstacle, ...]:
         return ()
     if isinstance(obstacles, Obstacle):
         return (obstacles,)
+    if isinstance(obstacles, (str, bytes, dict)) or not hasattr(obstacles, "__iter__"):
+        raise ProblemError(f"obstacles must be a sequence of cca_opt.Obstacle (Obstacle.disc or .polygon), got "
+                           f"{obstacles!r}")  # fmt: skip
     out = []
     for k, o in enumerate(obstacles):
         if not isinstance(o, Obstacle):

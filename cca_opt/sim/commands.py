@@ -170,6 +170,9 @@ def check_crowd(args) -> None:
     if args.kinematics == "unicycle" and args.method not in ("fcca", "barrier"):
         raise UsageError(f"--kinematics unicycle runs with --method fcca or barrier, got {args.method!r}")
     if args.n is not None and args.scenario not in SCENARIOS:
+        if not args.scenario.endswith(".json"):
+            raise UsageError(f"unknown fleet scenario {args.scenario!r}; scenarios: {', '.join(SCENARIOS)} (or a "
+                             ".json file)")  # fmt: skip
         raise UsageError(f"--n sizes a named scenario (--list); {args.scenario!r} has its own robots: leave --n out")
     if args.noise and args.sigma:
         raise UsageError(f"--noise and --sigma are two noise models (sigma = N l^2, or a fixed sigma): give one, "

@@ -410,6 +410,8 @@ def get_fleet_scenario(scenario, n: int | None = None, seed: int = 0) -> FleetSc
 
     ``n`` sizes a named scenario; the others have their own robots, and ``n`` with one of them raises.
     """
+    if n is not None and isinstance(scenario, str) and scenario not in SCENARIOS and not scenario.endswith(".json"):
+        raise ProblemError(f"unknown fleet scenario {scenario!r}; scenarios: {', '.join(SCENARIOS)} (or a .json file)")
     if n is not None and not (isinstance(scenario, str) and scenario in SCENARIOS):
         raise ProblemError(f"n is the number of robots of a named scenario ({', '.join(SCENARIOS)}); a FleetScenario, "
                            "a dict or a .json file has its own: leave n out")  # fmt: skip
