@@ -960,3 +960,26 @@ def test_decide_manys_lists_and_flags_are_checked_at_the_boundary():
             decide_many(f, **kw)
     given = decide_many(f, neighbour_lists=[np.array([1, 2]), [0], []], prefer=[{1: "left"}, None, {}])
     assert [d.neighbours.tolist() for d in given] == [[1, 2], [0], []]
+
+
+def test_two_robots_on_one_centre_separate_by_a_rule_both_compute_alike():
+    """Coincident centres: the pair orders itself by velocities, then fleet indices, and the two take opposite axes
+    (each taking its own, both moved the same way and never separated); within a few steps they are apart. Each
+    robot with its own Controller agrees too where the two velocities differ."""
+    goals = [[5.0, 0.0], [-5.0, 0.0]]
+    pos, vel = np.zeros((2, 2)), np.zeros((2, 2))
+    for step in range(8):
+        ds = decide_many(Fleet(pos, vel, goals=goals, radius=0.5, v_max=1.0), time_step=0.5)
+        new = np.array([d.velocity for d in ds])
+        if step == 0:
+            assert ds[0].status == ds[1].status == "overlap" and new[0] @ new[1] < 0
+        gap = min_distance(pos[0], pos[1], new[0], new[1], 0.5)  # separating while they overlap, then kept apart
+        assert gap >= min(np.hypot(*(pos[1] - pos[0])), 1.0) - 1e-9
+        pos, vel = pos + 0.5 * new, new
+    assert np.hypot(*(pos[1] - pos[0])) >= 1.0
+    a, b = Controller(radius=0.5, dt=0.5), Controller(radius=0.5, dt=0.5)
+    va = a.step({"position": [0, 0], "velocity": [0.1, 0], "goal": [5, 0]},
+                [{"position": [0, 0], "velocity": [0, 0], "id": "b"}]).velocity  # fmt: skip
+    vb = b.step({"position": [0, 0], "velocity": [0, 0], "goal": [-5, 0]},
+                [{"position": [0, 0], "velocity": [0.1, 0], "id": "a"}]).velocity  # fmt: skip
+    assert (va[0] - vb[0]) > 0.5  # a to +x, b to -x: apart

@@ -526,6 +526,8 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
     r_idx, j_idx, is_intent, is_reach = _rows_of(nbrs, reach_r, reach_j, n)
     i_idx = robots[r_idx]
     p_j = fleet.positions[j_idx] if perceived is None else perceived[r_idx, j_idx]
+    p_j = _apart(fleet.positions[i_idx], p_j, fleet.velocities[i_idx], observed.velocities[j_idx], i_idx, j_idx,
+                 fleet.radius[i_idx] + fleet.radius[j_idx])  # fmt: skip
     extra = 0.0 if pair_margin is None else pair_margin[r_idx, j_idx]
     # the intent plans to pass a clearance beyond the radius, and beyond the robot's error bound on the neighbour
     # (and the neighbour's reach since it was observed), so that the safety rows seldom bind
@@ -572,6 +574,31 @@ def robot_rows(fleet, robots, obstacles, opts, perceived=None, neighbour_lists=N
         parts.append(safety_rows(safe, *row_args, grown, *motion, scale=scale, tier=ROOM, kept=kept))
     return Rows(HalfPlanes.concat(parts), costs, nbrs, pp_intent, intent, r_idx, j_idx, reach_r, reach_j,
                 obstacle_names)
+
+
+#: Two robots whose centres coincide are taken this far apart (of their combined radius), along x (:func:`_apart`).
+COINCIDENT_SHIFT = 1e-9
+
+
+def _apart(p_i, p_j, v_i, v_j, i_idx, j_idx, rr) -> np.ndarray:
+    """``p_j``, with a neighbour seen exactly at the robot's own centre moved :data:`COINCIDENT_SHIFT` ``rr`` along x.
+
+    No direction separates two coincident robots alike: each would take its own (the same one, so both would move
+    the same way and never separate). The pair's two robots order themselves by their velocities (x, then y),
+    which both observe, then by their fleet indices, and the first takes the other as lying to its +x, the other
+    the first to its -x: opposite axes, along which the safety rows separate them. (Robots that decide from their
+    own fleets, as each Controller does, agree only where their velocities differ.)
+    """
+    same = np.flatnonzero((p_j[:, 0] == p_i[:, 0]) & (p_j[:, 1] == p_i[:, 1]))
+    if not same.size:
+        return p_j
+    a, b = v_i[same], v_j[same]
+    first = np.where(a[:, 0] != b[:, 0], a[:, 0] < b[:, 0],
+                     np.where(a[:, 1] != b[:, 1], a[:, 1] < b[:, 1], i_idx[same] < j_idx[same]))  # fmt: skip
+    scale = np.maximum(COINCIDENT_SHIFT * rr[same], 1e-12 * np.abs(p_i[same]).max(axis=1))
+    out = np.array(p_j)
+    out[same, 0] += np.where(first, scale, -scale)
+    return out
 
 
 def _kept(fleet, opts, past, lam, r_idx, i_idx, j_idx, p_j, rr, reach, err):
