@@ -298,19 +298,28 @@ def _floats(name, value) -> np.ndarray:
         raise ProblemError(f"{name} must be an array of numbers, got {value!r}") from None
 
 
-def _check_neighbour_lists(lists, robots, n) -> list[np.ndarray]:
-    """Each decider's intent neighbours as index arrays: robots of the fleet, not itself, each once."""
+def _check_neighbour_lists(lists, robots, n) -> list:
+    """Each decider's intent neighbours: robots of the fleet, not itself, each once.
+
+    Checked at once (a crowd simulator passes them every step), and entry by entry only to name a bad one.
+    """
     if isinstance(lists, (str, bytes)) or not hasattr(lists, "__len__") or len(lists) != len(robots):
         raise ProblemError(f"neighbour_lists must hold one sequence of robot indices per deciding robot "
                            f"({len(robots)}), got {lists!r}")  # fmt: skip
-    out = [_indices(f"neighbour_lists[{r}]", js, n, ranged=False) for r, js in enumerate(lists)]
-    counts = np.fromiter(map(len, out), dtype=int, count=len(out))
-    flat = np.concatenate(out) if counts.sum() else np.zeros(0, int)
-    owner = np.repeat(np.arange(len(out)), counts)
+    try:
+        counts = np.array([len(js) for js in lists], dtype=int)
+        flat = np.concatenate([js for js, c in zip(lists, counts) if c]) if counts.sum() else np.zeros(0, int)
+    except (TypeError, ValueError):
+        flat = None
+    if flat is None or flat.ndim != 1 or flat.dtype.kind not in "iu":
+        for r, js in enumerate(lists):  # the first bad entry, named
+            _indices(f"neighbour_lists[{r}]", js, n)
+        raise ProblemError("neighbour_lists must hold sequences of robot indices")  # unreachable: one is named above
+    owner = np.repeat(np.arange(len(lists)), counts)
     outside = (flat < 0) | (flat >= n)
     if outside.any():
         r = int(owner[np.flatnonzero(outside)[0]])
-        raise ProblemError(f"neighbour_lists[{r}] must be robot indices in 0..{n - 1}, got {out[r].tolist()}")
+        raise ProblemError(f"neighbour_lists[{r}] must be robot indices in 0..{n - 1}, got {list(lists[r])}")
     own = flat == robots[owner]
     if own.any():
         r = int(owner[np.flatnonzero(own)[0]])
@@ -321,7 +330,7 @@ def _check_neighbour_lists(lists, robots, n) -> list[np.ndarray]:
     if twice.size:
         r, j = divmod(int(key[twice[0]]), n)
         raise ProblemError(f"neighbour_lists[{r}] holds robot {j} twice; each neighbour once")
-    return out
+    return lists
 
 
 def _check_prefer(prefer, count, n) -> None:
