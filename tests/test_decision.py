@@ -951,8 +951,9 @@ def test_decide_manys_lists_and_flags_are_checked_at_the_boundary():
                       ({"neighbour_lists": [[1.5], [0], [0]]}, r"neighbour_lists\[0\] must be a sequence"),
                       ({"neighbour_lists": [[0], [0], [0]]}, "itself"),
                       ({"neighbour_lists": [[1, 1], [0], [0]]}, "twice"),
-                      ({"prefer": "x"}, "prefer must hold"), ({"prefer": [{1: "sideways"}] * 3}, "left, right"),
-                      ({"prefer": [{7: "left"}, None, None]}, "keys must be robot indices"),
+                      ({"prefer": "x"}, "prefer must hold"),
+                      ({"prefer": [{1: "sideways"}] * 3, "hysteresis": 0.2}, "left, right"),
+                      ({"prefer": [{7: "left"}, None, None], "hysteresis": 0.2}, "keys must be robot indices"),
                       ({"pair_margin": "a"}, "pair_margin"), ({"robots": "01"}, "robots must be a sequence"),
                       ({"robots": [0, 0]}, "distinct"), ({"robots": [True]}, "robots"),
                       ({"reciprocal": "no"}, "reciprocal")]:  # fmt: skip

@@ -325,16 +325,20 @@ def _check_neighbour_lists(lists, robots, n) -> list:
         r = int(owner[np.flatnonzero(own)[0]])
         raise ProblemError(f"neighbour_lists[{r}] holds robot {int(robots[r])} itself; a robot is not its own "
                            "neighbour")  # fmt: skip
-    key = np.sort(owner * n + flat)
-    twice = np.flatnonzero(key[1:] == key[:-1])
-    if twice.size:
-        r, j = divmod(int(key[twice[0]]), n)
+    key = owner * n + flat
+    if key.size and np.bincount(key, minlength=len(lists) * n).max() > 1:
+        key = np.sort(key)
+        r, j = divmod(int(key[np.flatnonzero(key[1:] == key[:-1])[0]]), n)
         raise ProblemError(f"neighbour_lists[{r}] holds robot {j} twice; each neighbour once")
     return lists
 
 
-def _check_prefer(prefer, count, n) -> None:
-    """``prefer``: per decider, None or ``{neighbour index: piece}`` with pieces of :data:`PIECES`."""
+def _check_prefer(prefer, count, n, entries: bool = True) -> None:
+    """``prefer``: per decider, None or ``{neighbour index: piece}`` with pieces of :data:`PIECES`.
+
+    ``entries`` False: the dicts' entries are not read (no ``hysteresis``), and not checked (a simulator passes
+    them every step).
+    """
     if isinstance(prefer, (str, bytes, dict)) or not hasattr(prefer, "__len__") or len(prefer) != count:
         raise ProblemError(f"prefer must hold one dict (neighbour index -> piece) or None per deciding robot "
                            f"({count}), got {prefer!r}")  # fmt: skip
@@ -343,6 +347,8 @@ def _check_prefer(prefer, count, n) -> None:
             continue
         if not isinstance(last, Mapping):
             raise ProblemError(f"prefer[{r}] must be a dict (neighbour index -> piece) or None, got {last!r}")
+        if not entries:
+            continue
         for j, piece in last.items():
             if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < n:
                 raise ProblemError(f"prefer[{r}] keys must be robot indices in 0..{n - 1}, got {j!r}")
@@ -436,14 +442,14 @@ def decide_many(fleet: Fleet, robots=None, obstacles=(), *, perceived=None, neig
     obstacles = check_obstacles(obstacles)
     n = len(fleet)
     robots = np.arange(n) if robots is None else _indices("robots", robots, n)
-    if len(np.unique(robots)) != len(robots):
+    if robots.size and np.bincount(robots, minlength=n).max() > 1:
         raise ProblemError(f"robots must be distinct robot indices, got {robots.tolist()}")
     if not isinstance(reciprocal, (bool, np.bool_)):
         raise ProblemError(f"reciprocal must be True or False, got {reciprocal!r}")
     if neighbour_lists is not None:
         neighbour_lists = _check_neighbour_lists(neighbour_lists, robots, n)
     if prefer is not None:
-        _check_prefer(prefer, len(robots), n)
+        _check_prefer(prefer, len(robots), n, entries=opts["hysteresis"] > 0)
     if perceived is not None:
         perceived = np.asarray(perceived, dtype=float)
         if perceived.shape != (len(robots), n, 2) or not np.isfinite(perceived).all():
