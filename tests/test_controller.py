@@ -336,7 +336,9 @@ def test_the_controller_refuses_a_neighbour_list_that_is_not_one_an_unhashable_i
                         (lambda: Controller().step(own, [{"position": [2, 0], "velocity": [0, 0], "id": ["b"]}]),
                          r"neighbours\[0\]\['id'\] must be a hashable"),
                         (lambda: Controller().step(own, [], 5), "obstacles must be a sequence"),
-                        (lambda: Controller(sigma=0.05, noise=0.05), "give noise or sigma, not both")]:  # fmt: skip
+                        (lambda: Controller(sigma=0.05, noise=0.05), "give noise or sigma, not both"),
+                        (lambda: Controller(estimator="kalman", sigma=0.05).step(own, [{"position": [2, 0],
+                         "velocity": [0, 0]}]), r"neighbours\[0\] needs an 'id' with estimator='kalman'")]:  # fmt: skip
         with pytest.raises(ProblemError, match=match):
             make()
     seen = Controller().step(own, ({"position": [2.0, 0.0], "velocity": [0.0, 0.0]} for _ in range(1)))

@@ -182,7 +182,8 @@ class Controller:
     estimator : {"none", "kalman"}
         ``kalman``: each neighbour's ``position`` is taken as an observation, fused by a Kalman
         filter per ``id`` (:class:`cca_opt.fleet.estimation.Tracker`; its ``velocity`` as the
-        observed velocity over the last ``dt``); ``none``: positions are used as given.
+        observed velocity over the last ``dt``; every neighbour then needs its ``id``); ``none``: positions are used
+        as given.
     risk : float, optional
         ``eps`` in ``[0, 0.5)``: each neighbour's estimate is taken to be within the radius that holds the truth with
         probability ``1 - eps/2`` (should the neighbour be near enough to touch within the step), so that
@@ -521,6 +522,12 @@ class Controller:
         if others is None:  # one at a time, each field checked and named
             others = [self._robot(f"neighbours[{k}]", nb, NEIGHBOUR_FIELDS, own=False)
                       for k, nb in enumerate(neighbours)]  # fmt: skip
+        if self.tracker.estimator != "none":  # a track is kept per id: an index would follow the list's order
+            blank = next((k for k, r in enumerate(others) if r["id"] is None), None)
+            if blank is not None:
+                raise ProblemError(f"neighbours[{blank}] needs an 'id' with estimator={self.tracker.estimator!r}: "
+                                   "each neighbour's track is kept by its id, and a list's order may "
+                                   "change")  # fmt: skip
         ids = [r["id"] if r["id"] is not None else k for k, r in enumerate(others)]
         seen: dict = {}
         for k, i in enumerate(ids):
