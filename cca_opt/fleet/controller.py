@@ -258,15 +258,15 @@ class Controller:
         self._headings: dict = {}  # each unicycle's heading at the last call (by id; the robot itself as _OWN)
         self._limits: dict = {}  # (v_max, look_ahead, omega_max) -> a unicycle's point speed limit and sagitta
         self._past: list = []  # this robot's position at the last call (one period of latency)
-        noise, sigma = (_validate.real(k, v, low=0.0, strict=False) for k, v in (("noise", noise), ("sigma", sigma)))
+        self.tracker = Tracker(estimator, dt=self.dt, noise=noise, sigma=sigma,
+                               reaction_radius=self.options["reaction_radius"],
+                               v_scale=self.params["v_max"], options=estimator_options)  # fmt: skip
+        noise, sigma = self.tracker.noise, self.tracker.sigma  # checked by the tracker
         if noise and sigma:
             raise ProblemError(f"give noise or sigma, not both: noise={noise:g} (sigma = noise l^2) and "
                                f"sigma={sigma:g} (fixed) are two noise models")  # fmt: skip
         # the chance constraint's default under noise, as the simulators': each pair's contact risk per step
         self.risk = check_risk(DEFAULT_RISK if risk is None and (noise or sigma) else (risk or 0.0))
-        self.tracker = Tracker(estimator, dt=self.dt, noise=noise, sigma=sigma,
-                               reaction_radius=self.options["reaction_radius"],
-                               v_scale=self.params["v_max"], options=estimator_options)  # fmt: skip
 
     @property
     def look_ahead(self) -> float | None:

@@ -362,16 +362,15 @@ def _rows_of(nbrs, reach_r, reach_j, n):
     r_int = np.repeat(np.arange(len(nbrs)), counts)
     j_int = np.concatenate(nbrs).astype(int) if sum(counts) else np.zeros(0, int)
     key_int, key_reach = r_int * n + j_int, reach_r * n + reach_j
-    if len(nbrs) * n <= 10**7:  # keys below R n: lookup tables of that size, if not too big
+    table = len(nbrs) * n <= 10**7  # keys below R n: lookup tables of that size, if not too big
+    if table:
         intent_table, reach_table = np.zeros(len(nbrs) * n, dtype=bool), np.zeros(len(nbrs) * n, dtype=bool)
         intent_table[key_int], reach_table[key_reach] = True, True
-        extra = ~intent_table[key_reach]
-    else:
-        extra = ~np.isin(key_reach, key_int)
+    extra = ~intent_table[key_reach] if table else ~np.isin(key_reach, key_int)
     r = np.concatenate([r_int, reach_r[extra]])
     j = np.concatenate([j_int, reach_j[extra]])
     is_intent = np.arange(len(r)) < len(r_int)
-    is_reach = reach_table[r * n + j] if len(nbrs) * n <= 10**7 else np.isin(r * n + j, key_reach)
+    is_reach = reach_table[r * n + j] if table else np.isin(r * n + j, key_reach)
     return r, j, is_intent, is_reach
 
 
