@@ -34,7 +34,7 @@ def test_bench_tables_and_targets(tmp_path, capsys, monkeypatch):
                                                                                          "pyrvo_do_step"}
     assert all(r["ratio"] == pytest.approx(r["decide_many"] / r["pyrvo_do_step"]) for r in sc["rows"])
     assert bench_fleet.plot_scaling(sc, tmp_path / "scaling.png") == "scaling.png"
-    first = res["first_calls"]["warm cache"]  # a fresh process's first calls, apart from the steady state
+    first = res["first_calls"]["installed"]  # a fresh process's first calls, apart from the steady state
     assert set(first) == set(bench.FIRST_CALLS) and all(t > 0 for t in first.values())
     assert first["its second call"] < first["first decide_many, 8 robots"]
     e = res["fleets"]["estimator"]  # the trackers' cost: two medians of the same runs' steps, and their quotient

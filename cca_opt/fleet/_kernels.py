@@ -4,15 +4,18 @@ The robot's program (:mod:`cca_opt.fleet.robot_program`), the pairs' separating 
 (:func:`cca_opt.fleet.constraints.separating_line`) and the pairs' programs
 (:func:`cca_opt.fleet.pieces.pair_pieces`).
 
-numba compiles them on the first call and caches the machine code on disk, next to this file. The helpers
+They ship compiled for the architecture's baseline CPU (:mod:`cca_opt._jit`: after an edit here, rebuild that
+with ``python -m cca_opt._jit``); where those do not load, numba compiles them on the first call and caches the
+machine code on disk, next to this file. The helpers
 that take arrays are inlined in numba's own code (``inline="always"``: else every call counts the arrays'
 references); those of scalars only are left to LLVM, which inlines them too, at less compile time (a fresh
 install's first ``decide_many``: 10.4 s against 11.9 s with every helper inlined by numba, this machine).
 """
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
+from .._jit import kernel
 from ..pair._dual_kernel import choose_all
 
 # The helpers that the kernels call with constant counts (0, 1) get one signature each: without it numba
@@ -32,7 +35,7 @@ PARALLEL = 1e-14
 CHUNK = 256
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _holds(x, y, vm, a, beta, rows, n):
     """Whether the point (x, y) lies in the disk and satisfies rows ``rows[:n]`` (within the slack)."""
     if not (x * x + y * y <= (vm * (1.0 + FEAS_TOL)) ** 2):  # False for NaN
@@ -44,7 +47,7 @@ def _holds(x, y, vm, a, beta, rows, n):
     return True
 
 
-@njit(types.UniTuple(_F, 3)(_F2, _I, _F, _F2, _F1, _I1, _I, _F, _F, _F), cache=True)
+@kernel(types.UniTuple(_F, 3)(_F2, _I, _F, _F2, _F1, _I1, _I, _F, _F, _F))
 def _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd):
     """The best (x, y, squared distance) so far, with the nearest feasible of ``buf[:k]`` (rows: x, y, distance).
 
@@ -57,7 +60,7 @@ def _nearest(buf, k, vm, a, beta, rows, n, bx, by, bd):
     return bx, by, bd
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _push(buf, k, x, y, key, bound):
     """``buf[k] = (x, y, key)`` if ``key < bound`` (False for NaN); the new count."""
     if key < bound:
@@ -66,7 +69,7 @@ def _push(buf, k, x, y, key, bound):
     return k
 
 
-@njit(types.none(_F, _F, _F, _F2, _F1, _I1, _I, _F1), cache=True)
+@kernel(types.none(_F, _F, _F, _F2, _F1, _I1, _I, _F1))
 def _project_one(cx, cy, vm, a, beta, rows, n, best):
     """The projection of c onto the disk and rows ``rows[:n]`` into ``best``; ``best[2]`` stays inf if none."""
     buf = np.empty((CHUNK + 4 * n + 2, 3))
@@ -107,7 +110,7 @@ def _project_one(cx, cy, vm, a, beta, rows, n, best):
     best[0], best[1], best[2] = bx, by, bd
 
 
-@njit(cache=True)
+@kernel()
 def project_all(c, v_max, a, beta, active):
     R, M = beta.shape
     out = np.full((R, 2), np.nan)
@@ -126,7 +129,7 @@ def project_all(c, v_max, a, beta, active):
     return out, ok
 
 
-@njit(_F(_F2, _I, _F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I, _F), cache=True)
+@kernel(_F(_F2, _I, _F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I, _F))
 def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
     """``best`` lowered to the least level of the feasible candidates ``buf[:k]`` (rows: x, y, a bound).
 
@@ -148,7 +151,7 @@ def _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best):
     return best
 
 
-@njit(cache=True)
+@kernel()
 def _crossing(n1x, n1y, e1, n2x, n2y, e2):
     """Where the lines ``n1 . V = e1`` and ``n2 . V = e2`` meet: ``(ok, x, y)``, not ok if near parallel."""
     det = n1x * n2y - n1y * n2x
@@ -157,7 +160,7 @@ def _crossing(n1x, n1y, e1, n2x, n2y, e2):
     return False, 0.0, 0.0
 
 
-@njit(cache=True)
+@kernel()
 def _on_circle(nx, ny, e, vm):
     """The two points where the line ``n . V = e`` meets the circle ``|V| = vm``: ``(ok, x1, y1, x2, y2)``.
 
@@ -171,7 +174,7 @@ def _on_circle(nx, ny, e, vm):
     return True, off * ux - hh * uy, off * uy + hh * ux, off * ux + hh * uy, off * uy - hh * ux
 
 
-@njit(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I), cache=True)
+@kernel(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I))
 def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
     """``min max_soft (g . V - h)`` over the disk and the hard rows: every vertex of that program is evaluated."""
     if ns == 0:
@@ -225,7 +228,7 @@ def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
     return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
-@njit(cache=True)
+@kernel()
 def least_all(v_max, a, beta, weight, active, hard_mask):
     R, M = beta.shape
     out = np.empty(R)
@@ -249,7 +252,7 @@ def least_all(v_max, a, beta, weight, active, hard_mask):
     return out
 
 
-@njit(cache=True)
+@kernel()
 def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level, best):
     """One robot's tiered program; ``out_beta`` its kept offsets, ``level`` each tier's reached level."""
     M = len(beta)
@@ -333,7 +336,7 @@ def _tiers_one(cx, cy, vm, a, beta, active, tier, weight, tiers, out_beta, level
             level[k] = t
 
 
-@njit(cache=True)
+@kernel()
 def tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
     R, M = beta.shape
     v = np.full((R, 2), np.nan)
@@ -348,7 +351,7 @@ def tiers_all(c, v_max, a, beta, active, tier, weight, tiers):
     return v, kept, level
 
 
-@njit(cache=True)
+@kernel()
 def _nearest_on(s0x, s0y, s1x, s1y):
     """The point of the segment ``[s0, s1]`` nearest the origin, and its norm."""
     dx, dy = s1x - s0x, s1y - s0y
@@ -359,7 +362,7 @@ def _nearest_on(s0x, s0y, s1x, s1y):
     return qx, qy, np.hypot(qx, qy)
 
 
-@njit(cache=True)
+@kernel()
 def separating_lines(p, v_i, v_j, rr, contact, dt, responsible, slack):
     """:func:`cca_opt.fleet.constraints.separating_line` of every row: the normals ``n`` (M, 2) and rooms ``g``."""
     m = len(rr)
@@ -395,7 +398,7 @@ def separating_lines(p, v_i, v_j, rr, contact, dt, responsible, slack):
     return n_out, g_out
 
 
-@njit(cache=True)
+@kernel()
 def pair_programs(i_idx, j_idx, flip, coop, k, c, const, own, kn, cn, constn, ownn, v_max, velocities, n, valid, b,
                   order, tie_tol):  # fmt: skip
     """:func:`cca_opt.fleet.pieces.pair_pieces` after the geometry: each pair's programs as its A and B, solved.

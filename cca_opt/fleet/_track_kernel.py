@@ -7,13 +7,16 @@ the error's std should the neighbour be within a distance now (``Estimate.within
 that of the plain form it replaces, operation for operation, but for the order of two sums (the estimate's
 and the std's): the results agree to rounding.
 
-numba compiles it on the first call and caches the machine code on disk, next to this file.
+It ships compiled (:mod:`cca_opt._jit`: after an edit here, ``python -m cca_opt._jit``); where that does not
+load, numba compiles it on the first call and caches the machine code on disk, next to this file.
 """
 
 import math
 
 import numpy as np
-from numba import njit, types
+from numba import types
+
+from .._jit import kernel
 
 _F, _I = types.float64, types.int64
 _F1, _F2, _F3, _I1 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1], types.int64[::1]
@@ -22,7 +25,7 @@ _F1, _F2, _F3, _I1 = types.float64[::1], types.float64[:, ::1], types.float64[:,
 VAR_FLOOR = 1e-24
 
 
-@njit(cache=True)
+@kernel()
 def _var2(square, noise, sigma):
     """The observation's variance at the distance whose square is ``square``: ``sigma^2``, or ``(noise l^2)^2``.
 
@@ -33,7 +36,7 @@ def _var2(square, noise, sigma):
     return VAR_FLOOR if v < VAR_FLOOR else v
 
 
-@njit(types.none(_I1, _F2, _F1, _F2, _F1, _F, _F, _F, _F, _F, _I, _F3, _I1, _F2, _F2, _I1), cache=True)
+@kernel(types.none(_I1, _F2, _F1, _F2, _F1, _F, _F, _F, _F, _F, _I, _F3, _I1, _F2, _F2, _I1))
 def observe_known(slots, z, own, vel, within, dt, walk, noise, sigma, radius, iterations, win, count, est, out,
                   out_n):  # fmt: skip
     """Fuse observation ``z[t]`` of the neighbour of track ``slots[t]``, made from ``own``, for every ``t``.

@@ -3,16 +3,18 @@
 The one-multiplier dual (:mod:`cca_opt.pair.duality`), the choice of each pair's piece
 (:func:`cca_opt.pair.core.fcca_pieces`) and the tie-break rule.
 
-One program at a time, in plain floats: the formulas of ``duality``'s docstring. numba compiles
-them on the first call and caches the machine code on disk, next to this file. Division follows
+One program at a time, in plain floats: the formulas of ``duality``'s docstring. They ship
+compiled for the architecture's baseline CPU (:mod:`cca_opt._jit`: after an edit here,
+``python -m cca_opt._jit``); where those do not load, numba compiles them on the first call
+and caches the machine code on disk, next to this file. Division follows
 IEEE (``error_model="numpy"``): a zero slope gives an infinite Newton step, which the bracket refuses.
 """
 
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import kernel
 from ..tolerances import SAFE_TOL
 
 #: Newton iterations at most (each is a bisection when the Newton step leaves the bracket).
@@ -21,13 +23,13 @@ MAX_ITERATIONS = 200
 ROOT_TOL = 1e-15
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _scale(nq, r):
     """The projection's scale ``t = min(1, r / |q|)``."""
     return r / nq if nq > r else 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, r_a, r_b, b):
     """``g(lam)`` and ``g'(lam)``: with ``q_i = c_i + lam s_i n``, ``|q_i|^2`` and ``q_i . n`` from scalars alone."""
     qn_a, qn_b = cn_a + lam * s_a, cn_b + lam * s_b
@@ -44,7 +46,7 @@ def _g(lam, s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, r_a, r_b, b):
     return t_a * qn_a - t_b * qn_b - b, -(h_a * slope_a + h_b * slope_b)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _f_part(lam, s, cn, cc, kk, r):
     """One robot's ``k |V(lam) - c|^2`` (0 at rest) and ``n . V(lam)``."""
     qn = cn + lam * s
@@ -54,7 +56,7 @@ def _f_part(lam, s, cn, cc, kk, r):
     return max(kk * (t * t * nq * nq - 2.0 * t * qc + cc), 0.0), t * qn
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
     """Per robot: ``s`` (the step along ``n`` per unit of lam), ``h = |s|``, ``c . n``, ``|c|^2``, ``k`` (0 at rest)."""
     h_a = 0.5 / k_a if r_a > 0 else 0.0  # a robot at rest (r = 0) does not move with lam
@@ -65,7 +67,7 @@ def _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny):
             cbx * cbx + cby * cby, kk_a, kk_b)  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")  # scalars only: an ordinary call, compiled once for its three callers
+@kernel(error_model="numpy")  # scalars only: an ordinary call, compiled once for its three callers
 def _solve_one(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny, bi):
     """One program's optimum: ``(feasible, vax, vay, vbx, vby, lam, value, lower, iterations)``."""
     s_a, s_b, h_a, h_b, cn_a, cn_b, cc_a, cc_b, kk_a, kk_b = _data(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny)
@@ -121,7 +123,7 @@ def _solve_one(k_a, k_b, cax, cay, cbx, cby, ra, rb, nx, ny, bi):
     return True, vax, vay, qx * t, qy * t, lam, value, lower, it
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def solve_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b):
     """Every program's optimum: ``v_a, v_b`` (M, 2), ``lam``, ``value``, ``lower`` (M,), ``feasible``, iterations."""
     m = len(b)
@@ -136,7 +138,7 @@ def solve_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b):
     return v_a, v_b, lam, value, lower, feasible, most
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def solve_pair(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n, b):
     """:func:`solve_all` of one pair (scalars) on the pieces ``n`` (P, 2), ``b`` (P,)."""
     m = len(b)
@@ -145,7 +147,7 @@ def solve_pair(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, n, b):
     return solve_all(np.full(m, k_a), np.full(m, k_b), c_a, c_b, np.full(m, r_a), np.full(m, r_b), n, b)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _tie_pick(values, order, tie_tol):
     """The tie-break rule (:func:`cca_opt.pair.geometry.choose_piece`): an index of ``values``, -1 if none is finite.
 
@@ -163,13 +165,13 @@ def _tie_pick(values, order, tie_tol):
     return -1
 
 
-@njit(cache=True)
+@kernel()
 def tie_pick(values, tie_tol):
     """:func:`_tie_pick` of ``values`` in their own order."""
     return _tie_pick(values, np.arange(len(values)), tie_tol)
 
 
-@njit(cache=True)
+@kernel()
 def tie_picks(values, order, tie_tol):
     """:func:`_tie_pick` of every row of ``values`` (M, P): indices into the columns, -1 where none is finite."""
     out = np.empty(len(values), dtype=np.int64)
@@ -178,7 +180,7 @@ def tie_picks(values, order, tie_tol):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, const, order, tie_tol):
     """:func:`cca_opt.pair.core.fcca_pieces`' choice, every valid piece's program solved here (M rows, P pieces)."""
     m, npc = b.shape
@@ -219,7 +221,7 @@ def choose_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, valid, rel_own, scale, const,
     return values, lowers, pick, safe, gap, v_a, v_b
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def bound_one(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny, b, lam):
     """The dual value ``d(lam) = f(V(lam)) + lam g(lam)`` of one program (a negative or non-finite lam: 0)."""
     s_a, s_b, _, _, cn_a, cn_b, cc_a, cc_b, kk_a, kk_b = _data(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny)
@@ -229,7 +231,7 @@ def bound_one(k_a, k_b, cax, cay, cbx, cby, r_a, r_b, nx, ny, b, lam):
     return f_a + f_b + lam * (nv_a - nv_b - b)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def bound_all(k_a, k_b, c_a, c_b, r_a, r_b, n, b, lam):
     """:func:`bound_one` of every program."""
     out = np.empty(len(b))

@@ -226,20 +226,26 @@ FIRST_CALLS = ("import", "first solve, fcca/dual", "first decide_many, 8 robots"
 def first_calls(cold: bool = True) -> dict:
     """The latency of a fresh process's first calls, apart from the steady state.
 
-    numba compiles the kernels on their first call and caches the machine code on disk. ``cold``:
-    with the cache empty (a fresh install's first run: compiled, then cached; a temporary
-    ``NUMBA_CACHE_DIR``), then again with that cache full (every later process); otherwise the
-    installed cache only. Seconds of :data:`FIRST_CALLS`, per cache state.
+    numba compiles a kernel on its first call and caches the machine code on disk; the package ships its
+    kernels compiled (:mod:`cca_opt._jit`). ``cold``: a fresh install (the shipped kernels, numba's cache
+    empty: a temporary ``NUMBA_CACHE_DIR``); without the shipped kernels (``CCA_OPT_SHIPPED=0``: another
+    Python, numba or architecture), numba's cache empty (compiled here, then cached), then full (every later
+    process). Otherwise the installed package as it is. Seconds of :data:`FIRST_CALLS`, per case.
     """
     out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        runs = (("empty cache", cache), ("warm cache", cache)) if cold else (("warm cache", None),)
-        for label, where in runs:
-            env = {**os.environ, "NUMBA_CACHE_DIR": where} if where else None
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as fresh:
+        runs = ((("fresh install", fresh, "1"), ("nothing shipped", cache, "0"), ("numba's cache", cache, "0"))
+                if cold else (("installed", None, None),))  # fmt: skip
+        for label, where, shipped in runs:
+            env = {**os.environ, "NUMBA_CACHE_DIR": where, "CCA_OPT_SHIPPED": shipped} if where else None
             res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], capture_output=True, text=True, check=True,
                                  env=env)  # fmt: skip
             out[label] = dict(zip(FIRST_CALLS, map(float, res.stdout.split()[-4:])))
     return out
+
+
+#: The cold start's target: a fresh install's import, first pair decision and first crowd step, in seconds.
+COLD_START = 3.0
 
 
 def simulations(repeats: int) -> dict:
@@ -347,6 +353,10 @@ def targets(res: dict) -> list[dict]:
                         ("crowd step, Kalman trackers / none", 1.5)):  # fmt: skip
         if name in r:
             rows.append((f"{name} <= {limit:g}", r[name][0], "x", limit, "<="))
+    fresh = res.get("first_calls", {}).get("fresh install")
+    if fresh:
+        rows.append((f"a fresh install's import, first solve and first decide_many <= {COLD_START:g} s",
+                     sum(fresh[c] for c in FIRST_CALLS[:3]), "s", COLD_START, "<="))  # fmt: skip
     return [judge(*row) for row in rows]
 
 
@@ -458,12 +468,13 @@ def format_tables(res: dict) -> str:
     for name, v in mem["process_peak_rss_bytes"].items():
         lines.append(f"process peak RSS, {name}: {v / 2**20:.0f} MiB")
     if "first_calls" in res:
-        lines += ["", "First calls in a fresh process: numba compiles the kernels on first use and caches them on disk "
-                  "(empty cache: a fresh install's first run; warm: every later process); the steady state is the "
-                  "decision time above",
-                  f"{'cache':<14}" + "".join(f"{c:>30}" for c in FIRST_CALLS)]  # fmt: skip
+        lines += ["", "First calls in a fresh process: the package ships its kernels compiled for the architecture's "
+                  "baseline CPU (fresh install: those, numba's cache empty); without them numba compiles each on its "
+                  "first call (nothing shipped, numba's cache empty: another Python, numba or architecture) and "
+                  "caches it on disk (numba's cache: every later process); the steady state is the decision time above",
+                  f"{'kernels':<16}" + "".join(f"{c:>30}" for c in FIRST_CALLS)]  # fmt: skip
         for label, r in res["first_calls"].items():
-            lines.append(f"{label:<14}" + "".join(f"{_fmt_time(r[c]):>30}" for c in FIRST_CALLS))
+            lines.append(f"{label:<16}" + "".join(f"{_fmt_time(r[c]):>30}" for c in FIRST_CALLS))
     lines += [
         "",
         f"One 20-s paper simulation (orthogonal, seed 0, paper noise), median of {res['repeats']}, "
