@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,23 @@ def jsonable(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
+
+
+def strict(obj):
+    """``obj`` with every infinite or NaN float as the text ``"inf"``, ``"-inf"`` or ``"nan"``: standard JSON.
+
+    Python's :mod:`json` writes them as ``Infinity`` and ``NaN``, which other readers (``jq``, JavaScript) refuse;
+    ``float("inf")`` reads the text back. NumPy values are taken as :func:`jsonable` takes them.
+    """
+    if isinstance(obj, (np.generic, np.ndarray)):
+        obj = jsonable(obj)
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else str(obj)
+    if isinstance(obj, dict):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    return obj
 
 
 def read_object(path, label: str, of: str = "") -> dict:

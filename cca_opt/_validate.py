@@ -13,7 +13,7 @@ from .exceptions import ProblemError
 def vector2(name: str, value) -> np.ndarray:
     """Return ``value`` as a read-only float array of shape (2,), or raise."""
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.array(_numbers(value), dtype=float)
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"{name} must be a 2-vector of finite numbers, got {value!r}") from exc
     if arr.shape != (2,):
@@ -22,6 +22,14 @@ def vector2(name: str, value) -> np.ndarray:
         raise ProblemError(f"{name} must be finite, got {value!r}")
     arr.setflags(write=False)
     return arr
+
+
+def _numbers(value):
+    """``value`` as an array, or ``TypeError`` where it holds booleans or texts (which NumPy would read as numbers)."""
+    given = value if isinstance(value, np.ndarray) else np.asarray(value)
+    if given.dtype.kind in "bUS":
+        raise TypeError(f"{given.dtype.name} values are not numbers")
+    return given
 
 
 def show(value) -> str:
@@ -118,9 +126,9 @@ def points(name: str, value, n: int | None = None, allow_nan_rows=False) -> np.n
     """
     want = f"({n}, 2)" if n is not None else "(N, 2)"
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.array(_numbers(value), dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ProblemError(f"{name} must be an array of 2-vectors (shape {want}), got {value!r}") from exc
+        raise ProblemError(f"{name} must be an array of 2-vectors of numbers (shape {want}), got {value!r}") from exc
     if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
         raise ProblemError(f"{name} must have shape {want}, got shape {arr.shape}")
     finite = np.isfinite(arr).all(axis=1)

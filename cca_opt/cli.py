@@ -13,10 +13,8 @@ import math
 import os
 import sys
 
-import numpy as np
-
 from . import __version__
-from ._jsonio import read_object
+from ._jsonio import read_object, strict
 from .cli_args import Parser, UsageError, angle, json_object, nonnegative_float, positive_float, vector
 from .exceptions import ProblemError
 from .pair import registry
@@ -74,7 +72,7 @@ def _cmd_solve(args) -> int:
     sol = solve(enc, args.method, args.backend, **args.options)
     out = sol.to_dict()
     out["residuals"] = sol.residuals(enc)
-    print(json.dumps(out, indent=2, default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
+    print(json.dumps(strict(out), indent=2, default=str, allow_nan=False))  # standard JSON: an infinite horizon "inf"
     return 0
 
 

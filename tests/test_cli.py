@@ -143,9 +143,19 @@ def test_backends_options_lists_every_option_with_its_default_and_values(capsys)
     assert set(listed["orca", None]) == set(ORCA_OPTIONS)
 
 
+def _standard_json(text):
+    """``text`` read as standard JSON: ``Infinity`` and ``NaN``, which Python's json alone accepts, refused."""
+
+    def refuse(name):
+        raise ValueError(f"not standard JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
 def test_solve_prints_a_verified_solution(capsys, tmp_path):
     assert main(["solve", "--method", "dcca", "--backend", "clarabel", "--options", '{"relative": "nearest"}']) == 0
-    out = json.loads(capsys.readouterr().out)
+    out = _standard_json(capsys.readouterr().out)
+    assert out["horizon"] == "inf"  # the paper's cone: an infinite horizon, as a text that reads back as float
     assert out["method"] == "dcca" and out["side"] == "right" and out["residuals"]["max"] <= 1e-6
     assert main(["solve", "--r-b=pi/2", "--p-b=0,-5", "--v-b=0,1", "--v-max-b", "2", "--radius-a", "0.5"]) == 0
     out = json.loads(capsys.readouterr().out)

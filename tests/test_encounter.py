@@ -41,6 +41,8 @@ def test_immutable():
         ("v_b", [1, 2, 3], "shape"),
         ("p_a", [[0, 0]], "shape"),
         ("p_a", "ab", "2-vector"),
+        ("p_a", [True, False], "numbers"),  # booleans and texts are no coordinates, though NumPy reads them so
+        ("v_b", np.array(["1", "0"]), "numbers"),
         ("p_b", None, "shape"),
         ("r_a", np.nan, "finite"),
         ("r_b", "north", "real number"),
@@ -94,6 +96,11 @@ def test_paper_encounter_meets_at_origin():
     assert e.r_b == np.pi / 2
     with pytest.raises(ProblemError, match="distance"):
         paper_encounter(1.0, distance=0.0)
+    with pytest.raises(ProblemError, match=r"radians.*np.radians\(90\) = 1.5708"):  # degrees, likely
+        paper_encounter(90)
+    with pytest.raises(ProblemError, match="v_max must be a real number, got 'fast'"):
+        paper_encounter(1.0, v_max="fast")
+    assert paper_encounter(-2 * np.pi + 0.1).r_b == -2 * np.pi + 0.1  # any angle of one turn either way
 
 
 @pytest.mark.parametrize("collision", [True, False])

@@ -48,6 +48,9 @@ def test_mixed_objectives_and_flags():
 BAD = [
     (dict(positions=[[0, 0]], velocities=[[0, 0], [0, 0]], directions=[0]), "velocities must have shape"),
     (dict(positions=[[0, 0], [1, np.nan]], velocities=np.zeros((2, 2)), directions=[0, 0]), r"positions\[1\]"),
+    (dict(positions=[[True, False], [False, True]], velocities=np.zeros((2, 2)), directions=[0, 0]),
+     "positions must be an array of 2-vectors of numbers"),
+    (dict(positions=np.zeros((2, 2)), velocities=[["0", "0"], ["1", "0"]], directions=[0, 0]), "velocities must be"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], radius=[1, -1]), r"radius\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], v_max=[1, 0]), r"v_max\[1\]"),
     (dict(positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), directions=[0, 0], w_e=0), r"w_e\[0\]"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -176,10 +177,14 @@ def paper_encounter(beta: float, distance: float = 10.0, v_max: float = 1.0, **f
 
     Robot A heads along ``r_a = 0`` and B along ``r_b = beta``; robot i is at
     ``-distance * e(r_i)`` and moves at ``v_max * e(r_i)``, so that both would reach
-    the origin together.
+    the origin together. ``|beta| <= 2 pi`` (a larger angle is likely in degrees: ``np.radians``).
     """
     beta = _validate.real("beta", beta)
+    if abs(beta) > 2.0 * math.pi:
+        raise ProblemError(f"beta is an angle in radians, within [-2 pi, 2 pi]; got {beta:g} (in degrees? "
+                           f"np.radians({beta:g}) = {math.radians(beta):.6g})")  # fmt: skip
     distance = _validate.real("distance", distance, low=0.0)
+    v_max = _validate.real("v_max", v_max, low=0.0)
     e_a = np.array([1.0, 0.0])
     e_b = unit(beta, numpy=True)
     base = dict(
