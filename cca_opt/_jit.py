@@ -8,8 +8,10 @@ CPU of it), by ``python -m cca_opt._jit`` (:func:`build`). Then in numba's own c
 here, for this CPU). Nothing is compiled twice, and a kernel that the shipped cache lacks (another Python,
 numba or architecture, or a kernel edited since the cache was built) is compiled and cached as numba always
 does. The shipped entries are keyed by the kernels' sources (:func:`source_stamp`, their contents: a fresh
-install's files have new times, which numba's own stamp reads), by the Python bytecode, numba's version
-and the architecture.
+install's files have new times, which numba's own stamp reads) and the plain values they import from the
+package's other files (a tolerance, which numba compiles in as a constant), by the
+Python bytecode, numba's version and the architecture; each file is read only if its hash is the one
+:data:`MANIFEST` lists.
 
 The baseline code does what the host's would, bit for bit: numba asks for no fused multiply-add and no
 reordering of sums (no ``fastmath``), so the instructions a CPU adds change the speed, not the numbers
@@ -45,12 +47,57 @@ _BUILDING = "CCA_OPT_BUILD_SHIPPED"
 
 
 def source_stamp() -> str:
-    """The kernels' sources' stamp: a hash of the contents of :data:`KERNEL_MODULES`."""
+    """The kernels' stamp: the contents of :data:`KERNEL_MODULES` (line ends as LF) and the plain values they import.
+
+    numba compiles a module's global number in as a constant, and one imported from another file (a tolerance
+    from ``cca_opt/tolerances.py``) is in no source read here: its value is (:func:`imported_constants`).
+    """
     h = hashlib.sha256()
     root = Path(__file__).parent
     for name in KERNEL_MODULES:
-        h.update(name.encode() + b"\0" + (root / name).read_bytes())
+        h.update(name.encode() + b"\0" + (root / name).read_bytes().replace(b"\r\n", b"\n"))
+    h.update(repr(imported_constants()).encode())
     return h.hexdigest()
+
+
+def _plain(v) -> bool:
+    return isinstance(v, (bool, int, float, complex, str, bytes, type(None))) or (
+        isinstance(v, tuple) and all(_plain(x) for x in v))  # fmt: skip
+
+
+def imported_constants() -> list:
+    """``(module, name, repr)`` of each plain value that a kernel module imports from the package's other modules."""
+    import ast
+    import importlib
+
+    own = {"cca_opt." + m[:-3].replace("/", ".") for m in KERNEL_MODULES} | {__name__}
+    out = []
+    for name in KERNEL_MODULES:
+        package = "cca_opt." + name.rsplit("/", 1)[0].replace("/", ".")
+        for node in ast.parse((Path(__file__).parent / name).read_text()).body:
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            source = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+            if not source.startswith("cca_opt") or source in own:
+                continue
+            module = importlib.import_module(source)
+            for alias in node.names:
+                value = getattr(module, alias.name, None)
+                if _plain(value):
+                    out.append((name, alias.name, repr(value)))
+    return out
+
+
+def _file_hash(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _shipped_files() -> dict:
+    """The shipped files' hashes as :data:`MANIFEST` lists them (empty without one)."""
+    try:
+        return json.loads(MANIFEST.read_text()).get("files", {})
+    except (OSError, ValueError):
+        return {}
 
 
 def _shipped_enabled() -> bool:
@@ -65,22 +112,35 @@ def _cache_class():
         return None
 
     class ShippedFirst(FunctionCache):
-        """numba's cache of one kernel, with the shipped cache looked up first."""
+        """numba's cache of one kernel, with the shipped cache looked up first.
+
+        The shipped entries are read only when every file of the kernel is as :data:`MANIFEST` lists it (its
+        hash), and only under the kernels' stamp (:func:`source_stamp`) and numba's version (numba's index).
+        """
 
         def __init__(self, py_func):
             super().__init__(py_func)
-            self._shipped = IndexDataCacheFile(cache_path=str(SHIPPED), filename_base=self._impl.filename_base,
-                                               source_stamp=_STAMP)  # fmt: skip
             self._building = os.environ.get(_BUILDING) == "1"
+            base = self._impl.filename_base
+            self._shipped = IndexDataCacheFile(cache_path=str(SHIPPED), filename_base=base,
+                                               source_stamp=_STAMP)  # fmt: skip
+            listed = {k: v for k, v in _FILES.items() if k == f"{base}.nbi" or k.startswith(f"{base}.")}
+            self.shipped_intact = (not self._building and f"{base}.nbi" in listed
+                                   and all((SHIPPED / k).is_file() and _file_hash(SHIPPED / k) == v
+                                           for k, v in listed.items()))  # fmt: skip
+
+        def shipped_current(self) -> bool:
+            """Whether the shipped entries are intact and of this kernel as it is (its stamp, this numba)."""
+            return self.shipped_intact and bool(self._shipped._load_index())
 
         def _portable_key(self, sig, codegen):
             sig_, magic, hashes = self._index_key(sig, codegen)
             return sig_, (magic[0], *PORTABLE), hashes
 
         def load_overload(self, sig, target_context):
-            if self._building:  # compile afresh
+            if self._building or not self._enabled:  # compile afresh; or numba's cache turned off
                 return None
-            if _shipped_enabled():
+            if self.shipped_intact and _shipped_enabled():
                 target_context.refresh()
                 try:
                     data = self._shipped.load(self._portable_key(sig, target_context.codegen()))
@@ -103,24 +163,33 @@ def _cache_class():
     return ShippedFirst
 
 
-_STAMP = source_stamp()
-_CACHE = _cache_class()
+try:
+    _STAMP = source_stamp()
+    _FILES = _shipped_files()
+    _CACHE = _cache_class()
+except Exception:  # noqa: BLE001 - a source unreadable: numba's own cache alone
+    _CACHE = None
 
 
 def kernel(*signatures, **options):
     """``numba.njit(*signatures, cache=True, **options)``, its cache the shipped one first (the module's text)."""
+    from numba.core import typeinfer
+    from numba.core.dispatcher import Dispatcher
 
     def wrap(fn):
         disp = njit(cache=True, **options)(fn)
+        if not isinstance(disp, Dispatcher):  # NUMBA_DISABLE_JIT: the plain function
+            return disp
         if _CACHE is not None:
             try:
                 disp._cache = _CACHE(fn)
             except Exception:  # noqa: BLE001 - another numba's internals: its own cache, as njit(cache=True)
                 pass
-        for sig in signatures:  # as numba's eager compilation: these signatures, and no other
-            disp.compile(sig)
-        if signatures:
-            disp.disable_compile()
+        if signatures:  # as numba's eager compilation: these signatures, and no other
+            with typeinfer.register_dispatcher(disp):
+                for sig in signatures:
+                    disp.compile(sig)
+                disp.disable_compile()
         return disp
 
     return wrap
@@ -180,7 +249,8 @@ def built_for() -> dict:
 
     return {"python": platform.python_version(), "python_tag": f"py{sys.version_info[0]}{sys.version_info[1]}",
             "numba": numba.__version__, "triple": ll.get_process_triple(), "cpu": list(PORTABLE),
-            "sources": source_stamp(), "kernels": sorted(f.name for f in SHIPPED.glob("*.nbi"))}  # fmt: skip
+            "sources": source_stamp(), "kernels": sorted(f.name for f in SHIPPED.glob("*.nbi")),
+            "files": {f.name: _file_hash(f) for f in sorted(SHIPPED.glob("*.nb[ic]"))}}  # fmt: skip
 
 
 if __name__ == "__main__":
