@@ -16,7 +16,7 @@ Python bytecode, numba's version and the architecture; each file is read only if
 The baseline code does what the host's would, bit for bit: numba asks for no fused multiply-add and no
 reordering of sums (no ``fastmath``), so the instructions a CPU adds change the speed, not the numbers
 (``tests/test_jit.py``). ``CCA_OPT_SHIPPED=0`` in the environment reads numba's cache alone (the
-benchmark's "nothing cached" row, :func:`cca_opt.studies.bench.first_calls`).
+benchmark's "nothing shipped" row, :func:`cca_opt.studies.bench.first_calls`).
 """
 
 from __future__ import annotations
