@@ -69,6 +69,7 @@ def imported_constants() -> list:
     """``(module, name, repr)`` of each plain value that a kernel module imports from the package's other modules."""
     import ast
     import importlib
+    import importlib.util
 
     own = {"cca_opt." + m[:-3].replace("/", ".") for m in KERNEL_MODULES} | {__name__}
     out = []
@@ -251,6 +252,36 @@ def built_for() -> dict:
             "numba": numba.__version__, "triple": ll.get_process_triple(), "cpu": list(PORTABLE),
             "sources": source_stamp(), "kernels": sorted(f.name for f in SHIPPED.glob("*.nbi")),
             "files": {f.name: _file_hash(f) for f in sorted(SHIPPED.glob("*.nb[ic]"))}}  # fmt: skip
+
+
+def loadable_here() -> tuple[bool, dict]:
+    """Whether the shipped cache is for this Python, numba and architecture (as :data:`MANIFEST` says), and these."""
+    import llvmlite.binding as ll
+
+    here = {"python_tag": f"py{sys.version_info[0]}{sys.version_info[1]}", "numba": numba.__version__,
+            "triple": ll.get_process_triple()}  # fmt: skip
+    try:
+        built = json.loads(MANIFEST.read_text())
+    except (OSError, ValueError):
+        return False, here
+    return all(built.get(k) == v for k, v in here.items()), here
+
+
+def count_compiles() -> list:
+    """A list to which every compile numba makes in this process from now on appends its function's name."""
+    from numba.core import event
+
+    names: list = []
+
+    class Count(event.Listener):
+        def on_start(self, ev):
+            names.append(ev.data["dispatcher"].py_func.__qualname__)
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", Count())
+    return names
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numba
 import pytest
 
 from cca_opt import _jit
@@ -43,7 +42,7 @@ def test_the_shipped_kernels_are_built_from_the_sources_as_they_are():
     assert shipped == {f"{Path(m.__file__).stem}.{name}-{line}" for m, name, line in kernels}, STALE
     assert {f.name for f in _jit.SHIPPED.glob("*.nb[ic]")} == set(MANIFEST["files"])
     assert MANIFEST["cpu"] == list(_jit.PORTABLE)
-    if _loadable_here()[0]:  # each kernel's entries intact, of its stamp and of this numba
+    if _jit.loadable_here()[0]:  # each kernel's entries intact, of its stamp and of this numba
         assert all(getattr(m, name)._cache.shipped_current() for m, name, _ in kernels), STALE
 
 
@@ -57,7 +56,7 @@ def test_a_constant_from_another_file_is_in_the_stamp(monkeypatch):
     monkeypatch.setattr(tolerances, "SAFE_TOL", 1e-3)
     after = _jit.source_stamp()
     assert after != before
-    if _loadable_here()[0]:  # the shipped code holds the old value: read under the old stamp only
+    if _jit.loadable_here()[0]:  # the shipped code holds the old value: read under the old stamp only
         fn = _dual_kernel.choose_all.py_func
         assert _jit._CACHE(fn).shipped_current()
         monkeypatch.setattr(_jit, "_STAMP", after)
@@ -69,7 +68,7 @@ def test_a_damaged_shipped_file_is_not_read(tmp_path, monkeypatch):
 
     from cca_opt.fleet import _kernels
 
-    if not _loadable_here()[0]:
+    if not _jit.loadable_here()[0]:
         pytest.skip("the shipped kernels are not loadable here")
     monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "numba"))  # numba's own cache: empty
     copy = tmp_path / "shipped"
@@ -87,32 +86,18 @@ def test_a_damaged_shipped_file_is_not_read(tmp_path, monkeypatch):
     assert not damaged.shipped_intact and damaged.load_overload(sig, disp.targetctx) is None  # compiled instead
 
 
-def _loadable_here():
-    import llvmlite.binding as ll
-
-    here = {"python_tag": f"py{sys.version_info[0]}{sys.version_info[1]}", "numba": numba.__version__,
-            "triple": ll.get_process_triple()}  # fmt: skip
-    return all(MANIFEST[k] == v for k, v in here.items()), here
-
-
 #: A fresh process's first calls: a pair decision, a batch, a crowd step, a Controller with the trackers, two
 #: crowd runs (a doorway, the paper's noise with the trackers) and a batch of pairs; then the kernels numba
 #: compiled on the way, and the digest of every kernel's numbers.
 _FIRST_CALLS = """
 import dataclasses, hashlib
 import numpy as np, cca_opt
-from numba.core import event
+from cca_opt import _jit
 from cca_opt.pair.sampling import random_encounter
 from cca_opt.sim.fleet_scenarios import get_fleet_scenario
 from cca_opt.sim.simulate_fleet import simulate_fleet
 from cca_opt.fleet.decision import decide_many
-compiled = []
-class Count(event.Listener):
-    def on_start(self, ev):
-        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
-    def on_end(self, ev):
-        pass
-event.register("numba:compile", Count())
+compiled = _jit.count_compiles()
 e = random_encounter(np.random.default_rng(0), collision=True)
 cca_opt.solve(e, "fcca", "dual")
 cca_opt.solve_many([e, e], "fcca", "dual")
@@ -135,7 +120,7 @@ print(h.hexdigest())
 @pytest.fixture(scope="module")
 def first_calls(tmp_path_factory):
     """:data:`_FIRST_CALLS` in fresh processes, numba's own cache empty: with the shipped kernels, and without."""
-    ok, here = _loadable_here()
+    ok, here = _jit.loadable_here()
     if not ok:
         pytest.skip(f"the shipped kernels are for {MANIFEST['python_tag']}, numba {MANIFEST['numba']}, "
                     f"{MANIFEST['triple']}; here {here}: numba compiles them")  # fmt: skip
