@@ -128,7 +128,7 @@ def fleet_residuals(fleet: Fleet, v, obstacles, horizon: float, separation: floa
         geo = pair_geometry(fleet.positions[j_idx] - fleet.positions[i_idx], fleet.radius[i_idx] + fleet.radius[j_idx],
                             horizon, separation * vm)  # fmt: skip
         pen = geo.penetration(v[i_idx] - v[j_idx]) / vm
-        pairs = {(int(a), int(b)): float(r) for a, b, r in zip(i_idx, j_idx, pen)}
+        pairs = dict(zip(zip(i_idx.tolist(), j_idx.tolist()), pen.tolist()))
     coop = np.flatnonzero(fleet.cooperative)
     for k, o in enumerate(obstacles):
         if len(coop):
@@ -140,10 +140,48 @@ def fleet_residuals(fleet: Fleet, v, obstacles, horizon: float, separation: floa
     return {"speed": speed.tolist(), "pairs": pairs, "obstacles": obs, "max": worst}
 
 
-def _items(fleet: Fleet, obstacles, costs, own, opts) -> list[Item]:
+@dataclass
+class Items:
+    """Every constrained pair as arrays over K items, in the order of :class:`Item`'s list (pairs, then obstacles).
+
+    ``kind`` 0 a pair of cooperative robots, 1 a robot and a non-cooperative agent, 2 a robot and an obstacle;
+    ``n``, ``b`` and ``valid`` (K, 4) every piece in the order of ``PIECES`` (an agent's ``b`` the piece's own offset,
+    ``n . v_other`` taken off); ``pick`` the index of the item's own FCCA's piece.
+    """
+
+    kind: np.ndarray  # (K,)
+    i: np.ndarray  # (K,)
+    j: np.ndarray  # (K,) fleet index (pair, agent) or obstacle index
+    n: np.ndarray  # (K, 4, 2)
+    b: np.ndarray  # (K, 4)
+    valid: np.ndarray  # (K, 4)
+    pick: np.ndarray  # (K,)
+    v_other: np.ndarray  # (K, 2)
+    scale: np.ndarray  # (K,)
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def keys(self) -> list:
+        """Each item's identity (:attr:`Item.key`)."""
+        kinds, i, j = self.kind.tolist(), self.i.tolist(), self.j.tolist()
+        return [(a, b) if k != 2 else (a, ("obstacle", b)) for k, a, b in zip(kinds, i, j)]
+
+    def listed(self) -> list[Item]:
+        """The items one by one, with their valid pieces (branch and bound, IPOPT)."""
+        out, names = [], ("pair", "agent", "obstacle")
+        valids, offsets = self.valid.tolist(), self.b.tolist()
+        for r, (kind, i, j, pick) in enumerate(zip(self.kind.tolist(), self.i.tolist(), self.j.tolist(),
+                                                   self.pick.tolist())):  # fmt: skip
+            valid = [k for k in range(len(PIECES)) if valids[r][k]]
+            pieces = [(PIECES[k], self.n[r, k], offsets[r][k]) for k in valid]
+            out.append(Item(names[kind], i, j, pieces, valid.index(pick), self.v_other[r], float(self.scale[r])))
+        return out
+
+
+def _items(fleet: Fleet, obstacles, costs, own, opts) -> Items:
     """Every constrained pair, with its valid pieces and its own FCCA's piece."""
     n = len(fleet)
-    items = []
     i_idx, j_idx = np.triu_indices(n, 1)
     coop = fleet.cooperative
     # orient every mixed pair with the cooperative robot first
@@ -151,31 +189,43 @@ def _items(fleet: Fleet, obstacles, costs, own, opts) -> list[Item]:
     i_idx, j_idx = np.where(swap, j_idx, i_idx), np.where(swap, i_idx, j_idx)
     keep = coop[i_idx]
     i_idx, j_idx = i_idx[keep], j_idx[keep]
+    parts = []
     if len(i_idx):
         pp = pair_pieces(fleet, costs, own, i_idx, j_idx, fleet.positions[j_idx], opts)
-        valids, offsets, picks = pp.valid.tolist(), pp.b.tolist(), pp.pick.tolist()
-        v_max, coop_list = fleet.v_max.tolist(), coop.tolist()
-        for r, (i, j) in enumerate(zip(i_idx.tolist(), j_idx.tolist())):
-            valid = [k for k in range(len(PIECES)) if valids[r][k]]
-            pieces = [(PIECES[k], pp.n[r, k], offsets[r][k]) for k in valid]
-            kind = "pair" if coop_list[j] else "agent"
-            v_other = np.zeros(2) if kind == "pair" else fleet.velocities[j]
-            # an agent's b already holds n . v_j (pair_pieces); keep b as the piece's own offset
-            if kind == "agent":
-                pieces = [(p, nn, bb - float(nn @ v_other)) for p, nn, bb in pieces]
-            scale = v_max[i] + (v_max[j] if kind == "pair" else 0.0)
-            items.append(Item(kind, i, j, pieces, valid.index(picks[r]), v_other, scale))
+        agent = ~coop[j_idx]
+        v_other = np.where(agent[:, None], fleet.velocities[j_idx], 0.0)
+        b = np.array(pp.b)
+        for r in np.flatnonzero(agent).tolist():  # an agent's b holds n . v_j (pair_pieces): the piece's own offset
+            for k in range(len(PIECES)):
+                if pp.valid[r, k]:
+                    b[r, k] = float(pp.b[r, k]) - float(pp.n[r, k] @ v_other[r])
+        scale = fleet.v_max[i_idx] + np.where(agent, 0.0, fleet.v_max[j_idx])
+        parts.append((agent.astype(int), i_idx, j_idx, pp.n, b, pp.valid, pp.pick, v_other, scale))
     robots = np.flatnonzero(coop)
     for k, obs in enumerate(obstacles):
         if not len(robots):
             break
         op = obstacle_pieces(fleet, costs, own, robots, obs, opts)
-        for r, i in enumerate(robots):
-            valid = [m for m in range(len(PIECES)) if op.valid[r, m]]
-            pieces = [(PIECES[m], op.n[r, m], float(op.b[r, m])) for m in valid]
-            items.append(Item("obstacle", int(i), k, pieces, valid.index(int(op.pick[r])), np.zeros(2),
-                              float(fleet.v_max[i])))  # fmt: skip
-    return items
+        m = len(robots)
+        parts.append((np.full(m, 2), robots, np.full(m, k), op.n, op.b, op.valid, op.pick, np.zeros((m, 2)),
+                      fleet.v_max[robots]))  # fmt: skip
+    if not parts:
+        return Items(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), np.zeros((0, len(PIECES), 2)),
+                     np.zeros((0, len(PIECES))), np.zeros((0, len(PIECES)), bool), np.zeros(0, int), np.zeros((0, 2)),
+                     np.zeros(0))  # fmt: skip
+    cols = [np.concatenate(c) for c in zip(*parts)]
+    return Items(cols[0], cols[1].astype(int), cols[2].astype(int), cols[3], cols[4].astype(float), cols[5],
+                 cols[6].astype(int), cols[7], cols[8].astype(float))  # fmt: skip
+
+
+def _chosen_program(costs, coop, items: Items) -> FleetProgram:
+    """The scaled fixed-piece program with every item on its own FCCA's piece (``search="pieces"``)."""
+    var = np.full(len(costs.k), -1)
+    var[coop] = np.arange(len(coop))
+    r = np.arange(len(items))
+    j = np.where(items.kind == 0, var[items.j], -1)
+    return fleet_program(costs.k[coop], costs.c[coop], costs.const[coop], costs.v_max[coop], var[items.i], j,
+                         items.n[r, items.pick], items.b[r, items.pick], items.v_other)  # fmt: skip
 
 
 def _program(costs, coop_index, items, assignment: dict) -> FleetProgram:
@@ -187,7 +237,10 @@ def _program(costs, coop_index, items, assignment: dict) -> FleetProgram:
         j = coop_index[it.j] if it.kind == "pair" else -1
         rows.append((coop_index[it.i], j, n, b, it.v_other))
     coop = sorted(coop_index, key=coop_index.get)
-    return fleet_program(costs.k[coop], costs.c[coop], costs.const[coop], costs.v_max[coop], rows)
+    i, j, n, b, v_other = zip(*rows) if rows else ((), (), (), (), ())
+    return fleet_program(costs.k[coop], costs.c[coop], costs.const[coop], costs.v_max[coop], np.array(i, dtype=int),
+                         np.array(j, dtype=int), np.array(n, dtype=float).reshape(-1, 2), np.array(b, dtype=float),
+                         np.array(v_other, dtype=float).reshape(-1, 2))  # fmt: skip
 
 
 def _solve_program(backend: str, prog: FleetProgram, settings: dict):
@@ -200,8 +253,9 @@ def _solve_program(backend: str, prog: FleetProgram, settings: dict):
 
 def _velocities(fleet, coop_index, x) -> np.ndarray:
     v = fleet.velocities.astype(float).copy()
-    for i, k in coop_index.items():
-        v[i] = x[k] * fleet.v_max[i]
+    coop = np.array(sorted(coop_index, key=coop_index.get), dtype=int)
+    if len(coop):
+        v[coop] = np.asarray(x)[[coop_index[i] for i in coop.tolist()]] * fleet.v_max[coop][:, None]
     return v
 
 
@@ -322,22 +376,24 @@ def solve_fleet(fleet: Fleet, method: str = "fcca", backend: str = "auto", obsta
     start = time.perf_counter()
     costs = robot_costs(fleet)
     own = costs.own_optima()
-    items = _items(fleet, obstacles, costs, own, opts)
-    if opts["search"] == "exact" and len(items) > MAX_EXACT_ITEMS:
+    table = _items(fleet, obstacles, costs, own, opts)
+    if opts["search"] == "exact" and len(table) > MAX_EXACT_ITEMS:
         raise ProblemError(f"search='exact' is for at most {MAX_EXACT_ITEMS} constrained pairs and obstacle pairs, "
-                           f"got {len(items)}; use search='pieces'")  # fmt: skip
+                           f"got {len(table)}; use search='pieces'")  # fmt: skip
     coop_index = {int(i): k for k, i in enumerate(coop)}
     calls: list = []
-    extras: dict = {"solver_calls": calls, "items": len(items)}
-    if spec.name == "ipopt":
-        x, assign, lower, scope = _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls)
-    elif opts["search"] == "exact":
-        x, assign, lower, nodes = _branch_and_bound(spec.name, fleet, costs, coop_index, items, opts, calls)
-        extras["nodes"] = nodes
-        scope = "global"
+    extras: dict = {"solver_calls": calls, "items": len(table)}
+    if spec.name == "ipopt" or opts["search"] == "exact":
+        items = table.listed()
+        if spec.name == "ipopt":
+            x, assign, lower, scope = _ipopt(fleet, costs, own, coop_index, items, obstacles, opts, calls)
+        else:
+            x, assign, lower, nodes = _branch_and_bound(spec.name, fleet, costs, coop_index, items, opts, calls)
+            extras["nodes"] = nodes
+            scope = "global"
+        pieces = {items[k].key: items[k].pieces[p][0] for k, p in assign.items()}
     else:
-        assign = {k: it.chosen for k, it in enumerate(items)}
-        prog = _program(costs, coop_index, items, assign)
+        prog = _chosen_program(costs, coop, table)
         x, status, info, lower = _solve_program(spec.name, prog, opts["settings"])
         calls.append(info)
         lower = prog.scale * lower + prog.const
@@ -355,7 +411,8 @@ def solve_fleet(fleet: Fleet, method: str = "fcca", backend: str = "auto", obsta
     extras["certificate"] = {"lower_bound": lower, "gap": None if lower is None else j - lower, "tolerance": tolerance,
                              "scope": scope}  # fmt: skip
     status = OPTIMAL if lower is not None and j - lower <= tolerance else INACCURATE
-    pieces = {items[k].key: items[k].pieces[p][0] for k, p in assign.items()}
+    if opts["search"] == "pieces" and spec.name != "ipopt":
+        pieces = dict(zip(table.keys(), (PIECES[p] for p in table.pick.tolist())))
     return FleetSolution(v, pieces, j, status, method, spec.name, opts["search"], elapsed, extras)
 
 

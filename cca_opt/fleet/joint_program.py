@@ -7,6 +7,7 @@ Built by :mod:`cca_opt.fleet.joint` from the fleet's pieces, scaled as the pair'
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -45,15 +46,20 @@ class FleetProgram:
         """Number of cooperative robots (2-vector variables)."""
         return len(self.w)
 
-    def matrix(self) -> np.ndarray:
-        """The rows as a dense (Rw, 2 Nc) matrix ``A`` of ``A x <= beta``."""
+    @cached_property
+    def _matrix(self) -> np.ndarray:
         a = np.zeros((len(self.beta), 2 * self.size))
         r = np.arange(len(self.beta))
         a[r, 2 * self.i], a[r, 2 * self.i + 1] = self.g[:, 0], self.g[:, 1]
         pair = self.j >= 0
         a[r[pair], 2 * self.j[pair]] -= self.h[pair, 0]
         a[r[pair], 2 * self.j[pair] + 1] -= self.h[pair, 1]
+        a.setflags(write=False)
         return a
+
+    def matrix(self) -> np.ndarray:
+        """The rows as a dense (Rw, 2 Nc) matrix ``A`` of ``A x <= beta`` (read-only, built once)."""
+        return self._matrix
 
     def dual_bound(self, z) -> float:
         """The Lagrangian dual value at row multipliers ``z`` (negatives as 0): a lower bound on the scaled optimum.
@@ -79,26 +85,25 @@ class FleetProgram:
         return float(max(np.max(rows - self.beta, initial=0.0), np.max(norm(x) - 1.0, initial=0.0)))
 
 
-def fleet_program(k, c, const, v_max, rows) -> FleetProgram:
+def fleet_program(k, c, const, v_max, i, j, n, b, v_other) -> FleetProgram:
     """The scaled fixed-piece program of cooperative robots with costs ``k_i |V - c_i|^2 + const_i``.
 
-    ``rows``: ``(i, j, n, b, v_other)`` in the cooperative robots' numbering; ``j = -1``
-    for a non-cooperative agent (velocity ``v_other``) or an obstacle (``v_other = 0``).
+    One row per entry of ``i``, ``j`` (the cooperative robots' numbering; ``j = -1`` for a non-cooperative agent
+    of velocity ``v_other`` or an obstacle, ``v_other = 0``), on the piece ``n . (V_i - V_j) <= b`` (``n`` (R, 2)).
     """
     k, c, v_max = np.asarray(k, float), np.asarray(c, float), np.asarray(v_max, float)
     t = c / v_max[:, None]
     wk = k * v_max**2
     big = float(np.max(wk * np.maximum(1.0, norm(t)) ** 2))
-    i = np.array([r[0] for r in rows], dtype=int)
-    j = np.array([r[1] for r in rows], dtype=int)
-    n = np.array([r[2] for r in rows], dtype=float).reshape(-1, 2)
-    b = np.array([r[3] for r in rows], dtype=float)
-    v_other = np.array([r[4] for r in rows], dtype=float).reshape(-1, 2)
+    i, j = np.asarray(i, dtype=int), np.asarray(j, dtype=int)
+    n, b = np.asarray(n, dtype=float).reshape(-1, 2), np.asarray(b, dtype=float)
+    v_other = np.asarray(v_other, dtype=float).reshape(-1, 2)
+    rows = len(i)
     pair = j >= 0
-    s = np.where(pair, v_max[i] + v_max[np.maximum(j, 0)], v_max[i]) if len(rows) else np.zeros(0)
-    g = n * (v_max[i] / s)[:, None] if len(rows) else np.zeros((0, 2))
-    h = np.where(pair[:, None], n * (v_max[np.maximum(j, 0)] / s)[:, None], 0.0) if len(rows) else np.zeros((0, 2))
-    beta = np.where(pair, b, b + dot(n, v_other)) / s if len(rows) else np.zeros(0)
+    s = np.where(pair, v_max[i] + v_max[np.maximum(j, 0)], v_max[i]) if rows else np.zeros(0)
+    g = n * (v_max[i] / s)[:, None] if rows else np.zeros((0, 2))
+    h = np.where(pair[:, None], n * (v_max[np.maximum(j, 0)] / s)[:, None], 0.0) if rows else np.zeros((0, 2))
+    beta = np.where(pair, b, b + dot(n, v_other)) / s if rows else np.zeros(0)
     return FleetProgram(wk / big, t, i, j, g, h, beta, big, float(np.sum(const)))
 
 

@@ -234,29 +234,48 @@ def solve(method, encounter, geometry, options):
 def fleet_program(prog, settings: dict):
     """The fleet's fixed-piece program (``formulations/fleet_fixed_piece.md``) in Clarabel's standard form.
 
-    Built anew for each fleet (its rows change with the pieces). Returns
+    Built for each fleet's structure (its rows change with the pieces), and re-solved with new data while the
+    structure stays (the settings make an updated solver's answer its history's none: :data:`SETTINGS`). Returns
     ``(x, status, info)``, ``x`` of shape (Nc, 2) and ``info["duals"]`` the rows' multipliers.
     """
     from scipy import sparse
 
     cl = _clarabel()
     nc, rw = prog.size, len(prog.beta)
-    diag = np.arange(2 * nc)
-    p = sparse.csc_matrix((np.repeat(2.0 * prog.w, 2), (diag, diag)), shape=(2 * nc, 2 * nc))  # diagonal: its own triu
+    diag = np.arange(2 * nc, dtype=np.int32)
+    p = sparse.csc_matrix((np.repeat(2.0 * prog.w, 2), diag, np.arange(2 * nc + 1, dtype=np.int32)),
+                          shape=(2 * nc, 2 * nc))  # diagonal: its own triu  # fmt: skip
     q = -2.0 * (prog.w[:, None] * prog.t).ravel()
-    # each robot's cone row block (1, -x_k): rows 3k + 1 and 3k + 2 take -x_k's two entries
-    soc = sparse.csr_matrix((np.full(2 * nc, -1.0), (np.arange(2 * nc) + np.arange(2 * nc) // 2 + 1,
-                                                     np.arange(2 * nc))), shape=(3 * nc, 2 * nc))  # fmt: skip
-    a = sparse.vstack([sparse.csr_matrix(prog.matrix()), soc.tocsr()]).tocsc() if rw else soc.tocsc()
+    # the rows, then each robot's cone row block (1, -x_k): rows 3k + 1 and 3k + 2 take -x_k's two entries; in CSC
+    # order (column by column, rows ascending), the structural entries the nonzeros
+    dense_t = np.zeros((2 * nc, rw + 3 * nc))  # A transposed: its rows A's columns
+    if rw:
+        dense_t[:, :rw] = prog.matrix().T
+    cols = np.arange(2 * nc)
+    dense_t[cols, rw + cols + cols // 2 + 1] = -1.0
+    col, row = np.nonzero(dense_t)
+    a = sparse.csc_matrix((dense_t[col, row], row.astype(np.int32),
+                           np.searchsorted(col, np.arange(2 * nc + 1)).astype(np.int32)),
+                          shape=(rw + 3 * nc, 2 * nc))  # fmt: skip
     b = np.concatenate([prog.beta, np.tile([1.0, 0.0, 0.0], nc)])
-    cones = ([cl.NonnegativeConeT(rw)] if rw else []) + [cl.SecondOrderConeT(3)] * nc
-    solver = cl.DefaultSolver(p, q, a, b, cones, solver_settings(settings))
+    # the last fleet's solver, re-solved with the new data where the structure is the same (a fleet stepping on)
+    last = _pieces.per_thread("clarabel_fleet", dict)
+    key = (nc, rw, a.indptr.tobytes(), a.indices.tobytes(), tuple(sorted(settings.items())))
+    if last.get("key") == key:
+        solver = last["solver"]
+        solver.update(P=p.data, q=q, A=a.data, b=b)
+    else:
+        cones = ([cl.NonnegativeConeT(rw)] if rw else []) + [cl.SecondOrderConeT(3)] * nc
+        solver = cl.DefaultSolver(p, q, a, b, cones, solver_settings(settings))
+        last.clear()
+        last.update(key=key, solver=solver)
     start = time.perf_counter()
     try:
         sol = solver.solve()
     except (KeyboardInterrupt, SystemExit):
         raise
     except BaseException as exc:
+        last.clear()
         raise SolverError(f"Clarabel raised on the fleet program: {exc}", status=FAILED) from exc
     call = time.perf_counter() - start
     raw = str(sol.status)
