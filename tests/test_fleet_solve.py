@@ -164,3 +164,25 @@ def test_ipopt_that_does_not_converge_keeps_its_certified_start():
     ip, start = solve_fleet(f, backend="ipopt"), solve_fleet(f)
     assert ip.cost <= start.cost + 1e-9 and ip.residuals(f)["max"] <= 1e-6
     assert any(c.get("not_converged") for c in ip.extras["solver_calls"])
+
+
+def test_a_fleet_program_re_solved_in_place_is_the_fresh_solvers_to_the_bit():
+    """Clarabel's fleet solver is kept while the program's structure stays and updated with the new data: the
+    answer must be what a solver built for that fleet alone gives (no trace of the fleet solved before)."""
+    from cca_opt.pair.backends import _pieces
+
+    rng = np.random.default_rng(3)
+    fleets_ = []
+    for _ in range(6):
+        pos = rng.uniform(-5, 5, (6, 2))
+        fleets_.append(Fleet(pos, rng.normal(0, 1, (6, 2)), goals=-pos, radius=0.5, v_max=1.5))
+    kept = _pieces.per_thread("clarabel_fleet", dict)
+    for before, fleet in itertools.pairwise(fleets_):
+        solve_fleet(before, backend="clarabel")
+        key = kept.get("key")
+        updated = solve_fleet(fleet, backend="clarabel")
+        assert kept.get("key") == key  # the same structure: the solver was updated, not rebuilt
+        kept.clear()
+        fresh = solve_fleet(fleet, backend="clarabel")
+        assert updated.velocities.tobytes() == fresh.velocities.tobytes()
+        assert updated.extras["certificate"] == fresh.extras["certificate"]
