@@ -398,31 +398,46 @@ class Controller:
         return self._limits[key]
 
     def _decision_view(self, r: dict, centre) -> None:
-        """Fill in the robot's view in the decision: point, grown radius, point speed limit and velocity, objective."""
+        """Fill in the robot's view in the decision: point, grown radius, point speed limit and velocity, objective.
+
+        In plain floats, the same operations in the same order as on NumPy's 2-vectors (``unit``'s, of :mod:`math`).
+        """
         dt = self.dt
-        r["centre"] = np.asarray(centre, dtype=float)
+        r["centre"] = c = np.asarray(centre, dtype=float)
         if r["kinematics"] == "unicycle":
             ahead, omega = r["look_ahead"], r["omega_max"]
-            r["point"] = r["centre"] + ahead * unit(r["heading"])
+            h = r["heading"]
+            ch, sh = math.cos(h), math.sin(h)
+            cx, cy = float(c[0]), float(c[1])
+            r["point"] = np.array((cx + ahead * ch, cy + ahead * sh))
             vp, delta = self._point_limits(r["v_max"], ahead, omega)
             r["point_v_max"], r["grown"] = vp, r["radius"] + ahead + delta
             if "wheels" in r:
                 v, w = r["wheels"]
-                h = r["heading"]
-                vel = v * unit(h) + ahead * w * np.array([-math.sin(h), math.cos(h)])
+                lw = ahead * w
+                vel = (v * ch + lw * -sh, v * sh + lw * ch)
             else:  # the centre's velocity, and the point's turn since the last call
-                before, h = self._headings.get(r["key"]), r["heading"]
-                vel = r["velocity"] if before is None else r["velocity"] + ahead / dt * (unit(h) - unit(before))
+                before = self._headings.get(r["key"])
+                vx, vy = float(r["velocity"][0]), float(r["velocity"][1])
+                if before is None:
+                    vel = (vx, vy)
+                else:
+                    k = ahead / dt
+                    vel = (vx + k * (ch - math.cos(before)), vy + k * (sh - math.sin(before)))
             if "goal" in r:
-                r["point_goal"] = point_goal(r["goal"], r["centre"], r["heading"], ahead)
+                r["point_goal"] = point_goal(r["goal"], c, h, ahead)
         else:
-            r["point"], r["point_v_max"], r["grown"] = r["centre"], r["v_max"], r["radius"]
-            vel = r["velocity"]
+            r["point"], r["point_v_max"], r["grown"] = c, r["v_max"], r["radius"]
+            vel = (float(r["velocity"][0]), float(r["velocity"][1]))
             if "goal" in r:
                 r["point_goal"] = r["goal"]
         speed = math.hypot(vel[0], vel[1])
         cap = r["point_v_max"] if r["cooperative"] else max(r["point_v_max"], speed)
-        r["point_velocity"] = project_disk(vel, cap, speed)
+        if speed > cap and speed > 0:  # onto the speed disk (project_disk's)
+            k = cap / speed
+            r["point_velocity"] = np.array((vel[0] * k, vel[1] * k))
+        else:
+            r["point_velocity"] = np.array(vel)
         r["point_v_max"] = cap
 
     # ---- the views ----------------------------------------------------------------------------------------------
@@ -561,18 +576,18 @@ class Controller:
         self._headings = {r["key"]: r["heading"] for r in (me, *others) if r["kinematics"] == "unicycle"}
         at, views = self._views(me, others)
         states = [me, *others]
-        fleet = Fleet(
-            positions=[s["point"] for s in states],
-            velocities=[s["point_velocity"] for s in states],
-            directions=[s.get("direction", np.nan) for s in states],
-            goals=[s.get("point_goal", (np.nan, np.nan)) for s in states],
-            radius=[s["grown"] for s in states],
-            v_max=[s["point_v_max"] for s in states],
-            w_v=[s["w_v"] for s in states],
-            w_e=[s["w_e"] for s in states],
-            pref_speed=[min(s["pref_speed"], s["point_v_max"]) for s in states],
-            arrival=[s["arrival"] for s in states],
-            cooperative=[True] + [bool(s["cooperative"]) for s in others],
+        fleet = Fleet._of_arrays(
+            positions=np.array([s["point"] for s in states], dtype=float),
+            velocities=np.array([s["point_velocity"] for s in states], dtype=float),
+            directions=np.array([s.get("direction", np.nan) for s in states], dtype=float),
+            goals=np.array([s.get("point_goal", (np.nan, np.nan)) for s in states], dtype=float),
+            radius=np.array([s["grown"] for s in states], dtype=float),
+            v_max=np.array([s["point_v_max"] for s in states], dtype=float),
+            w_v=np.array([s["w_v"] for s in states], dtype=float),
+            w_e=np.array([s["w_e"] for s in states], dtype=float),
+            pref_speed=np.array([min(s["pref_speed"], s["point_v_max"]) for s in states], dtype=float),
+            arrival=np.array([s["arrival"] for s in states], dtype=float),
+            cooperative=np.array([True] + [bool(s["cooperative"]) for s in others]),
         )
         moved = [v != "points" for v in views]
         perceived = None

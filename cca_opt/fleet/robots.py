@@ -261,6 +261,33 @@ class Fleet:
         return out
 
     @classmethod
+    def _of_arrays(cls, positions, velocities, directions, goals, radius, v_max, w_v, w_e, pref_speed, arrival,
+                   cooperative) -> Fleet:  # fmt: skip
+        """A holonomic fleet of arrays its caller made and checked, without the constructor's checks.
+
+        For :class:`~cca_opt.Controller`'s view of its robot and neighbours, every field of which it checked as it
+        read it: float arrays of the final shapes (``directions`` NaN and ``goals`` rows NaN where not given, at
+        most one of the two per robot), ``cooperative`` of bools, each velocity within its limit. What the
+        constructor derives it derives too (a non-cooperative agent's heading as its direction).
+        """
+        out = object.__new__(cls)
+        state = out.__dict__
+        fields = {"positions": positions, "velocities": velocities, "directions": directions, "goals": goals,
+                  "radius": radius, "v_max": v_max, "w_v": w_v, "w_e": w_e, "pref_speed": pref_speed,
+                  "arrival": arrival, "cooperative": cooperative}  # fmt: skip
+        for k, v in fields.items():
+            v.setflags(write=False)
+            state[k] = v
+        state.update(waypoints=None, kinematics="holonomic", headings=None, look_ahead=None, omega_max=None)
+        keeps = ~cooperative & np.isnan(goals).any(axis=1) & np.isnan(directions)
+        if keeps.any():  # as the constructor: a non-cooperative agent with no objective keeps its heading
+            dirs = np.array(directions)
+            dirs[keeps] = np.arctan2(velocities[keeps, 1], velocities[keeps, 0])
+            dirs.setflags(write=False)
+            state["directions"] = dirs
+        return out
+
+    @classmethod
     def from_encounter(cls, encounter: Encounter) -> Fleet:
         """The encounter as a fleet of two: robot 0 is A, robot 1 is B."""
         e = encounter
