@@ -202,3 +202,29 @@ def test_a_fleets_preferred_velocities_are_computed_once_and_follow_its_moves():
     sub = f.moved([2, 0])
     assert np.allclose(sub.preferred_velocities(), [[0.0, 0.5], [1.0, 0.0]])
     assert np.allclose(f.preferred_velocities(), [[1.0, 0.0], [-1.0, 0.0], [0.0, 0.5]])
+
+
+def test_a_fleet_of_checked_arrays_is_the_constructors():
+    """Fleet._of_arrays (the Controller's, without a second check) makes what the constructor makes of the same arrays,
+    a non-cooperative agent's heading taken as its direction included."""
+    from cca_opt.fleet.robots import _FIELDS
+
+    rng = np.random.default_rng(4)
+    n = 7
+    goals = rng.normal(0, 5, (n, 2))
+    directions = np.full(n, np.nan)
+    goals[[2, 5]] = np.nan
+    directions[2] = 0.7  # robot 5: no objective, and not cooperative
+    coop = np.ones(n, bool)
+    coop[[4, 5]] = False
+    fields = dict(positions=rng.normal(0, 5, (n, 2)), velocities=rng.normal(0, 0.5, (n, 2)), directions=directions,
+                  goals=goals, radius=rng.uniform(0.2, 1, n), v_max=rng.uniform(1, 2, n), w_v=np.ones(n),
+                  w_e=rng.uniform(0.5, 1, n), pref_speed=rng.uniform(0.5, 1, n), arrival=np.ones(n),
+                  cooperative=coop)
+    made = Fleet._of_arrays(**{k: np.array(v) for k, v in fields.items()})
+    checked = Fleet(**fields)
+    for k in _FIELDS:
+        a, b = getattr(made, k), getattr(checked, k)
+        assert (a is None and b is None) or (isinstance(a, str) and a == b) or np.array_equal(a, b, equal_nan=True), k
+    assert np.isfinite(made.directions[5]) and np.array_equal(made.preferred_velocities(), checked.preferred_velocities(),
+                                                              equal_nan=True)

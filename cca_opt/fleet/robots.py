@@ -267,8 +267,8 @@ class Fleet:
 
         For :class:`~cca_opt.Controller`'s view of its robot and neighbours, every field of which it checked as it
         read it: float arrays of the final shapes (``directions`` NaN and ``goals`` rows NaN where not given, at
-        most one of the two per robot), ``cooperative`` of bools, each velocity within its limit. What the
-        constructor derives it derives too (a non-cooperative agent's heading as its direction).
+        most one of the two per robot), ``cooperative`` of bools. What the constructor derives it derives too (a
+        non-cooperative agent's heading as its direction, a velocity above its limit projected onto it).
         """
         out = object.__new__(cls)
         state = out.__dict__
@@ -285,6 +285,13 @@ class Fleet:
             dirs[keeps] = np.arctan2(velocities[keeps, 1], velocities[keeps, 0])
             dirs.setflags(write=False)
             state["directions"] = dirs
+        speed = norm(velocities)
+        fast = speed > v_max * (1.0 + PREVIOUS_SPEED_TOL)
+        if fast.any():  # as the constructor: onto the speed disk
+            v = np.array(velocities)
+            v[fast] = project_disk(v[fast], v_max[fast], speed[fast])
+            v.setflags(write=False)
+            state["velocities"] = v
         return out
 
     @classmethod
