@@ -163,9 +163,27 @@ OPTIONS = {
 }  # fmt: skip
 
 
+_CHECKED: dict = {}
+
+
 def check_decide_options(options: dict) -> dict:
-    """The options completed with defaults, or :class:`ProblemError` naming a bad one."""
-    return check_all(options, OPTIONS, "decide")
+    """The options completed with defaults, or :class:`ProblemError` naming a bad one.
+
+    A set of options checked before is answered from a small cache (a Controller passes the same ones every step),
+    keyed by each value's type too (``True`` and ``1`` are equal, and only one of them is a boolean).
+    """
+    try:
+        key = tuple((k, type(v), v) for k, v in sorted(options.items()))
+        hash(key)
+    except TypeError:  # an unhashable value: checked every time
+        return check_all(options, OPTIONS, "decide")
+    out = _CHECKED.get(key)
+    if out is None:
+        out = check_all(options, OPTIONS, "decide")
+        if len(_CHECKED) >= 64:
+            _CHECKED.clear()
+        _CHECKED[key] = out
+    return dict(out)
 
 
 def within_reach(fleet, robots, perceived, pair_margin, opts):
