@@ -225,6 +225,7 @@ def test_a_fleet_of_checked_arrays_is_the_constructors():
     checked = Fleet(**fields)
     for k in _FIELDS:
         a, b = getattr(made, k), getattr(checked, k)
-        assert (a is None and b is None) or (isinstance(a, str) and a == b) or np.array_equal(a, b, equal_nan=True), k
-    assert np.isfinite(made.directions[5]) and np.array_equal(made.preferred_velocities(), checked.preferred_velocities(),
-                                                              equal_nan=True)
+        same = (a is None and b is None) or (isinstance(a, str) and a == b) or np.array_equal(a, b, equal_nan=True)
+        assert same, k
+    assert np.isfinite(made.directions[5])
+    assert np.array_equal(made.preferred_velocities(), checked.preferred_velocities(), equal_nan=True)

@@ -19,7 +19,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 from ..pair.encounter import TIME_STEP
-from ..pair.geometry import project_disk, unit
+from ..pair.geometry import unit
 from ..status import OVERLAP
 from .constraints import TIERS
 from .decision import check_decide_options, decide_many

@@ -510,8 +510,11 @@ def format_tables(res: dict) -> str:
             f"{_fmt_time(s['decide_many']).strip()}, pyrvo do_step {_fmt_time(s['pyrvo_do_step']).strip()} "
             f"({s['ratio_to_orca']:.1f}x); statuses {s['statuses']}",
             f"  joint program, 20 robots ({j['rows']} constrained pairs): solve_fleet/clarabel "
-            f"{_fmt_time(j['solve_fleet_clarabel']).strip()} (Clarabel {_fmt_time(j['solver_time']).strip()}), "
-            f"barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
+            f"{_fmt_time(j['solve_fleet_clarabel']).strip()}, its solver built anew as the QP's is (Clarabel "
+            f"{_fmt_time(j['solver_time']).strip()}"
+            + (f"; with the solver kept from the step before, {_fmt_time(j['solve_fleet_kept']).strip()}"
+               if "solve_fleet_kept" in j else "")
+            + f"), barrier QP/clarabel {_fmt_time(j['barrier_qp_clarabel']).strip()} ({j['ratio']:.2f}x)",
         ]  # fmt: skip
         c = f.get("controller")
         if c:

@@ -118,13 +118,21 @@ def fleets(repeats: int) -> dict:
                          "mean_neighbours": float(np.mean([len(d.neighbours) for d in ds]))}  # fmt: skip
     # the joint program of 20 robots beside the barrier certificates' QP, both with Clarabel
     sc20, f20, _ = _snapshot(20, 4.0)
+    from ..pair.backends import _pieces
+
     qp = BarrierCertificates(f20.radius, f20.v_max)
-    t = _median_times({"joint": lambda: solve_fleet(f20, backend="clarabel"),
+    kept = _pieces.per_thread("clarabel_fleet", dict)  # the fleet's Clarabel solver, kept while its structure stays
+
+    def fresh():  # a solver built for this fleet, as the barrier QP builds its own every step
+        kept.clear()
+        return solve_fleet(f20, backend="clarabel")
+
+    t = _median_times({"joint": fresh, "joint_kept": lambda: solve_fleet(f20, backend="clarabel"),
                        "barrier": lambda: qp.step(f20.positions, preferred_velocities(f20))}, 2 * repeats)  # fmt: skip
     joint, barrier = t["joint"], t["barrier"]
-    sol = solve_fleet(f20, backend="clarabel")
+    sol = fresh()
     out["joint_20"] = {"robots": 20, "solve_fleet_clarabel": joint, "barrier_qp_clarabel": barrier,
-                       "ratio": joint / barrier, "rows": sol.extras["items"],
+                       "ratio": joint / barrier, "rows": sol.extras["items"], "solve_fleet_kept": t["joint_kept"],
                        "solver_time": float(sum(c["time"] for c in sol.extras["solver_calls"]))}  # fmt: skip
     out["controller"] = controller_loop(repeats)
     out["estimator"] = estimator_cost(**ESTIMATOR_RUN)
