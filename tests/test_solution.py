@@ -59,3 +59,17 @@ def test_non_finite_velocities_never_pass(bad):
 
     B = batch.EncounterBatch.of([E])
     assert batch.residuals(B, batch.cvos(B), np.array([bad]), np.zeros((1, 2)))[0] == np.inf
+
+
+def test_a_candidates_known_cost_is_read_only_while_its_velocities_are_those():
+    """A backend hands back the cost it computed; a recovery that moves the velocities must not keep it."""
+    from cca_opt.pair.candidate import Candidate
+    from cca_opt.pair.evaluation import cost
+
+    v_a, v_b = np.array([0.5, -0.5]), np.array([-0.5, 0.5])
+    cand = Candidate(v_a, v_b, "right", known_cost=Candidate.known(v_a, v_b, float(cost(E, v_a, v_b))))
+    assert cand.cost_of(E) == float(cost(E, v_a, v_b))
+    cand.known_cost = Candidate.known(v_a, v_b, -1.0)  # a marker: read while the velocities are those
+    assert cand.cost_of(E) == -1.0
+    cand.v_a = np.array([0.3, 0.1])  # moved, as a recovery moves them
+    assert cand.cost_of(E) == float(cost(E, cand.v_a, v_b))

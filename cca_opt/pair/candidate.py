@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..status import OPTIMAL
+from .evaluation import cost
 
 #: The keys a backend may put in ``extras``, each defined once.
 EXTRAS = {
@@ -49,6 +50,24 @@ class Candidate:
     #: The solver's multiplier of each solved piece's half-plane, in the original units
     #: (for the certificate's dual bound); empty when the backend has none.
     multipliers: dict = field(default_factory=dict)
+    #: ``(v_a, v_b, J)``: the FCCA cost the backend computed already, of the velocities then (as bytes); read only
+    #: while ``v_a`` and ``v_b`` are still those (:func:`cost_of`).
+    known_cost: tuple | None = None
+
+    def cost_of(self, encounter) -> float:
+        """The FCCA cost of the candidate's velocities: the one it carries while they are those, else computed."""
+        v_a = np.asarray(self.v_a, dtype=float).reshape(2)
+        v_b = np.asarray(self.v_b, dtype=float).reshape(2)
+        known = self.known_cost
+        if known is not None and known[0] == v_a.tobytes() and known[1] == v_b.tobytes():
+            return known[2]
+        return float(cost(encounter, v_a, v_b))
+
+    @staticmethod
+    def known(v_a, v_b, j: float) -> tuple:
+        """The :attr:`known_cost` of velocities ``v_a``, ``v_b`` of cost ``j``."""
+        a, b = (np.asarray(v, dtype=float).reshape(2).tobytes() for v in (v_a, v_b))
+        return a, b, j
 
 
 @dataclass

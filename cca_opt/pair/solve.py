@@ -64,7 +64,8 @@ def own_optimum_candidate(encounter: Encounter, geometry: CVO) -> Candidate | No
     if not own_optima_safe(geometry, a - b, encounter.v_max_a + encounter.v_max_b):
         return None
     j = float(cost(encounter, a, b))
-    return Candidate(a, b, None, OPTIMAL, {"own_optimum": True, "certificate": certificate.own_optimum_certificate(j)})
+    return Candidate(a, b, None, OPTIMAL, {"own_optimum": True, "certificate": certificate.own_optimum_certificate(j)},
+                     known_cost=Candidate.known(a, b, j))  # fmt: skip
 
 
 def overlap_candidate(encounter: Encounter, geometry: CVO, options: dict) -> Candidate:
@@ -107,7 +108,7 @@ def finish(plan: Plan, encounter: Encounter, found: Candidate, solve_time: float
     sol = Solution(
         v_a=v_a,
         v_b=v_b,
-        cost=float(cost(encounter, v_a, v_b)),
+        cost=found.cost_of(encounter),
         side=found.side,
         status=found.status,
         method=plan.method,

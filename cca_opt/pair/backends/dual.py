@@ -35,8 +35,10 @@ def solve(method, encounter, geometry, options) -> Candidate:
     """The exact answer of ``method`` for one encounter."""
     if method == "fcca":
         v_a, v_b, piece, costs, lower = reference.fcca(encounter, geometry, options["tie_break"], options["tie_tol"])
-        cert = exact_certificate(float(cost(encounter, v_a, v_b)), lower, options)
-        return Candidate(v_a, v_b, piece, OPTIMAL, {"piece_costs": costs, "certificate": cert})
+        j = float(cost(encounter, v_a, v_b))
+        cert = exact_certificate(j, lower, options)
+        return Candidate(v_a, v_b, piece, OPTIMAL, {"piece_costs": costs, "certificate": cert},
+                         known_cost=Candidate.known(v_a, v_b, j))  # fmt: skip
     v_a, v_b, piece, v_star, values = reference.dcca(
         encounter, geometry, options["relative"], options["tie_break"], options["tie_tol"]
     )
