@@ -82,6 +82,40 @@ def test_many_robots_at_once_are_each_alone(seed, m):
         assert np.allclose(rt1[0], rt[r], atol=1e-12) and np.allclose(rv1[0], rv[r], atol=1e-9)
 
 
+def _relaxed_tiers(n, seed, degenerate):
+    """Infeasible tiers: 4-30 soft rows, 0-10 hard rows that V = 0 keeps; ``degenerate``: rows repeated, opposite,
+    of equal weights and offsets, normals on the axes and diagonals (optima where several lines meet)."""
+    rng = np.random.default_rng(seed)
+    m = 40
+    vm = rng.uniform(1, 2, n)
+    th = rng.uniform(-np.pi, np.pi, (n, m))
+    beta = rng.uniform(-1.5, 0.3, (n, m)) * vm[:, None]
+    w = rng.uniform(0.2, 1.0, (n, m))
+    ns, nh = rng.integers(4, 31, n), rng.integers(0, 11, n)
+    active = np.arange(m)[None, :] < (ns + nh)[:, None]
+    hard = (np.arange(m)[None, :] >= ns[:, None]) & active
+    beta = np.where(hard, rng.uniform(0.05, 1.0, (n, m)) * vm[:, None], beta)
+    if degenerate:
+        th[:, 1], beta[:, 1], w[:, 1] = th[:, 0], beta[:, 0], w[:, 0]
+        th[:, 2] = th[:, 3] + np.pi
+        w[:] = 1.0
+        beta[:, :6] = -0.5 * vm[:, None]
+        th = np.round(th / (np.pi / 4)) * (np.pi / 4)
+    return vm, np.stack([np.cos(th), np.sin(th)], axis=-1), beta, w, active, hard
+
+
+@pytest.mark.parametrize("degenerate", [False, True])
+def test_the_least_level_at_the_optimums_point_is_every_vertexs_to_the_bit(degenerate):
+    """The incremental program finds the point, the vertices of the lines through it give the level: the least over
+    every vertex, to the bit, where several lines meet at the optimum too (there a vertex made of rows not active at
+    the point, whose line of equal violations happens to pass through it, can be the least by a last bit)."""
+    data = _relaxed_tiers(20000 if degenerate else 5000, 7, degenerate)
+    every = least_violation(*data, every_vertex=True)
+    found = least_violation(*data)
+    assert np.isfinite(every).mean() > 0.95  # programs with a level (some degenerate ones without: both)
+    assert np.array_equal(every.view(np.int64), found.view(np.int64))
+
+
 def _cvxpy_least_violation_hard(v_max, a, beta, w, a_hard, b_hard):
     v, t = cp.Variable(2), cp.Variable()
     cons = [cp.norm(v) <= v_max, (a @ v - beta) / w <= t]

@@ -175,10 +175,8 @@ def _on_circle(nx, ny, e, vm):
 
 
 @kernel(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I))
-def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
+def _vertices(vm, a, beta, g, h, soft, ns, hard, nh):
     """``min max_soft (g . V - h)`` over the disk and the hard rows: every vertex of that program is evaluated."""
-    if ns == 0:
-        return -np.inf
     best = np.inf
     buf = np.empty((CHUNK + 2 * (ns + nh) + 4, 3))
     k = 0
@@ -228,8 +226,233 @@ def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
     return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
+#: The least level's vertex is found among the rows active at the incremental program's optimum: those within
+#: this share of their scale of the level (soft rows) or of their line (hard rows).
+ACTIVE_TOL = 1e-7
+#: At most this many active rows (soft and hard, and the circle): more, and every vertex is evaluated.
+ACTIVE_MAX = 8
+
+
+@kernel(inline="always")
+def _on_line(k, nx, ny, b, r, cx, cy):
+    """``min c . V`` on the line ``n_k . V = b_k``, within the disk ``|V| <= r`` and the rows before ``k``."""
+    nn = nx[k] * nx[k] + ny[k] * ny[k]
+    if nn <= 1e-300:
+        return False, 0.0, 0.0
+    inv = 1.0 / np.sqrt(nn)
+    px, py = b[k] * nx[k] / nn, b[k] * ny[k] / nn  # the line's point nearest the origin
+    dx, dy = -ny[k] * inv, nx[k] * inv
+    disc = r * r - (px * px + py * py)
+    if disc < 0.0:
+        return False, 0.0, 0.0
+    lo, hi = -np.sqrt(disc), np.sqrt(disc)
+    for j in range(k):
+        den = nx[j] * dx + ny[j] * dy
+        num = b[j] - (nx[j] * px + ny[j] * py)
+        if abs(den) <= PARALLEL:
+            if num < -FEAS_TOL * (r + abs(b[j])):
+                return False, 0.0, 0.0
+            continue
+        if den > 0.0:
+            hi = min(hi, num / den)
+        else:
+            lo = max(lo, num / den)
+    if lo > hi + FEAS_TOL * r:
+        return False, 0.0, 0.0
+    s = lo if cx * dx + cy * dy > 0.0 else hi
+    return True, px + s * dx, py + s * dy
+
+
+@kernel(inline="always")
+def _program2(cx, cy, r, nx, ny, b, n):
+    """``min c . V`` over ``|V| <= r`` and the rows ``n_k . V <= b_k``, ``k < n``, one row at a time."""
+    cn = np.sqrt(cx * cx + cy * cy)
+    x, y = 0.0, 0.0
+    if cn > 0.0:
+        x, y = -r * cx / cn, -r * cy / cn
+    for k in range(n):
+        if nx[k] * x + ny[k] * y > b[k] + FEAS_TOL * (r + abs(b[k])):
+            ok, x, y = _on_line(k, nx, ny, b, r, cx, cy)
+            if not ok:
+                return False, 0.0, 0.0
+    return True, x, y
+
+
+@kernel(types.Tuple((types.boolean, _F, _F, _F))(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I))
+def _least_incremental(vm, a, beta, g, h, soft, ns, hard, nh):
+    """The least level as RVO2's ``linearProgram3`` finds it, weighted, with hard rows: ``(ok, t, x, y)``.
+
+    The soft rows one at a time; where the point violates one by more than the level, the two-dimensional
+    program on that row's level set: its violation least with every earlier row's at most its own, the hard rows
+    kept and the disk. Expected O(m) row tests, no tie-breaking: where the optimum is not unique its point is one of
+    them (:func:`_least_one` takes only the rows active there, and evaluates the vertices they make).
+    """
+    nx, ny, b = np.empty(nh + ns), np.empty(nh + ns), np.empty(nh + ns)
+    for q in range(nh):
+        m = hard[q]
+        nx[q], ny[q], b[q] = a[m, 0], a[m, 1], beta[m]
+    m = soft[0]
+    ok, x, y = _program2(g[m, 0], g[m, 1], vm, nx, ny, b, nh)
+    if not ok:
+        return False, 0.0, 0.0, 0.0
+    t = g[m, 0] * x + g[m, 1] * y - h[m]
+    for q in range(1, ns):
+        i = soft[q]
+        if g[i, 0] * x + g[i, 1] * y - h[i] <= t:
+            continue
+        for p in range(q):  # every earlier row's violation at most row i's
+            j = soft[p]
+            nx[nh + p], ny[nh + p], b[nh + p] = g[j, 0] - g[i, 0], g[j, 1] - g[i, 1], h[j] - h[i]
+        ok, x, y = _program2(g[i, 0], g[i, 1], vm, nx, ny, b, nh + q)
+        if not ok:
+            return False, 0.0, 0.0, 0.0
+        t = g[i, 0] * x + g[i, 1] * y - h[i]
+    return True, t, x, y
+
+
+@kernel(types.boolean(_F2, _F2, _I1, _I, _I1, _I, types.boolean, _F, _F, _F))
+def _pinned(a, g, gs, ngs, gh, ngh, circle, x, y, vm):
+    """Whether the active rows pin the optimum ``(x, y)`` to one point: no direction keeps the level and the rows.
+
+    Along a direction ``d`` the level changes as ``max g_m . d`` over the active soft rows, a hard row allows
+    ``a_k . d <= 0``, the circle ``V . d < 0`` (a tangent leaves the disk). At the optimum no direction lowers
+    the level, so a direction that keeps it lies on the edge of the cone ``{d : g_m . d <= 0, a_k . d <= 0}``:
+    square to one of its normals. Each such direction is tried; within the slack, one that keeps every row is a
+    flat optimum (or nearly one), where the vertex its far end makes need not be among the active rows.
+    """
+    tol = 1e-9
+    for q in range(ngs + ngh):
+        if q < ngs:
+            nx, ny = g[gs[q], 0], g[gs[q], 1]
+        else:
+            nx, ny = a[gh[q - ngs], 0], a[gh[q - ngs], 1]
+        nn = np.sqrt(nx * nx + ny * ny)
+        if nn <= 1e-300:
+            return False
+        for sign in (1.0, -1.0):
+            dx, dy = -sign * ny / nn, sign * nx / nn
+            keeps = True
+            for p in range(ngs + ngh):
+                if p < ngs:
+                    mx, my = g[gs[p], 0], g[gs[p], 1]
+                else:
+                    mx, my = a[gh[p - ngs], 0], a[gh[p - ngs], 1]
+                if mx * dx + my * dy > tol * np.sqrt(mx * mx + my * my):
+                    keeps = False
+                    break
+            if keeps and (not circle or x * dx + y * dy < -tol * vm):
+                return False
+    return True
+
+
+@kernel(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I, _I1, _I, types.boolean, _F, _F))
+def _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y):
+    """The least level over the vertices that the full enumeration (:func:`_vertices`) makes at the point ``(x, y)``.
+
+    Every vertex is where lines meet (two soft rows' line of equal violations, a hard row's line) or where one
+    meets the circle, so a vertex at the point is made of lines through it: the pairs of soft rows whose line of
+    equal violations passes within :data:`ACTIVE_TOL` of it, the active hard rows ``gh[:ngh]``, the circle if
+    ``circle``, and a row whose least on the circle is the point. Those vertices are made as :func:`_vertices`
+    makes them, in its order, and evaluated on every row, so their least level is the full enumeration's least
+    level wherever that lies at the point.
+    """
+    through = np.zeros((ns, ns), dtype=np.bool_)
+    for q in range(ns):
+        i = soft[q]
+        for p in range(q + 1, ns):
+            j = soft[p]
+            dx, dy, de = g[i, 0] - g[j, 0], g[i, 1] - g[j, 1], h[i] - h[j]
+            scale = (np.sqrt(g[i, 0] * g[i, 0] + g[i, 1] * g[i, 1]) + np.sqrt(g[j, 0] * g[j, 0] + g[j, 1] * g[j, 1])) \
+                * vm + abs(h[i]) + abs(h[j])  # fmt: skip
+            through[q, p] = abs(dx * x + dy * y - de) <= ACTIVE_TOL * scale
+    best = np.inf
+    buf = np.empty((2 * ns * ns + 2 * ngh * ngh + 2 * ns + 4 * ngh + 4, 3))
+    k = 0
+    for q in range(ns):  # one row alone: its least on the circle, where that is the point
+        m = soft[q]
+        px, py = -vm * a[m, 0], -vm * a[m, 1]
+        if circle and abs(px - x) + abs(py - y) <= ACTIVE_TOL * vm:
+            k = _push(buf, k, px, py, g[m, 0] * px + g[m, 1] * py - h[m], best)
+    best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+    k = 0
+    for q in range(ns):
+        i = soft[q]
+        gx, gy, hi = g[i, 0], g[i, 1], h[i]
+        for p in range(q + 1, ns):
+            if not through[q, p]:
+                continue
+            j = soft[p]
+            dx, dy, de = gx - g[j, 0], gy - g[j, 1], hi - h[j]
+            if circle:
+                ok, x1, y1, x2, y2 = _on_circle(dx, dy, de, vm)
+                if ok:
+                    k = _push(buf, k, x1, y1, gx * x1 + gy * y1 - hi, best)
+                    k = _push(buf, k, x2, y2, gx * x2 + gy * y2 - hi, best)
+            for s in range(p + 1, ns):
+                if not through[q, s]:
+                    continue
+                m = soft[s]
+                ok, x3, y3 = _crossing(dx, dy, de, gx - g[m, 0], gy - g[m, 1], hi - h[m])
+                if ok:
+                    k = _push(buf, k, x3, y3, gx * x3 + gy * y3 - hi, best)
+            for s in range(ngh):
+                m = gh[s]
+                ok, x3, y3 = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
+                if ok:
+                    k = _push(buf, k, x3, y3, gx * x3 + gy * y3 - hi, best)
+    for q in range(ngh):  # the active hard lines: with the circle and each other
+        i = gh[q]
+        if circle:
+            ok, x1, y1, x2, y2 = _on_circle(a[i, 0], a[i, 1], beta[i], vm)
+            if ok:
+                k = _push(buf, k, x1, y1, -np.inf, best)
+                k = _push(buf, k, x2, y2, -np.inf, best)
+        for p in range(q + 1, ngh):
+            j = gh[p]
+            ok, x3, y3 = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
+            if ok:
+                k = _push(buf, k, x3, y3, -np.inf, best)
+    return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+
+
+@kernel(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I))
+def _least_one(vm, a, beta, g, h, soft, ns, hard, nh):
+    """``min max_soft (g . V - h)`` over the disk and the hard rows, exactly: the least of the program's vertices.
+
+    The incremental program (:func:`_least_incremental`) finds the optimum's point; the vertices made of the rows
+    active there (each soft row within :data:`ACTIVE_TOL` of the level, each hard row of its line, the circle)
+    are then evaluated as every vertex is, on every row, so the level is the vertex enumeration's to the bit. Where
+    the point is not pinned by them (:func:`_pinned`: a flat optimum, whose far vertex need not be among them),
+    where more than :data:`ACTIVE_MAX` rows are active, or where that finds none, every vertex is evaluated.
+    """
+    if ns == 0:
+        return -np.inf
+    ok, t, x, y = _least_incremental(vm, a, beta, g, h, soft, ns, hard, nh)
+    if ok and np.isfinite(t):
+        gs = np.empty(ns, dtype=np.int64)
+        gh = np.empty(max(nh, 1), dtype=np.int64)
+        ngs = ngh = 0
+        for q in range(ns):
+            m = soft[q]
+            v = g[m, 0] * x + g[m, 1] * y - h[m]
+            if t - v <= ACTIVE_TOL * (np.sqrt(g[m, 0] * g[m, 0] + g[m, 1] * g[m, 1]) * vm + abs(h[m]) + abs(t)):
+                gs[ngs] = m
+                ngs += 1
+        for q in range(nh):
+            m = hard[q]
+            if beta[m] - (a[m, 0] * x + a[m, 1] * y) <= ACTIVE_TOL * (vm + abs(beta[m])):
+                gh[ngh] = m
+                ngh += 1
+        circle = vm - np.sqrt(x * x + y * y) <= ACTIVE_TOL * vm
+        if ngs >= 1 and ngs + ngh <= ACTIVE_MAX and _pinned(a, g, gs, ngs, gh, ngh, circle, x, y, vm):
+            best = _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y)
+            if best < np.inf:
+                return best
+    return _vertices(vm, a, beta, g, h, soft, ns, hard, nh)
+
+
 @kernel()
-def least_all(v_max, a, beta, weight, active, hard_mask):
+def least_all(v_max, a, beta, weight, active, hard_mask, every_vertex):
     R, M = beta.shape
     out = np.empty(R)
     soft = np.empty(M, dtype=np.int64)
@@ -248,7 +471,10 @@ def least_all(v_max, a, beta, weight, active, hard_mask):
                 soft[ns] = m
                 ns += 1
                 g[m, 0], g[m, 1], h[m] = a[r, m, 0] / weight[r, m], a[r, m, 1] / weight[r, m], beta[r, m] / weight[r, m]
-        out[r] = _least_one(v_max[r], a[r], beta[r], g, h, soft, ns, hard, nh)
+        if every_vertex:
+            out[r] = _vertices(v_max[r], a[r], beta[r], g, h, soft, ns, hard, nh) if ns else -np.inf
+        else:
+            out[r] = _least_one(v_max[r], a[r], beta[r], g, h, soft, ns, hard, nh)
     return out
 
 

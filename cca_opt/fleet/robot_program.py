@@ -37,7 +37,7 @@ def project(c, v_max, a, beta, active) -> tuple[np.ndarray, np.ndarray]:
     return project_all(c, v_max, a, beta, np.ascontiguousarray(active, dtype=np.bool_))
 
 
-def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
+def least_violation(v_max, a, beta, weight, active, hard=None, every_vertex: bool = False) -> np.ndarray:
     """Per robot: ``t* = min max_m (a_m . V - beta_m) / w_m`` over the active soft ``m``, exactly.
 
     The minimum is over ``|V| <= Vmax`` and, with ``hard`` (R, M), the hard constraints
@@ -46,7 +46,10 @@ def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
     where two are and the circle or a hard line is met; where one alone is least on the
     circle (``V = -Vmax a_m``); or a corner of the hard constraints and the circle. Every
     candidate is evaluated; the least value is ``t*`` (``-inf`` with no soft constraint, ``inf``
-    when the hard constraints leave no point).
+    when the hard constraints leave no point). The candidates are those the optimum's point makes: an incremental
+    program (RVO2's ``linearProgram3``, weighted) finds the point, and the vertices made of the lines through it
+    are evaluated, which gives the least value of every vertex to the bit where the point is pinned (else, and with
+    ``every_vertex``, every vertex is evaluated).
     """
     active = np.ascontiguousarray(active, dtype=np.bool_)
     hard = np.zeros_like(active) if hard is None else np.ascontiguousarray(hard, dtype=np.bool_) & active
@@ -54,7 +57,7 @@ def least_violation(v_max, a, beta, weight, active, hard=None) -> np.ndarray:
 
     return least_all(np.ascontiguousarray(v_max, dtype=float), np.ascontiguousarray(a, dtype=float),
                       np.ascontiguousarray(beta, dtype=float), np.ascontiguousarray(weight, dtype=float), active,
-                      hard)  # fmt: skip
+                      hard, bool(every_vertex))  # fmt: skip
 
 
 def solve_tiers(c, v_max, a, beta, active, tier, weight, tiers: int):
