@@ -27,8 +27,8 @@ def vector2(name: str, value) -> np.ndarray:
 def _numbers(value):
     """``value`` as an array, or ``TypeError`` where it holds booleans or texts (which NumPy would read as numbers)."""
     given = value if isinstance(value, np.ndarray) else np.asarray(value)
-    if given.dtype.kind in "bUS":
-        raise TypeError(f"{given.dtype.name} values are not numbers")
+    if given.dtype.kind in "bUSc":  # complex ones too: NumPy would drop their imaginary parts with a warning
+        raise TypeError(f"{given.dtype.name} values are not real numbers")
     return given
 
 

@@ -78,9 +78,15 @@ def nonnegative_or_none(name, value):
     return None if value is None else nonnegative(name, value)
 
 
+#: How an infinite horizon may be written as text: the package's JSON writes ``inf`` so (strict JSON has no infinity).
+INFINITE = ("inf", "+inf", "infinity", "+infinity")
+
+
 def horizon(name, value):
-    """A time horizon: a real number > 0, or ``inf`` (the paper's cone)."""
+    """A time horizon: a real number > 0, or ``inf`` (the paper's cone; as text too, as the package writes it)."""
     if isinstance(value, (int, float)) and not isinstance(value, bool) and value == math.inf:
+        return math.inf
+    if isinstance(value, str) and value.strip().lower() in INFINITE:
         return math.inf
     return _validate.real(name, value, low=0.0)
 

@@ -132,6 +132,8 @@ def test_unknown_option_lists_the_allowed():
         ("fcca", "clarabel", {"tie_tol": 1.0}, "tie_tol"),
         ("fcca", "dual", {"horizon": 0.0}, "horizon"),
         ("fcca", "dual", {"horizon": -np.inf}, "horizon"),
+        ("fcca", "dual", {"horizon": "-inf"}, "horizon"),
+        ("fcca", "dual", {"horizon": "soon"}, "horizon"),
         ("fcca", "dual", {"separation": 1.0}, "separation"),
         ("fcca", "dual", {"gap_tol": 0}, "gap_tol"),
         ("fcca", "clarabel", {"settings": "fast"}, "settings"),
@@ -145,6 +147,14 @@ def test_unknown_option_lists_the_allowed():
 def test_bad_option_values(method, backend, opts, field):
     with pytest.raises(ProblemError, match=field):
         cca_opt.solve(paper_encounter(np.pi, distance=5.0), method, backend, **opts)
+
+
+def test_an_infinite_horizon_may_be_written_as_the_packages_json_writes_it():
+    """``cca-opt solve`` writes an infinite horizon as the text ``inf`` (strict JSON has no infinity): read back."""
+    e = paper_encounter(np.pi, distance=5.0)
+    ref = cca_opt.solve(e, "fcca", "dual")
+    for text in ("inf", "Infinity", " +inf "):
+        assert cca_opt.solve(e, "fcca", "dual", horizon=text).cost == ref.cost
 
 
 def test_every_registered_option_has_a_valid_default():

@@ -43,6 +43,7 @@ def test_immutable():
         ("p_a", "ab", "2-vector"),
         ("p_a", [True, False], "numbers"),  # booleans and texts are no coordinates, though NumPy reads them so
         ("v_b", np.array(["1", "0"]), "numbers"),
+        ("v_a", [1 + 1j, 0], "numbers"),  # and complex ones, whose imaginary part NumPy would drop with a warning
         ("p_b", None, "shape"),
         ("r_a", np.nan, "finite"),
         ("r_b", "north", "real number"),

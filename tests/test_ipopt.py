@@ -82,5 +82,7 @@ def test_no_converged_start_is_a_solver_error_with_every_start():
 def test_ipopt_options_are_forwarded_and_checked():
     sol = cca_opt.solve(ORTHOGONAL, "fcca", "ipopt", ipopt_options={"max_iter": 100})
     assert sol.status == "optimal"
-    with pytest.raises(ProblemError, match="nonsense"):
+    with pytest.raises(ProblemError, match="nonsense") as info:
         cca_opt.solve(ORTHOGONAL, "fcca", "ipopt", ipopt_options={"nonsense": 1})
+    # the cause on the message's one line (the command line prints one): CasADi's last line, not its source's place
+    assert "No such IPOPT option: nonsense" in str(info.value).splitlines()[0]

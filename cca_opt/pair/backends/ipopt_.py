@@ -39,6 +39,12 @@ from ..solution import residuals
 from ._pieces import per_thread
 
 
+def _cause(exc) -> str:
+    """CasADi's message without the places in its own source: its last line, the cause (``No such IPOPT option``)."""
+    lines = [ln.split(": ", 1)[-1] if ln.startswith(".../") else ln for ln in str(exc).strip().splitlines()]
+    return lines[-1] if lines else str(exc)
+
+
 def _pair_or_none(name, value):
     if value is None:
         return None
@@ -123,7 +129,7 @@ def _build(ipopt_options: dict, front: bool):
     try:
         return ca.nlpsol("cca_fcca", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     except RuntimeError as exc:
-        raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {exc}") from exc
+        raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {_cause(exc)}") from exc
 
 
 def solver(ipopt_options: dict | None = None, front: bool = False):
@@ -242,7 +248,7 @@ def _build_fleet(ipopt_options: dict, nc: int, items: tuple):
     try:
         return ca.nlpsol("cca_fleet", "ipopt", {"x": x, "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
     except RuntimeError as exc:
-        raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {exc}") from exc
+        raise ProblemError(f"IPOPT rejected ipopt_options {ipopt_options!r}: {_cause(exc)}") from exc
 
 
 def fleet_solver(ipopt_options: dict, nc: int, items: tuple):
