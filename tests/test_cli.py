@@ -44,7 +44,7 @@ BAD = [
     (["simulate", "--save", "/nonexistent/x.json"], "--save"),
     (["simulate", "--save", "x.csv"], "--save"),
     (["simulate", "--plot", "x.svg"], "--plot"),
-    (["simulate", "--scenario", "crossing:nan"], "beta must be finite, got nan"),
+    (["simulate", "--scenario", "crossing:nan"], "the crossing angle must be in (0, 180] degrees, got nan"),
     (["simulate", "--scenario", "square"], "scenario"),
     (["simulate", "--hysteresis", "2"], "--hysteresis"),
     (["simulate", "--seed", "-1"], "--seed"),

@@ -160,7 +160,7 @@ def get_scenario(scenario) -> Scenario:
                 deg = float(scenario.split(":", 1)[1])
             except ValueError as exc:
                 raise ProblemError(f"scenario {scenario!r}: expected 'crossing:<degrees>'") from exc
-            if np.isfinite(deg) and not 0.0 < deg <= 180.0:  # the angle between the desired directions: (0, 180]
+            if not (np.isfinite(deg) and 0.0 < deg <= 180.0):  # the angle between the desired directions: (0, 180]
                 raise ProblemError(f"scenario {scenario!r}: the crossing angle must be in (0, 180] degrees, "
                                    f"got {deg:g}")  # fmt: skip
             return Scenario.crossing(np.radians(deg), name=f"crossing_{deg:g}deg")
