@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cca_opt import Encounter, Solution, SolverError
+from cca_opt import Encounter, ProblemError, Solution, SolverError
 from cca_opt.pair.solution import FEASIBILITY_TOL, residuals
 
 E = Encounter([0, 0], [5, 0], [1, 0], [-1, 0], 0.0, np.pi)
@@ -73,3 +73,8 @@ def test_a_candidates_known_cost_is_read_only_while_its_velocities_are_those():
     assert cand.cost_of(E) == -1.0
     cand.v_a = np.array([0.3, 0.1])  # moved, as a recovery moves them
     assert cand.cost_of(E) == float(cost(E, cand.v_a, v_b))
+
+
+def test_a_solutions_residuals_need_an_encounter():
+    with pytest.raises(ProblemError, match="encounter must be a cca_opt.Encounter"):
+        sol([0.5, -0.5], [-0.5, 0.5]).residuals(None)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import SolverError
+from ..exceptions import ProblemError, SolverError
 from ..status import INACCURATE, INFEASIBLE, OPTIMAL, RELAXED, STATUSES
 from .encounter import Encounter
 from .geometry import CVO, SEPARATION, cvo, norm
@@ -109,6 +109,8 @@ class Solution:
 
     def residuals(self, encounter: Encounter) -> dict[str, float]:
         """Constraint residuals of this solution for ``encounter`` (see :func:`residuals`)."""
+        if not isinstance(encounter, Encounter):
+            raise ProblemError(f"encounter must be a cca_opt.Encounter, got {type(encounter).__name__}")
         return residuals(encounter, self.v_a, self.v_b, self.geometry(encounter))
 
     def is_feasible(self, encounter: Encounter, tol: float = FEASIBILITY_TOL) -> bool:
