@@ -104,12 +104,31 @@ def _relaxed_tiers(n, seed, degenerate):
     return vm, np.stack([np.cos(th), np.sin(th)], axis=-1), beta, w, active, hard
 
 
-@pytest.mark.parametrize("degenerate", [False, True])
-def test_the_least_level_at_the_optimums_point_is_every_vertexs_to_the_bit(degenerate):
+def _concurrent_tiers(n, seed, rows=30, active_rows=8):
+    """Tiers whose first ``active_rows`` soft rows meet at the optimum ``V*`` at the level 0.3 and whose others are
+    all 0.1 there: the lines of equal violations of every two of those pass through ``V*`` too (hundreds of
+    vertices there, checked a chunk at a time)."""
+    rng = np.random.default_rng(seed)
+    vm = np.ones(n)
+    th = rng.uniform(-np.pi, np.pi, (n, rows))
+    a = np.stack([np.cos(th), np.sin(th)], axis=-1)
+    w = rng.uniform(0.2, 1.0, (n, rows))
+    v_star = rng.uniform(-0.4, 0.4, (n, 2))
+    level = np.where(np.arange(rows) < active_rows, 0.3, 0.1)
+    beta = np.einsum("nmk,nk->nm", a, v_star) - level * w  # (a . V* - beta) / w: the row's violation at V*
+    active, hard = np.ones((n, rows), bool), np.zeros((n, rows), bool)
+    return vm, a, beta, w, active, hard
+
+
+@pytest.mark.parametrize("kind", ["random", "degenerate", "concurrent"])
+def test_the_least_level_at_the_optimums_point_is_every_vertexs_to_the_bit(kind):
     """The incremental program finds the point, the vertices of the lines through it give the level: the least over
     every vertex, to the bit, where several lines meet at the optimum too (there a vertex made of rows not active at
     the point, whose line of equal violations happens to pass through it, can be the least by a last bit)."""
-    data = _relaxed_tiers(20000 if degenerate else 5000, 7, degenerate)
+    if kind == "concurrent":
+        data = _concurrent_tiers(200, 7)
+    else:
+        data = _relaxed_tiers(20000 if kind == "degenerate" else 5000, 7, kind == "degenerate")
     every = least_violation(*data, every_vertex=True)
     found = least_violation(*data)
     assert np.isfinite(every).mean() > 0.95  # programs with a level (some degenerate ones without: both)

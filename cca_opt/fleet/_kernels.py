@@ -226,10 +226,10 @@ def _vertices(vm, a, beta, g, h, soft, ns, hard, nh):
     return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
-#: The least level's vertex is found among the rows active at the incremental program's optimum: those within
-#: this share of their scale of the level (soft rows) or of their line (hard rows).
+#: At the incremental program's optimum, a soft row within this share of its scale of the level, a hard row of its
+#: line, two soft rows' line of equal violations of the point, and the circle of it, count as there.
 ACTIVE_TOL = 1e-7
-#: At most this many active rows (soft and hard, and the circle): more, and every vertex is evaluated.
+#: At most this many rows active there (soft and hard): more, and every vertex is evaluated.
 ACTIVE_MAX = 8
 
 
@@ -285,7 +285,7 @@ def _least_incremental(vm, a, beta, g, h, soft, ns, hard, nh):
     The soft rows one at a time; where the point violates one by more than the level, the two-dimensional
     program on that row's level set: its violation least with every earlier row's at most its own, the hard rows
     kept and the disk. Expected O(m) row tests, no tie-breaking: where the optimum is not unique its point is one of
-    them (:func:`_least_one` takes only the rows active there, and evaluates the vertices they make).
+    them (:func:`_least_one` evaluates the vertices of the lines through the point, where the point is pinned).
     """
     nx, ny, b = np.empty(nh + ns), np.empty(nh + ns), np.empty(nh + ns)
     for q in range(nh):
@@ -366,7 +366,7 @@ def _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y):
                 * vm + abs(h[i]) + abs(h[j])  # fmt: skip
             through[q, p] = abs(dx * x + dy * y - de) <= ACTIVE_TOL * scale
     best = np.inf
-    buf = np.empty((2 * ns * ns + 2 * ngh * ngh + 2 * ns + 4 * ngh + 4, 3))
+    buf = np.empty((CHUNK + 2 * (ns + ngh) + 4, 3))  # checked a chunk at a time, as :func:`_vertices` does
     k = 0
     for q in range(ns):  # one row alone: its least on the circle, where that is the point
         m = soft[q]
@@ -400,6 +400,9 @@ def _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y):
                 ok, x3, y3 = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
                 if ok:
                     k = _push(buf, k, x3, y3, gx * x3 + gy * y3 - hi, best)
+            if k >= CHUNK:
+                best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+                k = 0
     for q in range(ngh):  # the active hard lines: with the circle and each other
         i = gh[q]
         if circle:
@@ -412,6 +415,9 @@ def _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y):
             ok, x3, y3 = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
             if ok:
                 k = _push(buf, k, x3, y3, -np.inf, best)
+        if k >= CHUNK:
+            best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
+            k = 0
     return _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
 
 
