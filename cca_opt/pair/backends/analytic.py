@@ -81,4 +81,5 @@ def solve(method: str, encounter, geometry, options: dict) -> Candidate:
     """The SCCA answer of one predicted collision (the same code as :func:`solve_batch`)."""
     v_a, v_b, delta, side, costs = _pick(encounter, geometry, options)
     return Candidate(v_a, v_b, str(side), FEASIBLE, extras={"delta": float(delta),
-                                                  "piece_costs": {s: float(c) for s, c in costs.items()}})  # fmt: skip
+                                                  "piece_costs": {s: float(c) for s, c in costs.items()}},
+                     known_cost=Candidate.known(v_a, v_b, float(costs[side])))  # fmt: skip
