@@ -174,6 +174,34 @@ def _on_circle(nx, ny, e, vm):
     return True, off * ux - hh * uy, off * uy + hh * ux, off * ux + hh * uy, off * uy - hh * ux
 
 
+@kernel(inline="always")
+def _push_pair_hard(buf, k, dx, dy, de, gx, gy, hi, a, beta, rows, n, best):
+    """The candidates where a soft pair's line of equal violations meets each hard line ``rows[:n]``."""
+    for s in range(n):
+        m = rows[s]
+        ok, x, y = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
+        if ok:
+            k = _push(buf, k, x, y, gx * x + gy * y - hi, best)
+    return k
+
+
+@kernel(inline="always")
+def _push_hard(buf, k, vm, a, beta, rows, n, q, circle, best):
+    """The candidates of hard line ``rows[q]``: with the circle (``circle``) and with each later hard line."""
+    i = rows[q]
+    if circle:
+        ok, x1, y1, x2, y2 = _on_circle(a[i, 0], a[i, 1], beta[i], vm)
+        if ok:
+            k = _push(buf, k, x1, y1, -np.inf, best)
+            k = _push(buf, k, x2, y2, -np.inf, best)
+    for p in range(q + 1, n):
+        j = rows[p]
+        ok, x, y = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
+        if ok:
+            k = _push(buf, k, x, y, -np.inf, best)
+    return k
+
+
 @kernel(_F(_F, _F2, _F1, _F2, _F1, _I1, _I, _I1, _I))
 def _vertices(vm, a, beta, g, h, soft, ns, hard, nh):
     """``min max_soft (g . V - h)`` over the disk and the hard rows: every vertex of that program is evaluated."""
@@ -201,25 +229,12 @@ def _vertices(vm, a, beta, g, h, soft, ns, hard, nh):
                 ok, x, y = _crossing(dx, dy, de, gx - g[m, 0], gy - g[m, 1], hi - h[m])
                 if ok:
                     k = _push(buf, k, x, y, gx * x + gy * y - hi, best)
-            for s in range(nh):
-                m = hard[s]
-                ok, x, y = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
-                if ok:
-                    k = _push(buf, k, x, y, gx * x + gy * y - hi, best)
+            k = _push_pair_hard(buf, k, dx, dy, de, gx, gy, hi, a, beta, hard, nh, best)
             if k >= CHUNK:
                 best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
                 k = 0
     for q in range(nh):  # the hard lines: with the circle and each other (no soft row to bound them)
-        i = hard[q]
-        ok, x1, y1, x2, y2 = _on_circle(a[i, 0], a[i, 1], beta[i], vm)
-        if ok:
-            k = _push(buf, k, x1, y1, -np.inf, best)
-            k = _push(buf, k, x2, y2, -np.inf, best)
-        for p in range(q + 1, nh):
-            j = hard[p]
-            ok, x, y = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
-            if ok:
-                k = _push(buf, k, x, y, -np.inf, best)
+        k = _push_hard(buf, k, vm, a, beta, hard, nh, q, True, best)
         if k >= CHUNK:
             best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
             k = 0
@@ -395,26 +410,12 @@ def _vertices_at(vm, a, beta, g, h, soft, ns, hard, nh, gh, ngh, circle, x, y):
                 ok, x3, y3 = _crossing(dx, dy, de, gx - g[m, 0], gy - g[m, 1], hi - h[m])
                 if ok:
                     k = _push(buf, k, x3, y3, gx * x3 + gy * y3 - hi, best)
-            for s in range(ngh):
-                m = gh[s]
-                ok, x3, y3 = _crossing(dx, dy, de, a[m, 0], a[m, 1], beta[m])
-                if ok:
-                    k = _push(buf, k, x3, y3, gx * x3 + gy * y3 - hi, best)
+            k = _push_pair_hard(buf, k, dx, dy, de, gx, gy, hi, a, beta, gh, ngh, best)
             if k >= CHUNK:
                 best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
                 k = 0
     for q in range(ngh):  # the active hard lines: with the circle and each other
-        i = gh[q]
-        if circle:
-            ok, x1, y1, x2, y2 = _on_circle(a[i, 0], a[i, 1], beta[i], vm)
-            if ok:
-                k = _push(buf, k, x1, y1, -np.inf, best)
-                k = _push(buf, k, x2, y2, -np.inf, best)
-        for p in range(q + 1, ngh):
-            j = gh[p]
-            ok, x3, y3 = _crossing(a[i, 0], a[i, 1], beta[i], a[j, 0], a[j, 1], beta[j])
-            if ok:
-                k = _push(buf, k, x3, y3, -np.inf, best)
+        k = _push_hard(buf, k, vm, a, beta, gh, ngh, q, circle, best)
         if k >= CHUNK:
             best = _least_in(buf, k, vm, a, beta, g, h, soft, ns, hard, nh, best)
             k = 0

@@ -19,7 +19,7 @@ import numpy as np
 from .. import _validate
 from ..exceptions import ProblemError
 from ..pair.encounter import TIME_STEP
-from ..pair.geometry import unit
+from ..pair.geometry import project_disk, unit
 from ..status import OVERLAP
 from .constraints import TIERS
 from .decision import check_decide_options, decide_many
@@ -433,11 +433,7 @@ class Controller:
                 r["point_goal"] = r["goal"]
         speed = math.hypot(vel[0], vel[1])
         cap = r["point_v_max"] if r["cooperative"] else max(r["point_v_max"], speed)
-        if speed > cap and speed > 0:  # onto the speed disk (project_disk's)
-            k = cap / speed
-            r["point_velocity"] = np.array((vel[0] * k, vel[1] * k))
-        else:
-            r["point_velocity"] = np.array(vel)
+        r["point_velocity"] = project_disk(np.array(vel), float(cap), speed)
         r["point_v_max"] = cap
 
     # ---- the views ----------------------------------------------------------------------------------------------
